@@ -1,0 +1,2 @@
+add_executable(bench_kinematics bench_kinematics.cpp)
+target_link_libraries(bench_kinematics PRIVATE pcc_kinematics benchmark::benchmark)

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Idempotent set-up shared by scripts/main.sh and scripts/test.sh:
+# installs missing Debian packages, creates .venv with pinned Python packages,
+# then configures and builds the requested CMake preset.
+# Usage: scripts/setup.sh [preset]   (default preset: release)
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+PRESET="${1:-release}"
+
+APT_PACKAGES=(build-essential cmake ninja-build pkg-config python3-venv
+              libeigen3-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev nlohmann-json3-dev)
+
+missing=()
+for p in "${APT_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "[setup] installing Debian packages: ${missing[*]}"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# Python: the project's own virtual environment, pinned (LCM 1.5.3 ships liblcm,
+# headers, lcm-gen and its CMake package inside the wheel).
+PY="${PYTHON:-python3}"
+if [ ! -x "$ROOT/.venv/bin/python" ]; then
+  echo "[setup] creating .venv"
+  "$PY" -m venv "$ROOT/.venv" || { rm -rf "$ROOT/.venv"; exit 1; }
+fi
+REQ="$ROOT/tools/requirements.txt"
+STAMP="$ROOT/.venv/.requirements.sha256"
+if [ ! -f "$STAMP" ] || ! sha256sum --status -c "$STAMP" 2>/dev/null; then
+  echo "[setup] installing Python requirements"
+  "$ROOT/.venv/bin/python" -m pip install -q --disable-pip-version-check -r "$REQ"
+  sha256sum "$REQ" > "$STAMP"
+fi
+
+cd "$ROOT"
+cmake --preset "$PRESET" >/dev/null
+cmake --build --preset "$PRESET" -j"$(nproc)"

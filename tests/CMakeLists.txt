@@ -1,0 +1,25 @@
+# Test binaries take --cases=N (random cases per property) and --seed=S.
+set(PCC_TEST_CASES 2000 CACHE STRING "Random cases per property test")
+
+add_library(pcc_test_main STATIC test_main.cpp)
+target_link_libraries(pcc_test_main PUBLIC pcc_kinematics GTest::gtest)
+
+function(pcc_add_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE pcc_test_main)
+  target_compile_definitions(${name} PRIVATE
+    PCC_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
+    PCC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    PCC_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  add_test(NAME ${name} COMMAND ${name} --cases=${PCC_TEST_CASES})
+endfunction()
+
+pcc_add_test(test_segment test_segment.cpp)
+pcc_add_test(test_one_segment test_one_segment.cpp)
+pcc_add_test(test_two_segment test_two_segment.cpp)
+pcc_add_test(test_three_segment test_three_segment.cpp)
+pcc_add_test(test_external test_external.cpp)
+target_link_libraries(test_external PRIVATE nlohmann_json::nlohmann_json)
+pcc_add_test(test_cli test_cli.cpp)
+target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json)
+add_dependencies(test_cli pcc-ik)
