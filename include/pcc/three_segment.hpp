@@ -12,6 +12,9 @@ namespace pcc {
 /// radius 0); kCoplanar when the matrix of Eq. (48) has rank 1 (Eq. (56)): the
 /// tips lie in the degenerate plane through d_a with unit normal plane_normal,
 /// built as Sec. VI-B describes; centre and radius are then meaningless.
+/// kSingular when Eq. (48) has rank 1 but d_b is off that plane: the bisecting
+/// planes are then parallel and there is no sphere or plane (a case the paper
+/// does not discuss; such targets are reached with two parallel chords).
 struct TipSphere {
   GeometryStatus status = GeometryStatus::kOk;
   Vec3 center = Vec3::Zero();

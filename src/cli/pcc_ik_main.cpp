@@ -37,7 +37,7 @@ nlohmann::json fk_line(const std::string& line) {
   nlohmann::json in;
   try {
     in = nlohmann::json::parse(line);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse errors and number overflow
     throw InputError(std::string("malformed JSON: ") + e.what());
   }
   if (!in.is_object()) throw InputError("each line must be a JSON object");

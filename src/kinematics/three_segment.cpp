@@ -3,7 +3,7 @@
 #include <pcc/three_segment.hpp>
 #include <pcc/two_segment.hpp>
 
-#include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 
 #include "internal.hpp"
@@ -24,12 +24,13 @@ TipSphere tip_sphere(const Frame& a, const Frame& b, double coplanar_tolerance) 
     return out;
   }
   const Vec3 rhs(-b.R.col(0).dot(delta), -b.R.col(1).dot(delta), b.R.col(2).dot(delta));
-  // Rank test on singular values: the rows have norm <= 2, so sigma_2 / sigma_1
-  // measures the distance to the rank-1 set of Eq. (56) directly.
-  const Eigen::JacobiSVD<Mat3> svd(M);
-  const Vec3 sv = svd.singularValues();
+  // Rank-1 test (Eq. (56)): every pair of rows parallel. max |r_i x r_j| over
+  // max |r_i|^2 is, up to a factor of order 1, sigma_2 / sigma_1.
+  const double r2 = std::max({M.row(0).squaredNorm(), M.row(1).squaredNorm(), M.row(2).squaredNorm()});
+  const Vec3 r0 = M.row(0).transpose(), r1 = M.row(1).transpose(), rr2 = M.row(2).transpose();
+  const double cross = std::max({r0.cross(r1).norm(), r0.cross(rr2).norm(), r1.cross(rr2).norm()});
   out.conditioning = detail::row_conditioning(M);
-  if (sv(1) <= coplanar_tolerance * sv(0)) {
+  if (cross <= coplanar_tolerance * r2) {
     // Sec. VI-B, second case. e_i in the degenerate plane: Eq. (25) between
     // R_a and R_b (the common direction of the rows, Eq. (56)); R_i by Eq. (31).
     out.status = GeometryStatus::kCoplanar;
@@ -46,6 +47,11 @@ TipSphere tip_sphere(const Frame& a, const Frame& b, double coplanar_tolerance) 
       const Vec3 n = a.R.col(2).cross(delta);
       out.plane_normal = n.norm() > 1e-12 * delta.norm() && n.norm() > 0.0 ? Vec3(n.normalized()) : Vec3(a.R.col(0));
     }
+    // The paper's plane holds d_b only when Eq. (48) is consistent. Otherwise
+    // (seen for R_b one-segment related to R_a with d_b off that plane) the
+    // bisecting planes are parallel, no tip sphere or plane exists, and the
+    // solutions need two parallel chords: reported as kSingular.
+    if (std::abs(delta.dot(out.plane_normal)) > 1e-9 * std::max(1.0, delta.norm())) out.status = GeometryStatus::kSingular;
     return out;
   }
   Vec3 o_rel;
