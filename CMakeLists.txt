@@ -30,9 +30,14 @@ add_library(pcc_kinematics
   src/kinematics/segment.cpp
   src/kinematics/one_segment.cpp
   src/kinematics/two_segment.cpp
-  src/kinematics/three_segment.cpp)
+  src/kinematics/three_segment.cpp
+  src/kinematics/jacobian.cpp)
 target_include_directories(pcc_kinematics PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(pcc_kinematics PUBLIC Eigen3::Eigen)
+
+# ---- minimal-change solver: Eigen only ---------------------------------------
+add_library(pcc_solver src/solver/solver.cpp)
+target_link_libraries(pcc_solver PUBLIC pcc_kinematics)
 
 # ---- LCM message types (generated; none hand-written) -------------------------
 set(PCC_LCMTYPES lcmtypes/pcc_target_pose_t.lcm lcmtypes/pcc_configuration_t.lcm lcmtypes/pcc_status_t.lcm)

@@ -8,3 +8,4 @@
 #include <pcc/three_segment.hpp>
 #include <pcc/two_segment.hpp>
 #include <pcc/types.hpp>
+#include <pcc/jacobian.hpp>

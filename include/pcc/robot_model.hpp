@@ -1,0 +1,49 @@
+// The robot model (read-only after start-up) and solver parameters. Loaded from
+// YAML by pcc/config.hpp; plain structs so that tests and tools can build them
+// directly.
+#pragma once
+
+#include <pcc/types.hpp>
+
+#include <array>
+
+namespace pcc {
+
+constexpr int kNumSegments = 3;
+
+using Configuration = std::array<SegmentParams, kNumSegments>;
+
+/// Limits of one segment, SI units. length_min == length_max means an
+/// inextensible segment.
+struct SegmentLimits {
+  double length_min = 0.08;      // [m] > 0
+  double length_max = 0.16;      // [m] >= length_min
+  double length_nominal = 0.12;  // [m] in [length_min, length_max]; scales length changes in the cost
+  double theta_max = M_PI;       // [rad] in (0, 2 pi)
+};
+
+struct RobotModel {
+  std::array<SegmentLimits, kNumSegments> segments{};  // base to tip
+  Configuration initial{};                              // robot.initial: straight at nominal lengths by default
+};
+
+/// Cost weights of J = sum_i w_bending |b_i - b'_i|^2 + w_length ((L_i - L'_i) / L_nominal,i)^2.
+struct SolverWeights {
+  double bending = 1.0;  // [1/rad^2] > 0
+  double length = 1.0;   // [-] > 0
+};
+
+struct SolverOptions {
+  SolverWeights weights{};
+  int max_iterations = 30;              // per seed
+  double tolerance_position = 1e-12;    // [m] convergence target (the acceptance bar is 1e-9)
+  double tolerance_orientation = 1e-12; // [rad]
+};
+
+/// The straight configuration at nominal lengths.
+Configuration straight_configuration(const RobotModel& model);
+
+/// Whether q is within the model's limits (with a small slack for rounding).
+bool within_limits(const RobotModel& model, const Configuration& q, double slack = 1e-12);
+
+}  // namespace pcc

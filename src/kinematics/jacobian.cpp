@@ -1,0 +1,79 @@
+#include <pcc/jacobian.hpp>
+
+#include <cmath>
+
+namespace pcc {
+namespace {
+
+Vec3 vee(const Mat3& S) { return Vec3(0.5 * (S(2, 1) - S(1, 2)), 0.5 * (S(0, 2) - S(2, 0)), 0.5 * (S(1, 0) - S(0, 1))); }
+
+// One segment and its derivatives with respect to (b_x, b_y, L): angular
+// velocity w_k in the segment's base frame and translation derivative dd_k.
+// m = k'(theta) / theta, so that dk/db = m b.
+struct SegmentJet {
+  Mat3 R;
+  Vec3 d;
+  Vec3 w[3];
+  Vec3 dd[3];
+};
+
+void segment_jet(double bx, double by, double L, bool with_derivatives, SegmentJet* out) {
+  const double theta = std::sqrt(bx * bx + by * by);
+  const double xh = 0.5 * theta;
+  const double xh2 = xh * xh;
+  double k, m;
+  if (xh < 0.02) {
+    // k = (1 - xh^2/6 + xh^4/120 - xh^6/5040) / 2; m = (-1/3 + xh^2/30 - xh^4/840 + xh^6/45360) / 8.
+    k = 0.5 * (1.0 - xh2 / 6.0 * (1.0 - xh2 / 20.0 * (1.0 - xh2 / 42.0)));
+    m = 0.125 * (-1.0 / 3.0 + xh2 * (1.0 / 30.0 - xh2 * (1.0 / 840.0 - xh2 / 45360.0)));
+  } else {
+    const double s = std::sin(xh), c = std::cos(xh);
+    k = s / theta;
+    m = (xh * c - s) / (8.0 * xh2 * xh);
+  }
+  const Vec3 e(bx * k, by * k, std::cos(xh));  // Eq. (11)
+  const Mat3 Dz = z_flip();
+  out->R = reflection(e) * Dz;  // Eq. (31) with R_{i-1} = I
+  out->d = 2.0 * k * L * e;     // Eqs. (7), (10): c = L sinc(theta/2) = 2 k L
+  if (!with_derivatives) return;
+  const Vec3 de_x(k + bx * bx * m, bx * by * m, -0.5 * k * bx);
+  const Vec3 de_y(bx * by * m, k + by * by * m, -0.5 * k * by);
+  const Mat3 Rt = out->R.transpose();
+  out->w[0] = vee(-2.0 * (de_x * e.transpose() + e * de_x.transpose()) * Dz * Rt);
+  out->w[1] = vee(-2.0 * (de_y * e.transpose() + e * de_y.transpose()) * Dz * Rt);
+  out->w[2].setZero();
+  out->dd[0] = L * (2.0 * m * bx * e + 2.0 * k * de_x);
+  out->dd[1] = L * (2.0 * m * by * e + 2.0 * k * de_y);
+  out->dd[2] = 2.0 * k * e;
+}
+
+}  // namespace
+
+Frame forward_kinematics_bending(const BendingVector9& x, Jacobian69* J) {
+  constexpr int n = 3;
+  SegmentJet jet[n];
+  Mat3 R_W[n + 1];
+  Vec3 p_W[n + 1];
+  R_W[0].setIdentity();
+  p_W[0].setZero();
+  for (int i = 0; i < n; ++i) {
+    segment_jet(x(3 * i), x(3 * i + 1), x(3 * i + 2), J != nullptr, &jet[i]);
+    p_W[i + 1] = p_W[i] + R_W[i] * jet[i].d;  // Eq. (8)
+    R_W[i + 1] = R_W[i] * jet[i].R;           // Eq. (6)
+  }
+  if (J) {
+    // A change of segment i moves tip i by R_W[i] dd and turns everything
+    // distal to it about tip i by omega.
+    const Vec3& p_end = p_W[n];
+    for (int i = 0; i < n; ++i) {
+      for (int k = 0; k < 3; ++k) {
+        const Vec3 omega = R_W[i] * jet[i].w[k];
+        J->block<3, 1>(0, 3 * i + k) = R_W[i] * jet[i].dd[k] + omega.cross(p_end - p_W[i + 1]);
+        J->block<3, 1>(3, 3 * i + k) = omega;
+      }
+    }
+  }
+  return Frame{R_W[n], p_W[n]};
+}
+
+}  // namespace pcc

@@ -1,0 +1,349 @@
+// The minimal-change solver: exactness, optimality, continuity, limits and
+// bad input. Random cases are seeded; --cases=N scales them.
+#include <pcc/jacobian.hpp>
+
+#include <Eigen/SVD>
+#include <cstring>
+#include <functional>
+
+#include "solver_support.hpp"
+
+namespace pcc::test {
+namespace {
+
+BendingVector9 to_x(const Configuration& q) {
+  BendingVector9 x;
+  for (int i = 0; i < 3; ++i) {
+    const BendingCoords c = to_bending(q[i]);
+    x.segment<3>(3 * i) << c.b, c.length;
+  }
+  return x;
+}
+
+Configuration from_x(const BendingVector9& x) {
+  Configuration q;
+  for (int i = 0; i < 3; ++i) q[i] = from_bending(BendingCoords{x.segment<2>(3 * i), x(3 * i + 2)});
+  return q;
+}
+
+TEST(Jacobian, FkMatchesLibraryAndJacobianMatchesFiniteDifferences) {
+  auto g = rng(60);
+  const RobotModel m = default_model();
+  for (int i = 0; i < cases() / 4; ++i) {
+    Configuration q = random_configuration(g, m, 0.9);
+    if (i % 4 == 1) q[i % 3].theta = std::pow(10.0, -uniform(g, 3, 12));
+    if (i % 4 == 2) q = straight_configuration(m);
+    const BendingVector9 x = to_x(q);
+    Jacobian69 J;
+    const Frame f = forward_kinematics_bending(x, &J);
+    const auto ref = forward_kinematics(q);
+    ASSERT_EIGEN_NEAR(f.p, ref[3].p, 1e-15);
+    ASSERT_EIGEN_NEAR(f.R, ref[3].R, 1e-14);
+    const double h = 1e-6;
+    for (int k = 0; k < 9; ++k) {
+      BendingVector9 xp = x, xm = x;
+      xp(k) += h;
+      xm(k) -= h;
+      const Frame fp = forward_kinematics_bending(xp), fm = forward_kinematics_bending(xm);
+      const Vec3 dp = (fp.p - fm.p) / (2 * h);
+      const Vec3 dw = rotation_vector(fp.R * fm.R.transpose()) / (2 * h);
+      ASSERT_EIGEN_NEAR((J.block<3, 1>(0, k).eval()), dp, 1e-8) << "column " << k;
+      ASSERT_EIGEN_NEAR((J.block<3, 1>(3, k).eval()), dw, 1e-8) << "column " << k;
+    }
+  }
+}
+
+TEST(Solver, HomePoseIsAFixedPoint) {
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  const Configuration home = straight_configuration(m);
+  const SolveResult r = solver.solve(target_of(home), home);
+  ASSERT_EQ(r.status, SolveStatus::kOk) << r.reason;
+  EXPECT_EQ(r.cost, 0.0);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(r.configuration[i].theta, 0.0);
+    EXPECT_EQ(r.configuration[i].length, home[i].length);
+  }
+  EXPECT_GT(r.solve_ns, 0);
+}
+
+TEST(Solver, NearbyTargetsAreSolvedExactlyAndNoWorseThanTheirGenerator) {
+  auto g = rng(61);
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  int worse = 0;
+  for (int i = 0; i < cases(); ++i) {
+    const Configuration prev = random_configuration(g, m);
+    const double scale = std::pow(10.0, -uniform(g, 0, 4));  // steps from 0.05 rad down to 5e-6 rad
+    const Configuration gen = nearby(g, m, prev, 0.05 * scale, 0.005 * scale);
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, prev);
+    ASSERT_EQ(r.status, SolveStatus::kOk) << r.reason;
+    ASSERT_TRUE(reaches(r.configuration, t));
+    ASSERT_TRUE(within_limits(m, r.configuration));
+    ASSERT_LE(r.position_error, 1e-9);
+    ASSERT_LE(r.orientation_error, 1e-9);
+    ASSERT_NEAR(r.cost, solver.cost(r.configuration, prev), 1e-15);
+    if (r.cost > solver.cost(gen, prev) * (1 + 1e-9) + 1e-18) ++worse;
+  }
+  EXPECT_EQ(worse, 0);
+}
+
+// Independent optimality check: move along the solution manifold (the null
+// space of a finite-difference Jacobian), project back onto FK = target with
+// a finite-difference Gauss-Newton, and confirm that J does not go down.
+TEST(Solver, AnswersAreLocalMinimaOfJOnTheSolutionManifold) {
+  auto g = rng(62);
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  auto residual = [](const BendingVector9& x, const TargetPose& t) {
+    const Configuration q = from_x(x);
+    const auto f = forward_kinematics(q);
+    Eigen::Matrix<double, 6, 1> r;
+    r << f[3].p - t.p_BT, rotation_vector(f[3].R * t.q_BT.toRotationMatrix().transpose());
+    return r;
+  };
+  auto fd_jacobian = [&](const BendingVector9& x, const TargetPose& t) {
+    Eigen::Matrix<double, 6, 9> J;
+    for (int k = 0; k < 9; ++k) {
+      BendingVector9 xp = x, xm = x;
+      xp(k) += 1e-7;
+      xm(k) -= 1e-7;
+      J.col(k) = (residual(xp, t) - residual(xm, t)) / 2e-7;
+    }
+    return J;
+  };
+  int checked = 0;
+  for (int i = 0; i < std::max(10, cases() / 20); ++i) {
+    const Configuration prev = random_configuration(g, m, 0.5);
+    const Configuration gen = nearby(g, m, prev, 0.1, 0.01);
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, prev);
+    ASSERT_EQ(r.status, SolveStatus::kOk) << r.reason;
+    bool on_bound = false;
+    for (int s = 0; s < 3; ++s)
+      on_bound = on_bound || r.configuration[s].length <= m.segments[s].length_min + 1e-9 ||
+                 r.configuration[s].length >= m.segments[s].length_max - 1e-9;
+    if (on_bound) continue;  // a constrained minimum need not be stationary along the manifold
+    const BendingVector9 x_star = to_x(r.configuration);
+    const Eigen::JacobiSVD<Eigen::Matrix<double, 6, 9>> svd(fd_jacobian(x_star, t), Eigen::ComputeFullV);
+    const Eigen::Matrix<double, 9, 3> N = svd.matrixV().rightCols<3>();
+    for (int d = 0; d < 6; ++d) {
+      const Eigen::Vector3d c = Eigen::Vector3d(uniform(g, -1, 1), uniform(g, -1, 1), uniform(g, -1, 1)).normalized();
+      BendingVector9 x = x_star + 1e-3 * (N * c);
+      for (int it = 0; it < 20; ++it) {  // project back: min-norm Gauss-Newton
+        const auto J = fd_jacobian(x, t);
+        x -= J.transpose() * (J * J.transpose()).ldlt().solve(residual(x, t));
+      }
+      if (residual(x, t).norm() > 1e-11) continue;
+      const Configuration q = from_x(x);
+      if (!within_limits(m, q)) continue;
+      ASSERT_GE(solver.cost(q, prev), r.cost - 1e-12) << "a neighbour on the manifold has lower J";
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 30);
+}
+
+struct PathCase {
+  const char* name;
+  std::function<Configuration(double)> q;  // t in [0, 1]
+  int steps;
+};
+
+TEST(Solver, TracksSmoothTrajectoriesExactlyWithoutJumps) {
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  const double tw = 2 * M_PI;
+  const std::vector<PathCase> paths = {
+      {"general",
+       [&](double t) {
+         return Configuration{{{0.8 + 0.4 * std::sin(tw * t), wrap_to_pi(0.3 + tw * t), 0.12 + 0.02 * std::sin(tw * t)},
+                               {0.6, wrap_to_pi(-1.0 + 0.5 * std::sin(tw * t)), 0.13},
+                               {0.5 + 0.3 * std::cos(tw * t), wrap_to_pi(2.0 - tw * t), 0.09}}};
+       },
+       1000},
+      {"planar",
+       [&](double t) {
+         const double a = 0.9 * std::sin(tw * t), b = 0.6 * std::cos(tw * t), c = 0.4 * std::sin(2 * tw * t);
+         auto seg = [](double th, double L) { return SegmentParams{std::abs(th), th >= 0 ? 0.5 : wrap_to_pi(0.5 + M_PI), L}; };
+         return Configuration{{seg(a, 0.12), seg(b, 0.12), seg(c, 0.09)}};
+       },
+       1000},
+      {"through straight",
+       [&](double t) {
+         const double s = 2 * t - 1;  // all bends pass through zero together at t = 0.5
+         auto seg = [](double th, double phi, double L) {
+           return SegmentParams{std::abs(th), th >= 0 ? phi : wrap_to_pi(phi + M_PI), L};
+         };
+         return Configuration{{seg(0.5 * s, 0.2, 0.12), seg(0.7 * s, 1.9, 0.12), seg(-0.4 * s, -2.5, 0.09)}};
+       },
+       1001},
+      {"fast",
+       [&](double t) {
+         return Configuration{{{1.2 + 0.8 * std::sin(3 * tw * t), wrap_to_pi(tw * 2 * t), 0.12 + 0.03 * std::sin(tw * t)},
+                               {0.9 + 0.5 * std::sin(2 * tw * t), wrap_to_pi(-tw * t), 0.12},
+                               {0.7, wrap_to_pi(1.0 + 3 * tw * t), 0.09 + 0.02 * std::cos(2 * tw * t)}}};
+       },
+       300},
+  };
+  for (const PathCase& p : paths) {
+    Configuration prev = p.q(0.0);
+    double max_ratio = 0.0;
+    int checked_by_substeps = 0;
+    for (int k = 1; k <= p.steps; ++k) {
+      const double t = double(k) / p.steps;
+      const Configuration gen = p.q(t);
+      const TargetPose target = target_of(gen);
+      const SolveResult r = solver.solve(target, prev);
+      ASSERT_EQ(r.status, SolveStatus::kOk) << p.name << " step " << k << ": " << r.reason;
+      ASSERT_TRUE(reaches(r.configuration, target)) << p.name << " step " << k;
+      // No jumps. The minimal-change answer may drift along the solution
+      // family and at times move faster than the generator; where it moves
+      // more than 3 times as far, the same target reached in 20 sub-steps
+      // (through the generator's intermediate targets) must give the same
+      // answer: the step followed the continuous path, not a branch jump.
+      const double gen_step = step_size(m, gen, p.q(double(k - 1) / p.steps));
+      const double step = step_size(m, r.configuration, prev);
+      if (step > 3.0 * gen_step) {
+        Configuration sub = prev;
+        for (int j = 1; j <= 20; ++j) {
+          const SolveResult rs = solver.solve(target_of(p.q((k - 1 + j / 20.0) / p.steps)), sub);
+          ASSERT_EQ(rs.status, SolveStatus::kOk) << rs.reason;
+          sub = rs.configuration;
+        }
+        // Minimal steps do not compose exactly, so the two answers differ a
+        // little; a branch jump would differ by the whole step.
+        ASSERT_LE(step_size(m, sub, r.configuration), 0.25 * step) << p.name << " step " << k;
+        ASSERT_LE(r.cost, solver.cost(sub, prev) * (1 + 1e-9)) << p.name << " step " << k;
+        ++checked_by_substeps;
+      }
+      max_ratio = std::max(max_ratio, step / (gen_step + 1e-300));
+      prev = r.configuration;
+    }
+    std::cout << "[pcc] " << p.name << ": largest step / generator step = " << max_ratio << " ("
+              << checked_by_substeps << " steps confirmed by sub-steps)\n";
+  }
+}
+
+TEST(Solver, InextensibleSegments) {
+  auto g = rng(63);
+  for (int mask = 1; mask < 8; ++mask) {
+    RobotModel m = default_model();
+    for (int i = 0; i < 3; ++i)
+      if (mask & (1 << i)) m.segments[i].length_min = m.segments[i].length_max = m.segments[i].length_nominal;
+    const Solver solver(m);
+    for (int c = 0; c < cases() / 20; ++c) {
+      Configuration prev = random_configuration(g, m);
+      for (int i = 0; i < 3; ++i)
+        if (mask & (1 << i)) prev[i].length = m.segments[i].length_nominal;
+      const Configuration gen = nearby(g, m, prev, 0.03, 0.003);
+      const TargetPose t = target_of(gen);
+      const SolveResult r = solver.solve(t, prev);
+      ASSERT_EQ(r.status, SolveStatus::kOk) << "mask " << mask << ": " << r.reason;
+      ASSERT_TRUE(reaches(r.configuration, t));
+      for (int i = 0; i < 3; ++i) {
+        if (mask & (1 << i)) {
+          ASSERT_EQ(r.configuration[i].length, m.segments[i].length_nominal);
+        }
+      }
+      ASSERT_LE(r.cost, solver.cost(gen, prev) * (1 + 1e-9) + 1e-18);
+    }
+  }
+}
+
+TEST(Solver, ColdStartsFromTheStraightPoseMostlyFindExactSolutions) {
+  // Big jumps: from the home pose straight to FK of random configurations with
+  // bends up to 0.6 theta_max. This is beyond what tracking asks, and the
+  // solver is local: the warm start, a bent restart, a continuation walk and a
+  // small grid of closed-form seeds find an exact answer in most cases. The
+  // rest must be reported as unreachable with the previous configuration kept,
+  // never as a wrong answer. The measured share is printed (README).
+  auto g = rng(64);
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  const Configuration home = straight_configuration(m);
+  int solved = 0, restarts = 0;
+  const int n = std::max(50, cases() / 5);
+  for (int i = 0; i < n; ++i) {
+    const Configuration gen = random_configuration(g, m, 0.6);
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, home);
+    if (r.status == SolveStatus::kOk) {
+      ASSERT_TRUE(reaches(r.configuration, t));
+      ASSERT_TRUE(within_limits(m, r.configuration));
+      ++solved;
+      restarts += r.seeds_tried > 1;
+    } else {
+      ASSERT_EQ(r.status, SolveStatus::kUnreachable);
+      ASSERT_EQ(std::memcmp(&r.configuration, &home, sizeof home), 0);
+    }
+  }
+  std::cout << "[pcc] cold starts solved: " << solved << " / " << n << " (" << restarts << " needed a restart)\n";
+  EXPECT_GE(solved, n * 95 / 100);
+}
+
+TEST(Solver, UnreachableTargetsHoldThePreviousConfiguration) {
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  const Configuration prev = straight_configuration(m);
+  TargetPose far;
+  far.p_BT = Vec3(0, 0, 0.5);  // reach is 0.44 m
+  SolveResult r = solver.solve(far, prev);
+  EXPECT_EQ(r.status, SolveStatus::kUnreachable);
+  EXPECT_NE(std::string(r.reason).find("maximum reach"), std::string::npos) << r.reason;
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(r.configuration[i].length, prev[i].length);
+  // Within reach but needs more bending than theta_max allows.
+  RobotModel stiff = default_model();
+  for (auto& s : stiff.segments) s.theta_max = 0.2;
+  const Solver stiff_solver(stiff);
+  TargetPose bent;
+  bent.p_BT = Vec3(0.15, 0, 0.1);
+  bent.q_BT = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()));
+  r = stiff_solver.solve(bent, straight_configuration(stiff));
+  EXPECT_EQ(r.status, SolveStatus::kUnreachable);
+  EXPECT_NE(std::string(r.reason).find("no exact solution within limits"), std::string::npos) << r.reason;
+  EXPECT_EQ(r.configuration[0].theta, 0.0);
+}
+
+TEST(Solver, InvalidInputIsRejectedWithAReason) {
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  const Configuration prev = straight_configuration(m);
+  TargetPose t = target_of(prev);
+  auto expect_invalid = [&](const TargetPose& bad, const Configuration& p, const char* what) {
+    const SolveResult r = solver.solve(bad, p);
+    EXPECT_EQ(r.status, SolveStatus::kInvalid) << what;
+    EXPECT_STRNE(r.reason, "") << what;
+    for (int i = 0; i < 3; ++i) {  // unchanged, bit for bit (NaN included)
+      EXPECT_EQ(std::memcmp(&r.configuration[i], &p[i], sizeof p[i]), 0) << what;
+    }
+  };
+  TargetPose bad = t;
+  bad.p_BT.x() = NAN;
+  expect_invalid(bad, prev, "nan position");
+  bad = t;
+  bad.p_BT.y() = INFINITY;
+  expect_invalid(bad, prev, "inf position");
+  bad = t;
+  bad.q_BT.coeffs() *= 1.01;
+  expect_invalid(bad, prev, "quaternion norm 1.01");
+  bad = t;
+  bad.q_BT.coeffs().setZero();
+  expect_invalid(bad, prev, "zero quaternion");
+  bad = t;
+  bad.q_BT.w() = NAN;
+  expect_invalid(bad, prev, "nan quaternion");
+  Configuration bad_prev = prev;
+  bad_prev[1].length = NAN;
+  expect_invalid(t, bad_prev, "nan previous");
+  // A quaternion within 1e-3 of unit norm is normalised and solved.
+  std::mt19937_64 g(1);
+  TargetPose slightly = target_of(nearby(g, m, prev, 0.01, 0.001));
+  slightly.q_BT.coeffs() *= 1.0005;
+  const SolveResult r = solver.solve(slightly, prev);
+  EXPECT_EQ(r.status, SolveStatus::kOk) << r.reason;
+}
+
+}  // namespace
+}  // namespace pcc::test
