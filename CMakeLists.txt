@@ -39,6 +39,10 @@ target_link_libraries(pcc_kinematics PUBLIC Eigen3::Eigen)
 add_library(pcc_solver src/solver/solver.cpp)
 target_link_libraries(pcc_solver PUBLIC pcc_kinematics)
 
+# ---- YAML configuration (start-up only) --------------------------------------
+add_library(pcc_config src/config/config.cpp)
+target_link_libraries(pcc_config PUBLIC pcc_solver PRIVATE yaml-cpp)
+
 # ---- LCM message types (generated; none hand-written) -------------------------
 set(PCC_LCMTYPES lcmtypes/pcc_target_pose_t.lcm lcmtypes/pcc_configuration_t.lcm lcmtypes/pcc_status_t.lcm)
 set(PCC_LCMGEN_DIR ${CMAKE_BINARY_DIR}/lcmgen)
@@ -54,7 +58,7 @@ add_custom_target(pcc_lcm_python ALL DEPENDS ${pcc_lcm_python_sources})
 
 # ---- command-line tool --------------------------------------------------------
 add_executable(pcc-ik src/cli/pcc_ik_main.cpp src/cli/json_io.cpp)
-target_link_libraries(pcc-ik PRIVATE pcc_kinematics nlohmann_json::nlohmann_json)
+target_link_libraries(pcc-ik PRIVATE pcc_kinematics pcc_solver pcc_config nlohmann_json::nlohmann_json)
 
 # ---- tests --------------------------------------------------------------------
 enable_testing()

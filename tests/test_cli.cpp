@@ -5,6 +5,8 @@
 #include <fstream>
 #include <sys/wait.h>
 
+#include <pcc/solver.hpp>
+
 #include "test_support.hpp"
 
 namespace pcc::test {
@@ -87,7 +89,85 @@ TEST(CliFk, MatchesTheLibraryAndReportsBadLines) {
   EXPECT_EQ(last["tips"].size(), 1u);
 }
 
+nlohmann::json pose_line(const Frame& f) {
+  const Eigen::Quaterniond q(f.R);
+  return {{"position", {f.p.x(), f.p.y(), f.p.z()}}, {"orientation", {q.w(), q.x(), q.y(), q.z()}}};
+}
+
+Configuration config_of(const nlohmann::json& segs) {
+  Configuration q;
+  for (int i = 0; i < 3; ++i)
+    q[i] = SegmentParams{segs[i]["theta"].get<double>(), segs[i]["phi"].get<double>(), segs[i]["length"].get<double>()};
+  return q;
+}
+
+TEST(CliSolve, TracksAFileOfPosesAndReportsBadLines) {
+  const std::string config = std::string(PCC_SOURCE_DIR) + "/config/default.yaml";
+  std::string input;
+  std::vector<Frame> targets;
+  for (int k = 1; k <= 60; ++k) {  // a smooth path away from the straight start
+    const double t = k / 60.0;
+    const std::array<SegmentParams, 3> q{{{0.5 * t, 0.3, 0.12 + 0.01 * t}, {0.4 * t, 2.0, 0.12}, {0.6 * t, -1.5, 0.09}}};
+    targets.push_back(forward_kinematics(q)[3]);
+    input += pose_line(targets.back()).dump() + "\n";
+  }
+  input += "{not json\n";
+  input += R"({"position": [0, 0, 0.3], "orientation": [1.1, 0, 0, 0]})" "\n";
+  input += R"({"position": [0, 0, 0.3]})" "\n";
+  input += R"({"position": [0, 0, 2.0], "orientation": [1, 0, 0, 0]})" "\n";
+  // An explicit previous configuration.
+  nlohmann::json with_prev = pose_line(targets.back());
+  with_prev["previous"] = {{"segments", {{{"theta", 0.5}, {"phi", 0.3}, {"length", 0.13}},
+                                         {{"theta", 0.4}, {"phi", 2.0}, {"length", 0.12}},
+                                         {{"theta", 0.6}, {"phi", -1.5}, {"length", 0.09}}}}};
+  input += with_prev.dump() + "\n";
+
+  const CliRun r = run_cli("solve --config " + config, input);
+  ASSERT_EQ(r.exit_code, 0);
+  ASSERT_EQ(r.lines.size(), targets.size() + 5);
+  Configuration prev{};
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    const auto out = nlohmann::json::parse(r.lines[i]);
+    ASSERT_EQ(out["status"], "ok") << r.lines[i];
+    const Configuration q = config_of(out["segments"]);
+    const auto f = forward_kinematics(q);
+    ASSERT_LE(position_error(f[3], targets[i]), 1e-9);
+    ASSERT_LE(orientation_error(f[3], targets[i]), 1e-9);
+    ASSERT_LE(out["position_error"].get<double>(), 1e-9);
+    ASSERT_GT(out["iterations"].get<int>(), 0);
+    ASSERT_GT(out["solve_ns"].get<long>(), 0);
+    for (const auto& s : q) {
+      ASSERT_GE(s.theta, 0.0);
+      ASSERT_LE(s.theta, 3.14159);
+      ASSERT_GT(s.phi, -M_PI);
+      ASSERT_LE(s.phi, M_PI);
+    }
+    if (i > 0) {
+      double step = 0;
+      for (int k = 0; k < 3; ++k) step = std::max(step, (to_bending(q[k]).b - to_bending(prev[k]).b).norm());
+      ASSERT_LT(step, 0.05) << "line " << i + 1;  // tracked, not re-solved from scratch
+    }
+    prev = q;
+  }
+  const std::size_t n = targets.size();
+  const std::vector<std::pair<std::string, std::string>> expect = {
+      {"invalid", "malformed JSON"}, {"invalid", "norm"}, {"invalid", "orientation"}, {"unreachable", "maximum reach"}};
+  for (std::size_t k = 0; k < expect.size(); ++k) {
+    const auto out = nlohmann::json::parse(r.lines[n + k]);
+    EXPECT_EQ(out["status"], expect[k].first) << r.lines[n + k];
+    EXPECT_NE(out["error"].get<std::string>().find(expect[k].second), std::string::npos) << r.lines[n + k];
+    // The held configuration is repeated unchanged.
+    const Configuration held = config_of(out["segments"]);
+    for (int s = 0; s < 3; ++s) EXPECT_EQ(held[s].length, prev[s].length);
+  }
+  const auto last = nlohmann::json::parse(r.lines.back());
+  EXPECT_EQ(last["status"], "ok");
+  EXPECT_LE(last["cost"].get<double>(), 0.01 * 0.01 / (0.12 * 0.12) + 1e-9);  // previous was 0.01 m off in L_1 only
+}
+
 TEST(CliFk, UsageErrors) {
+  EXPECT_EQ(run_cli("solve", "").exit_code, 2);  // --config required
+  EXPECT_EQ(run_cli("solve --config /nonexistent.yaml", "").exit_code, 1);
   EXPECT_EQ(run_cli("--help", "").exit_code, 0);
   EXPECT_EQ(run_cli("", "").exit_code, 2);
   EXPECT_EQ(run_cli("frobnicate", "").exit_code, 2);

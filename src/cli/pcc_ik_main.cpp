@@ -1,13 +1,16 @@
-// pcc-ik: command-line front end of the kinematics library (JSON lines in and out).
+// pcc-ik: command-line front end of the kinematics library and the solver
+// (JSON lines in and out).
 //
 //   pcc-ik fk [--input FILE] [--output FILE]
+//   pcc-ik solve --config FILE [--input FILE] [--output FILE]
 //
-// Each input line {"segments": [{"theta": rad, "phi": rad, "length": m}, ...]}
-// yields one output line {"position": [m], "orientation": [w, x, y, z],
-// "tips": [[m], ...]} or {"status": "invalid", "error": "..."}; processing goes on.
+// Bad lines get {"status": "invalid", "error": "..."} and processing goes on.
+#include <pcc/config.hpp>
 #include <pcc/kinematics.hpp>
+#include <pcc/solver.hpp>
 
 #include <fstream>
+#include <memory>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -23,8 +26,12 @@ const char* kUsage =
     "\n"
     "commands:\n"
     "  fk      forward kinematics of JSON lines {\"segments\": [{theta, phi, length}, ...]}\n"
+    "  solve   minimal-change IK of JSON lines {\"position\": [x, y, z], \"orientation\": [w, x, y, z],\n"
+    "          \"previous\": {\"segments\": [3 x {theta, phi, length}]}} (previous is optional: the\n"
+    "          previous line's answer, or robot.initial for the first line, is used)\n"
     "\n"
     "options:\n"
+    "  --config FILE   robot and solver configuration (YAML; required by solve)\n"
     "  --input FILE    read from FILE instead of standard input\n"
     "  --output FILE   write to FILE instead of standard output\n"
     "  -h, --help      show this help\n"
@@ -53,6 +60,72 @@ nlohmann::json fk_line(const std::string& line) {
           {"tips", tips_json}};
 }
 
+pcc::Vec3 parse_vec3(const nlohmann::json& j, const char* key) {
+  using pcc::cli::InputError;
+  const auto it = j.find(key);
+  if (it == j.end()) throw InputError(std::string("missing key 'line.") + key + "'");
+  if (!it->is_array() || it->size() != 3) throw InputError(std::string("'") + key + "' must be [x, y, z] in m");
+  pcc::Vec3 v;
+  for (int i = 0; i < 3; ++i) {
+    if (!(*it)[i].is_number()) throw InputError(std::string("'") + key + "' must hold numbers");
+    v(i) = (*it)[i].get<double>();
+  }
+  return v;
+}
+
+nlohmann::json configuration_json(const pcc::Configuration& q) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& s : q) a.push_back(pcc::cli::to_json(s));
+  return a;
+}
+
+// One solve line; `held` is the configuration the next line starts from.
+nlohmann::json solve_line(const std::string& line, const pcc::Solver& solver, pcc::Configuration* held) {
+  using pcc::cli::InputError;
+  nlohmann::json in;
+  try {
+    in = nlohmann::json::parse(line);
+    if (!in.is_object()) throw InputError("each line must be a JSON object");
+    pcc::cli::reject_unknown_keys(in, {"position", "orientation", "previous"}, "line");
+    pcc::TargetPose target;
+    target.p_BT = parse_vec3(in, "position");
+    const auto o = in.find("orientation");
+    if (o == in.end()) throw InputError("missing key 'line.orientation'");
+    if (!o->is_array() || o->size() != 4) throw InputError("'orientation' must be a quaternion [w, x, y, z]");
+    for (int i = 0; i < 4; ++i)
+      if (!(*o)[i].is_number()) throw InputError("'orientation' must hold numbers");
+    target.q_BT = Eigen::Quaterniond((*o)[0].get<double>(), (*o)[1].get<double>(), (*o)[2].get<double>(),
+                                     (*o)[3].get<double>());
+    pcc::Configuration previous = *held;
+    if (const auto p = in.find("previous"); p != in.end()) {
+      if (!p->is_object()) throw InputError("'previous' must be {\"segments\": [...]}");
+      pcc::cli::reject_unknown_keys(*p, {"segments"}, "previous");
+      if (!p->contains("segments")) throw InputError("missing key 'previous.segments'");
+      const auto segs = pcc::cli::parse_segments((*p)["segments"], "previous.segments", 3);
+      if (segs.size() != 3) throw InputError("'previous.segments' must hold exactly 3 segments");
+      std::copy(segs.begin(), segs.end(), previous.begin());
+    }
+    const pcc::SolveResult r = solver.solve(target, previous);
+    nlohmann::json out = {{"status", pcc::to_string(r.status)},
+                          {"segments", configuration_json(r.configuration)},
+                          {"position_error", r.position_error},
+                          {"orientation_error", r.orientation_error},
+                          {"cost", r.cost},
+                          {"iterations", r.iterations},
+                          {"solve_ns", r.solve_ns}};
+    if (r.status != pcc::SolveStatus::kOk) {
+      out["error"] = r.reason;
+      out["position_error"] = nullptr;  // no answer for this target: the held configuration is repeated
+      out["orientation_error"] = nullptr;
+      out["cost"] = nullptr;
+    }
+    *held = r.configuration;
+    return out;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(std::string("malformed JSON: ") + e.what());
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -62,11 +135,11 @@ int main(int argc, char** argv) {
     return args.empty() ? 2 : 0;
   }
   const std::string command = args[0];
-  std::string input_path, output_path;
+  std::string input_path, output_path, config_path;
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& a = args[i];
-    if ((a == "--input" || a == "--output") && i + 1 < args.size()) {
-      (a == "--input" ? input_path : output_path) = args[++i];
+    if ((a == "--input" || a == "--output" || a == "--config") && i + 1 < args.size()) {
+      (a == "--input" ? input_path : a == "--output" ? output_path : config_path) = args[++i];
     } else if (a == "-h" || a == "--help") {
       std::cout << kUsage;
       return 0;
@@ -75,9 +148,29 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (command != "fk") {
+  if (command != "fk" && command != "solve") {
     std::cerr << "pcc-ik: unknown command '" << command << "'\n" << kUsage;
     return 2;
+  }
+  // Configuration: required by solve, validated by fk when given.
+  std::unique_ptr<pcc::Config> config;
+  if (command == "solve" && config_path.empty()) {
+    std::cerr << "pcc-ik: solve needs --config FILE (see config/default.yaml)\n";
+    return 2;
+  }
+  if (!config_path.empty()) {
+    try {
+      config = std::make_unique<pcc::Config>(pcc::load_config_file(config_path));
+    } catch (const pcc::ConfigError& e) {
+      std::cerr << "pcc-ik: " << e.what() << "\n";
+      return 1;
+    }
+  }
+  std::unique_ptr<pcc::Solver> solver;
+  pcc::Configuration held{};
+  if (config) {
+    solver = std::make_unique<pcc::Solver>(config->robot, config->solver);
+    held = config->robot.initial;
   }
   std::ifstream in_file;
   std::ofstream out_file;
@@ -105,10 +198,11 @@ int main(int argc, char** argv) {
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // blank lines carry no request
     nlohmann::json result;
     try {
-      result = fk_line(line);
+      result = command == "fk" ? fk_line(line) : solve_line(line, *solver, &held);
     } catch (const std::exception& e) {
       ++invalid;
       result = {{"status", "invalid"}, {"error", "line " + std::to_string(line_no) + ": " + e.what()}};
+      if (command == "solve") result["segments"] = configuration_json(held);  // held unchanged
     }
     out << result.dump() << '\n';
   }
