@@ -1,2 +1,4 @@
 add_executable(bench_kinematics bench_kinematics.cpp)
 target_link_libraries(bench_kinematics PRIVATE pcc_kinematics benchmark::benchmark)
+add_executable(bench_solver bench_solver.cpp)
+target_link_libraries(bench_solver PRIVATE pcc_solver benchmark::benchmark)

@@ -35,7 +35,8 @@ struct SolverWeights {
 
 struct SolverOptions {
   SolverWeights weights{};
-  int max_iterations = 30;              // per seed
+  int max_iterations = 30;              // per seed (restarts get twice this)
+  int max_total_iterations = 160;       // over all seeds of one solve: bounds the worst case
   double tolerance_position = 1e-12;    // [m] convergence target (the acceptance bar is 1e-9)
   double tolerance_orientation = 1e-12; // [rad]
 };

@@ -5,8 +5,6 @@
 namespace pcc {
 namespace {
 
-Vec3 vee(const Mat3& S) { return Vec3(0.5 * (S(2, 1) - S(1, 2)), 0.5 * (S(0, 2) - S(2, 0)), 0.5 * (S(1, 0) - S(0, 1))); }
-
 // One segment and its derivatives with respect to (b_x, b_y, L): angular
 // velocity w_k in the segment's base frame and translation derivative dd_k.
 // m = k'(theta) / theta, so that dk/db = m b.
@@ -21,26 +19,29 @@ void segment_jet(double bx, double by, double L, bool with_derivatives, SegmentJ
   const double theta = std::sqrt(bx * bx + by * by);
   const double xh = 0.5 * theta;
   const double xh2 = xh * xh;
-  double k, m;
+  double k, m, c;
   if (xh < 0.02) {
+    c = std::cos(xh);
     // k = (1 - xh^2/6 + xh^4/120 - xh^6/5040) / 2; m = (-1/3 + xh^2/30 - xh^4/840 + xh^6/45360) / 8.
     k = 0.5 * (1.0 - xh2 / 6.0 * (1.0 - xh2 / 20.0 * (1.0 - xh2 / 42.0)));
     m = 0.125 * (-1.0 / 3.0 + xh2 * (1.0 / 30.0 - xh2 * (1.0 / 840.0 - xh2 / 45360.0)));
   } else {
-    const double s = std::sin(xh), c = std::cos(xh);
+    const double s = std::sin(xh);
+    c = std::cos(xh);
     k = s / theta;
     m = (xh * c - s) / (8.0 * xh2 * xh);
   }
-  const Vec3 e(bx * k, by * k, std::cos(xh));  // Eq. (11)
+  const Vec3 e(bx * k, by * k, c);  // Eq. (11)
   const Mat3 Dz = z_flip();
   out->R = reflection(e) * Dz;  // Eq. (31) with R_{i-1} = I
   out->d = 2.0 * k * L * e;     // Eqs. (7), (10): c = L sinc(theta/2) = 2 k L
   if (!with_derivatives) return;
   const Vec3 de_x(k + bx * bx * m, bx * by * m, -0.5 * k * bx);
   const Vec3 de_y(bx * by * m, k + by * by * m, -0.5 * k * by);
-  const Mat3 Rt = out->R.transpose();
-  out->w[0] = vee(-2.0 * (de_x * e.transpose() + e * de_x.transpose()) * Dz * Rt);
-  out->w[1] = vee(-2.0 * (de_y * e.transpose() + e * de_y.transpose()) * Dz * Rt);
+  // dR R^T = dH H with H = I - 2 e e^T and e . de = 0 gives 2 (de e^T - e de^T),
+  // the skew matrix of w = 2 e x de.
+  out->w[0] = 2.0 * e.cross(de_x);
+  out->w[1] = 2.0 * e.cross(de_y);
   out->w[2].setZero();
   out->dd[0] = L * (2.0 * m * bx * e + 2.0 * k * de_x);
   out->dd[1] = L * (2.0 * m * by * e + 2.0 * k * de_y);

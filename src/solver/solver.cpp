@@ -16,7 +16,6 @@
 #include <pcc/kinematics.hpp>
 #include <pcc/solver.hpp>
 
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -76,10 +75,60 @@ struct Evaluation {
   double orientation_error;
 };
 
+// Cholesky factorisation of a symmetric positive definite 6x6 matrix in place
+// (lower triangle), fully unrolled by the compiler: Eigen's LLT goes through
+// dynamic blocks and costs several times more at this size. Returns false if
+// a pivot is not positive.
+bool cholesky6(Mat6* M) {
+  Mat6& A = *M;
+  for (int j = 0; j < 6; ++j) {
+    double d = A(j, j);
+    for (int k = 0; k < j; ++k) d -= A(j, k) * A(j, k);
+    if (!(d > 0.0)) return false;
+    d = std::sqrt(d);
+    A(j, j) = d;
+    for (int i = j + 1; i < 6; ++i) {
+      double v = A(i, j);
+      for (int k = 0; k < j; ++k) v -= A(i, k) * A(j, k);
+      A(i, j) = v / d;
+    }
+  }
+  return true;
+}
+
+// Solve L L^T x = b with the factor from cholesky6.
+Vec6 cholesky6_solve(const Mat6& L, const Vec6& b) {
+  Vec6 y;
+  for (int i = 0; i < 6; ++i) {
+    double v = b(i);
+    for (int k = 0; k < i; ++k) v -= L(i, k) * y(k);
+    y(i) = v / L(i, i);
+  }
+  for (int i = 5; i >= 0; --i) {
+    double v = y(i);
+    for (int k = i + 1; k < 6; ++k) v -= L(k, i) * y(k);
+    y(i) = v / L(i, i);
+  }
+  return y;
+}
+
+// Rotation error log(R R*^T) as a spatial vector [rad]. Near the target (the
+// usual case) the skew part of E = R R*^T gives sin(a) times the axis and asin
+// recovers a exactly, without a quaternion; far from it, the quaternion route.
+Vec3 rotation_error(const Mat3& R, const Mat3& R_target) {
+  const Mat3 E = R * R_target.transpose();
+  if (0.5 * (E.trace() - 1.0) > 0.995) {  // a < 0.1 rad
+    const Vec3 v(0.5 * (E(2, 1) - E(1, 2)), 0.5 * (E(0, 2) - E(2, 0)), 0.5 * (E(1, 0) - E(0, 1)));
+    const double s = v.norm();
+    return s > 0.0 ? Vec3(v * (std::asin(std::min(s, 1.0)) / s)) : v;
+  }
+  return rotation_vector(E);
+}
+
 void evaluate(const Vec9& x, const Frame& target, Evaluation* ev) {
   ev->end = forward_kinematics_bending(x, &ev->A);
   const Vec3 dp = ev->end.p - target.p;
-  const Vec3 dR = rotation_vector(ev->end.R * target.R.transpose());
+  const Vec3 dR = rotation_error(ev->end.R, target.R);
   ev->r << dp, dR;
   ev->position_error = dp.norm();
   ev->orientation_error = dR.norm();
@@ -174,7 +223,10 @@ Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec
     a.iterations = it + 1;
     const bool converged_feasible =
         a.ev.position_error <= opt.tolerance_position && a.ev.orientation_error <= opt.tolerance_orientation;
-    if (converged_feasible && last_step < 1e-9) break;
+    // Converged: exact, and the last step (of the order of the remaining
+    // distance to the KKT point, in trust-region units) below 1e-5.
+    if (converged_feasible && last_step < 1e-5) break;
+    if (converged_feasible && it == 0 && a.x == x_prev) break;  // holding: x' itself is exact and J = 0
 
     Mat69 A = a.ev.A;
     Vec6 r = a.ev.r;
@@ -191,18 +243,25 @@ Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec
       if (model.segments[i].length_min >= model.segments[i].length_max) fixed[3 * i + 2] = true;
     Vec9 d_feas = Vec9::Zero(), d_opt = Vec9::Zero();
     Vec9 d_inv = w_inv;
+    Mat69 ADW = Mat69::Zero();
+    Mat6 M0 = Mat6::Identity();
     a.active_length = a.active_bending = -1;
     for (int pass = 0; pass < 4; ++pass) {
       Vec9 y = y_full;
       d_inv = w_inv;
       for (int k = 0; k < 9; ++k)
         if (fixed[k]) d_inv(k) = 0.0, y(k) = 0.0;
-      const Mat69 ADW = A * d_inv.asDiagonal();
-      Mat6 M = ADW * A.transpose();
-      M.diagonal().array() += 1e-14 * (M.trace() + 1e-300);  // keeps the straight pose's rank-5 A solvable
-      const Eigen::LDLT<Mat6> ldlt(M);
-      d_feas = -ADW.transpose() * ldlt.solve(r);
-      d_opt = -y + ADW.transpose() * ldlt.solve(A * y);
+      ADW = A * d_inv.asDiagonal();
+      M0 = ADW.lazyProduct(A.transpose());  // coefficient-wise: no GEMM kernel for 6x9x6
+      Mat6 L = M0;
+      L.diagonal().array() += 1e-14 * (M0.trace() + 1e-300);  // keeps the straight pose's rank-5 A solvable
+      if (!cholesky6(&L)) {
+        L = M0;
+        L.diagonal().array() += 1e-8 * (M0.trace() + 1e-300);
+        if (!cholesky6(&L)) break;  // leaves d = 0: the attempt ends unconverged
+      }
+      d_feas = -ADW.transpose() * cholesky6_solve(L, r);
+      d_opt = y.isZero() ? Vec9(Vec9::Zero()) : Vec9(-y + ADW.transpose() * cholesky6_solve(L, A * y));
       Vec9 delta = d_feas + d_opt;
       // Trust region.
       const double sc = (delta.cwiseProduct(step_scale)).cwiseAbs().maxCoeff();
@@ -245,17 +304,16 @@ Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec
     Vec9 x_try, x_best = a.x;
     Evaluation ev_best = a.ev;
     double res_best = INFINITY;
-    const Mat69 ADW = A * d_inv.asDiagonal();
-    const Mat6 M0 = ADW * A.transpose();
     double alpha = (feasible_now || pull_while_infeasible) ? 1.0 : 0.0;
     double mu = 0.0;
     for (int ls = 0; ls < 8; ++ls) {
       if (ls >= 3) {  // alpha = 0 with growing damping
         alpha = 0.0;
         mu = mu == 0.0 ? 1e-8 * (M0.trace() + 1e-300) : 100.0 * mu;
-        Mat6 M = M0;
-        M.diagonal().array() += mu;
-        d_feas = -ADW.transpose() * M.ldlt().solve(r);
+        Mat6 L = M0;
+        L.diagonal().array() += mu;
+        if (!cholesky6(&L)) continue;
+        d_feas = -ADW.transpose() * cholesky6_solve(L, r);
         const double sc = (d_feas.cwiseProduct(step_scale)).cwiseAbs().maxCoeff();
         if (sc > 1.0) d_feas /= sc;
       }
@@ -335,7 +393,10 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   const Vec9 x_prev = to_x(previous);
   Attempt best;
   bool have_best = false;
+  // A budget over all seeds bounds the worst case (see bench_solver).
+  const int budget = options_.max_total_iterations;
   auto consider = [&](const Vec9& x0, bool warm) {
+    if (res.iterations >= budget) return;
     const Attempt a = run_attempt(model_, options_, x_prev, x0, goal, warm);
     res.iterations += a.iterations;
     ++res.seeds_tried;
@@ -377,7 +438,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     constexpr int kSubsteps = 8;
     Vec9 x = x_prev;
     bool walked = true;
-    for (int j = 1; j <= kSubsteps && walked; ++j) {
+    for (int j = 1; j <= kSubsteps && walked && res.iterations < budget; ++j) {
       const double frac = double(j) / kSubsteps;
       const Frame goal_j{q0.slerp(frac, q1).toRotationMatrix(), p0 + frac * (goal.p - p0)};
       const Attempt step = run_attempt(model_, options_, x, x, goal_j, true);
@@ -385,7 +446,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       walked = step.feasible;
       x = step.x;
     }
-    if (walked) consider(x, false);
+    if (walked && res.iterations < budget) consider(x, false);
   }
   if (!best.feasible) {
     // Cheap global check: exact closed-form solutions (Eqs. (43)-(46) with the
@@ -455,7 +516,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   std::array<Frame, kNumSegments + 1> tips;
   forward_kinematics(q.data(), kNumSegments, tips.data());
   res.position_error = (tips[kNumSegments].p - goal.p).norm();
-  res.orientation_error = orientation_distance(tips[kNumSegments].R, goal.R);
+  res.orientation_error = rotation_error(tips[kNumSegments].R, goal.R).norm();
   if (!(res.position_error <= kAcceptPosition_m && res.orientation_error <= kAcceptOrientation_rad)) {
     std::snprintf(res.reason, sizeof res.reason, "solution lost accuracy in conversion (%.3g m, %.3g rad)",
                   res.position_error, res.orientation_error);
@@ -463,7 +524,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     return finish(SolveStatus::kUnreachable);
   }
   res.configuration = q;
-  res.cost = cost(q, previous);
+  res.cost = best.cost;  // J in the solver's coordinates, the same as cost(q, previous) up to rounding
   return finish(SolveStatus::kOk);
 }
 
