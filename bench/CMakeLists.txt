@@ -1,4 +1,5 @@
 add_executable(bench_kinematics bench_kinematics.cpp)
 target_link_libraries(bench_kinematics PRIVATE pcc_kinematics benchmark::benchmark)
 add_executable(bench_solver bench_solver.cpp)
-target_link_libraries(bench_solver PRIVATE pcc_solver benchmark::benchmark)
+target_link_libraries(bench_solver PRIVATE pcc_solver pcc_config benchmark::benchmark)
+target_compile_definitions(bench_solver PRIVATE PCC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

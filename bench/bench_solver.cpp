@@ -4,6 +4,7 @@
 // Reports per-solve p50 / p99 / max [ns], the share of exact answers, and the
 // mean J against the previous configuration.
 #include <benchmark/benchmark.h>
+#include <pcc/config.hpp>
 #include <pcc/jacobian.hpp>
 #include <pcc/kinematics.hpp>
 #include <pcc/solver.hpp>
@@ -16,14 +17,7 @@ namespace {
 
 using namespace pcc;
 
-RobotModel default_model() {
-  RobotModel m;
-  m.segments[0] = SegmentLimits{0.08, 0.16, 0.12, 3.14159};
-  m.segments[1] = SegmentLimits{0.08, 0.16, 0.12, 3.14159};
-  m.segments[2] = SegmentLimits{0.06, 0.12, 0.09, 3.14159};
-  m.initial = straight_configuration(m);
-  return m;
-}
+RobotModel default_model() { return load_config_file(PCC_SOURCE_DIR "/config/default.yaml").robot; }
 
 // A 1 kHz tracking stream: 4 s of a smooth configuration-space path (one full
 // cycle), FK gives the targets.
@@ -55,19 +49,11 @@ const Stream& stream() {
   return s;
 }
 
-BendingVector9 to_x(const Configuration& q) {
-  BendingVector9 x;
-  for (int i = 0; i < 3; ++i) {
-    const BendingCoords c = to_bending(q[i]);
-    x.segment<3>(3 * i) << c.b, c.length;
-  }
-  return x;
-}
-
 // Damped least squares (Jones & Walker style): q <- q + J^T (J J^T + lambda^2 I)^-1 e,
 // on the nine parameters, warm-started, until 1e-9 m / 1e-9 rad or 200 iterations.
 // It works in bending coordinates with the same analytic Jacobian, which is the
 // favourable choice for it ((theta, phi) are singular at the straight pose).
+// One answer of either solver.
 struct DlsResult {
   Configuration q;
   bool exact;
@@ -76,7 +62,7 @@ struct DlsResult {
 
 DlsResult dls_solve(const TargetPose& t, const Configuration& prev, const RobotModel& m) {
   const double lambda = 1e-2;
-  BendingVector9 x = to_x(prev);
+  BendingVector9 x = to_bending_vector(prev);
   const Mat3 R_goal = t.q_BT.toRotationMatrix();
   Jacobian69 J;
   int it = 0;
@@ -100,7 +86,7 @@ DlsResult dls_solve(const TargetPose& t, const Configuration& prev, const RobotM
     }
   }
   DlsResult r;
-  for (int i = 0; i < 3; ++i) r.q[i] = from_bending(BendingCoords{x.segment<2>(3 * i), x(3 * i + 2)});
+  r.q = from_bending_vector(x);
   r.exact = exact;
   r.iterations = it;
   return r;
@@ -117,9 +103,11 @@ void report(benchmark::State& state, std::vector<double>& ns, int exact, double 
   state.counters["mean_iter"] = double(iterations) / ns.size();
 }
 
-void BM_MinimalChangeSolve(benchmark::State& state) {
-  const RobotModel m = default_model();
-  const Solver solver(m);
+// Runs the tracking stream through solve(target, previous) -> {configuration,
+// exact, iterations}, timing each call.
+template <typename SolveFn>
+void run_stream(benchmark::State& state, SolveFn solve) {
+  const Solver solver(default_model());  // for J only
   const Stream& s = stream();
   std::vector<double> ns;
   ns.reserve(s.targets.size() * 8);
@@ -130,35 +118,7 @@ void BM_MinimalChangeSolve(benchmark::State& state) {
     Configuration prev = s.start;
     for (const TargetPose& t : s.targets) {
       const auto t0 = std::chrono::steady_clock::now();
-      const SolveResult r = solver.solve(t, prev);
-      const auto t1 = std::chrono::steady_clock::now();
-      benchmark::DoNotOptimize(r);
-      ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
-      exact += r.status == SolveStatus::kOk;
-      cost_sum += solver.cost(r.configuration, prev);
-      iterations += r.iterations;
-      prev = r.configuration;
-    }
-  }
-  state.SetItemsProcessed(state.iterations() * s.targets.size());
-  report(state, ns, exact, cost_sum, iterations);
-}
-BENCHMARK(BM_MinimalChangeSolve)->Unit(benchmark::kMillisecond);
-
-void BM_DampedLeastSquaresBaseline(benchmark::State& state) {
-  const RobotModel m = default_model();
-  const Solver solver(m);  // only for J
-  const Stream& s = stream();
-  std::vector<double> ns;
-  ns.reserve(s.targets.size() * 8);
-  int exact = 0;
-  double cost_sum = 0.0;
-  long iterations = 0;
-  for (auto _ : state) {
-    Configuration prev = s.start;
-    for (const TargetPose& t : s.targets) {
-      const auto t0 = std::chrono::steady_clock::now();
-      const DlsResult r = dls_solve(t, prev, m);
+      const DlsResult r = solve(t, prev);
       const auto t1 = std::chrono::steady_clock::now();
       benchmark::DoNotOptimize(r);
       ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
@@ -170,6 +130,20 @@ void BM_DampedLeastSquaresBaseline(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * s.targets.size());
   report(state, ns, exact, cost_sum, iterations);
+}
+
+void BM_MinimalChangeSolve(benchmark::State& state) {
+  const Solver solver(default_model());
+  run_stream(state, [&](const TargetPose& t, const Configuration& prev) {
+    const SolveResult r = solver.solve(t, prev);
+    return DlsResult{r.configuration, r.status == SolveStatus::kOk, r.iterations};
+  });
+}
+BENCHMARK(BM_MinimalChangeSolve)->Unit(benchmark::kMillisecond);
+
+void BM_DampedLeastSquaresBaseline(benchmark::State& state) {
+  const RobotModel m = default_model();
+  run_stream(state, [&](const TargetPose& t, const Configuration& prev) { return dls_solve(t, prev, m); });
 }
 BENCHMARK(BM_DampedLeastSquaresBaseline)->Unit(benchmark::kMillisecond);
 

@@ -2,18 +2,16 @@
 // limits, and targets from FK.
 #pragma once
 
+#include <pcc/config.hpp>
 #include <pcc/solver.hpp>
 
 #include "test_support.hpp"
 
 namespace pcc::test {
 
+/// The bundled robot (config/default.yaml), the one the daemon runs by default.
 inline RobotModel default_model() {
-  RobotModel m;
-  m.segments[0] = SegmentLimits{0.08, 0.16, 0.12, 3.14159};
-  m.segments[1] = SegmentLimits{0.08, 0.16, 0.12, 3.14159};
-  m.segments[2] = SegmentLimits{0.06, 0.12, 0.09, 3.14159};
-  m.initial = straight_configuration(m);
+  static const RobotModel m = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml").robot;
   return m;
 }
 

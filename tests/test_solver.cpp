@@ -11,20 +11,8 @@
 namespace pcc::test {
 namespace {
 
-BendingVector9 to_x(const Configuration& q) {
-  BendingVector9 x;
-  for (int i = 0; i < 3; ++i) {
-    const BendingCoords c = to_bending(q[i]);
-    x.segment<3>(3 * i) << c.b, c.length;
-  }
-  return x;
-}
-
-Configuration from_x(const BendingVector9& x) {
-  Configuration q;
-  for (int i = 0; i < 3; ++i) q[i] = from_bending(BendingCoords{x.segment<2>(3 * i), x(3 * i + 2)});
-  return q;
-}
+BendingVector9 to_x(const Configuration& q) { return to_bending_vector(q); }
+Configuration from_x(const BendingVector9& x) { return from_bending_vector(x); }
 
 TEST(Jacobian, FkMatchesLibraryAndJacobianMatchesFiniteDifferences) {
   auto g = rng(60);

@@ -12,6 +12,10 @@ using BendingVector9 = Eigen::Matrix<double, 9, 1>;
 /// the end frame in B per unit of x [rad per unit].
 using Jacobian69 = Eigen::Matrix<double, 6, 9>;
 
+/// (theta, phi, L) of three segments to and from x; exact at theta = 0.
+BendingVector9 to_bending_vector(const std::array<SegmentParams, 3>& q);
+std::array<SegmentParams, 3> from_bending_vector(const BendingVector9& x);
+
 /// End frame of the three-segment robot at x and, if J is non-null, the
 /// Jacobian. Per segment, with xh = theta/2: the unit chord e = (b k, cos xh),
 /// k = sin(xh)/theta (Eq. (11)), R = (I - 2 e e^T) diag(1, 1, -1) (Eq. (31)),

@@ -50,6 +50,21 @@ void segment_jet(double bx, double by, double L, bool with_derivatives, SegmentJ
 
 }  // namespace
 
+BendingVector9 to_bending_vector(const std::array<SegmentParams, 3>& q) {
+  BendingVector9 x;
+  for (int i = 0; i < 3; ++i) {
+    const BendingCoords c = to_bending(q[i]);
+    x.segment<3>(3 * i) << c.b, c.length;
+  }
+  return x;
+}
+
+std::array<SegmentParams, 3> from_bending_vector(const BendingVector9& x) {
+  std::array<SegmentParams, 3> q;
+  for (int i = 0; i < 3; ++i) q[i] = from_bending(BendingCoords{x.segment<2>(3 * i), x(3 * i + 2)});
+  return q;
+}
+
 Frame forward_kinematics_bending(const BendingVector9& x, Jacobian69* J) {
   constexpr int n = 3;
   SegmentJet jet[n];

@@ -134,20 +134,8 @@ void evaluate(const Vec9& x, const Frame& target, Evaluation* ev) {
   ev->orientation_error = dR.norm();
 }
 
-Vec9 to_x(const Configuration& q) {
-  Vec9 x;
-  for (int i = 0; i < kNumSegments; ++i) {
-    const BendingCoords c = to_bending(q[i]);
-    x.segment<3>(3 * i) << c.b, c.length;
-  }
-  return x;
-}
-
-Configuration from_x(const Vec9& x) {
-  Configuration q;
-  for (int i = 0; i < kNumSegments; ++i) q[i] = from_bending(BendingCoords{x.segment<2>(3 * i), x(3 * i + 2)});
-  return q;
-}
+Vec9 to_x(const Configuration& q) { return to_bending_vector(q); }
+Configuration from_x(const Vec9& x) { return from_bending_vector(x); }
 
 struct Attempt {
   Vec9 x;
