@@ -19,6 +19,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp 0.7 REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
 
 # LCM 1.5.3 comes from the project's .venv (PyPI wheel ships the CMake package).
 file(GLOB _pcc_lcm_hints "${CMAKE_SOURCE_DIR}/.venv/lib/python3*/site-packages/lib/lcm/cmake")
@@ -59,6 +60,13 @@ add_custom_target(pcc_lcm_python ALL DEPENDS ${pcc_lcm_python_sources})
 # ---- command-line tool --------------------------------------------------------
 add_executable(pcc-ik src/cli/pcc_ik_main.cpp src/cli/json_io.cpp)
 target_link_libraries(pcc-ik PRIVATE pcc_kinematics pcc_solver pcc_config nlohmann_json::nlohmann_json)
+
+# ---- the daemon --------------------------------------------------------------
+add_library(pcc_daemon src/daemon/daemon.cpp)
+target_include_directories(pcc_daemon PUBLIC ${CMAKE_SOURCE_DIR}/src/daemon)
+target_link_libraries(pcc_daemon PUBLIC pcc_solver pcc_config pcc_lcmtypes lcm Threads::Threads)
+add_executable(pcc-ikd src/daemon/pcc_ikd_main.cpp)
+target_link_libraries(pcc-ikd PRIVATE pcc_daemon)
 
 # ---- tests --------------------------------------------------------------------
 enable_testing()

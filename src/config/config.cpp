@@ -129,7 +129,7 @@ Config parse_config(const std::string& text, const std::string& source) {
   Config cfg;
   if (!root.IsDefined() || root.IsNull()) throw ConfigError(source + ": the file is empty (a 'robot' section is required)");
   rd.expect_map(root, "");
-  rd.only_keys(root, "", {"robot", "solver"});
+  rd.only_keys(root, "", {"robot", "solver", "daemon"});
 
   const YAML::Node robot = rd.require(root, "", "robot");
   rd.expect_map(robot, "robot");
@@ -176,7 +176,69 @@ Config parse_config(const std::string& text, const std::string& source) {
         rd.fail(it, "solver.max_iterations", "= " + std::to_string(cfg.solver.max_iterations) + " is outside [1, 1000]");
     }
   }
+  const YAML::Node daemon = root["daemon"];
+  if (daemon.IsDefined() && !daemon.IsNull()) {
+    rd.expect_map(daemon, "daemon");
+    rd.only_keys(daemon, "daemon",
+                 {"rate_hz", "lcm_url", "channels", "status_rate_hz", "target_timeout_s", "realtime"});
+    DaemonConfig& d = cfg.daemon;
+    auto text = [&](const YAML::Node& n, const std::string& path) {
+      if (!n.IsScalar()) rd.fail(n, path, "must be a string");
+      return n.Scalar();
+    };
+    if (daemon["rate_hz"].IsDefined()) d.rate_hz = rd.number(daemon["rate_hz"], "daemon.rate_hz");
+    if (daemon["lcm_url"].IsDefined() && !daemon["lcm_url"].IsNull()) d.lcm_url = text(daemon["lcm_url"], "daemon.lcm_url");
+    if (daemon["status_rate_hz"].IsDefined())
+      d.status_rate_hz = rd.number(daemon["status_rate_hz"], "daemon.status_rate_hz");
+    if (daemon["target_timeout_s"].IsDefined())
+      d.target_timeout_s = rd.number(daemon["target_timeout_s"], "daemon.target_timeout_s");
+    const YAML::Node ch = daemon["channels"];
+    if (ch.IsDefined() && !ch.IsNull()) {
+      rd.expect_map(ch, "daemon.channels");
+      rd.only_keys(ch, "daemon.channels", {"target", "configuration", "status"});
+      if (ch["target"].IsDefined()) d.channel_target = text(ch["target"], "daemon.channels.target");
+      if (ch["configuration"].IsDefined())
+        d.channel_configuration = text(ch["configuration"], "daemon.channels.configuration");
+      if (ch["status"].IsDefined()) d.channel_status = text(ch["status"], "daemon.channels.status");
+    }
+    const YAML::Node rt = daemon["realtime"];
+    if (rt.IsDefined() && !rt.IsNull()) {
+      rd.expect_map(rt, "daemon.realtime");
+      rd.only_keys(rt, "daemon.realtime", {"priority", "lock_memory", "cpu"});
+      if (rt["priority"].IsDefined()) d.realtime_priority = rd.integer(rt["priority"], "daemon.realtime.priority");
+      if (rt["cpu"].IsDefined()) d.realtime_cpu = rd.integer(rt["cpu"], "daemon.realtime.cpu");
+      if (rt["lock_memory"].IsDefined()) {
+        try {
+          d.realtime_lock_memory = rt["lock_memory"].as<bool>();
+        } catch (const YAML::Exception&) {
+          rd.fail(rt["lock_memory"], "daemon.realtime.lock_memory", "must be true or false");
+        }
+      }
+    }
+    try {
+      validate_daemon_config(d);
+    } catch (const ConfigError& e) {
+      throw ConfigError(source + ": " + e.what());
+    }
+  }
   return cfg;
+}
+
+void validate_daemon_config(const DaemonConfig& d) {
+  auto bad = [](const std::string& what) { throw ConfigError(what); };
+  if (!(d.rate_hz > 0.0 && d.rate_hz <= 20000.0)) bad("'daemon.rate_hz' = " + num(d.rate_hz) + " Hz is outside (0, 20000]");
+  if (!(d.status_rate_hz > 0.0 && d.status_rate_hz <= d.rate_hz))
+    bad("'daemon.status_rate_hz' = " + num(d.status_rate_hz) + " Hz is outside (0, rate_hz = " + num(d.rate_hz) + "]");
+  if (!(d.target_timeout_s > 0.0 && d.target_timeout_s <= 3600.0))
+    bad("'daemon.target_timeout_s' = " + num(d.target_timeout_s) + " s is outside (0, 3600]");
+  if (d.realtime_priority < 0 || d.realtime_priority > 99)
+    bad("'daemon.realtime.priority' = " + std::to_string(d.realtime_priority) + " is outside [0, 99] (0 = not requested)");
+  if (d.realtime_cpu < -1) bad("'daemon.realtime.cpu' = " + std::to_string(d.realtime_cpu) + " must be -1 or a CPU index");
+  for (const std::string* c : {&d.channel_target, &d.channel_configuration, &d.channel_status})
+    if (c->empty() || c->size() > 63) bad("'daemon.channels' names must be 1 to 63 characters");
+  if (d.channel_target == d.channel_configuration || d.channel_target == d.channel_status ||
+      d.channel_configuration == d.channel_status)
+    bad("'daemon.channels' must be three different channels");
 }
 
 Config load_config_file(const std::string& path) {

@@ -1,0 +1,226 @@
+#include "daemon.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <stdexcept>
+#include <thread>
+
+namespace pcc {
+
+std::int64_t monotonic_ns() {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+std::int64_t wall_utime() {
+  timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000LL + ts.tv_nsec / 1000;
+}
+
+namespace {
+constexpr std::size_t kMaxErrorLength = 255;
+
+bool all_finite(const configuration_t& m) {
+  for (int i = 0; i < 3; ++i)
+    if (!std::isfinite(m.theta[i]) || !std::isfinite(m.phi[i]) || !std::isfinite(m.length[i])) return false;
+  return std::isfinite(m.position_error) && std::isfinite(m.orientation_error);
+}
+
+double percentile(std::vector<double>& scratch, const std::vector<double>& data, std::size_t n, double p) {
+  if (n == 0) return 0.0;
+  std::copy(data.begin(), data.begin() + static_cast<long>(n), scratch.begin());
+  const std::size_t k = std::min(n - 1, static_cast<std::size_t>(p * static_cast<double>(n)));
+  std::nth_element(scratch.begin(), scratch.begin() + static_cast<long>(k), scratch.begin() + static_cast<long>(n));
+  return scratch[k];
+}
+}  // namespace
+
+Daemon::Daemon(const Config& config, lcm::LCM& lcm)
+    : config_(config),
+      lcm_(lcm),
+      solver_(config.robot, config.solver),
+      period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.daemon.rate_hz))),
+      status_period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.daemon.status_rate_hz))),
+      timeout_ns_(static_cast<std::int64_t>(std::llround(config.daemon.target_timeout_s * 1e9))),
+      held_(config.robot.initial) {
+  if (!lcm_.good()) throw std::runtime_error("LCM is not usable (lcm_url '" + config.daemon.lcm_url + "')");
+  subscription_ = lcm_.subscribe(config_.daemon.channel_target, &Daemon::on_target, this);
+  if (!subscription_) throw std::runtime_error("cannot subscribe to '" + config_.daemon.channel_target + "'");
+  // The receive thread drains continuously; the queue only absorbs bursts
+  // while it is descheduled. LCM drops the newest message when it is full.
+  subscription_->setQueueCapacity(1000);
+
+  out_.tick = 0;
+  out_.target_seq = out_.target_utime = out_.target_receive_utime = out_.solve_start_utime = -1;
+  out_.status = configuration_t::NO_TARGET;
+  for (int i = 0; i < 3; ++i) {
+    out_.theta[i] = held_[i].theta;
+    out_.phi[i] = held_[i].phi;
+    out_.length[i] = held_[i].length;
+  }
+  out_.position_error = out_.orientation_error = 0.0;
+  out_.solve_ns = 0;
+  status_.last_error.reserve(kMaxErrorLength + 1);
+  status_.last_error.clear();
+  buffer_.resize(4096);
+  const std::size_t window =
+      static_cast<std::size_t>(std::ceil(config.daemon.rate_hz / config.daemon.status_rate_hz)) + 16;
+  jitter_us_.assign(window, 0.0);
+  solve_us_.assign(window, 0.0);
+  scratch_.assign(window, 0.0);
+}
+
+void Daemon::on_target(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+  ReceivedTarget t;
+  t.receive_mono_ns = monotonic_ns();
+  t.receive_utime = wall_utime();
+  // decode() checks the type fingerprint and the length.
+  if (decoded_.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
+    decode_failures_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  t.utime = decoded_.utime;
+  t.seq = decoded_.seq;
+  std::memcpy(t.position, decoded_.position, sizeof t.position);
+  std::memcpy(t.orientation, decoded_.orientation, sizeof t.orientation);
+  mailbox_.write(t);
+  targets_received_.fetch_add(1, std::memory_order_relaxed);
+}
+
+void Daemon::set_error(const char* text) noexcept {
+  const std::size_t n = std::min(std::strlen(text), kMaxErrorLength);
+  status_.last_error.assign(text, n);  // within the reserved capacity: no allocation
+}
+
+void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
+  if (counters_.ticks == 0) {
+    start_ns_ = window_start_ns_ = now_ns;
+    next_status_ns_ = now_ns + status_period_ns_;
+  }
+  const std::int64_t now_utime = wall_utime();
+  ++counters_.ticks;
+  ++window_ticks_;
+  if (n_jitter_ < jitter_us_.size()) jitter_us_[n_jitter_++] = std::abs(static_cast<double>(lateness_ns)) * 1e-3;
+
+  ReceivedTarget t;
+  if (mailbox_.read(&t)) {  // the newest target since the last tick
+    have_target_ = true;
+    current_ = t;
+    out_.target_seq = t.seq;
+    out_.target_utime = t.utime;
+    out_.target_receive_utime = t.receive_utime;
+    const bool stale = now_utime - t.utime > timeout_ns_ / 1000 || now_ns - t.receive_mono_ns > timeout_ns_;
+    if (stale) {
+      out_.status = configuration_t::STALE_TARGET;
+    } else {
+      TargetPose target;
+      target.p_BT = Vec3(t.position[0], t.position[1], t.position[2]);
+      target.q_BT = Eigen::Quaterniond(t.orientation[0], t.orientation[1], t.orientation[2], t.orientation[3]);
+      out_.solve_start_utime = wall_utime();
+      const SolveResult r = solver_.solve(target, held_);
+      out_.solve_ns = static_cast<std::int32_t>(std::min<std::int64_t>(r.solve_ns, INT32_MAX));
+      if (n_solve_ < solve_us_.size()) solve_us_[n_solve_++] = static_cast<double>(r.solve_ns) * 1e-3;
+      switch (r.status) {
+        case SolveStatus::kOk:
+          held_ = r.configuration;
+          out_.status = configuration_t::OK;
+          out_.position_error = r.position_error;
+          out_.orientation_error = r.orientation_error;
+          break;
+        case SolveStatus::kUnreachable:
+          out_.status = configuration_t::UNREACHABLE;
+          ++counters_.targets_unreachable;
+          set_error(r.reason);
+          break;
+        case SolveStatus::kInvalid:
+          out_.status = configuration_t::INVALID_TARGET;
+          ++counters_.targets_rejected;
+          set_error(r.reason);
+          break;
+      }
+    }
+  } else if (have_target_ && (now_utime - current_.utime > timeout_ns_ / 1000 ||
+                              now_ns - current_.receive_mono_ns > timeout_ns_)) {
+    out_.status = configuration_t::STALE_TARGET;  // the stream stopped: keep holding, say so
+  }
+
+  out_.utime = wall_utime();
+  out_.tick = counters_.ticks;
+  for (int i = 0; i < 3; ++i) {
+    out_.theta[i] = held_[i].theta;
+    out_.phi[i] = held_[i].phi;
+    out_.length[i] = held_[i].length;
+  }
+  if (!all_finite(out_)) {  // never publish a non-finite number
+    held_ = config_.robot.initial;
+    out_.position_error = out_.orientation_error = 0.0;
+    out_.status = configuration_t::INVALID_TARGET;
+    set_error("internal: non-finite configuration replaced by robot.initial");
+    for (int i = 0; i < 3; ++i) {
+      out_.theta[i] = held_[i].theta;
+      out_.phi[i] = held_[i].phi;
+      out_.length[i] = held_[i].length;
+    }
+  }
+  const int n = out_.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
+  if (n < 0 || lcm_.publish(config_.daemon.channel_configuration, buffer_.data(), static_cast<unsigned>(n)) != 0)
+    ++counters_.publish_failures;
+  if (now_ns >= next_status_ns_) {
+    publish_status(now_ns);
+    next_status_ns_ += status_period_ns_;
+    if (next_status_ns_ <= now_ns) next_status_ns_ = now_ns + status_period_ns_;
+  }
+}
+
+void Daemon::publish_status(std::int64_t now_ns) noexcept {
+  status_.utime = wall_utime();
+  status_.uptime_us = (now_ns - start_ns_) / 1000;
+  status_.ticks = counters_.ticks;
+  status_.missed_ticks = counters_.missed_ticks;
+  status_.targets_received = targets_received();
+  status_.targets_rejected = counters_.targets_rejected;
+  status_.targets_unreachable = counters_.targets_unreachable;
+  status_.decode_failures = decode_failures();
+  const double window_s = static_cast<double>(now_ns - window_start_ns_) * 1e-9;
+  status_.rate_hz = window_s > 0.0 ? static_cast<double>(window_ticks_ - 1) / window_s : 0.0;
+  status_.jitter_p50_us = percentile(scratch_, jitter_us_, n_jitter_, 0.50);
+  status_.jitter_p99_us = percentile(scratch_, jitter_us_, n_jitter_, 0.99);
+  status_.jitter_max_us = n_jitter_ ? *std::max_element(jitter_us_.begin(), jitter_us_.begin() + static_cast<long>(n_jitter_)) : 0.0;
+  status_.solve_p50_us = percentile(scratch_, solve_us_, n_solve_, 0.50);
+  status_.solve_p99_us = percentile(scratch_, solve_us_, n_solve_, 0.99);
+  status_.solve_max_us = n_solve_ ? *std::max_element(solve_us_.begin(), solve_us_.begin() + static_cast<long>(n_solve_)) : 0.0;
+  n_jitter_ = n_solve_ = 0;
+  window_start_ns_ = now_ns;
+  window_ticks_ = 1;
+  const int n = status_.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
+  if (n < 0 || lcm_.publish(config_.daemon.channel_status, buffer_.data(), static_cast<unsigned>(n)) != 0)
+    ++counters_.publish_failures;
+}
+
+void Daemon::run(const std::atomic<bool>& stop) {
+  std::thread receiver([&] {
+    while (!stop.load(std::memory_order_relaxed)) receive(20);
+  });
+  std::int64_t next = monotonic_ns() + period_ns_;
+  while (!stop.load(std::memory_order_relaxed)) {
+    timespec ts{static_cast<time_t>(next / 1000000000LL), static_cast<long>(next % 1000000000LL)};
+    if (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) != 0) continue;  // EINTR: check stop
+    const std::int64_t now = monotonic_ns();
+    std::int64_t late = now - next;
+    if (late >= period_ns_) {  // overrun: skip the missed deadlines instead of bunching them
+      const std::int64_t missed = late / period_ns_;
+      counters_.missed_ticks += missed;
+      next += missed * period_ns_;
+      late -= missed * period_ns_;
+    }
+    tick(now, late);
+    next += period_ns_;
+  }
+  receiver.join();
+}
+
+}  // namespace pcc

@@ -1,0 +1,123 @@
+// pcc-ikd core: the fixed-rate loop that turns the latest target pose into
+// segment parameters. The receive side (an LCM callback on its own thread)
+// hands the newest target to the tick side through a wait-free triple buffer;
+// the tick side never blocks on it, never allocates, never throws.
+#pragma once
+
+#include <lcm/lcm-cpp.hpp>
+#include <pcc/config.hpp>
+#include <pcc/solver.hpp>
+
+#include <pcc/configuration_t.hpp>
+#include <pcc/status_t.hpp>
+#include <pcc/target_pose_t.hpp>
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <vector>
+
+namespace pcc {
+
+/// Monotonic [ns] and wall-clock [us since the epoch] time.
+std::int64_t monotonic_ns();
+std::int64_t wall_utime();
+
+/// A received target with its arrival times.
+struct ReceivedTarget {
+  std::int64_t utime = 0;          // sender's stamp [us]
+  std::int64_t seq = 0;
+  double position[3] = {0, 0, 0};  // [m]
+  double orientation[4] = {1, 0, 0, 0};
+  std::int64_t receive_utime = 0;  // wall clock at arrival [us]
+  std::int64_t receive_mono_ns = 0;
+};
+
+/// Single-producer single-consumer "latest value" mailbox: wait-free on both
+/// sides, the reader always gets the newest complete value.
+class LatestTarget {
+ public:
+  void write(const ReceivedTarget& t) noexcept {
+    slots_[back_] = t;
+    back_ = middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh), std::memory_order_acq_rel) & kIndex;
+  }
+  bool read(ReceivedTarget* out) noexcept {
+    if (!(middle_.load(std::memory_order_acquire) & kFresh)) return false;
+    front_ = middle_.exchange(front_, std::memory_order_acq_rel) & kIndex;
+    *out = slots_[front_];
+    return true;
+  }
+
+ private:
+  static constexpr std::uint8_t kFresh = 4, kIndex = 3;
+  ReceivedTarget slots_[3];
+  std::atomic<std::uint8_t> middle_{1};
+  std::uint8_t back_ = 2;   // writer's
+  std::uint8_t front_ = 0;  // reader's
+};
+
+class Daemon {
+ public:
+  /// Subscribes and preallocates; throws std::runtime_error on set-up failure.
+  Daemon(const Config& config, lcm::LCM& lcm);
+
+  /// Receive side: wait up to timeout_ms for one message and dispatch it.
+  int receive(int timeout_ms) { return lcm_.handleTimeout(timeout_ms); }
+
+  /// One tick at monotonic time now_ns, lateness_ns after its deadline:
+  /// takes the newest target, solves it, publishes configuration_t, and the
+  /// heartbeat when due. Real-time safe.
+  void tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept;
+
+  /// The fixed-rate loop (absolute deadlines on CLOCK_MONOTONIC) with the
+  /// receive thread, until stop becomes true.
+  void run(const std::atomic<bool>& stop);
+
+  struct Counters {
+    std::int64_t ticks = 0;
+    std::int64_t missed_ticks = 0;
+    std::int64_t targets_rejected = 0;
+    std::int64_t targets_unreachable = 0;
+    std::int64_t publish_failures = 0;
+  };
+  const Counters& counters() const { return counters_; }
+  std::int64_t targets_received() const { return targets_received_.load(std::memory_order_relaxed); }
+  std::int64_t decode_failures() const { return decode_failures_.load(std::memory_order_relaxed); }
+  const configuration_t& last_published() const { return out_; }
+
+ private:
+  void on_target(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void publish_status(std::int64_t now_ns) noexcept;
+  void set_error(const char* text) noexcept;
+
+  Config config_;
+  lcm::LCM& lcm_;
+  Solver solver_;
+  lcm::Subscription* subscription_ = nullptr;
+  std::int64_t period_ns_;
+  std::int64_t status_period_ns_;
+  std::int64_t timeout_ns_;
+
+  // receive side
+  LatestTarget mailbox_;
+  std::atomic<std::int64_t> targets_received_{0};
+  std::atomic<std::int64_t> decode_failures_{0};
+  target_pose_t decoded_;
+
+  // tick side
+  Counters counters_;
+  bool have_target_ = false;
+  ReceivedTarget current_;
+  Configuration held_;
+  configuration_t out_;
+  status_t status_;
+  std::vector<std::uint8_t> buffer_;  // preallocated encode buffer
+  std::int64_t start_ns_ = 0;
+  std::int64_t next_status_ns_ = 0;
+  std::int64_t window_start_ns_ = 0;
+  std::int64_t window_ticks_ = 0;
+  std::vector<double> jitter_us_, solve_us_, scratch_;  // preallocated windows
+  std::size_t n_jitter_ = 0, n_solve_ = 0;
+};
+
+}  // namespace pcc
