@@ -3,13 +3,15 @@
 // exactly one translation unit of a test binary.
 #pragma once
 
-#include <atomic>
 #include <cstdlib>
 #include <new>
 
 namespace pcc::test {
-inline std::atomic<long> g_allocations{0};
-inline long allocations() { return g_allocations.load(std::memory_order_relaxed); }
+// Per thread: the real-time path runs on one thread, while libraries (LCM's
+// receive thread, for one) may allocate on others.
+inline thread_local long t_allocations = 0;
+/// Allocations made so far by the calling thread.
+inline long allocations() { return t_allocations; }
 }  // namespace pcc::test
 
 // GCC cannot see that the replaced new and delete below pair malloc with free.
@@ -17,13 +19,13 @@ inline long allocations() { return g_allocations.load(std::memory_order_relaxed)
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 
 void* operator new(std::size_t n) {
-  pcc::test::g_allocations.fetch_add(1, std::memory_order_relaxed);
+  ++pcc::test::t_allocations;
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
 void* operator new[](std::size_t n) { return operator new(n); }
 void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  pcc::test::g_allocations.fetch_add(1, std::memory_order_relaxed);
+  ++pcc::test::t_allocations;
   return std::malloc(n ? n : 1);
 }
 void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept { return operator new(n, t); }

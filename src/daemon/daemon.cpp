@@ -1,11 +1,17 @@
 #include "daemon.hpp"
 
+#include <pcc/kinematics.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <ctime>
 #include <stdexcept>
 #include <thread>
+
+#include <pthread.h>
+#include <sched.h>
+#include <sys/prctl.h>
 
 namespace pcc {
 
@@ -202,7 +208,27 @@ void Daemon::publish_status(std::int64_t now_ns) noexcept {
 }
 
 void Daemon::run(const std::atomic<bool>& stop) {
+  // Timer slack makes the kernel coalesce wake-ups late by up to 50 us by
+  // default: ask for exact ones.
+  prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  // Warm up outside the loop: LCM sets its sockets up lazily on the first
+  // publish and receive, and the first solve pays for page faults.
+  receive(0);
+  {
+    const int n = out_.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
+    if (n > 0) lcm_.publish(config_.daemon.channel_configuration, buffer_.data(), static_cast<unsigned>(n));
+    TargetPose home;
+    std::array<Frame, kNumSegments + 1> f;
+    forward_kinematics(held_.data(), kNumSegments, f.data());
+    home.p_BT = f[kNumSegments].p;
+    home.q_BT = Eigen::Quaterniond(f[kNumSegments].R);
+    (void)solver_.solve(home, held_);
+  }
   std::thread receiver([&] {
+    // The receive side runs at normal priority even when the loop is
+    // SCHED_FIFO: a flood must not compete with the tick.
+    sched_param normal{};
+    pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
     while (!stop.load(std::memory_order_relaxed)) receive(20);
   });
   std::int64_t next = monotonic_ns() + period_ns_;

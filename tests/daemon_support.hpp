@@ -1,0 +1,68 @@
+// In-process daemon harness: one LCM instance (memq:// or a private udpm://
+// port), the daemon on it, and a recorder of what it publishes. Everything is
+// driven from the test thread: publish, pump(), tick().
+#pragma once
+
+#include <lcm/lcm-cpp.hpp>
+
+#include <memory>
+#include <vector>
+
+#include "daemon.hpp"
+#include "solver_support.hpp"
+
+namespace pcc::test {
+
+inline Config default_config(const std::string& url) {
+  Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
+  c.daemon.lcm_url = url;
+  return c;
+}
+
+struct Recorder {
+  std::vector<configuration_t> configs;
+  std::vector<status_t> statuses;
+  void on_config(const lcm::ReceiveBuffer*, const std::string&, const configuration_t* m) { configs.push_back(*m); }
+  void on_status(const lcm::ReceiveBuffer*, const std::string&, const status_t* m) { statuses.push_back(*m); }
+};
+
+struct Harness {
+  explicit Harness(const std::string& url, Config cfg_in = Config{}, bool use_default = true)
+      : cfg(use_default ? default_config(url) : cfg_in), lcm(url) {
+    daemon = std::make_unique<Daemon>(cfg, lcm);
+    lcm.subscribe(cfg.daemon.channel_configuration, &Recorder::on_config, &rec);
+    lcm.subscribe(cfg.daemon.channel_status, &Recorder::on_status, &rec);
+  }
+  void pump(int wait_ms = 0) {
+    while (lcm.handleTimeout(wait_ms) > 0) wait_ms = 0;
+  }
+  void send(const TargetPose& t, std::int64_t seq, std::int64_t utime = -1) {
+    target_pose_t m;
+    m.utime = utime >= 0 ? utime : wall_utime();
+    m.seq = seq;
+    for (int i = 0; i < 3; ++i) m.position[i] = t.p_BT(i);
+    m.orientation[0] = t.q_BT.w();
+    m.orientation[1] = t.q_BT.x();
+    m.orientation[2] = t.q_BT.y();
+    m.orientation[3] = t.q_BT.z();
+    lcm.publish(cfg.daemon.channel_target, &m);
+  }
+  // One tick now (the deadline is "now": lateness 0).
+  const configuration_t& tick(std::int64_t now_ns = 0) {
+    daemon->tick(now_ns ? now_ns : monotonic_ns(), 0);
+    pump();
+    return daemon->last_published();
+  }
+  Config cfg;
+  lcm::LCM lcm;
+  std::unique_ptr<Daemon> daemon;
+  Recorder rec;
+};
+
+inline Configuration configuration_of(const configuration_t& m) {
+  Configuration q;
+  for (int i = 0; i < 3; ++i) q[i] = SegmentParams{m.theta[i], m.phi[i], m.length[i]};
+  return q;
+}
+
+}  // namespace pcc::test

@@ -1,0 +1,95 @@
+// The daemon's tick path allocates nothing: operator new is counted (and, in
+// builds without AddressSanitizer, malloc too, which also sees LCM's C code)
+// over many ticks of every kind: holding before any target, tracking, invalid
+// and unreachable targets, stale holds, and heartbeats. Publishing goes over a
+// private udpm:// port on loopback (memq:// copies every message on publish).
+// Counts are per thread: LCM's own receive thread may allocate, the tick may not.
+#include <atomic>
+#include <cstddef>
+
+#include "alloc_counter.hpp"
+
+#if !defined(__SANITIZE_ADDRESS__)
+extern "C" void* __libc_malloc(std::size_t);
+extern "C" void* __libc_calloc(std::size_t, std::size_t);
+extern "C" void* __libc_realloc(void*, std::size_t);
+namespace pcc::test {
+inline thread_local long t_mallocs = 0;  // per thread, like allocations()
+}
+extern "C" void* malloc(std::size_t n) {
+  ++pcc::test::t_mallocs;
+  return __libc_malloc(n);
+}
+extern "C" void* calloc(std::size_t a, std::size_t b) {
+  ++pcc::test::t_mallocs;
+  return __libc_calloc(a, b);
+}
+extern "C" void* realloc(void* p, std::size_t n) {
+  ++pcc::test::t_mallocs;
+  return __libc_realloc(p, n);
+}
+namespace pcc::test {
+inline long mallocs() { return t_mallocs; }
+}  // namespace pcc::test
+#else
+namespace pcc::test {
+inline long mallocs() { return 0; }
+}  // namespace pcc::test
+#endif
+
+#include "daemon_support.hpp"
+
+namespace pcc::test {
+namespace {
+
+TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
+  Harness h("udpm://239.255.76.67:7811?ttl=0");
+  std::mt19937_64 g(8);
+  const RobotModel& m = h.cfg.robot;
+  const std::int64_t period = static_cast<std::int64_t>(1e9 / h.cfg.daemon.rate_hz);
+  std::int64_t now = monotonic_ns();
+  long news = 0, mallocs_in_ticks = 0;
+  int ticks = 0;
+  auto counted_tick = [&](int n) {
+    for (int k = 0; k < n; ++k) {
+      const long a0 = allocations(), m0 = mallocs();
+      h.daemon->tick(now, 0);
+      news += allocations() - a0;
+      mallocs_in_ticks += mallocs() - m0;
+      now += period;
+      ++ticks;
+    }
+    h.pump();  // receiving (outside the counted window) may allocate
+  };
+  counted_tick(50);  // holding: no target yet
+  Configuration prev = m.initial;
+  for (int k = 0; k < 300; ++k) {  // tracking
+    const Configuration gen = nearby(g, m, prev, 0.02, 0.002);
+    h.send(target_of(gen), k);
+    h.pump(5);
+    counted_tick(1);
+    prev = configuration_of(h.daemon->last_published());
+  }
+  TargetPose bad;
+  bad.q_BT.coeffs().setZero();
+  h.send(bad, 1000);  // invalid
+  h.pump(5);
+  counted_tick(5);
+  TargetPose far;
+  far.p_BT = Vec3(0, 0, 2.0);
+  h.send(far, 1001);  // unreachable
+  h.pump(5);
+  counted_tick(5);
+  now += 2'000'000'000LL;  // the stream stopped: stale holds, heartbeats
+  counted_tick(300);
+  h.pump(50);
+  EXPECT_EQ(news, 0) << "operator new calls in " << ticks << " ticks";
+  EXPECT_EQ(mallocs_in_ticks, 0) << "malloc calls in " << ticks << " ticks";
+  EXPECT_GE(h.rec.statuses.size(), 2u);
+  EXPECT_GE(h.rec.configs.size(), 300u);  // the ticks really published (loopback may drop some)
+  EXPECT_EQ(int(h.daemon->last_published().status), int(configuration_t::STALE_TARGET));
+  EXPECT_EQ(h.daemon->counters().publish_failures, 0);
+}
+
+}  // namespace
+}  // namespace pcc::test

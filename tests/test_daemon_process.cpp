@@ -1,0 +1,288 @@
+// pcc-ikd as a process over udpm:// on loopback, each test on its own port:
+// tracking, a flood (latest wins, rate held), staleness, clean shutdown,
+// a restart mid-stream, and bad configurations.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <mutex>
+#include <thread>
+
+#include "daemon_support.hpp"
+
+namespace pcc::test {
+namespace {
+
+const std::string kDaemon = std::string(PCC_BINARY_DIR) + "/pcc-ikd";
+const std::string kConfig = std::string(PCC_SOURCE_DIR) + "/config/default.yaml";
+
+std::string url_for(int port) { return "udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0"; }
+
+pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    FILE* f = std::fopen(log.c_str(), "w");
+    if (f) dup2(fileno(f), 2);
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(kDaemon.c_str()));
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(kDaemon.c_str(), argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// Waits up to timeout for the process to end; returns its exit code or -1.
+int wait_exit(pid_t pid, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    int st = 0;
+    if (waitpid(pid, &st, WNOHANG) == pid) return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  return -1;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+// A client on the daemon's LCM: sends targets, records answers on a thread.
+class Client {
+ public:
+  explicit Client(const std::string& url) : lcm_(url) {
+    lcm_.subscribe("PCC_CONFIGURATION", &Client::on_config, this);
+    lcm_.subscribe("PCC_STATUS", &Client::on_status, this);
+    thread_ = std::thread([this] {
+      while (!stop_) lcm_.handleTimeout(10);
+    });
+  }
+  ~Client() {
+    stop_ = true;
+    thread_.join();
+  }
+  void send(const TargetPose& t, std::int64_t seq) {
+    target_pose_t m;
+    m.utime = wall_utime();
+    m.seq = seq;
+    for (int i = 0; i < 3; ++i) m.position[i] = t.p_BT(i);
+    m.orientation[0] = t.q_BT.w();
+    m.orientation[1] = t.q_BT.x();
+    m.orientation[2] = t.q_BT.y();
+    m.orientation[3] = t.q_BT.z();
+    lcm_.publish("PCC_TARGET", &m);
+  }
+  void send_raw(const void* data, unsigned n) { lcm_.publish("PCC_TARGET", data, n); }
+  std::vector<configuration_t> configs() {
+    std::lock_guard<std::mutex> l(mu_);
+    return configs_;
+  }
+  std::vector<status_t> statuses() {
+    std::lock_guard<std::mutex> l(mu_);
+    return statuses_;
+  }
+  // Waits until pred(latest config) holds; false on timeout.
+  template <typename Pred>
+  bool wait_for(Pred pred, std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      {
+        std::lock_guard<std::mutex> l(mu_);
+        if (!configs_.empty() && pred(configs_.back())) return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    return false;
+  }
+
+ private:
+  void on_config(const lcm::ReceiveBuffer*, const std::string&, const configuration_t* m) {
+    std::lock_guard<std::mutex> l(mu_);
+    configs_.push_back(*m);
+  }
+  void on_status(const lcm::ReceiveBuffer*, const std::string&, const status_t* m) {
+    std::lock_guard<std::mutex> l(mu_);
+    statuses_.push_back(*m);
+  }
+  lcm::LCM lcm_;
+  std::mutex mu_;
+  std::vector<configuration_t> configs_;
+  std::vector<status_t> statuses_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+Configuration path(double t) {
+  return Configuration{{{0.3 + 0.3 * std::sin(6.0 * t), wrap_to_pi(0.3 + 2.0 * t), 0.12 + 0.02 * std::sin(3.0 * t)},
+                        {0.4, wrap_to_pi(2.0 - t), 0.12},
+                        {0.5 + 0.2 * std::cos(4.0 * t), -1.5, 0.09}}};
+}
+
+TEST(DaemonProcess, TracksGoesStaleAndShutsDownCleanly) {
+  const std::string url = url_for(7821), log = ::testing::TempDir() + "pcc_ikd_7821.log";
+  Client c(url);
+  const pid_t pid = spawn({"--config", kConfig, "--lcm-url", url}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::NO_TARGET; },
+                         std::chrono::seconds(5)))
+      << slurp(log);
+  std::vector<TargetPose> sent;
+  for (int k = 0; k < 400; ++k) {  // 0.4 s at 1 kHz
+    sent.push_back(target_of(path(k * 1e-3)));
+    c.send(sent.back(), k);
+    std::this_thread::sleep_for(std::chrono::microseconds(1000));
+  }
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 399; }, std::chrono::seconds(2)));
+  const auto configs = c.configs();
+  int answered_ok = 0;
+  for (const auto& m : configs) {
+    if (m.target_seq < 0) continue;
+    ASSERT_LT(m.target_seq, 400);
+    if (m.status != configuration_t::OK) continue;
+    ASSERT_TRUE(reaches(configuration_of(m), sent[m.target_seq])) << m.target_seq;
+    ++answered_ok;
+  }
+  EXPECT_GT(answered_ok, 300);
+  // The daemon's own latency: from the start of the solve for a new target to
+  // the publish of its answer (the wait for the tick excluded), first answers.
+  std::vector<double> latency_us;
+  std::int64_t seen = -1;
+  for (const auto& m : configs) {
+    if (m.target_seq <= seen || m.status != configuration_t::OK) continue;
+    seen = m.target_seq;
+    latency_us.push_back(double(m.utime - m.solve_start_utime));
+  }
+  std::sort(latency_us.begin(), latency_us.end());
+  ASSERT_FALSE(latency_us.empty());
+  const auto pct = [&](double p) { return latency_us[std::min(latency_us.size() - 1, std::size_t(p * latency_us.size()))]; };
+  std::cout << "[pcc] solve-to-publish latency over " << latency_us.size() << " targets: p50 " << pct(0.5)
+            << " us, p99 " << pct(0.99) << " us, max " << latency_us.back() << " us\n";
+  for (const double l : latency_us) ASSERT_GE(l, 0.0);
+  // The stream stopped: stale after target_timeout_s (0.25 s), still holding.
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::STALE_TARGET; },
+                         std::chrono::seconds(2)));
+  EXPECT_TRUE(reaches(configuration_of(c.configs().back()), sent.back()));
+  // SIGTERM ends it within a second with exit code 0.
+  const auto t0 = std::chrono::steady_clock::now();
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(1000));
+  const auto statuses = c.statuses();
+  ASSERT_FALSE(statuses.empty());
+  EXPECT_GE(statuses.back().targets_received, 390);
+}
+
+TEST(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
+  const std::string url = url_for(7822), log = ::testing::TempDir() + "pcc_ikd_7822.log";
+  Client c(url);
+  // As deployed: SCHED_FIFO for the loop (root here; the flood and this
+  // client share the machine's two cores with it).
+  std::vector<std::string> args = {"--config", kConfig, "--lcm-url", url};
+  if (geteuid() == 0) args.insert(args.end(), {"--priority", "20"});
+  const pid_t pid = spawn(args, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
+  // 20 000 targets a second for 2 s: batches of 20 every millisecond.
+  std::int64_t seq = 0;
+  const auto start = std::chrono::steady_clock::now();
+  for (int ms = 0; ms < 2000; ++ms) {
+    for (int j = 0; j < 20; ++j, ++seq) c.send(target_of(path(seq * 5e-5)), seq);
+    std::this_thread::sleep_until(start + std::chrono::milliseconds(ms + 1));
+  }
+  const std::int64_t last = seq - 1;
+  // Latest wins: soon after the flood the answer is for the final target.
+  EXPECT_TRUE(c.wait_for([&](const configuration_t& m) { return m.target_seq == last; }, std::chrono::milliseconds(200)))
+      << "last answered seq " << c.configs().back().target_seq << " of " << last;
+  const auto configs = c.configs();
+  EXPECT_EQ(int(configs.back().status), int(configuration_t::OK));
+  EXPECT_TRUE(reaches(configuration_of(configs.back()), target_of(path(last * 5e-5))));
+  // While flooded, the daemon kept answering recent targets at its rate.
+  const auto statuses = c.statuses();
+  ASSERT_GE(statuses.size(), 15u);
+  // Rate held: ticks over the flood (from the heartbeats' tick counters)
+  // against the wall time between them. A 2-core VM without an RT kernel
+  // shows hypervisor stalls of a few ms now and then, so single 0.1 s windows
+  // may dip; the whole run must stay within 10 % of the rate.
+  const status_t& first = statuses[1];
+  const status_t& final = statuses.back();
+  const double achieved = double(final.ticks - first.ticks) / (double(final.uptime_us - first.uptime_us) * 1e-6);
+  double min_rate = 1e9;
+  for (std::size_t i = 2; i < statuses.size(); ++i) min_rate = std::min(min_rate, statuses[i].rate_hz);
+  std::cout << "[pcc] flood: " << achieved << " ticks/s over the run, lowest 0.1 s window " << min_rate
+            << " Hz, missed ticks " << final.missed_ticks << "\n";
+  EXPECT_GT(achieved, 900.0);
+  EXPECT_GE(statuses.back().targets_received, 0.9 * 40000);
+  kill(pid, SIGINT);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
+}
+
+TEST(DaemonProcess, GarbageOnTheTargetChannelIsCounted) {
+  const std::string url = url_for(7823), log = ::testing::TempDir() + "pcc_ikd_7823.log";
+  Client c(url);
+  const pid_t pid = spawn({"--config", kConfig, "--lcm-url", url, "--status-rate", "50"}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
+  const char junk[] = "junk junk junk";
+  for (int i = 0; i < 5; ++i) c.send_raw(junk, sizeof junk);
+  c.send(target_of(path(0.1)), 1);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 1 && m.status == configuration_t::OK; },
+                         std::chrono::seconds(1)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(c.statuses().back().decode_failures, 5);
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0);
+}
+
+TEST(DaemonProcess, RestartMidStream) {
+  const std::string url = url_for(7824), log = ::testing::TempDir() + "pcc_ikd_7824.log";
+  Client c(url);
+  pid_t pid = spawn({"--config", kConfig, "--lcm-url", url}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
+  std::int64_t seq = 0;
+  auto stream = [&](int n) {
+    for (int k = 0; k < n; ++k, ++seq) {
+      c.send(target_of(path(seq * 1e-3)), seq);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  };
+  stream(200);
+  kill(pid, SIGTERM);
+  ASSERT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0);
+  pid = spawn({"--config", kConfig, "--lcm-url", url}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.tick < 50 && m.status == configuration_t::NO_TARGET; },
+                         std::chrono::seconds(5)));
+  stream(200);
+  ASSERT_TRUE(c.wait_for([&](const configuration_t& m) { return m.target_seq == seq - 1; }, std::chrono::seconds(1)));
+  const configuration_t last = c.configs().back();
+  EXPECT_EQ(int(last.status), int(configuration_t::OK));
+  EXPECT_TRUE(reaches(configuration_of(last), target_of(path((seq - 1) * 1e-3))));
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0);
+}
+
+TEST(DaemonProcess, BadConfigurationsAndFlagsExitNonZero) {
+  const std::string bad = ::testing::TempDir() + "pcc_bad.yaml";
+  std::ofstream(bad) << slurp(kConfig) << "daemon:\n  rate_hz: 1000\n  statu_rate_hz: 5\n";
+  const std::string log = ::testing::TempDir() + "pcc_ikd_bad.log";
+  EXPECT_EQ(wait_exit(spawn({"--config", bad}, log), std::chrono::seconds(5)), 1);
+  EXPECT_NE(slurp(log).find("daemon.statu_rate_hz"), std::string::npos) << slurp(log);
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--rate", "fast"}, log), std::chrono::seconds(5)), 1);
+  EXPECT_NE(slurp(log).find("--rate needs a number"), std::string::npos) << slurp(log);
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--rate", "-5"}, log), std::chrono::seconds(5)), 1);
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--bogus"}, log), std::chrono::seconds(5)), 2);
+  EXPECT_EQ(wait_exit(spawn({}, log), std::chrono::seconds(5)), 2);
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--check-config"}, log), std::chrono::seconds(5)), 0);
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--lcm-url", "bogus://nowhere"}, log), std::chrono::seconds(5)), 1);
+  // Real-time settings that cannot be applied are loud errors.
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--cpu", "4096", "--lcm-url", url_for(7825)}, log),
+                      std::chrono::seconds(5)),
+            1);
+  EXPECT_NE(slurp(log).find("sched_setaffinity"), std::string::npos) << slurp(log);
+}
+
+}  // namespace
+}  // namespace pcc::test
