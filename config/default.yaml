@@ -9,3 +9,10 @@ robot:
 solver:
   # J = sum_i bending * |b_i - b'_i|^2 + length * ((L_i - L'_i) / length_nominal_i)^2
   weights: {bending: 1.0, length: 1.0}
+daemon:                     # every key may be omitted (defaults shown)
+  rate_hz: 1000
+  lcm_url: ""               # "" = LCM's default ($LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)
+  channels: {target: PCC_TARGET, configuration: PCC_CONFIGURATION, status: PCC_STATUS}
+  status_rate_hz: 10
+  target_timeout_s: 0.25
+  realtime: {priority: 0, lock_memory: false, cpu: -1}   # 0 / false / -1: not requested

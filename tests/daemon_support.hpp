@@ -19,11 +19,21 @@ inline Config default_config(const std::string& url) {
   return c;
 }
 
+// Raw subscriptions, decoded here (as the daemon does): a payload that does not
+// decode is simply not recorded.
+template <typename T>
+bool decode_into(const lcm::ReceiveBuffer* rbuf, std::vector<T>* out) {
+  T m;
+  if (m.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return false;
+  out->push_back(m);
+  return true;
+}
+
 struct Recorder {
   std::vector<configuration_t> configs;
   std::vector<status_t> statuses;
-  void on_config(const lcm::ReceiveBuffer*, const std::string&, const configuration_t* m) { configs.push_back(*m); }
-  void on_status(const lcm::ReceiveBuffer*, const std::string&, const status_t* m) { statuses.push_back(*m); }
+  void on_config(const lcm::ReceiveBuffer* rbuf, const std::string&) { decode_into(rbuf, &configs); }
+  void on_status(const lcm::ReceiveBuffer* rbuf, const std::string&) { decode_into(rbuf, &statuses); }
 };
 
 struct Harness {
@@ -45,7 +55,9 @@ struct Harness {
     m.orientation[1] = t.q_BT.x();
     m.orientation[2] = t.q_BT.y();
     m.orientation[3] = t.q_BT.z();
-    lcm.publish(cfg.daemon.channel_target, &m);
+    std::vector<std::uint8_t> buf(m.getEncodedSize());
+    m.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    lcm.publish(cfg.daemon.channel_target, buf.data(), static_cast<unsigned>(buf.size()));
   }
   // One tick now (the deadline is "now": lateness 0).
   const configuration_t& tick(std::int64_t now_ns = 0) {

@@ -77,7 +77,9 @@ class Client {
     m.orientation[1] = t.q_BT.x();
     m.orientation[2] = t.q_BT.y();
     m.orientation[3] = t.q_BT.z();
-    lcm_.publish("PCC_TARGET", &m);
+    std::vector<std::uint8_t> buf(m.getEncodedSize());
+    m.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    lcm_.publish("PCC_TARGET", buf.data(), static_cast<unsigned>(buf.size()));
   }
   void send_raw(const void* data, unsigned n) { lcm_.publish("PCC_TARGET", data, n); }
   std::vector<configuration_t> configs() {
@@ -103,13 +105,13 @@ class Client {
   }
 
  private:
-  void on_config(const lcm::ReceiveBuffer*, const std::string&, const configuration_t* m) {
+  void on_config(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     std::lock_guard<std::mutex> l(mu_);
-    configs_.push_back(*m);
+    decode_into(rbuf, &configs_);
   }
-  void on_status(const lcm::ReceiveBuffer*, const std::string&, const status_t* m) {
+  void on_status(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     std::lock_guard<std::mutex> l(mu_);
-    statuses_.push_back(*m);
+    decode_into(rbuf, &statuses_);
   }
   lcm::LCM lcm_;
   std::mutex mu_;
