@@ -89,6 +89,12 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
       {"robot: [1, 2]\n", {"'robot'", "mapping"}},
       {"", {"empty"}},
       {"robot: {segments: [\n", {"not valid YAML"}},
+      {kValid + "solver: {}\nsolver: {}\n", {"'solver'", "appears twice"}},
+      {kValid + "daemon: {rate_hz: 0}\n", {"daemon.rate_hz", "outside"}},
+      {kValid + "daemon: {realtime: {priority: 120}}\n", {"daemon.realtime.priority", "120"}},
+      {kValid + "daemon: {channels: {target: A, configuration: A}}\n", {"daemon.channels", "different"}},
+      {kValid + "daemon: {realtime: {lock_memory: maybe}}\n", {"daemon.realtime.lock_memory", "true or false"}},
+      {kValid + "daemon: {status_rate_hz: 5000}\n", {"daemon.status_rate_hz", "rate_hz"}},
   };
   for (const auto& [yaml, expected] : cases) {
     const std::string err = error_of(yaml);

@@ -268,7 +268,9 @@ TEST(DaemonProcess, RestartMidStream) {
 
 TEST(DaemonProcess, BadConfigurationsAndFlagsExitNonZero) {
   const std::string bad = ::testing::TempDir() + "pcc_bad.yaml";
-  std::ofstream(bad) << slurp(kConfig) << "daemon:\n  rate_hz: 1000\n  statu_rate_hz: 5\n";
+  std::string text = slurp(kConfig);
+  text.replace(text.find("status_rate_hz"), 14, "statu_rate_hz");
+  std::ofstream(bad) << text;
   const std::string log = ::testing::TempDir() + "pcc_ikd_bad.log";
   EXPECT_EQ(wait_exit(spawn({"--config", bad}, log), std::chrono::seconds(5)), 1);
   EXPECT_NE(slurp(log).find("daemon.statu_rate_hz"), std::string::npos) << slurp(log);

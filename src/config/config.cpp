@@ -2,7 +2,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 #include <fstream>
 #include <sstream>
 
@@ -26,8 +28,13 @@ class Reader {
   }
 
   void only_keys(const YAML::Node& n, const std::string& path, std::initializer_list<const char*> allowed) const {
+    std::vector<std::string> seen;
     for (const auto& kv : n) {
       const std::string key = kv.first.as<std::string>();
+      // yaml-cpp keeps duplicate keys silently; one of them would be ignored.
+      if (std::find(seen.begin(), seen.end(), key) != seen.end())
+        fail(kv.first, join(path, key), "appears twice");
+      seen.push_back(key);
       bool ok = false;
       for (const char* a : allowed) ok = ok || key == a;
       if (!ok) {
