@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job: installs what is missing, builds, runs pcc-ik on the bundled
-# examples, then starts pcc-ikd on config/default.yaml, streams 2 s of targets
-# at it and prints a summary. Safe to run again.
+# examples, then `pcc-replay run`: starts pcc-ikd on config/default.yaml,
+# replays a generated 5 s, 1 kHz trajectory against it, stops it and prints the
+# report (plots in out/plots). Safe to run again.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -11,15 +12,7 @@ echo "== pcc-ik fk --input examples/fk_example.jsonl =="
 $B/pcc-ik fk --input examples/fk_example.jsonl
 echo "== pcc-ik solve --config config/default.yaml --input examples/solve_example.jsonl =="
 $B/pcc-ik solve --config config/default.yaml --input examples/solve_example.jsonl
-
-# The daemon on the bundled configuration, on a demo port of its own so that it
-# cannot meet a production stream on LCM's default URL.
-URL="${PCC_DEMO_LCM_URL:-udpm://239.255.76.67:7690?ttl=0}"
-echo "== pcc-ikd --config config/default.yaml --lcm-url '$URL' =="
-$B/pcc-ikd --config config/default.yaml --lcm-url "$URL" &
-PID=$!
-trap 'kill $PID 2>/dev/null || true' EXIT
-.venv/bin/python scripts/daemon_demo.py "$B" "$URL"
-kill -TERM $PID
-wait $PID
-trap - EXIT
+# On a port of its own, so that the demo cannot meet a stream on LCM's default URL.
+echo "== pcc-replay run --config config/default.yaml --shape circle --duration 5 =="
+.venv/bin/pcc-replay run --config config/default.yaml --shape circle --rate 1000 --duration 5 --out out \
+  --lcm-url "${PCC_DEMO_LCM_URL:-udpm://239.255.76.67:7690?ttl=0}"

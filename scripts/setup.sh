@@ -31,9 +31,10 @@ fi
 REQ="$ROOT/tools/requirements.txt"
 STAMP="$ROOT/.venv/.requirements.sha256"
 if [ ! -f "$STAMP" ] || ! sha256sum --status -c "$STAMP" 2>/dev/null; then
-  echo "[setup] installing Python requirements"
+  echo "[setup] installing Python requirements and the pcc-replay package (tools/)"
   "$ROOT/.venv/bin/python" -m pip install -q --disable-pip-version-check -r "$REQ"
-  sha256sum "$REQ" > "$STAMP"
+  "$ROOT/.venv/bin/python" -m pip install -q --disable-pip-version-check --no-deps -e "$ROOT/tools"
+  sha256sum "$REQ" "$ROOT/tools/pyproject.toml" > "$STAMP"
 fi
 
 cd "$ROOT"

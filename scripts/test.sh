@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, and runs every test suite
-# (release build, then the ASan+UBSan build). Safe to run again.
+# (ctest on the release build, pytest for tools/, then ctest on the ASan+UBSan
+# build). Safe to run again.
 # Usage: scripts/test.sh [--no-sanitize] [--cases N]
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -28,6 +29,8 @@ run_suite() {
 }
 
 run_suite release
+echo "== pytest (tools/tests: pcc-replay, against the release build) =="
+PCC_BUILD_DIR="$ROOT/build/release" .venv/bin/python -m pytest -q tools/tests
 if [ "$SANITIZE" = 1 ]; then
   run_suite sanitize
 fi

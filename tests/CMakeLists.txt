@@ -15,6 +15,7 @@ function(pcc_add_test name)
 endfunction()
 
 pcc_add_test(test_segment test_segment.cpp)
+target_link_libraries(test_segment PRIVATE nlohmann_json::nlohmann_json)
 pcc_add_test(test_one_segment test_one_segment.cpp)
 pcc_add_test(test_two_segment test_two_segment.cpp)
 pcc_add_test(test_three_segment test_three_segment.cpp)

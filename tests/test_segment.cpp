@@ -158,3 +158,29 @@ TEST(ParamsFromTips, DegenerateInputs) {
 
 }  // namespace
 }  // namespace pcc::test
+
+// The FK vectors shared with the Python suite (tools/tests/test_kinematics.py).
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+namespace pcc::test {
+namespace {
+TEST(ForwardKinematics, SharedVectors) {
+  std::ifstream f(std::string(PCC_SOURCE_DIR) + "/tests/vectors/fk_vectors.json");
+  ASSERT_TRUE(f) << "tests/vectors/fk_vectors.json missing";
+  const nlohmann::json j = nlohmann::json::parse(f);
+  ASSERT_GE(j["vectors"].size(), 30u);
+  for (const auto& v : j["vectors"]) {
+    std::vector<SegmentParams> q;
+    for (const auto& s : v["segments"]) q.push_back(SegmentParams{s["theta"], s["phi"], s["length"]});
+    std::vector<Frame> tips(q.size() + 1);
+    forward_kinematics(q.data(), static_cast<int>(q.size()), tips.data());
+    for (std::size_t k = 0; k < q.size(); ++k)
+      for (int i = 0; i < 3; ++i) ASSERT_NEAR(tips[k + 1].p(i), v["tips"][k][i].get<double>(), 1e-15);
+    const Eigen::Quaterniond qe(v["orientation"][0].get<double>(), v["orientation"][1].get<double>(),
+                                v["orientation"][2].get<double>(), v["orientation"][3].get<double>());
+    ASSERT_EIGEN_NEAR(qe.toRotationMatrix(), tips.back().R, 1e-14);
+  }
+}
+}  // namespace
+}  // namespace pcc::test

@@ -225,10 +225,16 @@ void Daemon::run(const std::atomic<bool>& stop) {
     (void)solver_.solve(home, held_);
   }
   std::thread receiver([&] {
-    // The receive side runs at normal priority even when the loop is
-    // SCHED_FIFO: a flood must not compete with the tick.
-    sched_param normal{};
-    pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
+    // When the loop is SCHED_FIFO, the receive side runs one priority below
+    // it: above ordinary work (so targets are not delayed), below the tick (so
+    // a flood cannot compete with it).
+    int policy = SCHED_OTHER;
+    sched_param p{};
+    pthread_getschedparam(pthread_self(), &policy, &p);
+    if (policy == SCHED_FIFO && p.sched_priority > 1) {
+      p.sched_priority -= 1;
+      pthread_setschedparam(pthread_self(), SCHED_FIFO, &p);
+    }
     while (!stop.load(std::memory_order_relaxed)) receive(20);
   });
   std::int64_t next = monotonic_ns() + period_ns_;

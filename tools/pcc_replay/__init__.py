@@ -1,0 +1,5 @@
+"""pcc-replay: generate, play, record and report target streams for pcc-ikd."""
+
+
+class ReplayError(Exception):
+    """A user-facing error: printed as one line, exit code 1 (never a traceback)."""

@@ -1,0 +1,49 @@
+"""`run`: start pcc-ikd on a config, play a generated or given stream against
+it, stop it, and report."""
+import os
+import signal
+import subprocess
+import time
+
+import lcm
+
+from . import ReplayError
+from .lcmtypes import REPO
+
+
+def default_daemon():
+    return str(REPO / "build" / "release" / "pcc-ikd")
+
+
+class Daemon:
+    def __init__(self, binary, config, url, log_path):
+        if not os.path.isfile(binary):
+            raise ReplayError(f"{binary}: pcc-ikd not found (build it with scripts/setup.sh, or pass --daemon)")
+        self.log = open(log_path, "w")
+        self.proc = subprocess.Popen([binary, "--config", config, "--lcm-url", url], stderr=self.log)
+
+    def wait_ready(self, url, channel, timeout_s=5.0):
+        lc = lcm.LCM(url)
+        seen = []
+        sub = lc.subscribe(channel, lambda ch, data: seen.append(1))
+        end = time.time() + timeout_s
+        while not seen and time.time() < end:
+            if self.proc.poll() is not None:
+                raise ReplayError(f"pcc-ikd exited with code {self.proc.returncode} before answering "
+                                  f"(see {self.log.name})")
+            lc.handle_timeout(50)
+        lc.unsubscribe(sub)
+        if not seen:
+            self.stop()
+            raise ReplayError(f"pcc-ikd does not answer on {url} (no {channel} within {timeout_s} s)")
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=2.0)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.log.close()
+        return self.proc.returncode
