@@ -13,8 +13,10 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 if(PCC_SANITIZE)
   # vptr is left out: LCM 1.5.3's C++ subscription callbacks (lcm-cpp-impl.hpp)
   # trip it on every message although ASan finds no memory error there.
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize=vptr -fno-omit-frame-pointer
+  # -O1: Eigen at -O0 is ~100x slower, too slow for the daemon's 1 kHz tests.
+  add_compile_options(-O1 -fsanitize=address,undefined -fno-sanitize=vptr -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
+  add_compile_definitions(PCC_SANITIZE=1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -217,7 +217,9 @@ TEST(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
   for (std::size_t i = 2; i < statuses.size(); ++i) min_rate = std::min(min_rate, statuses[i].rate_hz);
   std::cout << "[pcc] flood: " << achieved << " ticks/s over the run, lowest 0.1 s window " << min_rate
             << " Hz, missed ticks " << final.missed_ticks << "\n";
+#if !defined(PCC_SANITIZE)  // sanitizer builds run several times slower: no timing claims there
   EXPECT_GT(achieved, 900.0);
+#endif
   EXPECT_GE(statuses.back().targets_received, 0.9 * 40000);
   kill(pid, SIGINT);
   EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
