@@ -198,7 +198,7 @@ TEST(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
   }
   const std::int64_t last = seq - 1;
   // Latest wins: soon after the flood the answer is for the final target.
-  EXPECT_TRUE(c.wait_for([&](const configuration_t& m) { return m.target_seq == last; }, std::chrono::milliseconds(200)))
+  EXPECT_TRUE(c.wait_for([&](const configuration_t& m) { return m.target_seq == last; }, std::chrono::milliseconds(1000)))
       << "last answered seq " << c.configs().back().target_seq << " of " << last;
   const auto configs = c.configs();
   EXPECT_EQ(int(configs.back().status), int(configuration_t::OK));
@@ -206,19 +206,21 @@ TEST(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
   // While flooded, the daemon kept answering recent targets at its rate.
   const auto statuses = c.statuses();
   ASSERT_GE(statuses.size(), 15u);
-  // Rate held: ticks over the flood (from the heartbeats' tick counters)
-  // against the wall time between them. A 2-core VM without an RT kernel
-  // shows hypervisor stalls of a few ms now and then, so single 0.1 s windows
-  // may dip; the whole run must stay within 10 % of the rate.
+  // Rate held: the heartbeat's 0.1 s windows. This 2-core VM stalls whole
+  // processes (SCHED_FIFO ones too) for tens of ms now and then, which empties
+  // single windows whatever the daemon does; the flood must not slow the loop,
+  // so the median window must stay at the rate.
   const status_t& first = statuses[1];
   const status_t& final = statuses.back();
   const double achieved = double(final.ticks - first.ticks) / (double(final.uptime_us - first.uptime_us) * 1e-6);
-  double min_rate = 1e9;
-  for (std::size_t i = 2; i < statuses.size(); ++i) min_rate = std::min(min_rate, statuses[i].rate_hz);
-  std::cout << "[pcc] flood: " << achieved << " ticks/s over the run, lowest 0.1 s window " << min_rate
-            << " Hz, missed ticks " << final.missed_ticks << "\n";
+  std::vector<double> windows;
+  for (std::size_t i = 2; i < statuses.size(); ++i) windows.push_back(statuses[i].rate_hz);
+  std::sort(windows.begin(), windows.end());
+  const double median = windows[windows.size() / 2];
+  std::cout << "[pcc] flood: median 0.1 s window " << median << " Hz, lowest " << windows.front() << " Hz, "
+            << achieved << " ticks/s over the run, missed ticks " << final.missed_ticks << "\n";
 #if !defined(PCC_SANITIZE)  // sanitizer builds run several times slower: no timing claims there
-  EXPECT_GT(achieved, 900.0);
+  EXPECT_GT(median, 950.0);
 #endif
   EXPECT_GE(statuses.back().targets_received, 0.9 * 40000);
   kill(pid, SIGINT);

@@ -57,8 +57,10 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm)
   subscription_ = lcm_.subscribe(config_.daemon.channel_target, &Daemon::on_target, this);
   if (!subscription_) throw std::runtime_error("cannot subscribe to '" + config_.daemon.channel_target + "'");
   // The receive thread drains continuously; the queue only absorbs bursts
-  // while it is descheduled. LCM drops the newest message when it is full.
-  subscription_->setQueueCapacity(1000);
+  // while it is descheduled. LCM drops the *newest* message when the queue is
+  // full, which would leave the loop on an old target until the next one: make
+  // it deep enough for a 20 000 /s flood through a 2 s stall.
+  subscription_->setQueueCapacity(50000);
 
   out_.tick = 0;
   out_.target_seq = out_.target_utime = out_.target_receive_utime = out_.solve_start_utime = -1;
