@@ -29,6 +29,21 @@ bool decode_into(const lcm::ReceiveBuffer* rbuf, std::vector<T>* out) {
   return true;
 }
 
+/// A target as the bytes of a pcc.target_pose_t (stamped utime [us] and seq).
+inline std::vector<std::uint8_t> encode_target(const TargetPose& t, std::int64_t seq, std::int64_t utime) {
+  target_pose_t m;
+  m.utime = utime;
+  m.seq = seq;
+  for (int i = 0; i < 3; ++i) m.position[i] = t.p_BT(i);
+  m.orientation[0] = t.q_BT.w();
+  m.orientation[1] = t.q_BT.x();
+  m.orientation[2] = t.q_BT.y();
+  m.orientation[3] = t.q_BT.z();
+  std::vector<std::uint8_t> buf(m.getEncodedSize());
+  m.encode(buf.data(), 0, static_cast<int>(buf.size()));
+  return buf;
+}
+
 struct Recorder {
   std::vector<configuration_t> configs;
   std::vector<status_t> statuses;
@@ -47,16 +62,7 @@ struct Harness {
     while (lcm.handleTimeout(wait_ms) > 0) wait_ms = 0;
   }
   void send(const TargetPose& t, std::int64_t seq, std::int64_t utime = -1) {
-    target_pose_t m;
-    m.utime = utime >= 0 ? utime : wall_utime();
-    m.seq = seq;
-    for (int i = 0; i < 3; ++i) m.position[i] = t.p_BT(i);
-    m.orientation[0] = t.q_BT.w();
-    m.orientation[1] = t.q_BT.x();
-    m.orientation[2] = t.q_BT.y();
-    m.orientation[3] = t.q_BT.z();
-    std::vector<std::uint8_t> buf(m.getEncodedSize());
-    m.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    const std::vector<std::uint8_t> buf = encode_target(t, seq, utime >= 0 ? utime : wall_utime());
     lcm.publish(cfg.daemon.channel_target, buf.data(), static_cast<unsigned>(buf.size()));
   }
   // One tick now (the deadline is "now": lateness 0).

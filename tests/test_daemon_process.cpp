@@ -69,16 +69,7 @@ class Client {
     thread_.join();
   }
   void send(const TargetPose& t, std::int64_t seq) {
-    target_pose_t m;
-    m.utime = wall_utime();
-    m.seq = seq;
-    for (int i = 0; i < 3; ++i) m.position[i] = t.p_BT(i);
-    m.orientation[0] = t.q_BT.w();
-    m.orientation[1] = t.q_BT.x();
-    m.orientation[2] = t.q_BT.y();
-    m.orientation[3] = t.q_BT.z();
-    std::vector<std::uint8_t> buf(m.getEncodedSize());
-    m.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    const std::vector<std::uint8_t> buf = encode_target(t, seq, wall_utime());
     lcm_.publish("PCC_TARGET", buf.data(), static_cast<unsigned>(buf.size()));
   }
   void send_raw(const void* data, unsigned n) { lcm_.publish("PCC_TARGET", data, n); }
