@@ -96,18 +96,17 @@ bool cholesky6(Mat6* M) {
   return true;
 }
 
-// Solve L L^T x = b with the factor from cholesky6.
-Vec6 cholesky6_solve(const Mat6& L, const Vec6& b) {
-  Vec6 y;
+// Solve L L^T X = B with the factor from cholesky6, for one or two
+// right-hand sides at once (columns of B).
+template <int N>
+Eigen::Matrix<double, 6, N> cholesky6_solve(const Mat6& L, Eigen::Matrix<double, 6, N> y) {
   for (int i = 0; i < 6; ++i) {
-    double v = b(i);
-    for (int k = 0; k < i; ++k) v -= L(i, k) * y(k);
-    y(i) = v / L(i, i);
+    for (int k = 0; k < i; ++k) y.row(i) -= L(i, k) * y.row(k);
+    y.row(i) /= L(i, i);
   }
   for (int i = 5; i >= 0; --i) {
-    double v = y(i);
-    for (int k = i + 1; k < 6; ++k) v -= L(k, i) * y(k);
-    y(i) = v / L(i, i);
+    for (int k = i + 1; k < 6; ++k) y.row(i) -= L(k, i) * y.row(k);
+    y.row(i) /= L(i, i);
   }
   return y;
 }
@@ -248,8 +247,17 @@ Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec
         L.diagonal().array() += 1e-8 * (M0.trace() + 1e-300);
         if (!cholesky6(&L)) break;  // leaves d = 0: the attempt ends unconverged
       }
-      d_feas = -ADW.transpose() * cholesky6_solve(L, r);
-      d_opt = y.isZero() ? Vec9(Vec9::Zero()) : Vec9(-y + ADW.transpose() * cholesky6_solve(L, A * y));
+      if (y.isZero()) {  // at x' itself (the first iteration of a warm start) there is no pull
+        d_feas = -ADW.transpose() * cholesky6_solve<1>(L, r);
+        d_opt.setZero();
+      } else {
+        Eigen::Matrix<double, 6, 2> rhs;
+        rhs << r, A * y;
+        const Eigen::Matrix<double, 6, 2> sol = cholesky6_solve<2>(L, rhs);
+        const Eigen::Matrix<double, 9, 2> back = ADW.transpose() * sol;
+        d_feas = -back.col(0);
+        d_opt = -y + back.col(1);
+      }
       Vec9 delta = d_feas + d_opt;
       // Trust region.
       const double sc = (delta.cwiseProduct(step_scale)).cwiseAbs().maxCoeff();
@@ -301,7 +309,7 @@ Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec
         Mat6 L = M0;
         L.diagonal().array() += mu;
         if (!cholesky6(&L)) continue;
-        d_feas = -ADW.transpose() * cholesky6_solve(L, r);
+        d_feas = -ADW.transpose() * cholesky6_solve<1>(L, r);
         const double sc = (d_feas.cwiseProduct(step_scale)).cwiseAbs().maxCoeff();
         if (sc > 1.0) d_feas /= sc;
       }
