@@ -2,28 +2,27 @@
 # The test command: installs what is missing, builds, and runs every test suite
 # (ctest on the release build, pytest for tools/, then ctest on the ASan+UBSan
 # build). Safe to run again.
-# Usage: scripts/test.sh [--no-sanitize] [--cases N]
+# Usage: scripts/test.sh [--no-sanitize] [--cases N]   (N random cases per property, default 2000)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SANITIZE=1
-CASES=""
+CASES=2000
 while (($#)); do
   case "$1" in
     --no-sanitize) SANITIZE=0 ;;
     --cases) CASES="$2"; shift ;;
-    -h|--help) sed -n 2,4p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,5p "$0"; exit 0 ;;
     *) echo "scripts/test.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
   shift
 done
 cd "$ROOT"
-EXTRA=()
-[ -n "$CASES" ] && EXTRA=(-DPCC_TEST_CASES="$CASES")
-
 run_suite() {
   local preset="$1"
   bash scripts/setup.sh "$preset"
-  [ ${#EXTRA[@]} -gt 0 ] && cmake --preset "$preset" "${EXTRA[@]}" >/dev/null && cmake --build --preset "$preset"
+  # The case count is a cache variable: set it every time, so that an earlier
+  # --cases does not stick.
+  cmake --preset "$preset" -DPCC_TEST_CASES="$CASES" >/dev/null
   echo "== ctest ($preset) =="
   ctest --preset "$preset" -j"$(nproc)"
 }
