@@ -255,10 +255,14 @@ TEST(ThreeSegmentNearDegenerate, SweepsStayExactAndContinuous) {
         const ThreeSeg t = make(families[fam], base);
         const ThreeSegmentSolution sol =
             three_segment_from_theta_phi_tau(t.f[0], t.f[3], t.q[0].theta, t.q[0].phi, tau);
+        // With tip 1 on the sphere (the generating one), tip 2 by tau is exact
+        // at every eps, straight and planar included: the sphere-point route
+        // has no 0/0.
+        expect_reaches(three_segment_from_sphere_point(t.f[0], t.f[3], t.f[1].p, tau), t.f[3],
+                       what + " (sphere point)");
         // Near straight, Eq. (46) loses all digits of c_1 once eps^2 reaches
         // rounding (eps < 1e-6): tip 1 leaves the sphere and the end
-        // orientation misses by O(eps). That route is not exact there; the
-        // straight target itself is solved in the degenerate plane (above).
+        // orientation misses by O(eps). That route is not exact there.
         if (fam == 0 && eps < 1e-6) continue;
         if (fam < 3 && eps <= 1e-12 && sol.status != GeometryStatus::kOk) {
           EXPECT_TRUE(sol.status == GeometryStatus::kSingular || sol.status == GeometryStatus::kEqualOrientations)
