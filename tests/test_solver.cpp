@@ -216,6 +216,7 @@ TEST(Solver, TracksSmoothTrajectoriesExactlyWithoutJumps) {
 
 TEST(Solver, InextensibleSegments) {
   auto g = rng(63);
+  int all_fixed = 0, all_fixed_no_worse = 0;
   for (int mask = 1; mask < 8; ++mask) {
     RobotModel m = default_model();
     for (int i = 0; i < 3; ++i)
@@ -235,9 +236,50 @@ TEST(Solver, InextensibleSegments) {
           ASSERT_EQ(r.configuration[i].length, m.segments[i].length_nominal);
         }
       }
-      ASSERT_LE(r.cost, solver.cost(gen, prev) * (1 + 1e-9) + 1e-18);
+      const bool no_worse = r.cost <= solver.cost(gen, prev) * (1 + 1e-9) + 1e-18;
+      if (mask != 7) {
+        ASSERT_TRUE(no_worse) << "mask " << mask << " case " << c << ": J " << r.cost << " > generator's "
+                              << solver.cost(gen, prev);
+      } else {
+        // All three lengths fixed: six equations in six bending coordinates,
+        // so the solutions are isolated points and there is no J to descend.
+        // Newton from q' reaches one of them, usually the generator's.
+        all_fixed_no_worse += no_worse;
+        ++all_fixed;
+      }
     }
   }
+  std::cout << "[pcc] all lengths fixed: the answer was the generator's (or closer) in " << all_fixed_no_worse
+            << " / " << all_fixed << "\n";
+  EXPECT_GE(all_fixed_no_worse, all_fixed * 9 / 10);
+}
+
+TEST(Solver, BendingLimitsAreSlidAlongNotStuckOn) {
+  // Targets whose generator has a segment at theta_max: the answer must stay
+  // within the limit and still be no worse (in J) than the generator, which
+  // needs the bending vector to slide along the limit circle.
+  auto g = rng(65);
+  RobotModel m = default_model();
+  for (auto& s : m.segments) s.theta_max = 0.8;
+  const Solver solver(m);
+  int worse = 0, solved = 0;
+  for (int i = 0; i < std::max(50, cases() / 10); ++i) {
+    Configuration gen = random_configuration(g, m, 0.9);
+    const int k = i % 3;
+    gen[k].theta = m.segments[k].theta_max;  // on the limit
+    Configuration prev = gen;                 // previous: on the limit too, azimuth turned
+    prev[k].phi = wrap_to_pi(gen[k].phi + uniform(g, -0.05, 0.05));
+    for (int j = 0; j < 3; ++j)
+      if (j != k) prev[j] = nearby(g, m, {gen[j], gen[j], gen[j]}, 0.02, 0.002)[0];
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, prev);
+    ASSERT_EQ(r.status, SolveStatus::kOk) << i << ": " << r.reason;
+    ASSERT_TRUE(reaches(r.configuration, t));
+    ASSERT_TRUE(within_limits(m, r.configuration));
+    ++solved;
+    if (r.cost > solver.cost(gen, prev) * (1 + 1e-9) + 1e-18) ++worse;
+  }
+  EXPECT_EQ(worse, 0) << "of " << solved;
 }
 
 TEST(Solver, ColdStartsFromTheStraightPoseMostlyFindExactSolutions) {

@@ -232,6 +232,11 @@ Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec
     Vec9 d_inv = w_inv;
     Mat69 ADW = Mat69::Zero();
     Mat6 M0 = Mat6::Identity();
+    // A segment held at theta_max may still slide along the limit circle: its
+    // bending step is restricted to the tangent t (metric block t t^T / w_b,
+    // and the pull towards x' projected on t).
+    bool tangent[kNumSegments] = {false, false, false};
+    Vec2 t_dir[kNumSegments];
     a.active_length = a.active_bending = -1;
     for (int pass = 0; pass < 4; ++pass) {
       Vec9 y = y_full;
@@ -239,6 +244,13 @@ Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec
       for (int k = 0; k < 9; ++k)
         if (fixed[k]) d_inv(k) = 0.0, y(k) = 0.0;
       ADW = A * d_inv.asDiagonal();
+      for (int i = 0; i < kNumSegments; ++i) {
+        if (!tangent[i]) continue;
+        const Vec2& t = t_dir[i];
+        const Vec6 At = A.block<6, 2>(0, 3 * i) * t;
+        ADW.block<6, 2>(0, 3 * i) = (w_inv(3 * i) * At) * t.transpose();
+        y.segment<2>(3 * i) = t * t.dot(y_full.segment<2>(3 * i));
+      }
       M0 = ADW.lazyProduct(A.transpose());  // coefficient-wise: no GEMM kernel for 6x9x6
       Mat6 L = M0;
       L.diagonal().array() += 1e-14 * (M0.trace() + 1e-300);  // keeps the straight pose's rank-5 A solvable
@@ -278,9 +290,19 @@ Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec
           changed = true;
         }
         const Vec2 b_new = a.x.segment<2>(3 * i) + delta.segment<2>(3 * i);
-        if (!fixed[3 * i] && b_new.norm() > l.theta_max) {
-          a.x.segment<2>(3 * i) = b_new * (l.theta_max / b_new.norm());
-          fixed[3 * i] = fixed[3 * i + 1] = true;
+        if (!tangent[i] && b_new.norm() > l.theta_max) {
+          const Vec2 b_now = a.x.segment<2>(3 * i);
+          // Already on the limit: slide from here. Inside: stop where the
+          // step meets the limit circle, and slide from there.
+          Vec2 u;
+          if (b_now.norm() >= l.theta_max * (1.0 - 1e-12)) {
+            u = b_now / b_now.norm();
+          } else {
+            u = b_new / b_new.norm();
+            a.x.segment<2>(3 * i) = l.theta_max * u;
+          }
+          t_dir[i] = Vec2(-u.y(), u.x());
+          tangent[i] = true;
           a.active_bending = i;
           changed = true;
         }
