@@ -310,7 +310,7 @@ TEST(Solver, ColdStartsFromTheStraightPoseMostlyFindExactSolutions) {
     }
   }
   std::cout << "[pcc] cold starts solved: " << solved << " / " << n << " (" << restarts << " needed a restart)\n";
-  EXPECT_GE(solved, n * 90 / 100);
+  EXPECT_GE(solved, n * 95 / 100);
 }
 
 TEST(Solver, UnreachableTargetsHoldThePreviousConfiguration) {

@@ -427,22 +427,8 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     }
   };
   consider(x_prev, true);
-  if (!best.feasible) {
-    // Where the warm start stalls (for example a twist about the axis of the
-    // straight pose, which the Jacobian there cannot see, or a target beyond a
-    // fold), restart from the previous configuration bent slightly out of any
-    // common plane, then from exact solutions on the tip sphere (Eqs. (43)-(46)),
-    // and descend J from there. A fixed list: the work stays bounded.
-    for (double bend : {0.03, 0.3}) {
-      Vec9 x0 = x_prev;
-      for (int i = 0; i < kNumSegments; ++i) {
-        const double a = 2.0 * M_PI * i / kNumSegments;
-        x0.segment<2>(3 * i) += bend * Vec2(std::cos(a), std::sin(a));
-      }
-      consider(x0, false);
-      if (best.feasible) break;
-    }
-  }
+  // Restarts, in a fixed order, only while nothing exact is found and within
+  // the iteration budget: continuation, the closed-form grid, bent seeds.
   if (!best.feasible) {
     // Continuation: walk the target from FK(previous) to the goal in a fixed
     // number of sub-steps (linear in position, slerp in orientation), tracking
@@ -506,6 +492,19 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       if (std::isfinite(score[c])) consider(cand[c], false);
   }
 
+  if (!best.feasible) {
+    // Last, the previous configuration bent slightly out of any common plane:
+    // for where the straight pose's rank-5 Jacobian stalls the others.
+    for (double bend : {0.03, 0.3}) {
+      Vec9 x0 = x_prev;
+      for (int i = 0; i < kNumSegments; ++i) {
+        const double a = 2.0 * M_PI * i / kNumSegments;
+        x0.segment<2>(3 * i) += bend * Vec2(std::cos(a), std::sin(a));
+      }
+      consider(x0, false);
+      if (best.feasible) break;
+    }
+  }
   if (!best.feasible) {
     int n = std::snprintf(res.reason, sizeof res.reason,
                           "no exact solution within limits found (closest: %.3g m, %.3g rad)",
