@@ -11,6 +11,7 @@
 #include <cstring>
 #include <iostream>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "daemon.hpp"
@@ -40,28 +41,24 @@ const char* kUsage =
     "  --lock-memory           mlockall the process\n"
     "  -h, --help              this help\n";
 
-double parse_double(const std::string& flag, const std::string& v) {
+// A whole-string number for a command-line flag (stod / stoi), else an error naming the flag.
+template <typename T>
+T parse_number(const std::string& flag, const std::string& v) {
   std::size_t used = 0;
-  double d = 0;
+  T x{};
   try {
-    d = std::stod(v, &used);
+    if constexpr (std::is_same_v<T, int>) {
+      x = std::stoi(v, &used);
+    } else {
+      x = std::stod(v, &used);
+    }
   } catch (const std::exception&) {
     used = 0;
   }
-  if (used != v.size()) throw pcc::ConfigError(flag + " needs a number, got '" + v + "'");
-  return d;
-}
-
-int parse_int(const std::string& flag, const std::string& v) {
-  std::size_t used = 0;
-  int i = 0;
-  try {
-    i = std::stoi(v, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size()) throw pcc::ConfigError(flag + " needs an integer, got '" + v + "'");
-  return i;
+  if (used != v.size() || v.empty())
+    throw pcc::ConfigError(flag + (std::is_same_v<T, int> ? " needs an integer" : " needs a number") + ", got '" + v +
+                           "'");
+  return x;
 }
 
 void apply_realtime(const pcc::DaemonConfig& d) {
@@ -128,11 +125,11 @@ int main(int argc, char** argv) {
     pcc::DaemonConfig& d = cfg.daemon;
     for (const auto& [flag, v] : overrides) {
       if (flag == "--lcm-url") d.lcm_url = v;
-      if (flag == "--rate") d.rate_hz = parse_double(flag, v);
-      if (flag == "--status-rate") d.status_rate_hz = parse_double(flag, v);
-      if (flag == "--target-timeout") d.target_timeout_s = parse_double(flag, v);
-      if (flag == "--priority") d.realtime_priority = parse_int(flag, v);
-      if (flag == "--cpu") d.realtime_cpu = parse_int(flag, v);
+      if (flag == "--rate") d.rate_hz = parse_number<double>(flag, v);
+      if (flag == "--status-rate") d.status_rate_hz = parse_number<double>(flag, v);
+      if (flag == "--target-timeout") d.target_timeout_s = parse_number<double>(flag, v);
+      if (flag == "--priority") d.realtime_priority = parse_number<int>(flag, v);
+      if (flag == "--cpu") d.realtime_cpu = parse_number<int>(flag, v);
     }
     if (lock_memory) d.realtime_lock_memory = true;
     pcc::validate_daemon_config(d);
