@@ -36,6 +36,14 @@ bool all_finite(const configuration_t& m) {
   return std::isfinite(m.position_error) && std::isfinite(m.orientation_error);
 }
 
+void write_configuration(const Configuration& q, configuration_t* m) {
+  for (int i = 0; i < 3; ++i) {
+    m->theta[i] = q[i].theta;
+    m->phi[i] = q[i].phi;
+    m->length[i] = q[i].length;
+  }
+}
+
 double percentile(std::vector<double>& scratch, const std::vector<double>& data, std::size_t n, double p) {
   if (n == 0) return 0.0;
   std::copy(data.begin(), data.begin() + static_cast<long>(n), scratch.begin());
@@ -65,11 +73,7 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm)
   out_.tick = 0;
   out_.target_seq = out_.target_utime = out_.target_receive_utime = out_.solve_start_utime = -1;
   out_.status = configuration_t::NO_TARGET;
-  for (int i = 0; i < 3; ++i) {
-    out_.theta[i] = held_[i].theta;
-    out_.phi[i] = held_[i].phi;
-    out_.length[i] = held_[i].length;
-  }
+  write_configuration(held_, &out_);
   out_.position_error = out_.orientation_error = 0.0;
   out_.solve_ns = 0;
   status_.last_error.reserve(kMaxErrorLength + 1);
@@ -99,6 +103,19 @@ void Daemon::on_target(const lcm::ReceiveBuffer* rbuf, const std::string&) {
   targets_received_.fetch_add(1, std::memory_order_relaxed);
 }
 
+bool Daemon::is_stale(const ReceivedTarget& t, std::int64_t now_utime, std::int64_t now_ns) const noexcept {
+  // By the sender's stamp and by the arrival time (clocks of two machines may disagree).
+  return now_utime - t.utime > timeout_ns_ / 1000 || now_ns - t.receive_mono_ns > timeout_ns_;
+}
+
+template <typename Message>
+void Daemon::publish_encoded(const std::string& channel, const Message& m) noexcept {
+  // Into the preallocated buffer, published as bytes: the templated
+  // LCM::publish allocates a buffer on every call.
+  const int n = m.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
+  if (n < 0 || lcm_.publish(channel, buffer_.data(), static_cast<unsigned>(n)) != 0) ++counters_.publish_failures;
+}
+
 void Daemon::set_error(const char* text) noexcept {
   const std::size_t n = std::min(std::strlen(text), kMaxErrorLength);
   status_.last_error.assign(text, n);  // within the reserved capacity: no allocation
@@ -121,8 +138,7 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
     out_.target_seq = t.seq;
     out_.target_utime = t.utime;
     out_.target_receive_utime = t.receive_utime;
-    const bool stale = now_utime - t.utime > timeout_ns_ / 1000 || now_ns - t.receive_mono_ns > timeout_ns_;
-    if (stale) {
+    if (is_stale(t, now_utime, now_ns)) {
       out_.status = configuration_t::STALE_TARGET;
     } else {
       TargetPose target;
@@ -151,32 +167,21 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
           break;
       }
     }
-  } else if (have_target_ && (now_utime - current_.utime > timeout_ns_ / 1000 ||
-                              now_ns - current_.receive_mono_ns > timeout_ns_)) {
+  } else if (have_target_ && is_stale(current_, now_utime, now_ns)) {
     out_.status = configuration_t::STALE_TARGET;  // the stream stopped: keep holding, say so
   }
 
   out_.utime = wall_utime();
   out_.tick = counters_.ticks;
-  for (int i = 0; i < 3; ++i) {
-    out_.theta[i] = held_[i].theta;
-    out_.phi[i] = held_[i].phi;
-    out_.length[i] = held_[i].length;
-  }
+  write_configuration(held_, &out_);
   if (!all_finite(out_)) {  // never publish a non-finite number
     held_ = config_.robot.initial;
     out_.position_error = out_.orientation_error = 0.0;
     out_.status = configuration_t::INVALID_TARGET;
     set_error("internal: non-finite configuration replaced by robot.initial");
-    for (int i = 0; i < 3; ++i) {
-      out_.theta[i] = held_[i].theta;
-      out_.phi[i] = held_[i].phi;
-      out_.length[i] = held_[i].length;
-    }
+    write_configuration(held_, &out_);
   }
-  const int n = out_.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
-  if (n < 0 || lcm_.publish(config_.daemon.channel_configuration, buffer_.data(), static_cast<unsigned>(n)) != 0)
-    ++counters_.publish_failures;
+  publish_encoded(config_.daemon.channel_configuration, out_);
   if (now_ns >= next_status_ns_) {
     publish_status(now_ns);
     next_status_ns_ += status_period_ns_;
@@ -204,9 +209,7 @@ void Daemon::publish_status(std::int64_t now_ns) noexcept {
   n_jitter_ = n_solve_ = 0;
   window_start_ns_ = now_ns;
   window_ticks_ = 1;
-  const int n = status_.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
-  if (n < 0 || lcm_.publish(config_.daemon.channel_status, buffer_.data(), static_cast<unsigned>(n)) != 0)
-    ++counters_.publish_failures;
+  publish_encoded(config_.daemon.channel_status, status_);
 }
 
 void Daemon::run(const std::atomic<bool>& stop) {
@@ -217,8 +220,7 @@ void Daemon::run(const std::atomic<bool>& stop) {
   // publish and receive, and the first solve pays for page faults.
   receive(0);
   {
-    const int n = out_.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
-    if (n > 0) lcm_.publish(config_.daemon.channel_configuration, buffer_.data(), static_cast<unsigned>(n));
+    publish_encoded(config_.daemon.channel_configuration, out_);
     TargetPose home;
     std::array<Frame, kNumSegments + 1> f;
     forward_kinematics(held_.data(), kNumSegments, f.data());

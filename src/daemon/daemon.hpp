@@ -88,6 +88,9 @@ class Daemon {
  private:
   void on_target(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void publish_status(std::int64_t now_ns) noexcept;
+  bool is_stale(const ReceivedTarget& t, std::int64_t now_utime, std::int64_t now_ns) const noexcept;
+  template <typename Message>
+  void publish_encoded(const std::string& channel, const Message& m) noexcept;
   void set_error(const char* text) noexcept;
 
   Config config_;

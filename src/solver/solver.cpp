@@ -11,7 +11,8 @@
 // analytic (per-segment derivatives in bending coordinates with series near
 // theta = 0), which is exact and smooth through the straight pose, where
 // (theta, phi) are singular. Limits are handled by an active set: a step that
-// would cross a bound is recomputed with that variable held at the bound.
+// would cross a length bound is recomputed with that length held there, one
+// that would cross theta_max with that segment sliding along the limit circle.
 #include <pcc/jacobian.hpp>
 #include <pcc/kinematics.hpp>
 #include <pcc/solver.hpp>
@@ -175,20 +176,6 @@ Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec
     w_inv.segment<3>(3 * i) << 1.0 / opt.weights.bending, 1.0 / opt.weights.bending, ln * ln / opt.weights.length;
     step_scale.segment<3>(3 * i) << 1.0 / kMaxStepBending_rad, 1.0 / kMaxStepBending_rad, 1.0 / (kMaxStepLengthRel * ln);
   }
-  Attempt a;
-  a.x = x0;
-  // Start inside the limits.
-  for (int i = 0; i < kNumSegments; ++i) {
-    const SegmentLimits& l = model.segments[i];
-    a.x(3 * i + 2) = std::clamp(a.x(3 * i + 2), l.length_min, l.length_max);
-    const double th = a.x.segment<2>(3 * i).norm();
-    if (th > l.theta_max) a.x.segment<2>(3 * i) *= l.theta_max / th;
-  }
-  // Scale position rows to the robot's size so that A W^-1 A^T is balanced.
-  double reach = 0.0;
-  for (const auto& l : model.segments) reach += l.length_nominal;
-  const double row_scale = 1.0 / reach;
-
   auto clamp_to_limits = [&](Vec9* x) {
     for (int i = 0; i < kNumSegments; ++i) {
       const SegmentLimits& l = model.segments[i];
@@ -197,6 +184,13 @@ Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec
       if (th > l.theta_max) x->segment<2>(3 * i) *= l.theta_max / th;
     }
   };
+  Attempt a;
+  a.x = x0;
+  clamp_to_limits(&a.x);  // start inside the limits
+  // Scale position rows to the robot's size so that A W^-1 A^T is balanced.
+  double reach = 0.0;
+  for (const auto& l : model.segments) reach += l.length_nominal;
+  const double row_scale = 1.0 / reach;
   auto scaled_residual = [&](const Evaluation& ev) { return ev.r.head<3>().norm() * row_scale + ev.r.tail<3>().norm(); };
   // Below this the residual counts as converged (scaled like the residual).
   const double floor = 0.5 * (opt.tolerance_position * row_scale + opt.tolerance_orientation);
