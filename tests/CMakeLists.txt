@@ -8,9 +8,8 @@ function(pcc_add_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE pcc_test_main)
   target_compile_definitions(${name} PRIVATE
-    PCC_SHARED_DIR="${CMAKE_SOURCE_DIR}/../shared"
-    PCC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    PCC_BINARY_DIR="${CMAKE_BINARY_DIR}")
+    PCC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    PCC_BINARY_DIR="${PROJECT_BINARY_DIR}")
   add_test(NAME ${name} COMMAND ${name} --cases=${PCC_TEST_CASES})
 endfunction()
 

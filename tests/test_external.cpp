@@ -1,5 +1,6 @@
 // Third-party cross-check: samples of the CRVisToolkit two-segment benchmark
-// (../shared/external, FK-generated targets in this project's convention).
+// (vendored in tests/data/external with their source and licence, FK-generated
+// targets in this project's convention).
 #include <nlohmann/json.hpp>
 
 #include <cstdlib>
@@ -15,16 +16,11 @@ struct Case {
   Frame target;
 };
 
-std::string shared_dir() {
-  const char* env = std::getenv("PCC_SHARED_DIR");
-  return env ? env : PCC_SHARED_DIR;
-}
-
 std::vector<Case> load(const std::string& name) {
-  const std::string path = shared_dir() + "/external/" + name;
+  const std::string path = std::string(PCC_SOURCE_DIR) + "/tests/data/external/" + name;
   std::ifstream f(path);
   if (!f) {
-    ADD_FAILURE() << "cannot open " << path << " (set PCC_SHARED_DIR to the folder holding external/)";
+    ADD_FAILURE() << "cannot open " << path;
     return {};
   }
   const nlohmann::json j = nlohmann::json::parse(f);
