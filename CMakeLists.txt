@@ -98,6 +98,11 @@ lcm_wrap_types(
   DESTINATION ${PCC_LCMGEN_DIR}
   ${PCC_LCMTYPES})
 add_custom_target(pcc_lcmtypes_generated ALL DEPENDS ${pcc_lcm_cpp_headers} ${pcc_lcm_python_sources})
+# pcc-replay carries the generated Python types (tools/pcc_replay/msgs, checked
+# against these by tools/tests/test_package.py); this refreshes them after an .lcm change.
+add_custom_target(pcc_update_python_types
+  COMMAND ${CMAKE_COMMAND} -E copy ${pcc_lcm_python_sources} ${PROJECT_SOURCE_DIR}/tools/pcc_replay/msgs/
+  DEPENDS ${pcc_lcm_python_sources} VERBATIM)
 # Header-only; generated headers are included as <pcc/target_pose_t.hpp>. Not
 # lcm_add_library(): its link to LCM's build-tree target cannot be exported.
 pcc_add_library(pcc_lcmtypes lcmtypes INTERFACE)

@@ -7,7 +7,7 @@ set(CPACK_PACKAGE_VENDOR "pcc-ik")
 set(CPACK_PACKAGE_CONTACT "pcc-ik maintainers <pcc-ik@users.noreply.github.com>")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "${PROJECT_DESCRIPTION}")
 set(CPACK_PACKAGE_DESCRIPTION
-    "pcc-ikd turns a stream of LCM target tip poses into the minimal-change segment parameters of a\n three-segment continuum robot every tick (closed-form PCC kinematics after Li, Myszka and Murray,\n IEEE RA-L 2024). Also: the pcc-ik command-line tool (JSON lines), the C++ libraries, headers and\n CMake package, the LCM message definitions and a Java types jar for lcm-spy.")
+    "pcc-ikd turns a stream of LCM target tip poses into the minimal-change segment parameters of a\nthree-segment continuum robot every tick (closed-form PCC kinematics after Li, Myszka and Murray,\nIEEE RA-L 2024). Also: the pcc-ik command-line tool (JSON lines), the C++ libraries, headers and\nCMake package, the LCM message definitions and a Java types jar for lcm-spy.")
 set(CPACK_RESOURCE_FILE_LICENSE "${PROJECT_SOURCE_DIR}/LICENSE")
 set(CPACK_PACKAGE_VERSION "${PROJECT_VERSION}")
 set(CPACK_SET_DESTDIR ON)

@@ -35,7 +35,7 @@ install(FILES ${pcc_lcm_cpp_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pcc
 install(FILES ${PCC_LCMTYPES} DESTINATION ${CMAKE_INSTALL_DATADIR}/pcc-ik/lcmtypes)
 install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/pcc-ik/config FILES_MATCHING PATTERN "*.yaml")
 install(FILES config/default.yaml DESTINATION ${PCC_INSTALL_SYSCONFDIR} RENAME pcc-ik.yaml)
-install(FILES LICENSE CITATION.cff DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/pcc-ik)
+install(FILES README.md LICENSE CITATION.cff DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/pcc-ik)
 if(TARGET pcc_lcmtypes_java)
   install_jar(pcc_lcmtypes_java DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
 endif()
@@ -44,6 +44,7 @@ endif()
 # written at install time, when the final prefix (--prefix, or /usr in the .deb) is known.
 install(CODE "
   set(PCC_BINDIR \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}\")
+  set(PCC_DOCDIR \"\${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/doc/pcc-ik\")
   if(IS_ABSOLUTE \"${PCC_INSTALL_SYSCONFDIR}\")
     set(PCC_CONFIG_FILE \"${PCC_INSTALL_SYSCONFDIR}/pcc-ik.yaml\")
   else()

@@ -38,3 +38,15 @@ target_link_libraries(test_daemon_process PRIVATE pcc_daemon)
 add_dependencies(test_daemon_process pcc-ikd)
 # Timing-sensitive (tick rate under a flood): not in parallel with other suites.
 set_tests_properties(test_daemon_process PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
+
+# The Java types jar (lcm-spy) decodes what C++ encodes: same fingerprints, same fields.
+add_executable(lcm_encode_samples lcm_encode_samples.cpp)
+target_link_libraries(lcm_encode_samples PRIVATE pcc_lcmtypes)
+if(TARGET pcc_lcmtypes_java)
+  get_target_property(_pcc_types_jar pcc_lcmtypes_java JAR_FILE)
+  add_jar(pcc_decode_check java/DecodeCheck.java INCLUDE_JARS ${PCC_LCM_JAR} pcc_lcmtypes_java)
+  get_target_property(_pcc_check_jar pcc_decode_check JAR_FILE)
+  add_test(NAME test_java_types
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/java/check_types.sh $<TARGET_FILE:lcm_encode_samples> ${Java_JAVA_EXECUTABLE}
+                   "${PCC_LCM_JAR}:${_pcc_types_jar}:${_pcc_check_jar}" ${CMAKE_CURRENT_BINARY_DIR}/java_types)
+endif()

@@ -1,8 +1,9 @@
 // pcc-ik: command-line front end of the kinematics library and the solver
 // (JSON lines in and out).
 //
-//   pcc-ik fk [--input FILE] [--output FILE]
+//   pcc-ik fk [--config FILE] [--input FILE] [--output FILE]
 //   pcc-ik solve --config FILE [--input FILE] [--output FILE]
+//   pcc-ik --version | <command> --help
 //
 // Bad lines get {"status": "invalid", "error": "..."} and processing goes on.
 #include <pcc/config.hpp>
@@ -25,19 +26,45 @@ const char* kUsage =
     "usage: pcc-ik <command> [options]\n"
     "\n"
     "commands:\n"
-    "  fk      forward kinematics of JSON lines {\"segments\": [{theta, phi, length}, ...]}\n"
-    "  solve   minimal-change IK of JSON lines {\"position\": [x, y, z], \"orientation\": [w, x, y, z],\n"
-    "          \"previous\": {\"segments\": [3 x {theta, phi, length}]}} (previous is optional: the\n"
-    "          previous line's answer, or robot.initial for the first line, is used)\n"
+    "  fk      forward kinematics of JSON lines\n"
+    "  solve   minimal-change IK of JSON lines\n"
     "\n"
-    "options:\n"
-    "  --config FILE   robot and solver configuration (YAML; required by solve)\n"
+    "  pcc-ik <command> --help   the command's input, output and options\n"
+    "  pcc-ik --version          the version\n";
+
+const char* kFkUsage =
+    "usage: pcc-ik fk [--config FILE] [--input FILE] [--output FILE]\n"
+    "\n"
+    "Forward kinematics. Each input line {\"segments\": [{\"theta\": rad, \"phi\": rad, \"length\": m}, ...]}\n"
+    "(1 to 64 segments, base to tip) gives one output line\n"
+    "{\"position\": [x, y, z], \"orientation\": [w, x, y, z], \"tips\": [[x, y, z], ...]} (m; unit\n"
+    "quaternion of the tip frame in the base frame, w >= 0). A bad line gives\n"
+    "{\"status\": \"invalid\", \"error\": \"line N: ...\"} and processing goes on. Blank lines are\n"
+    "skipped (they give no output line).\n"
+    "\n"
+    "  --config FILE   a configuration to validate (YAML); fk itself does not use it\n"
     "  --input FILE    read from FILE instead of standard input\n"
     "  --output FILE   write to FILE instead of standard output\n"
-    "  -h, --help      show this help\n"
+    "  -h, --help      this help\n";
+
+const char* kSolveUsage =
+    "usage: pcc-ik solve --config FILE [--input FILE] [--output FILE]\n"
     "\n"
-    "Units: theta, phi in rad; length and positions in m; orientation is a unit\n"
-    "quaternion (w, x, y, z) of the tip frame in the base frame.\n";
+    "Minimal-change three-segment IK. Each input line\n"
+    "  {\"position\": [x, y, z], \"orientation\": [w, x, y, z],\n"
+    "   \"previous\": {\"segments\": [3 x {\"theta\", \"phi\", \"length\"}]}}\n"
+    "(m, unit quaternion of the tip frame in the base frame) gives one output line\n"
+    "  {\"status\": \"ok\" | \"unreachable\" | \"invalid\", \"segments\": [...], \"position_error\": m,\n"
+    "   \"orientation_error\": rad, \"cost\": J, \"iterations\": n, \"solve_ns\": ns, \"error\": \"...\"}.\n"
+    "\"previous\" is optional: the previous line's answer (robot.initial for the first line) is used,\n"
+    "so a file of poses is tracked as the daemon tracks it. The lines that `pcc-replay generate`\n"
+    "writes are accepted as they are: their \"seq\" and \"time_s\" are echoed, their \"configuration\"\n"
+    "(the generator's) is ignored. Blank lines are skipped (they give no output line).\n"
+    "\n"
+    "  --config FILE   robot and solver configuration (YAML; required)\n"
+    "  --input FILE    read from FILE instead of standard input\n"
+    "  --output FILE   write to FILE instead of standard output\n"
+    "  -h, --help      this help\n";
 
 nlohmann::json fk_line(const std::string& line) {
   using pcc::cli::InputError;
@@ -86,7 +113,9 @@ nlohmann::json solve_line(const std::string& line, const pcc::Solver& solver, pc
   try {
     in = nlohmann::json::parse(line);
     if (!in.is_object()) throw InputError("each line must be a JSON object");
-    pcc::cli::reject_unknown_keys(in, {"position", "orientation", "previous"}, "line");
+    // seq, time_s and configuration: the fields of `pcc-replay generate` streams.
+    pcc::cli::reject_unknown_keys(in, {"position", "orientation", "previous", "seq", "time_s", "configuration"},
+                                  "line");
     pcc::TargetPose target;
     target.p_BT = parse_vec3(in, "position");
     const auto o = in.find("orientation");
@@ -113,6 +142,11 @@ nlohmann::json solve_line(const std::string& line, const pcc::Solver& solver, pc
                           {"cost", r.cost},
                           {"iterations", r.iterations},
                           {"solve_ns", r.solve_ns}};
+    for (const char* echo : {"seq", "time_s"})
+      if (const auto e = in.find(echo); e != in.end()) {
+        if (!e->is_number()) throw InputError(std::string("'line.") + echo + "' must be a number");
+        out[echo] = *e;
+      }
     if (r.status != pcc::SolveStatus::kOk) {
       out["error"] = r.reason;
       out["position_error"] = nullptr;  // no answer for this target: the held configuration is repeated
@@ -134,23 +168,31 @@ int main(int argc, char** argv) {
     std::cout << kUsage;
     return args.empty() ? 2 : 0;
   }
+  if (args[0] == "--version") {
+    std::cout << "pcc-ik " << PCC_VERSION << "\n";
+    return 0;
+  }
   const std::string command = args[0];
+  if (command != "fk" && command != "solve") {
+    std::cerr << "pcc-ik: unknown command '" << command << "'\n" << kUsage;
+    return 2;
+  }
+  const char* usage = command == "fk" ? kFkUsage : kSolveUsage;
   std::string input_path, output_path, config_path;
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& a = args[i];
     if ((a == "--input" || a == "--output" || a == "--config") && i + 1 < args.size()) {
       (a == "--input" ? input_path : a == "--output" ? output_path : config_path) = args[++i];
     } else if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
+      std::cout << usage;
+      return 0;
+    } else if (a == "--version") {
+      std::cout << "pcc-ik " << PCC_VERSION << "\n";
       return 0;
     } else {
-      std::cerr << "pcc-ik: unknown or incomplete option '" << a << "'\n" << kUsage;
+      std::cerr << "pcc-ik " << command << ": unknown or incomplete option '" << a << "'\n" << usage;
       return 2;
     }
-  }
-  if (command != "fk" && command != "solve") {
-    std::cerr << "pcc-ik: unknown command '" << command << "'\n" << kUsage;
-    return 2;
   }
   // Configuration: required by solve, validated by fk when given.
   std::unique_ptr<pcc::Config> config;

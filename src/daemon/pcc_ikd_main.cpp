@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <csignal>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <string>
@@ -39,7 +40,16 @@ const char* kUsage =
     "  --priority P            SCHED_FIFO priority 1..99 (0: not requested)\n"
     "  --cpu N                 pin the loop to CPU N (-1: not requested)\n"
     "  --lock-memory           mlockall the process\n"
+    "  --version               print the version and exit\n"
     "  -h, --help              this help\n";
+
+// The URL LCM will open for `configured`: "" means $LCM_DEFAULT_URL, else LCM's
+// built-in default (liblcm 1.5.3). `source` says which, for the start-up line.
+std::string resolve_lcm_url(const std::string& configured, const char** source) {
+  if (!configured.empty()) return *source = "configured", configured;
+  if (const char* env = std::getenv("LCM_DEFAULT_URL"); env && *env) return *source = "LCM_DEFAULT_URL", env;
+  return *source = "LCM's default", "udpm://239.255.76.67:7667?ttl=0";
+}
 
 // A whole-string number for a command-line flag (stod / stoi), else an error naming the flag.
 template <typename T>
@@ -103,6 +113,9 @@ int main(int argc, char** argv) {
       if (a == "-h" || a == "--help") {
         std::cout << kUsage;
         return 0;
+      } else if (a == "--version") {
+        std::cout << "pcc-ikd " << PCC_VERSION << "\n";
+        return 0;
       } else if (a == "--config") {
         config_path = value();
       } else if (a == "--check-config") {
@@ -137,9 +150,12 @@ int main(int argc, char** argv) {
     std::cerr << "pcc-ikd: " << e.what() << "\n";
     return 1;
   }
+  const char* url_source = "";
+  cfg.daemon.lcm_url = resolve_lcm_url(cfg.daemon.lcm_url, &url_source);
   const pcc::DaemonConfig& d = cfg.daemon;
-  std::cerr << "pcc-ikd: config " << config_path << ": rate " << d.rate_hz << " Hz, status " << d.status_rate_hz
-            << " Hz, target timeout " << d.target_timeout_s << " s, lcm_url '" << d.lcm_url << "', channels "
+  std::cerr << "pcc-ikd " << PCC_VERSION << ": config " << config_path << ": rate " << d.rate_hz << " Hz, status "
+            << d.status_rate_hz << " Hz, target timeout " << d.target_timeout_s << " s, LCM " << d.lcm_url << " ("
+            << url_source << "), channels "
             << d.channel_target << " -> " << d.channel_configuration << ", " << d.channel_status << "\n";
   if (check_only) {
     std::cout << "pcc-ikd: configuration OK\n";

@@ -3,15 +3,17 @@ import argparse
 import os
 import sys
 
-from . import ReplayError
+from . import ReplayError, __version__
 
-DEFAULT_CONFIG = os.path.join(os.path.dirname(__file__), "..", "..", "config", "default.yaml")
+# The bundled default robot (a copy of config/default.yaml, carried as package data).
+DEFAULT_CONFIG = os.path.join(os.path.dirname(__file__), "data", "default.yaml")
 DEFAULT_RUN_URL = "udpm://239.255.76.67:7691?ttl=0"
 
 
 def _common(p):
-    p.add_argument("--config", default=os.path.normpath(DEFAULT_CONFIG),
-                   help="the daemon's YAML configuration (robot limits, channels); default config/default.yaml")
+    p.add_argument("--config", default=DEFAULT_CONFIG,
+                   help="the daemon's YAML configuration (robot limits, channels); default: the bundled "
+                        "default robot (config/default.yaml)")
 
 
 def _report_args(p):
@@ -23,6 +25,7 @@ def _report_args(p):
 
 def parser():
     ap = argparse.ArgumentParser(prog="pcc-replay", description=__doc__)
+    ap.add_argument("--version", action="version", version=f"pcc-replay {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     g = sub.add_parser("generate", help="write a target stream (LCM log, or JSON lines if the name ends .jsonl)")
     _common(g)
@@ -51,7 +54,7 @@ def parser():
     u.add_argument("--seed", type=int, default=0)
     u.add_argument("--speed", type=float, default=1.0)
     u.add_argument("--lcm-url", default=DEFAULT_RUN_URL, help=f"a private URL by default ({DEFAULT_RUN_URL})")
-    u.add_argument("--daemon", help="pcc-ikd binary (default build/release/pcc-ikd)")
+    u.add_argument("--daemon", help="pcc-ikd binary (default: the clone's build/release/pcc-ikd, else pcc-ikd on PATH)")
     u.add_argument("--out", default="out", help="folder for the stream, recording, daemon log and report")
     _report_args(u)
     return ap

@@ -1,24 +1,34 @@
 """`run`: start pcc-ikd on a config, play a generated or given stream against
 it, stop it, and report."""
 import os
+import shutil
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import lcm
 
 from . import ReplayError
-from .lcmtypes import REPO
+
+# Where this package sits in a clone: tools/pcc_replay.
+_SOURCE_TREE = Path(__file__).resolve().parents[2]
 
 
 def default_daemon():
-    return str(REPO / "build" / "release" / "pcc-ikd")
+    """The clone's build/release/pcc-ikd when this package runs from a clone
+    that has one, else pcc-ikd on PATH (an installed pcc-ik)."""
+    built = _SOURCE_TREE / "build" / "release" / "pcc-ikd"
+    if built.is_file():
+        return str(built)
+    return shutil.which("pcc-ikd") or "pcc-ikd"
 
 
 class Daemon:
     def __init__(self, binary, config, url, log_path):
         if not os.path.isfile(binary):
-            raise ReplayError(f"{binary}: pcc-ikd not found (build it with scripts/setup.sh, or pass --daemon)")
+            raise ReplayError(f"{binary}: pcc-ikd not found (install pcc-ik, build it with scripts/setup.sh, "
+                              "or pass --daemon)")
         self.log = open(log_path, "w")
         self.proc = subprocess.Popen([binary, "--config", config, "--lcm-url", url], stderr=self.log)
 

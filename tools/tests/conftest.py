@@ -7,7 +7,6 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
 BUILD = Path(os.environ.get("PCC_BUILD_DIR", REPO / "build" / "release"))
-os.environ.setdefault("PCC_LCMGEN_DIR", str(BUILD / "lcmgen"))
 
 
 @pytest.fixture

@@ -1,0 +1,44 @@
+// Publish one target pose to pcc-ikd and print its answer: a client to copy.
+// Built against the installed package (examples/consumer/CMakeLists.txt):
+//   send_target [LCM_URL]        (default: LCM's default URL, as pcc-ikd uses)
+#include <lcm/lcm-cpp.hpp>
+#include <pcc/configuration_t.hpp>
+#include <pcc/kinematics.hpp>
+#include <pcc/target_pose_t.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+int main(int argc, char** argv) {
+  lcm::LCM lcm(argc > 1 ? argv[1] : "");
+  if (!lcm.good()) return std::fprintf(stderr, "send_target: cannot open LCM\n"), 1;
+  // A reachable pose: the tip of a bent configuration (theta [rad], phi [rad], L [m]).
+  const pcc::Frame tip = pcc::forward_kinematics(pcc::Configuration{{{0.3, 0.5, 0.12}, {0.4, -1.0, 0.12}, {0.2, 2.0, 0.09}}}).back();
+  const Eigen::Quaterniond q_BT(tip.R);
+  pcc::target_pose_t target{};
+  target.seq = 1;
+  for (int i = 0; i < 3; ++i) target.position[i] = tip.p(i);
+  target.orientation[0] = q_BT.w(), target.orientation[1] = q_BT.x(), target.orientation[2] = q_BT.y(),
+  target.orientation[3] = q_BT.z();
+
+  bool answered = false;
+  pcc::configuration_t answer;
+  auto on_answer = [&](const lcm::ReceiveBuffer*, const std::string&, const pcc::configuration_t* m) {
+    if (m->target_seq == target.seq) answer = *m, answered = true;  // the answer to our target, not an older one
+  };
+  lcm.subscribe<pcc::configuration_t>("PCC_CONFIGURATION", on_answer);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  while (!answered && std::chrono::steady_clock::now() < deadline) {
+    target.utime = std::chrono::duration_cast<std::chrono::microseconds>(
+                       std::chrono::system_clock::now().time_since_epoch()).count();  // [us since the epoch]
+    lcm.publish("PCC_TARGET", &target);
+    lcm.handleTimeout(100);
+  }
+  if (!answered) return std::fprintf(stderr, "send_target: no answer from pcc-ikd within 3 s\n"), 1;
+  std::printf("status %d (0 = OK), position error %.2e m\n", answer.status, answer.position_error);
+  for (int i = 0; i < 3; ++i)
+    std::printf("segment %d: theta %.6f rad, phi %.6f rad, length %.6f m\n", i + 1, answer.theta[i], answer.phi[i],
+                answer.length[i]);
+  return answer.status == pcc::configuration_t::OK ? 0 : 1;
+}

@@ -1,0 +1,138 @@
+"""pcc-replay command line: generate, play, report, run."""
+import argparse
+import os
+import sys
+
+from . import ReplayError, __version__
+
+# The bundled default robot (a copy of config/default.yaml, carried as package data).
+DEFAULT_CONFIG = os.path.join(os.path.dirname(__file__), "data", "default.yaml")
+DEFAULT_RUN_URL = "udpm://239.255.76.67:7691?ttl=0"
+
+
+def _common(p):
+    p.add_argument("--config", default=DEFAULT_CONFIG,
+                   help="the daemon's YAML configuration (robot limits, channels); default: the bundled "
+                        "default robot (config/default.yaml)")
+
+
+def _report_args(p):
+    p.add_argument("--json", help="also write the report as JSON to this file")
+    p.add_argument("--plot", metavar="DIR", help="write PNG plots into DIR")
+    p.add_argument("--max-p99-latency-us", type=float, help="exit 1 if the p99 end-to-end latency is above this")
+    p.add_argument("--max-pose-error", type=float, help="exit 1 if any answer misses its target by more (m and rad)")
+
+
+def parser():
+    ap = argparse.ArgumentParser(prog="pcc-replay", description=__doc__)
+    ap.add_argument("--version", action="version", version=f"pcc-replay {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True)
+    g = sub.add_parser("generate", help="write a target stream (LCM log, or JSON lines if the name ends .jsonl)")
+    _common(g)
+    g.add_argument("--shape", default="circle", choices=("circle", "figure8", "random", "planar", "through-straight"))
+    g.add_argument("--rate", type=float, default=1000.0, help="targets per second [Hz]")
+    g.add_argument("--duration", type=float, default=5.0, help="[s]")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--output", "-o", required=True)
+    p = sub.add_parser("play", help="publish a stream and record what the daemon answers")
+    _common(p)
+    p.add_argument("input", help="LCM log or JSON lines")
+    p.add_argument("--channel", help="target channel to read from an LCM log (default: the config's)")
+    p.add_argument("--speed", type=float, default=1.0, help="timing factor; 0 = as fast as possible")
+    p.add_argument("--lcm-url", default=None, help="default: the config's daemon.lcm_url, else LCM's default")
+    p.add_argument("--record", "-o", required=True, help="LCM log to record into")
+    r = sub.add_parser("report", help="report on a recording")
+    _common(r)
+    r.add_argument("recording")
+    _report_args(r)
+    u = sub.add_parser("run", help="start pcc-ikd, play a stream against it, stop it, report")
+    _common(u)
+    u.add_argument("--input", help="stream to play (default: generate one)")
+    u.add_argument("--shape", default="circle", choices=("circle", "figure8", "random", "planar", "through-straight"))
+    u.add_argument("--rate", type=float, default=1000.0)
+    u.add_argument("--duration", type=float, default=5.0)
+    u.add_argument("--seed", type=int, default=0)
+    u.add_argument("--speed", type=float, default=1.0)
+    u.add_argument("--lcm-url", default=DEFAULT_RUN_URL, help=f"a private URL by default ({DEFAULT_RUN_URL})")
+    u.add_argument("--daemon", help="pcc-ikd binary (default: the clone's build/release/pcc-ikd, else pcc-ikd on PATH)")
+    u.add_argument("--out", default="out", help="folder for the stream, recording, daemon log and report")
+    _report_args(u)
+    return ap
+
+
+def _report(args, settings, recording):
+    from . import report
+    r = report.analyse(*report.load_recording(recording, settings), settings.segments)
+    print(report.format_table(r))
+    if args.json:
+        report.write_json(r, args.json)
+        print(f"report written to {args.json}")
+    if args.plot:
+        for f in report.plot(r, args.plot):
+            print(f"plot: {f}")
+    failures = report.check_thresholds(r, args.max_p99_latency_us, args.max_pose_error)
+    for f in failures:
+        print(f"pcc-replay: threshold exceeded: {f}", file=sys.stderr)
+    return 1 if failures else 0
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    try:
+        from . import config
+        settings = config.load(args.config)
+        if args.command == "generate":
+            from . import generate
+            stream = generate.generate(settings, args.shape, args.rate, args.duration, args.seed)
+            generate.write(stream, args.output, settings)
+            print(f"{len(stream)} targets ({args.shape}, {args.rate:g} Hz, {args.duration:g} s) written to {args.output}")
+            return 0
+        if args.command == "play":
+            from . import play, streams
+            stream = streams.read(args.input, args.channel or settings.channel_target)
+            url = args.lcm_url if args.lcm_url is not None else settings.lcm_url
+            sent, got = play.play(stream, url, settings, args.record, args.speed)
+            print(f"sent {sent} targets, recorded {got} configurations into {args.record}")
+            if got == 0:
+                raise ReplayError(f"the daemon did not answer (no {settings.channel_configuration} messages on "
+                                  f"{url or 'the default LCM URL'})")
+            return 0
+        if args.command == "report":
+            return _report(args, settings, args.recording)
+        if args.command == "run":
+            from . import generate, play, streams
+            from .run import Daemon, default_daemon
+            os.makedirs(args.out, exist_ok=True)
+            if args.input:
+                stream = streams.read(args.input, settings.channel_target)
+            else:
+                gen = generate.generate(settings, args.shape, args.rate, args.duration, args.seed)
+                path = os.path.join(args.out, f"{args.shape}.lcm")
+                generate.write(gen, path, settings)
+                stream = streams.read(path, settings.channel_target)
+                print(f"generated {len(stream)} targets ({args.shape}, {args.rate:g} Hz, {args.duration:g} s): {path}")
+            recording = os.path.join(args.out, "recording.lcm")
+            daemon = Daemon(args.daemon or default_daemon(), args.config, args.lcm_url, os.path.join(args.out, "pcc-ikd.log"))
+            try:
+                daemon.wait_ready(args.lcm_url, settings.channel_configuration)
+                sent, got = play.play(stream, args.lcm_url, settings, recording, args.speed)
+            finally:
+                code = daemon.stop()
+            print(f"sent {sent} targets, recorded {got} configurations: {recording}; pcc-ikd exited with {code}")
+            if args.plot is None:
+                args.plot = os.path.join(args.out, "plots")
+            if args.json is None:
+                args.json = os.path.join(args.out, "report.json")
+            rc = _report(args, settings, recording)
+            return rc if code == 0 else 1
+    except ReplayError as e:
+        print(f"pcc-replay: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("pcc-replay: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,52 @@
+"""The parts of the daemon's YAML configuration the tool needs (robot limits,
+channel names), with the daemon's defaults."""
+from dataclasses import dataclass, field
+
+import yaml
+
+from . import ReplayError
+
+
+@dataclass
+class SegmentLimits:
+    length_min: float
+    length_max: float
+    length_nominal: float
+    theta_max: float
+
+
+@dataclass
+class Settings:
+    segments: list
+    channel_target: str = "PCC_TARGET"
+    channel_configuration: str = "PCC_CONFIGURATION"
+    channel_status: str = "PCC_STATUS"
+    rate_hz: float = 1000.0
+    lcm_url: str = ""
+    extra: dict = field(default_factory=dict)
+
+
+def load(path):
+    try:
+        with open(path) as f:
+            doc = yaml.safe_load(f)
+    except FileNotFoundError:
+        raise ReplayError(f"{path}: no such configuration file")
+    except yaml.YAMLError as e:
+        raise ReplayError(f"{path}: not valid YAML: {e}")
+    try:
+        segs = [SegmentLimits(float(s["length_min"]), float(s["length_max"]), float(s["length_nominal"]),
+                              float(s["theta_max"])) for s in doc["robot"]["segments"]]
+    except (KeyError, TypeError, ValueError) as e:
+        raise ReplayError(f"{path}: robot.segments must list 3 segments with length_min, length_max, "
+                          f"length_nominal, theta_max ({e})")
+    if len(segs) != 3:
+        raise ReplayError(f"{path}: robot.segments must list exactly 3 segments")
+    d = (doc.get("daemon") or {})
+    ch = d.get("channels") or {}
+    return Settings(segments=segs,
+                    channel_target=ch.get("target", "PCC_TARGET"),
+                    channel_configuration=ch.get("configuration", "PCC_CONFIGURATION"),
+                    channel_status=ch.get("status", "PCC_STATUS"),
+                    rate_hz=float(d.get("rate_hz", 1000.0)),
+                    lcm_url=d.get("lcm_url", "") or "")

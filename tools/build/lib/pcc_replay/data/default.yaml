@@ -1,0 +1,18 @@
+# pcc-ik default robot: a three-segment extensible continuum arm (e.g. a
+# tendon-driven or pneumatic arm of about 0.33 m). SI units: metres, radians.
+robot:
+  segments:                 # base to tip
+    - {length_min: 0.08, length_max: 0.16, length_nominal: 0.12, theta_max: 3.14159}
+    - {length_min: 0.08, length_max: 0.16, length_nominal: 0.12, theta_max: 3.14159}
+    - {length_min: 0.06, length_max: 0.12, length_nominal: 0.09, theta_max: 3.14159}
+  initial: straight         # or a list of 3 {theta, phi, length}
+solver:
+  # J = sum_i bending * |b_i - b'_i|^2 + length * ((L_i - L'_i) / length_nominal_i)^2
+  weights: {bending: 1.0, length: 1.0}
+daemon:                     # every key may be omitted (defaults shown)
+  rate_hz: 1000
+  lcm_url: ""               # "" = LCM's default ($LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)
+  channels: {target: PCC_TARGET, configuration: PCC_CONFIGURATION, status: PCC_STATUS}
+  status_rate_hz: 10
+  target_timeout_s: 0.25
+  realtime: {priority: 0, lock_memory: false, cpu: -1}   # 0 / false / -1: not requested

@@ -1,0 +1,82 @@
+"""Publishing a target stream with its original timing (times --speed; 0: as
+fast as possible), stamping utime and seq, while recording everything the daemon
+publishes, stamped on arrival, into an LCM log. The sent targets go into the
+same log (on the target channel, stamped at sending) so that `report` can match
+answers to targets."""
+import sys
+import time
+
+import lcm
+
+from . import ReplayError
+from .lcmtypes import target_pose_t
+
+
+def now_us():
+    return int(time.time() * 1e6)
+
+
+class Recorder:
+    def __init__(self, lc, log, settings):
+        self.log = log
+        self.configs = 0
+        self.statuses = 0
+        for ch, attr in ((settings.channel_configuration, "configs"), (settings.channel_status, "statuses")):
+            sub = lc.subscribe(ch, self._handler(ch, attr))
+            sub.set_queue_capacity(100000)  # answers arrive at the daemon's rate; keep them all
+
+    def _handler(self, channel, attr):
+        def on_message(ch, data):
+            self.log.write_event(now_us(), channel, data)
+            setattr(self, attr, getattr(self, attr) + 1)
+        return on_message
+
+
+def _progress(i, n, start):
+    if not sys.stderr.isatty():
+        return
+    frac = i / n
+    bar = "#" * int(30 * frac)
+    sys.stderr.write(f"\r[{bar:<30}] {i}/{n} targets, {time.time() - start:5.1f} s")
+    if i == n:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def play(stream, url, settings, record_path, speed=1.0, drain_s=0.5):
+    """Returns (sent, configs received). Ctrl-C stops sending and keeps the recording."""
+    if speed < 0:
+        raise ReplayError("--speed must be >= 0 (0: as fast as possible)")
+    lc = lcm.LCM(url) if url else lcm.LCM()
+    log = lcm.EventLog(str(record_path), "w", overwrite=True)
+    rec = Recorder(lc, log, settings)
+    sent = 0
+    start = time.time()
+    t_first = stream[0][0]
+    try:
+        for i, (t, position, orientation) in enumerate(stream):
+            due = start + ((t - t_first) / speed if speed > 0 else 0.0)
+            while True:
+                wait = due - time.time()
+                if wait <= 0:
+                    break
+                lc.handle_timeout(max(0, int(wait * 1000) - 1) if wait > 0.002 else 0)
+            m = target_pose_t()
+            m.utime, m.seq = now_us(), i
+            m.position, m.orientation = position, orientation
+            data = m.encode()
+            lc.publish(settings.channel_target, data)
+            log.write_event(m.utime, settings.channel_target, data)
+            sent += 1
+            while lc.handle_timeout(0) > 0:
+                pass
+            if i % 100 == 0 or i + 1 == len(stream):
+                _progress(i + 1, len(stream), start)
+        end = time.time() + drain_s
+        while time.time() < end:
+            lc.handle_timeout(10)
+    except KeyboardInterrupt:
+        sys.stderr.write(f"\npcc-replay: interrupted after {sent} targets; the recording is kept\n")
+    finally:
+        log.close()
+    return sent, rec.configs
