@@ -6,6 +6,7 @@
 #include <pcc/kinematics.hpp>
 #include <pcc/target_pose_t.hpp>
 
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <string>
@@ -14,7 +15,7 @@ int main(int argc, char** argv) {
   lcm::LCM lcm(argc > 1 ? argv[1] : "");
   if (!lcm.good()) return std::fprintf(stderr, "send_target: cannot open LCM\n"), 1;
   // A reachable pose: the tip of a bent configuration (theta [rad], phi [rad], L [m]).
-  const pcc::Frame tip = pcc::forward_kinematics(pcc::Configuration{{{0.3, 0.5, 0.12}, {0.4, -1.0, 0.12}, {0.2, 2.0, 0.09}}}).back();
+  const pcc::Frame tip = pcc::forward_kinematics(std::array<pcc::SegmentParams, 3>{{{0.3, 0.5, 0.12}, {0.4, -1.0, 0.12}, {0.2, 2.0, 0.09}}}).back();
   const Eigen::Quaterniond q_BT(tip.R);
   pcc::target_pose_t target{};
   target.seq = 1;

@@ -1,0 +1,55 @@
+#!/usr/bin/env python3
+"""Publish one target pose to pcc-ikd and print its answer: a client to copy.
+
+Needs the pcc-replay package (`pip install ./tools`, or the clone's .venv),
+which carries the generated LCM message classes:
+    python3 examples/send_target.py [--lcm-url URL]
+"""
+import argparse
+import sys
+import time
+
+import lcm
+
+from pcc_replay.kinematics import forward_kinematics, quaternion_from_matrix
+from pcc_replay.lcmtypes import STATUS_NAMES, configuration_t, target_pose_t
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lcm-url", default="", help="LCM URL (default: LCM's default, as pcc-ikd uses)")
+    args = ap.parse_args()
+    lc = lcm.LCM(args.lcm_url)
+
+    # A reachable pose: the tip of a bent configuration (theta [rad], phi [rad], L [m]).
+    R, p, _ = forward_kinematics([(0.3, 0.5, 0.12), (0.4, -1.0, 0.12), (0.2, 2.0, 0.09)])
+    target = target_pose_t()
+    target.seq = 1
+    target.position = list(p)
+    target.orientation = list(quaternion_from_matrix(R))  # (w, x, y, z), base to tip
+
+    answers = []
+
+    def on_answer(channel, data):
+        m = configuration_t.decode(data)
+        if m.target_seq == target.seq:  # the answer to our target, not an older one
+            answers.append(m)
+
+    lc.subscribe("PCC_CONFIGURATION", on_answer)
+    deadline = time.time() + 3.0
+    while not answers and time.time() < deadline:
+        target.utime = int(time.time() * 1e6)  # [us since the epoch]
+        lc.publish("PCC_TARGET", target.encode())
+        lc.handle_timeout(100)
+    if not answers:
+        print("send_target: no answer from pcc-ikd within 3 s", file=sys.stderr)
+        return 1
+    a = answers[0]
+    print(f"status {STATUS_NAMES.get(a.status, a.status)}, position error {a.position_error:.2e} m")
+    for i in range(3):
+        print(f"segment {i + 1}: theta {a.theta[i]:.6f} rad, phi {a.phi[i]:.6f} rad, length {a.length[i]:.6f} m")
+    return 0 if a.status == configuration_t.OK else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
