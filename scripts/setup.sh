@@ -7,8 +7,11 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PRESET="${1:-release}"
 
+# dpkg-dev: cpack's dpkg-shlibdeps; systemd: systemd-analyze for the unit checks;
+# default-jdk-headless: the Java types jar for lcm-spy and its decode test.
 APT_PACKAGES=(build-essential cmake ninja-build pkg-config python3-venv
-              libeigen3-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev nlohmann-json3-dev)
+              libeigen3-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev nlohmann-json3-dev
+              dpkg-dev systemd default-jdk-headless)
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

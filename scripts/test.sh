@@ -1,35 +1,76 @@
 #!/usr/bin/env bash
-# The test command: installs what is missing, builds, and runs every test suite
-# (ctest on the release build, pytest for tools/, then ctest on the ASan+UBSan
-# build). Safe to run again.
+# The test command: installs what is missing, builds, and runs every test suite:
+# ctest on the release build, pytest for tools/ (against the release build), the
+# install checks (cmake --install, the consumer project, the .deb, the systemd
+# unit: tests/install/check_install.sh), then ctest on the ASan+UBSan build.
+# Every suite runs even when one before it fails; one summary line per suite.
+# Safe to run again.
 # Usage: scripts/test.sh [--no-sanitize] [--cases N]   (N random cases per property, default 2000)
-set -euo pipefail
+set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SANITIZE=1
 CASES=2000
 while (($#)); do
   case "$1" in
     --no-sanitize) SANITIZE=0 ;;
-    --cases) CASES="$2"; shift ;;
-    -h|--help) sed -n 2,5p "$0"; exit 0 ;;
+    --cases) CASES="${2:?--cases needs a number}"; shift ;;
+    -h|--help) sed -n 2,8p "$0"; exit 0 ;;
     *) echo "scripts/test.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
   shift
 done
 cd "$ROOT"
-run_suite() {
-  local preset="$1"
-  bash scripts/setup.sh "$preset"
-  # The case count is a cache variable: set it every time, so that an earlier
-  # --cases does not stick.
-  cmake --preset "$preset" -DPCC_TEST_CASES="$CASES" >/dev/null
-  echo "== ctest ($preset) =="
-  ctest --preset "$preset" -j"$(nproc)"
+LOGS="$ROOT/build/test-logs"
+mkdir -p "$LOGS"
+SUMMARY=()
+TOTAL_PASSED=0 TOTAL_FAILED=0 TOTAL_SKIPPED=0 ANY_FAILED=0
+
+# count WORD LOG: the number before WORD on the log's result line.
+count() { grep -oE "[0-9]+ $1" "$2" | tail -1 | grep -oE '^[0-9]+' || echo 0; }
+
+# suite NAME KIND COMMAND...: runs it, logs to build/test-logs/NAME.log, and
+# reads passed/failed/skipped from the runner's own closing lines.
+suite() {
+  local name="$1" kind="$2"; shift 2
+  local log="$LOGS/$name.log" start=$SECONDS rc passed=0 failed=0 skipped=0
+  echo "== $name: $*"
+  "$@" 2>&1 | tee "$log"
+  rc=${PIPESTATUS[0]}
+  case "$kind" in
+    ctest)
+      local total; total=$(sed -nE 's/.*tests passed, ([0-9]+) tests? failed out of ([0-9]+).*/\1 \2/p' "$log" | tail -1)
+      if [ -n "$total" ]; then
+        failed=${total% *}; skipped=$(grep -c '\*\*\*Skipped' "$log"); passed=$(( ${total#* } - failed - skipped ))
+      fi ;;
+    pytest)
+      passed=$(count passed "$log"); failed=$(( $(count failed "$log") + $(count error "$log") ))
+      skipped=$(count skipped "$log") ;;
+    plain)
+      passed=$(count passed "$log"); failed=$(count failed "$log") ;;
+  esac
+  # A runner that failed without a failing test (build error, crash) counts as one failure.
+  if [ "$rc" != 0 ] && [ "$failed" = 0 ]; then failed=1; fi
+  [ "$rc" = 0 ] || ANY_FAILED=1
+  TOTAL_PASSED=$((TOTAL_PASSED + passed)) TOTAL_FAILED=$((TOTAL_FAILED + failed)) TOTAL_SKIPPED=$((TOTAL_SKIPPED + skipped))
+  SUMMARY+=("$(printf '%-18s %4d passed, %3d failed, %3d skipped  %5d s  %s' "$name" "$passed" "$failed" "$skipped" \
+               $((SECONDS - start)) "$([ "$rc" = 0 ] && echo ok || echo "FAILED (exit $rc, log $log)")")")
 }
 
-run_suite release
-echo "== pytest (tools/tests: pcc-replay, against the release build) =="
-PCC_BUILD_DIR="$ROOT/build/release" .venv/bin/python -m pytest -q tools/tests
+# Builds a preset with the case count set every time (a cache variable: an
+# earlier --cases must not stick), then runs its ctest.
+ctest_preset() {
+  bash scripts/setup.sh "$1" && cmake --preset "$1" -DPCC_TEST_CASES="$CASES" >/dev/null &&
+    cmake --build --preset "$1" -j"$(nproc)" && ctest --preset "$1" -j"$(nproc)"
+}
+
+suite ctest-release ctest ctest_preset release
+suite pytest pytest env PCC_BUILD_DIR="$ROOT/build/release" .venv/bin/python -m pytest -q tools/tests
+suite install plain bash tests/install/check_install.sh "$ROOT/build/release"
 if [ "$SANITIZE" = 1 ]; then
-  run_suite sanitize
+  suite ctest-sanitize ctest ctest_preset sanitize
 fi
+
+echo "== summary (logs in $LOGS)"
+printf '%s\n' "${SUMMARY[@]}"
+echo "total: $TOTAL_PASSED passed, $TOTAL_FAILED failed, $TOTAL_SKIPPED skipped"
+exit $ANY_FAILED

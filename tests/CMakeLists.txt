@@ -9,7 +9,8 @@ function(pcc_add_test name)
   target_link_libraries(${name} PRIVATE pcc_test_main)
   target_compile_definitions(${name} PRIVATE
     PCC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    PCC_BINARY_DIR="${PROJECT_BINARY_DIR}")
+    PCC_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    PCC_VERSION="${PROJECT_VERSION}")
   add_test(NAME ${name} COMMAND ${name} --cases=${PCC_TEST_CASES})
 endfunction()
 

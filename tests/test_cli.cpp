@@ -175,5 +175,32 @@ TEST(CliFk, UsageErrors) {
   EXPECT_EQ(run_cli("fk --input /nonexistent/file", "").exit_code, 1);
 }
 
+// Each command has its own help; every binary says its version (the project's).
+TEST(CliFk, HelpPerCommandAndVersion) {
+  const CliRun fk = run_cli("fk --help", "");
+  ASSERT_EQ(fk.exit_code, 0);
+  ASSERT_FALSE(fk.lines.empty());
+  EXPECT_EQ(fk.lines[0].rfind("usage: pcc-ik fk", 0), 0u) << fk.lines[0];
+  const CliRun solve = run_cli("solve --help", "");
+  ASSERT_EQ(solve.exit_code, 0);
+  ASSERT_FALSE(solve.lines.empty());
+  EXPECT_EQ(solve.lines[0].rfind("usage: pcc-ik solve", 0), 0u) << solve.lines[0];
+  for (const char* args : {"--version", "fk --version"}) {
+    const CliRun v = run_cli(args, "");
+    EXPECT_EQ(v.exit_code, 0);
+    ASSERT_EQ(v.lines.size(), 1u);
+    EXPECT_EQ(v.lines[0], std::string("pcc-ik ") + PCC_VERSION);
+  }
+}
+
+// Blank lines are skipped (documented): the answers stay in the order of the requests.
+TEST(CliFk, BlankLinesAreSkipped) {
+  const std::string line = R"({"segments": [{"theta": 0.2, "phi": 0.0, "length": 0.1}]})";
+  const CliRun r = run_cli("fk", "\n" + line + "\n   \n\t\n" + line + "\n");
+  ASSERT_EQ(r.exit_code, 0);
+  ASSERT_EQ(r.lines.size(), 2u);
+  EXPECT_EQ(r.lines[0], r.lines[1]);
+}
+
 }  // namespace
 }  // namespace pcc::test

@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <mutex>
 #include <thread>
@@ -259,6 +261,26 @@ TEST(DaemonProcess, RestartMidStream) {
   EXPECT_TRUE(reaches(configuration_of(last), target_of(path((seq - 1) * 1e-3))));
   kill(pid, SIGTERM);
   EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0);
+}
+
+// --version, and the start-up line names the LCM URL actually opened.
+TEST(DaemonProcess, VersionAndTheLcmUrlInUse) {
+  FILE* p = popen((kDaemon + " --version").c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char line[256] = {0};
+  ASSERT_NE(std::fgets(line, sizeof line, p), nullptr);
+  EXPECT_EQ(pclose(p), 0);
+  EXPECT_EQ(std::string(line), std::string("pcc-ikd ") + PCC_VERSION + "\n");
+  const std::string log = ::testing::TempDir() + "pcc_ikd_url.log";
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--check-config", "--lcm-url", url_for(7826)}, log),
+                      std::chrono::seconds(5)), 0);
+  EXPECT_NE(slurp(log).find("LCM " + url_for(7826) + " (configured)"), std::string::npos) << slurp(log);
+  setenv("LCM_DEFAULT_URL", "memq://", 1);
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--check-config"}, log), std::chrono::seconds(5)), 0);
+  unsetenv("LCM_DEFAULT_URL");
+  EXPECT_NE(slurp(log).find("LCM memq:// (LCM_DEFAULT_URL)"), std::string::npos) << slurp(log);
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--check-config"}, log), std::chrono::seconds(5)), 0);
+  EXPECT_NE(slurp(log).find("LCM udpm://239.255.76.67:7667?ttl=0 (LCM's default)"), std::string::npos) << slurp(log);
 }
 
 TEST(DaemonProcess, BadConfigurationsAndFlagsExitNonZero) {

@@ -1,0 +1,48 @@
+"""The client examples a user copies, run as a user would, and the CLI on the
+streams that `pcc-replay generate` writes."""
+import json
+import signal
+import subprocess
+import sys
+import time
+
+from conftest import BUILD, REPO
+from pcc_replay import generate
+from pcc_replay.kinematics import pose_error
+
+URL = "udpm://239.255.76.67:7697?ttl=0"  # a port of its own
+
+
+def test_send_target_py_gets_an_ok_answer_from_the_daemon(tmp_path):
+    log = open(tmp_path / "pcc-ikd.log", "w")
+    daemon = subprocess.Popen([str(BUILD / "pcc-ikd"), "--config", str(REPO / "config" / "default.yaml"),
+                               "--lcm-url", URL], stderr=log)
+    try:
+        time.sleep(0.3)
+        p = subprocess.run([sys.executable, str(REPO / "examples" / "send_target.py"), "--lcm-url", URL],
+                           capture_output=True, text=True, timeout=30)
+    finally:
+        daemon.send_signal(signal.SIGTERM)
+        assert daemon.wait(timeout=5) == 0
+    assert p.returncode == 0, p.stdout + p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[0].startswith("status OK, position error"), p.stdout
+    assert float(lines[0].split()[-2]) <= 1e-9
+    assert [l.split(":")[0] for l in lines[1:]] == ["segment 1", "segment 2", "segment 3"]
+
+
+def test_solve_accepts_the_json_lines_that_generate_writes(settings, tmp_path):
+    stream = tmp_path / "s.jsonl"
+    generate.write(generate.generate(settings, "through-straight", 200.0, 0.5, 3), stream, settings)
+    p = subprocess.run([str(BUILD / "pcc-ik"), "solve", "--config", str(REPO / "config" / "default.yaml"),
+                        "--input", str(stream)], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    sent = [json.loads(l) for l in stream.read_text().splitlines()]
+    got = [json.loads(l) for l in p.stdout.splitlines()]
+    assert len(got) == len(sent) == 100
+    for s, g in zip(sent, got):
+        assert g["status"] == "ok", g
+        assert g["seq"] == s["seq"] and g["time_s"] == s["time_s"]
+        segs = [(x["theta"], x["phi"], x["length"]) for x in g["segments"]]
+        ep, eo = pose_error(segs, s["position"], s["orientation"])  # by this package's own FK
+        assert ep <= 1e-9 and eo <= 1e-9
