@@ -68,6 +68,8 @@ layout_ok() {
 }
 check "install layout (binaries, libraries, headers, .lcm, config, unit, jar, CMake package; no RPATH into the clone)" layout_ok "$P"
 mkdir -p "$WORK/src" && cp -r "$ROOT/examples/consumer" "$ROOT/examples/send_target.cpp" "$WORK/src/"
+# The README's C++ example, as printed there, reading the prefix's configuration.
+sed -n '/^```cpp$/,/^```$/p' "$ROOT/README.md" | sed '1d;$d' | sed "s|/etc/pcc-ik/pcc-ik.yaml|$P/etc/pcc-ik/pcc-ik.yaml|" > "$WORK/src/readme_example.cpp"
 cat > "$WORK/prefix_checks.sh" <<INNER
 set -eu
 "$P/bin/pcc-ik" --version
@@ -77,9 +79,12 @@ echo '{"segments": [{"theta": 0.3, "phi": 0.1, "length": 0.12}]}' | "$P/bin/pcc-
 cmake -S "$WORK/src/consumer" -B "$WORK/consumer-build" -G Ninja -DCMAKE_PREFIX_PATH="$P" >/dev/null
 cmake --build "$WORK/consumer-build"
 "$WORK/consumer-build/consumer" "$P/share/pcc-ik/config/default.yaml"
+c++ -std=c++17 -I"$P/include" -I/usr/include/eigen3 "$WORK/src/readme_example.cpp" -o "$WORK/readme_example" \
+    "$P/lib/libpcc_config.a" "$P/lib/libpcc_solver.a" "$P/lib/libpcc_kinematics.a" -lyaml-cpp
+test "\$("$WORK/readme_example" | wc -l)" = 3
 bash "$WORK/serve_and_ask.sh" "$WORK/consumer-build/send_target" "$P/bin/pcc-ikd" --config "$P/etc/pcc-ik/pcc-ik.yaml" --lcm-url "$URL"
 INNER
-check "installed prefix with the clone hidden: binaries run, consumer and send_target build with find_package(pcc_ik) and run, send_target answered OK" hidden "$WORK/prefix_checks.sh"
+check "installed prefix with the clone hidden: binaries run, consumer and send_target build with find_package(pcc_ik) and run, the README example builds and runs, send_target answered OK" hidden "$WORK/prefix_checks.sh"
 
 subproject() {
   cmake -S "$ROOT/examples/consumer" -B "$WORK/subproject-build" -G Ninja -DPCC_IK_SOURCE_DIR="$ROOT" >/dev/null &&
