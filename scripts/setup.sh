@@ -11,7 +11,7 @@ PRESET="${1:-release}"
 # default-jdk-headless: the Java types jar for lcm-spy and its decode test.
 APT_PACKAGES=(build-essential cmake ninja-build pkg-config python3-venv
               libeigen3-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev nlohmann-json3-dev
-              dpkg-dev systemd default-jdk-headless)
+              dpkg-dev systemd default-jdk-headless iproute2)
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
@@ -38,6 +38,19 @@ if [ ! -f "$STAMP" ] || ! sha256sum --status -c "$STAMP" 2>/dev/null; then
   "$ROOT/.venv/bin/python" -m pip install -q --disable-pip-version-check -r "$REQ"
   "$ROOT/.venv/bin/python" -m pip install -q --disable-pip-version-check --no-deps -e "$ROOT/tools"
   sha256sum "$REQ" "$ROOT/tools/pyproject.toml" > "$STAMP"
+fi
+
+# pcc-ikd refuses (daemon.local_only, the default) an LCM group whose route
+# leaves this host; the demo, the tests and a robot PC route it through loopback.
+LCM_GROUP=239.255.76.67
+if ! ip route get "$LCM_GROUP" 2>/dev/null | grep -q " dev lo "; then
+  if [ "$(id -u)" -eq 0 ]; then
+    echo "[setup] routing the LCM multicast group $LCM_GROUP through loopback (ip route add $LCM_GROUP/32 dev lo)"
+    ip link set lo multicast on
+    ip route replace "$LCM_GROUP/32" dev lo
+  else
+    echo "[setup] WARNING: $LCM_GROUP is not routed through loopback; as root: ip link set lo multicast on && ip route add $LCM_GROUP/32 dev lo" >&2
+  fi
 fi
 
 cd "$ROOT"

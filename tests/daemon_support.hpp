@@ -6,6 +6,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "daemon.hpp"
@@ -61,8 +62,9 @@ struct Harness {
   void pump(int wait_ms = 0) {
     while (lcm.handleTimeout(wait_ms) > 0) wait_ms = 0;
   }
-  void send(const TargetPose& t, std::int64_t seq, std::int64_t utime = -1) {
-    const std::vector<std::uint8_t> buf = encode_target(t, seq, utime >= 0 ? utime : wall_utime());
+  // Stamped now, or with the given utime [us] (any int64, INT64_MIN included).
+  void send(const TargetPose& t, std::int64_t seq, std::optional<std::int64_t> utime = std::nullopt) {
+    const std::vector<std::uint8_t> buf = encode_target(t, seq, utime ? *utime : wall_utime());
     lcm.publish(cfg.daemon.channel_target, buf.data(), static_cast<unsigned>(buf.size()));
   }
   // One tick now (the deadline is "now": lateness 0).

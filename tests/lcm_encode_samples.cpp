@@ -78,7 +78,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < 3; ++i) lines.put("theta[" + std::to_string(i) + "]", m.theta[i] = any_double());
     for (int i = 0; i < 3; ++i) lines.put("phi[" + std::to_string(i) + "]", m.phi[i] = any_double());
     for (int i = 0; i < 3; ++i) lines.put("length[" + std::to_string(i) + "]", m.length[i] = any_double());
-    PUT(position_error); PUT(orientation_error); PUT(solve_ns);
+    PUT(position_error); PUT(orientation_error); PUT(solve_ns); PUT(instance_id);
     write(dir, "configuration_t", m, lines);
   }
   {
@@ -89,6 +89,10 @@ int main(int argc, char** argv) {
     PUT(jitter_max_us); PUT(solve_p50_us); PUT(solve_p99_us); PUT(solve_max_us);
     m.last_error = "seed " + std::string(argv[2]) + ": unreachable";
     lines.put("last_error", m.last_error);
+    PUT(instance_id);
+    m.instance = "host:" + std::string(argv[2]) + ":1";
+    lines.put("instance", m.instance);
+    PUT(targets_out_of_order); PUT(solves_over_budget); PUT(foreign_messages); PUT(foreign_instance_id);
     write(dir, "status_t", m, lines);
   }
   return 0;

@@ -2,6 +2,8 @@
 // an error that names the key path and the value.
 #include <pcc/config.hpp>
 
+#include <fstream>
+
 #include "test_support.hpp"
 
 namespace pcc::test {
@@ -66,14 +68,14 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
        {"robot.segments[0].lenght_min", "not a known key", "test.yaml:4"}},
       {kValid + "solvr: {}\n", {"'solvr'", "not a known key"}},
       {replace(kValid, "length_max: 0.12,", "length_max: 0.05,"), {"robot.segments[2].length_max", "0.05", "less than length_min"}},
-      {replace(kValid, "length_min: 0.06", "length_min: -0.06"), {"robot.segments[2].length_min", "must be > 0"}},
+      {replace(kValid, "length_min: 0.06", "length_min: -0.06"), {"robot.segments[2].length_min", "must be at least 0.0001 m"}},
       {replace(kValid, "length_min: 0.06, length_max: 0.12, length_nominal: 0.09",
                "length_min: 0.06, length_max: 0.12, length_nominal: 0.2"),
        {"robot.segments[2].length_nominal", "outside"}},
       {replace(kValid, "theta_max: 3.14159}\n    - {length_min: 0.06", "theta_max: 7.0}\n    - {length_min: 0.06"),
-       {"robot.segments[1].theta_max", "7", "(0, 2 pi)"}},
+       {"robot.segments[1].theta_max", "7", "[0.001, 2 pi)"}},
       {replace(kValid, "theta_max: 3.14159}\n    - {length_min: 0.06", "theta_max: 0}\n    - {length_min: 0.06"),
-       {"robot.segments[1].theta_max", "(0, 2 pi)"}},
+       {"robot.segments[1].theta_max", "[0.001, 2 pi)"}},
       {replace(kValid, "length_nominal: 0.09,", "length_nominal: abc,"), {"robot.segments[2].length_nominal", "must be a number", "abc"}},
       {replace(kValid, "length_nominal: 0.09,", "length_nominal: .inf,"), {"robot.segments[2].length_nominal", "finite"}},
       {replace(kValid, ", theta_max: 3.14159}\n    - {length_min: 0.06", "}\n    - {length_min: 0.06"),
@@ -83,7 +85,34 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
       {kValid + "  initial: bent\n", {"robot.initial", "'straight'", "bent"}},
       {kValid + "  initial:\n    - {theta: 0.1, phi: 0, length: 0.5}\n    - {theta: 0, phi: 0, length: 0.1}\n    - {theta: 0, phi: 0, length: 0.1}\n",
        {"robot.initial[0].length", "0.5", "outside"}},
-      {kValid + "solver:\n  weights: {bending: 0}\n", {"solver.weights.bending", "must be > 0"}},
+      {kValid + "solver:\n  weights: {bending: 0}\n", {"solver.weights.bending", "outside [1e-06, 1000000]"}},
+      // Values that make no sense (issue #10, item 9): wrong units or nonsense, each named.
+      {replace(kValid, "theta_max: 3.14159}\n    - {length_min: 0.06", "theta_max: 5e-324}\n    - {length_min: 0.06"),
+       {"robot.segments[1].theta_max", "outside [0.001, 2 pi)"}},
+      {replace(kValid, "length_min: 0.06, length_max: 0.12", "length_min: 0.06, length_max: 1e308"),
+       {"robot.segments[2].length_max", "above 100 m"}},
+      {kValid + "solver:\n  weights: {length: 1e300}\n", {"solver.weights.length", "1e+300", "outside"}},
+      // A key that is not a scalar (issue #10, item 3): no uncaught YAML::TypedBadConversion.
+      {kValid + "? {a: 1}\n: 2\n", {"has a key that is not a plain name"}},
+      {replace(kValid, "robot:\n", "robot:\n  ? [x]\n  : 1\n"), {"'robot'", "not a plain name"}},
+      // Channels are literal names (issue #10, item 4): no regex, no NULL subscription.
+      {kValid + "daemon: {channels: {target: '['}}\n", {"daemon.channels.target", "not a pattern"}},
+      {kValid + "daemon: {channels: {target: '\\'}}\n", {"daemon.channels.target", "not a pattern"}},
+      {kValid + "daemon: {channels: {target: '.*'}}\n", {"daemon.channels.target", "not a pattern"}},
+      {kValid + "daemon: {channels: {status: 'PCC STATUS'}}\n", {"daemon.channels.status", "not a pattern"}},
+      // Rates and windows within real bounds (issue #10, item 6).
+      {kValid + "daemon: {rate_hz: 1e-11}\n", {"daemon.rate_hz", "outside [1, 10000]"}},
+      {kValid + "daemon: {rate_hz: 20000}\n", {"daemon.rate_hz", "outside [1, 10000]"}},
+      {kValid + "daemon: {status_rate_hz: 1e-5}\n", {"daemon.status_rate_hz", "rate_hz / 1e6"}},
+      {kValid + "daemon: {target_timeout_s: 0.001}\n", {"daemon.target_timeout_s", "2 periods"}},
+      {kValid + "daemon: {solve_budget_fraction: 1.5}\n", {"daemon.solve_budget_fraction", "(0, 0.9]"}},
+      {kValid + "daemon: {local_only: perhaps}\n", {"daemon.local_only", "true or false"}},
+      // Only the providers the daemon is meant for (issue #10, security).
+      {kValid + "daemon: {lcm_url: 'file:///tmp/x?mode=w'}\n", {"daemon.lcm_url", "provider 'file'", "not accepted"}},
+      {kValid + "daemon: {lcm_url: 'udpm://239.255.76.67:7667?ttl=1'}\n", {"daemon.lcm_url", "ttl=1", "local_only"}},
+      {kValid + "daemon: {lcm_url: 'udpm://10.0.0.1:7667'}\n", {"daemon.lcm_url", "multicast group"}},
+      {kValid + "daemon: {lcm_url: 'udpm://239.255.76.67:99999'}\n", {"daemon.lcm_url", "port"}},
+      {kValid + "daemon: {lcm_url: 'udpm://239.255.76.67:7667?mode=w'}\n", {"daemon.lcm_url", "'mode=w'", "not accepted"}},
       {kValid + "solver:\n  weights: {bend: 1}\n", {"solver.weights.bend", "not a known key"}},
       {kValid + "solver:\n  max_iterations: 2.5\n", {"solver.max_iterations", "integer"}},
       {"robot: [1, 2]\n", {"'robot'", "mapping"}},
@@ -107,6 +136,54 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("cannot open"), std::string::npos);
   }
+}
+
+// Files that are not configurations get a clear error, never a bad_alloc
+// (issue #10, item 7: --config /dev/zero, a directory, a huge file).
+TEST(Config, FilesThatAreNotConfigurations) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"/dev/zero", "not a regular file"}, {"/tmp", "is a directory"}};
+  for (const auto& [path, expected] : cases) {
+    try {
+      load_config_file(path);
+      ADD_FAILURE() << path << " accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+    }
+  }
+  const std::string big = ::testing::TempDir() + "pcc_big.yaml";
+  std::ofstream(big) << std::string(2 << 20, '#');
+  try {
+    load_config_file(big);
+    ADD_FAILURE() << "a 2 MiB file accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("larger than 1024 KiB"), std::string::npos) << e.what();
+  }
+  const std::string nul = ::testing::TempDir() + "pcc_nul.yaml";
+  std::ofstream(nul) << kValid << std::string(3, '\0');
+  EXPECT_THROW(load_config_file(nul), ConfigError);
+}
+
+TEST(Config, LcmUrls) {
+  const LcmUrl u = parse_lcm_url("udpm://239.255.76.67:7667?ttl=0&recv_buf_size=2097152");
+  EXPECT_EQ(u.provider, "udpm");
+  EXPECT_EQ(u.group, "239.255.76.67");
+  EXPECT_EQ(u.port, 7667);
+  EXPECT_EQ(u.ttl, 0);
+  EXPECT_EQ(parse_lcm_url("udpm://239.255.76.67:7667?ttl=3").ttl, 3);
+  EXPECT_EQ(parse_lcm_url("memq://").provider, "memq");
+  for (const char* bad : {"file:///etc/passwd?mode=w", "tcpq://localhost:7700", "udpm://", "udpm://239.255.76.67",
+                          "udpm://239.255.76.67:0", "udpm://239.255.76.67:7667?ttl=300", "memq://x", "nonsense", ""})
+    EXPECT_THROW(parse_lcm_url(bad), ConfigError) << bad;
+  // The daemon section: a ttl above 0 only with local_only false.
+  DaemonConfig d;
+  d.lcm_url = "udpm://239.255.76.67:7667?ttl=1";
+  EXPECT_THROW(validate_daemon_config(d), ConfigError);
+  d.local_only = false;
+  EXPECT_NO_THROW(validate_daemon_config(d));
+  const char* source = nullptr;
+  EXPECT_EQ(resolve_lcm_url("memq://", &source), "memq://");
+  EXPECT_STREQ(source, "configured");
 }
 
 }  // namespace

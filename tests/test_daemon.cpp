@@ -1,5 +1,7 @@
 // pcc-ikd's tick logic in process over memq://: holding, tracking, latest-wins,
 // bad input, garbage payloads, staleness, and the heartbeat.
+#include <limits>
+
 #include "daemon_support.hpp"
 
 namespace pcc::test {
@@ -123,26 +125,212 @@ TEST(Daemon, GarbagePayloadsAreCountedAndIgnored) {
   EXPECT_EQ(int(c.status), int(configuration_t::NO_TARGET));
 }
 
-TEST(Daemon, StaleTargetsAreHeld) {
+// Staleness by the sender's stamp is judged against the sender's estimated
+// clock offset, so a constant offset (a log recorded yesterday and played with
+// lcm-logplayer, another machine's clock) is not stale, and a message delayed
+// in transit is.
+TEST(Daemon, AConstantClockOffsetIsNotStaleADelayedMessageIs) {
   Harness h(kUrl);
   std::mt19937_64 g(7);
-  const TargetPose t = target_of(nearby(g, h.cfg.robot, h.cfg.robot.initial, 0.05, 0.005));
-  // Stamped 1 s ago by the sender: stale on arrival.
-  h.send(t, 1, wall_utime() - 1000000);
+  const std::int64_t yesterday_us = 86400LL * 1000000;
+  Configuration q = h.cfg.robot.initial;
+  for (int k = 1; k <= 50; ++k) {
+    q = nearby(g, h.cfg.robot, q, 0.01, 0.001);
+    h.send(target_of(q), k, wall_utime() - yesterday_us);  // every stamp a day old
+    h.pump();
+    const configuration_t& c = h.tick();
+    ASSERT_EQ(int(c.status), int(configuration_t::OK)) << k;
+    EXPECT_EQ(c.position_error <= 1e-9, true);
+  }
+  // One more from the same sender, held up in transit for 1 s beyond the offset: stale.
+  const TargetPose late = target_of(nearby(g, h.cfg.robot, q, 0.01, 0.001));
+  h.send(late, 51, wall_utime() - yesterday_us - 1000000);
   h.pump();
   configuration_t c = h.tick();
   EXPECT_EQ(int(c.status), int(configuration_t::STALE_TARGET));
-  EXPECT_EQ(c.target_seq, 1);
-  for (int i = 0; i < 3; ++i) EXPECT_EQ(c.length[i], h.cfg.robot.initial[i].length);
-  // Fresh, then the stream stops: stale once the timeout has passed.
-  h.send(t, 2);
+  EXPECT_EQ(c.target_seq, 51);
+  EXPECT_EQ(c.solve_ns, 0);             // no solve ran on this tick
+  EXPECT_EQ(c.solve_start_utime, -1);
+  EXPECT_TRUE(reaches(configuration_of(c), target_of(q)));  // holding the last answer
+  EXPECT_GT(c.position_error, 0.0);     // ... which is this far from the stale target
+  // Fresh again, then the stream stops: stale by arrival age once the timeout has passed.
+  h.send(target_of(q), 52, wall_utime() - yesterday_us);
   h.pump();
   EXPECT_EQ(int(h.tick().status), int(configuration_t::OK));
   const std::int64_t later = monotonic_ns() + static_cast<std::int64_t>(h.cfg.daemon.target_timeout_s * 1e9) + 1000000;
   c = h.tick(later);
   EXPECT_EQ(int(c.status), int(configuration_t::STALE_TARGET));
-  EXPECT_EQ(c.target_seq, 2);
-  EXPECT_TRUE(reaches(configuration_of(c), t));  // still holding the last answer
+  EXPECT_EQ(c.target_seq, 52);
+  EXPECT_TRUE(reaches(configuration_of(c), target_of(q)));
+}
+
+// Any int64 stamp is safe (issue #10, item 5: INT64_MIN was a signed overflow).
+TEST(Daemon, ExtremeStampsAreSafe) {
+  Harness h(kUrl);
+  std::mt19937_64 g(8);
+  const TargetPose t = target_of(nearby(g, h.cfg.robot, h.cfg.robot.initial, 0.05, 0.005));
+  const std::int64_t stamps[] = {std::numeric_limits<std::int64_t>::min(), wall_utime(),
+                                 std::numeric_limits<std::int64_t>::max(), std::numeric_limits<std::int64_t>::min(), 0};
+  std::int64_t seq = 1;
+  for (const std::int64_t utime : stamps) {
+    h.send(t, seq, utime);
+    h.pump();
+    const configuration_t& c = h.tick();
+    EXPECT_EQ(c.target_seq, seq);
+    EXPECT_TRUE(c.status == configuration_t::OK || c.status == configuration_t::STALE_TARGET) << int(c.status);
+    ++seq;
+  }
+  // Normal stamps again: after SenderClock::kJumpRun of them the sender's clock
+  // is learnt afresh, and they are answered; INT64_MIN after them is a target
+  // delayed beyond any timeout.
+  for (int k = 0; k <= SenderClock::kJumpRun; ++k, ++seq) {
+    h.send(t, seq, wall_utime());
+    h.pump();
+    EXPECT_EQ(int(h.tick().status), int(configuration_t::OK)) << k;
+  }
+  h.send(t, seq, std::numeric_limits<std::int64_t>::min());
+  h.pump();
+  EXPECT_EQ(int(h.tick().status), int(configuration_t::STALE_TARGET));
+}
+
+// A late copy (an older seq from the same sender) is dropped and counted; a
+// sender that restarts (seq from 0 with a newer stamp) and a log played again
+// from its start are new streams.
+TEST(Daemon, OutOfOrderTargetsAreDroppedRestartsAreNot) {
+  Harness h(kUrl);
+  std::mt19937_64 g(9);
+  const TargetPose a = target_of(nearby(g, h.cfg.robot, h.cfg.robot.initial, 0.05, 0.005));
+  const TargetPose b = target_of(nearby(g, h.cfg.robot, h.cfg.robot.initial, 0.05, 0.005));
+  const std::int64_t now = wall_utime();
+  h.send(a, 9100, now);
+  h.pump();
+  ASSERT_EQ(h.tick().target_seq, 9100);
+  h.send(b, 9050, now - 50000);  // late: 50 seqs and 50 ms older
+  h.pump();
+  configuration_t c = h.tick();
+  EXPECT_EQ(c.target_seq, 9100);
+  EXPECT_TRUE(reaches(configuration_of(c), a));
+  EXPECT_EQ(h.daemon->targets_out_of_order(), 1);
+  h.send(b, 0, now + 1000);  // the sender restarted: seq 0, a newer stamp
+  h.pump();
+  c = h.tick();
+  EXPECT_EQ(c.target_seq, 0);
+  EXPECT_TRUE(reaches(configuration_of(c), b));
+  h.send(a, 5000, now + 2000);
+  h.pump();
+  ASSERT_EQ(h.tick().target_seq, 5000);
+  h.send(b, 3, now - 3600LL * 1000000);  // a log played again from its start: far back in seq and time
+  h.pump();
+  EXPECT_EQ(h.tick().target_seq, 3);
+  EXPECT_EQ(h.daemon->targets_out_of_order(), 1);
+  h.tick(monotonic_ns() + 1000000000LL);
+  ASSERT_FALSE(h.rec.statuses.empty());
+  EXPECT_EQ(h.rec.statuses.back().targets_out_of_order, 1);
+}
+
+// A holding answer says what this tick did (issue #10, honest fields).
+TEST(Daemon, HoldingAnswersCarryThisTicksFields) {
+  Harness h(kUrl);
+  std::mt19937_64 g(10);
+  const TargetPose good = target_of(nearby(g, h.cfg.robot, h.cfg.robot.initial, 0.05, 0.005));
+  h.send(good, 1);
+  h.pump();
+  configuration_t c = h.tick();
+  ASSERT_EQ(int(c.status), int(configuration_t::OK));
+  EXPECT_GT(c.solve_ns, 0);
+  const std::int64_t ok_start = c.solve_start_utime;
+  // The same answer on the next tick, with no new target: no solve on this tick.
+  c = h.tick();
+  EXPECT_EQ(int(c.status), int(configuration_t::OK));
+  EXPECT_EQ(c.solve_ns, 0);
+  EXPECT_EQ(c.solve_start_utime, -1);
+  // Unreachable (beyond the reach): a solve ran, and the held configuration's
+  // error against this target is reported.
+  TargetPose far = good;
+  far.p_BT = Vec3(0.0, 0.0, 3.0);
+  h.send(far, 2);
+  h.pump();
+  c = h.tick();
+  EXPECT_EQ(int(c.status), int(configuration_t::UNREACHABLE));
+  EXPECT_GT(c.solve_ns, 0);
+  EXPECT_GT(c.solve_start_utime, ok_start);
+  std::array<Frame, kNumSegments + 1> tips;
+  const Configuration held = configuration_of(c);
+  forward_kinematics(held.data(), kNumSegments, tips.data());
+  EXPECT_NEAR(c.position_error, (tips[kNumSegments].p - far.p_BT).norm(), 1e-12);
+}
+
+// Each solve gets a time budget: past it the tick holds and says why (issue #10).
+TEST(Daemon, ASolveThatRunsOutOfItsBudgetHolds) {
+  Config cfg = default_config(kUrl);
+  cfg.daemon.solve_budget_fraction = 0.005;  // 5 us at 1 kHz: no restart fits
+  Harness h(kUrl, cfg, false);
+  std::mt19937_64 g(11);
+  const TargetPose good = target_of(nearby(g, h.cfg.robot, h.cfg.robot.initial, 0.05, 0.005));
+  TargetPose base = good;
+  base.p_BT = Vec3::Zero();  // within reach, but no configuration within the limits gets there
+  h.send(base, 1);
+  h.pump();
+  const configuration_t c = h.tick();
+  EXPECT_EQ(int(c.status), int(configuration_t::BUDGET_EXCEEDED));
+  EXPECT_LT(c.solve_ns, 1000000);  // far below the unbudgeted worst case (~1 ms)
+  EXPECT_EQ(h.daemon->counters().solves_over_budget, 1);
+  h.tick(monotonic_ns() + 1000000000LL);
+  ASSERT_FALSE(h.rec.statuses.empty());
+  EXPECT_EQ(h.rec.statuses.back().solves_over_budget, 1);
+  EXPECT_NE(h.rec.statuses.back().last_error.find("time budget"), std::string::npos);
+}
+
+// Every answer names its daemon; a second daemon on the same bus is refused at
+// start-up, and a fake publisher on our channels is flagged in the heartbeat.
+TEST(Daemon, AnotherPublisherOnOurChannelsIsDetected) {
+  Harness h(kUrl);
+  EXPECT_GT(h.tick().instance_id, 0);
+  EXPECT_EQ(h.rec.configs.back().instance_id, h.daemon->instance().id);
+  Daemon second(h.cfg, h.lcm);
+  EXPECT_NE(second.instance().id, h.daemon->instance().id);
+  for (int k = 0; k < 3; ++k) h.daemon->tick(monotonic_ns(), 0);  // the first daemon keeps publishing
+  h.daemon->tick(monotonic_ns() + 1000000000LL, 0);                // and its heartbeat names it
+  try {
+    second.refuse_if_another_instance(20);
+    ADD_FAILURE() << "a second daemon on the same channels was not refused";
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(std::to_string(h.daemon->instance().id)), std::string::npos) << what;
+    EXPECT_NE(what.find(h.daemon->instance().name), std::string::npos) << what;
+  }
+  // A fake publisher: garbage and a configuration_t without an instance id.
+  Harness solo(kUrl);
+  const char junk[] = "not a configuration";
+  solo.lcm.publish(solo.cfg.daemon.channel_configuration, junk, sizeof junk);
+  configuration_t fake = solo.tick();
+  fake.instance_id = 0;
+  fake.length[0] = -1.0;
+  std::vector<std::uint8_t> buf(fake.getEncodedSize());
+  fake.encode(buf.data(), 0, static_cast<int>(buf.size()));
+  solo.lcm.publish(solo.cfg.daemon.channel_configuration, buf.data(), static_cast<unsigned>(buf.size()));
+  solo.pump();
+  EXPECT_EQ(solo.daemon->foreign_messages(), 2);
+  solo.tick(monotonic_ns() + 1000000000LL);
+  ASSERT_FALSE(solo.rec.statuses.empty());
+  EXPECT_EQ(solo.rec.statuses.back().foreign_messages, 2);
+  EXPECT_NE(solo.rec.statuses.back().last_error.find("another publisher"), std::string::npos)
+      << solo.rec.statuses.back().last_error;
+  EXPECT_NO_THROW(solo.daemon->refuse_if_another_instance(1));  // not a pcc-ikd: flagged, not refused
+}
+
+TEST(Daemon, LocalRouteIsTheMostSpecificUpRoute) {
+  const std::string header = "Iface\tDestination\tGateway\tFlags\tRefCnt\tUse\tMetric\tMask\tMTU\tWindow\tIRTT\n";
+  const std::string default_eth0 = "eth0\t00000000\t010200C0\t0003\t0\t0\t0\t00000000\t0\t0\t0\n";
+  const std::string group_lo = "lo\t434CFFEF\t00000000\t0005\t0\t0\t0\tFFFFFFFF\t0\t0\t0\n";
+  const std::string mcast_lo = "lo\t000000E0\t00000000\t0001\t0\t0\t0\t000000F0\t0\t0\t0\n";
+  EXPECT_EQ(route_interface("239.255.76.67", header + default_eth0), "eth0");
+  EXPECT_EQ(route_interface("239.255.76.67", header + default_eth0 + group_lo), "lo");
+  EXPECT_EQ(route_interface("239.255.76.67", header + mcast_lo + default_eth0), "lo");
+  EXPECT_EQ(route_interface("239.255.76.68", header + default_eth0 + group_lo), "eth0");
+  EXPECT_EQ(route_interface("239.255.76.67", header), "");
+  // A udpm URL whose group is routed elsewhere is refused with the fix; memq passes.
+  EXPECT_NO_THROW(check_local_route(parse_lcm_url("memq://")));
 }
 
 TEST(Daemon, HeartbeatAtTheStatusRate) {

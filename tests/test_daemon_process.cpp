@@ -289,17 +289,20 @@ TEST(DaemonProcess, BadConfigurationsAndFlagsExitNonZero) {
   text.replace(text.find("status_rate_hz"), 14, "statu_rate_hz");
   std::ofstream(bad) << text;
   const std::string log = ::testing::TempDir() + "pcc_ikd_bad.log";
-  EXPECT_EQ(wait_exit(spawn({"--config", bad}, log), std::chrono::seconds(5)), 1);
+  // Exit codes: 3 a bad configuration, 2 a bad command line, 1 a run-time failure.
+  EXPECT_EQ(wait_exit(spawn({"--config", bad}, log), std::chrono::seconds(5)), 3);
   EXPECT_NE(slurp(log).find("daemon.statu_rate_hz"), std::string::npos) << slurp(log);
-  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--rate", "fast"}, log), std::chrono::seconds(5)), 1);
-  EXPECT_NE(slurp(log).find("--rate needs a number"), std::string::npos) << slurp(log);
-  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--rate", "-5"}, log), std::chrono::seconds(5)), 1);
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--rate", "fast"}, log), std::chrono::seconds(5)), 2);
+  EXPECT_NE(slurp(log).find("--rate needs a decimal number"), std::string::npos) << slurp(log);
+  // Reproducer of issue #10, item 9: hexadecimal was read as 16 Hz.
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--rate", "0x10", "--check-config"}, log), std::chrono::seconds(5)), 2);
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--rate", "-5"}, log), std::chrono::seconds(5)), 3);
   EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--bogus"}, log), std::chrono::seconds(5)), 2);
   EXPECT_EQ(wait_exit(spawn({}, log), std::chrono::seconds(5)), 2);
   EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--check-config"}, log), std::chrono::seconds(5)), 0);
-  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--lcm-url", "bogus://nowhere"}, log), std::chrono::seconds(5)), 1);
-  // Real-time settings that cannot be applied are loud errors.
-  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--cpu", "4096", "--lcm-url", url_for(7825)}, log),
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--lcm-url", "bogus://nowhere"}, log), std::chrono::seconds(5)), 3);
+  // Real-time settings that cannot be applied are loud run-time errors (systemd retries those).
+  EXPECT_EQ(wait_exit(spawn({"--config", kConfig, "--cpu", "4000", "--lcm-url", url_for(7825)}, log),
                       std::chrono::seconds(5)),
             1);
   EXPECT_NE(slurp(log).find("sched_setaffinity"), std::string::npos) << slurp(log);

@@ -5,6 +5,7 @@
 
 #include <pcc/robot_model.hpp>
 
+#include <cstddef>
 #include <stdexcept>
 #include <string>
 
@@ -26,7 +27,35 @@ struct DaemonConfig {
   int realtime_priority = 0;           // SCHED_FIFO priority 1..99; 0 = not requested
   bool realtime_lock_memory = false;   // mlockall; false = not requested
   int realtime_cpu = -1;               // CPU to pin the loop to; -1 = not requested
+  bool local_only = true;              // refuse a udpm group whose route leaves this host
+  double solve_budget_fraction = 0.5;  // a solve may take this fraction of the period, then the tick holds
 };
+
+/// Limits the daemon section is checked against (validate_daemon_config).
+struct DaemonLimits {
+  static constexpr double kMinRateHz = 1.0;
+  static constexpr double kMaxRateHz = 10000.0;
+  static constexpr double kMinStatusRatio = 1e-6;  // status_rate_hz >= rate_hz * this
+  static constexpr double kMaxTimeoutS = 3600.0;
+  static constexpr int kMinTimeoutPeriods = 2;     // target_timeout_s >= this many periods
+  static constexpr std::size_t kMaxChannelLength = 63;
+};
+
+/// An LCM URL the daemon accepts: udpm://GROUP:PORT[?ttl=N&...] or memq://.
+struct LcmUrl {
+  std::string provider;  // "udpm" or "memq"
+  std::string group;     // udpm: IPv4 multicast group, e.g. "239.255.76.67"
+  int port = 0;          // udpm: UDP port
+  int ttl = 0;           // udpm: multicast TTL (0: the traffic stays on this host)
+};
+
+/// Parses and checks an LCM URL; throws ConfigError naming what is wrong.
+/// Only udpm and memq are accepted (file:// would let the URL write files).
+LcmUrl parse_lcm_url(const std::string& url);
+
+/// The URL LCM opens for `configured`: itself, else $LCM_DEFAULT_URL, else
+/// LCM's built-in default. `source` names which, for the start-up line.
+std::string resolve_lcm_url(const std::string& configured, const char** source);
 
 struct Config {
   RobotModel robot;
@@ -34,7 +63,12 @@ struct Config {
   DaemonConfig daemon;
 };
 
-/// Checks the daemon section's values (used after command-line overrides too).
+/// `text`, cut to max_chars with its size appended: error messages quote
+/// input values, and input can be megabytes long.
+std::string bounded_text(const std::string& text, std::size_t max_chars = 120);
+
+/// Checks the daemon section's values (used after command-line overrides too);
+/// a non-empty lcm_url is checked with parse_lcm_url.
 void validate_daemon_config(const DaemonConfig& d);
 
 /// Parse YAML text; `source` names it in messages (a file name).

@@ -6,6 +6,7 @@
 #include <pcc/types.hpp>
 
 #include <array>
+#include <cstdint>
 
 namespace pcc {
 
@@ -33,12 +34,23 @@ struct SolverWeights {
   double length = 1.0;   // [-] > 0
 };
 
+/// Sanity bounds on a robot description (checked by the YAML loader): no
+/// continuum robot leaves them; values outside are wrong units or nonsense.
+struct RobotLimits {
+  static constexpr double kMinLength_m = 1e-4;      // 0.1 mm
+  static constexpr double kMaxLength_m = 100.0;
+  static constexpr double kMinThetaMax_rad = 1e-3;
+  static constexpr double kMinWeight = 1e-6;        // solver.weights
+  static constexpr double kMaxWeight = 1e6;
+};
+
 struct SolverOptions {
   SolverWeights weights{};
   int max_iterations = 30;              // per seed (restarts get twice this)
   int max_total_iterations = 160;       // over all seeds of one solve: bounds the worst case
   double tolerance_position = 1e-12;    // [m] convergence target (the acceptance bar is 1e-9)
   double tolerance_orientation = 1e-12; // [rad]
+  std::int64_t time_budget_ns = 0;      // wall time a solve may take [ns], checked every iteration; 0: no limit
 };
 
 /// The straight configuration at nominal lengths.

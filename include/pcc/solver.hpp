@@ -21,6 +21,7 @@ enum class SolveStatus : std::uint8_t {
   kOk = 0,       // configuration reaches the target to 1e-9 m / 1e-9 rad within limits
   kUnreachable,  // no solution within limits was found: previous configuration returned
   kInvalid,      // bad input (non-finite, bad quaternion, bad previous): previous returned
+  kBudgetExceeded,  // SolverOptions::time_budget_ns spent before an exact answer: previous returned
 };
 
 const char* to_string(SolveStatus status);

@@ -2,7 +2,34 @@
 
 #include <cmath>
 
+#include <pcc/config.hpp>
+
 namespace pcc::cli {
+
+std::string describe(const nlohmann::json& j) {
+  // Never dump() a container: it recurses (70 000 nested '[' overflow the
+  // stack) and can be megabytes long. Strings may hold bytes that are not UTF-8.
+  switch (j.type()) {
+    case nlohmann::json::value_t::array: return "an array of " + std::to_string(j.size());
+    case nlohmann::json::value_t::object: return "an object";
+    case nlohmann::json::value_t::string:
+      return "a string \"" + bounded_text(j.get_ref<const std::string&>(), 40) + "\"";
+    default: return j.dump();  // null, true, false
+  }
+}
+
+std::string dump_line(const nlohmann::json& j) {
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+bool all_numbers_finite(const nlohmann::json& j) {
+  // Only on results this tool built (a few levels deep), never on input.
+  if (j.is_number_float()) return std::isfinite(j.get<double>());
+  if (j.is_array() || j.is_object())
+    for (const auto& v : j)
+      if (!all_numbers_finite(v)) return false;
+  return true;
+}
 
 void reject_unknown_keys(const nlohmann::json& j, std::initializer_list<const char*> allowed, const std::string& where) {
   for (auto it = j.begin(); it != j.end(); ++it) {
@@ -11,7 +38,7 @@ void reject_unknown_keys(const nlohmann::json& j, std::initializer_list<const ch
     if (!ok) {
       std::string list;
       for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
-      throw InputError("unknown key '" + where + "." + it.key() + "' (expected: " + list + ")");
+      throw InputError("unknown key '" + where + "." + bounded_text(it.key(), 40) + "' (expected: " + list + ")");
     }
   }
 }
@@ -19,7 +46,7 @@ void reject_unknown_keys(const nlohmann::json& j, std::initializer_list<const ch
 double require_number(const nlohmann::json& j, const char* key, const std::string& where) {
   const auto it = j.find(key);
   if (it == j.end()) throw InputError("missing key '" + where + "." + key + "'");
-  if (!it->is_number()) throw InputError("'" + where + "." + key + "' must be a number, got " + it->dump());
+  if (!it->is_number()) throw InputError("'" + where + "." + key + "' must be a number, got " + describe(*it));
   const double v = it->get<double>();
   if (!std::isfinite(v)) throw InputError("'" + where + "." + key + "' is not finite");
   return v;

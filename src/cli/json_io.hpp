@@ -16,6 +16,15 @@ struct InputError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// What a bad value is, for an error message: its type, and scalars cut short.
+std::string describe(const nlohmann::json& j);
+
+// One output line: invalid UTF-8 in any string is replaced, never thrown.
+std::string dump_line(const nlohmann::json& j);
+
+// Whether every floating-point number in a result is finite.
+bool all_numbers_finite(const nlohmann::json& j);
+
 // A finite number at j[key] (key path `where` for messages).
 double require_number(const nlohmann::json& j, const char* key, const std::string& where);
 

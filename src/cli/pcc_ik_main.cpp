@@ -10,6 +10,10 @@
 #include <pcc/kinematics.hpp>
 #include <pcc/solver.hpp>
 
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <iostream>
@@ -66,13 +70,38 @@ const char* kSolveUsage =
     "  --output FILE   write to FILE instead of standard output\n"
     "  -h, --help      this help\n";
 
+// Input lines are bounded: a JSON request is a few hundred bytes.
+constexpr std::size_t kMaxLineBytes = 1 << 20;
+
+enum class LineRead { kLine, kTooLong, kBinary, kEnd };
+
+// One line without its '\n'. A line over kMaxLineBytes is read to its end but
+// not kept (kTooLong); a NUL byte means the input is not text (kBinary).
+LineRead read_line(std::istream& in, std::string* line) {
+  line->clear();
+  std::streambuf* sb = in.rdbuf();
+  bool any = false, too_long = false;
+  for (int c = sb->sbumpc(); c != std::char_traits<char>::eof(); c = sb->sbumpc()) {
+    any = true;
+    if (c == '\n') return too_long ? LineRead::kTooLong : LineRead::kLine;
+    if (c == '\0') return LineRead::kBinary;
+    if (line->size() < kMaxLineBytes) {
+      line->push_back(static_cast<char>(c));
+    } else {
+      too_long = true;
+    }
+  }
+  if (!any) return LineRead::kEnd;
+  return too_long ? LineRead::kTooLong : LineRead::kLine;
+}
+
 nlohmann::json fk_line(const std::string& line) {
   using pcc::cli::InputError;
   nlohmann::json in;
   try {
     in = nlohmann::json::parse(line);
   } catch (const nlohmann::json::exception& e) {  // parse errors and number overflow
-    throw InputError(std::string("malformed JSON: ") + e.what());
+    throw InputError(std::string("malformed JSON: ") + pcc::bounded_text(e.what(), 200));
   }
   if (!in.is_object()) throw InputError("each line must be a JSON object");
   pcc::cli::reject_unknown_keys(in, {"segments"}, "line");
@@ -156,7 +185,7 @@ nlohmann::json solve_line(const std::string& line, const pcc::Solver& solver, pc
     *held = r.configuration;
     return out;
   } catch (const nlohmann::json::exception& e) {
-    throw InputError(std::string("malformed JSON: ") + e.what());
+    throw InputError(std::string("malformed JSON: ") + pcc::bounded_text(e.what(), 200));
   }
 }
 
@@ -217,9 +246,14 @@ int main(int argc, char** argv) {
   std::ifstream in_file;
   std::ofstream out_file;
   if (!input_path.empty()) {
-    in_file.open(input_path);
+    struct stat st {};
+    if (stat(input_path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
+      std::cerr << "pcc-ik: input '" << input_path << "' is a directory, not a file of JSON lines\n";
+      return 1;
+    }
+    in_file.open(input_path, std::ios::binary);
     if (!in_file) {
-      std::cerr << "pcc-ik: cannot open input file '" << input_path << "'\n";
+      std::cerr << "pcc-ik: cannot open input file '" << input_path << "': " << std::strerror(errno) << "\n";
       return 1;
     }
   }
@@ -235,18 +269,31 @@ int main(int argc, char** argv) {
 
   std::string line;
   long line_no = 0, invalid = 0;
-  while (std::getline(in, line)) {
+  for (;;) {
+    const LineRead got = read_line(in, &line);
+    if (got == LineRead::kEnd) break;
     ++line_no;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // blank lines carry no request
+    if (got == LineRead::kBinary) {
+      out.flush();
+      std::cerr << "pcc-ik: line " << line_no << " holds a NUL byte: the input is not text (JSON lines)\n";
+      return 1;
+    }
+    if (got == LineRead::kLine && line.find_first_not_of(" \t\r") == std::string::npos)
+      continue;  // blank lines carry no request
     nlohmann::json result;
     try {
+      if (got == LineRead::kTooLong)
+        throw pcc::cli::InputError("longer than " + std::to_string(kMaxLineBytes >> 20) + " MiB: skipped");
       result = command == "fk" ? fk_line(line) : solve_line(line, *solver, &held);
+      if (!pcc::cli::all_numbers_finite(result))  // never an answer with a non-finite number in it
+        throw pcc::cli::InputError("the result is not finite (the input is too large to compute with)");
     } catch (const std::exception& e) {
       ++invalid;
-      result = {{"status", "invalid"}, {"error", "line " + std::to_string(line_no) + ": " + e.what()}};
+      result = {{"status", "invalid"},
+                {"error", "line " + std::to_string(line_no) + ": " + pcc::bounded_text(e.what(), 300)}};
       if (command == "solve") result["segments"] = configuration_json(held);  // held unchanged
     }
-    out << result.dump() << '\n';
+    out << pcc::cli::dump_line(result) << '\n';
   }
   out.flush();
   if (invalid) std::cerr << "pcc-ik: " << invalid << " invalid line(s)\n";

@@ -2,11 +2,18 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <arpa/inet.h>
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <cmath>
-#include <vector>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 namespace pcc {
 namespace {
@@ -30,7 +37,9 @@ class Reader {
   void only_keys(const YAML::Node& n, const std::string& path, std::initializer_list<const char*> allowed) const {
     std::vector<std::string> seen;
     for (const auto& kv : n) {
-      const std::string key = kv.first.as<std::string>();
+      // `? {a: 1}` makes a mapping a key: there is no name to check or report.
+      if (!kv.first.IsScalar()) fail(kv.first, path, "has a key that is not a plain name");
+      const std::string key = kv.first.Scalar();
       // yaml-cpp keeps duplicate keys silently; one of them would be ignored.
       if (std::find(seen.begin(), seen.end(), key) != seen.end())
         fail(kv.first, join(path, key), "appears twice");
@@ -60,6 +69,12 @@ class Reader {
       fail(n, path, "must be a number, got '" + n.Scalar() + "'");
     }
     if (!std::isfinite(v)) fail(n, path, "must be finite, got '" + n.Scalar() + "'");
+    return v;
+  }
+
+  bool boolean(const YAML::Node& n, const std::string& path) const {
+    bool v = false;
+    if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v)) fail(n, path, "must be true or false");
     return v;
   }
 
@@ -94,7 +109,13 @@ SegmentLimits parse_limits(const Reader& rd, const YAML::Node& n, const std::str
   l.length_max = rd.number(rd.require(n, path, "length_max"), path + ".length_max");
   l.length_nominal = rd.number(rd.require(n, path, "length_nominal"), path + ".length_nominal");
   l.theta_max = rd.number(rd.require(n, path, "theta_max"), path + ".theta_max");
-  if (!(l.length_min > 0.0)) rd.fail(n["length_min"], path + ".length_min", "= " + num(l.length_min) + " m must be > 0");
+  // Bounds that no continuum robot leaves: they catch wrong units (mm for m) and nonsense (1e308).
+  if (!(l.length_min >= RobotLimits::kMinLength_m))
+    rd.fail(n["length_min"], path + ".length_min",
+            "= " + num(l.length_min) + " m must be at least " + num(RobotLimits::kMinLength_m) + " m");
+  if (!(l.length_max <= RobotLimits::kMaxLength_m))
+    rd.fail(n["length_max"], path + ".length_max",
+            "= " + num(l.length_max) + " m is above " + num(RobotLimits::kMaxLength_m) + " m");
   if (l.length_min > l.length_max)
     rd.fail(n["length_max"], path + ".length_max",
             "= " + num(l.length_max) + " m is less than length_min = " + num(l.length_min) + " m");
@@ -102,8 +123,9 @@ SegmentLimits parse_limits(const Reader& rd, const YAML::Node& n, const std::str
     rd.fail(n["length_nominal"], path + ".length_nominal",
             "= " + num(l.length_nominal) + " m is outside [length_min, length_max] = [" + num(l.length_min) + ", " +
                 num(l.length_max) + "] m");
-  if (!(l.theta_max > 0.0 && l.theta_max < 2.0 * M_PI))
-    rd.fail(n["theta_max"], path + ".theta_max", "= " + num(l.theta_max) + " rad is outside (0, 2 pi)");
+  if (!(l.theta_max >= RobotLimits::kMinThetaMax_rad && l.theta_max < 2.0 * M_PI))
+    rd.fail(n["theta_max"], path + ".theta_max",
+            "= " + num(l.theta_max) + " rad is outside [" + num(RobotLimits::kMinThetaMax_rad) + ", 2 pi)");
   return l;
 }
 
@@ -123,9 +145,26 @@ SegmentParams parse_segment(const Reader& rd, const YAML::Node& n, const std::st
   return q;
 }
 
+Config parse_config_checked(const std::string& text, const std::string& source);
+constexpr std::size_t kMaxConfigBytes = 1 << 20;  // [bytes]
+
 }  // namespace
 
+std::string bounded_text(const std::string& text, std::size_t max_chars) {
+  if (text.size() <= max_chars) return text;
+  return text.substr(0, max_chars) + "... (" + std::to_string(text.size()) + " bytes)";
+}
+
 Config parse_config(const std::string& text, const std::string& source) {
+  try {
+    return parse_config_checked(text, source);
+  } catch (const YAML::Exception& e) {  // a conversion that no check above foresaw: still a clear error
+    throw ConfigError(source + ": " + bounded_text(e.what()));
+  }
+}
+
+namespace {
+Config parse_config_checked(const std::string& text, const std::string& source) {
   const Reader rd(source);
   YAML::Node root;
   try {
@@ -171,10 +210,14 @@ Config parse_config(const std::string& text, const std::string& source) {
       rd.only_keys(w, "solver.weights", {"bending", "length"});
       if (w["bending"].IsDefined()) cfg.solver.weights.bending = rd.number(w["bending"], "solver.weights.bending");
       if (w["length"].IsDefined()) cfg.solver.weights.length = rd.number(w["length"], "solver.weights.length");
-      if (!(cfg.solver.weights.bending > 0.0))
-        rd.fail(w["bending"], "solver.weights.bending", "= " + num(cfg.solver.weights.bending) + " must be > 0");
-      if (!(cfg.solver.weights.length > 0.0))
-        rd.fail(w["length"], "solver.weights.length", "= " + num(cfg.solver.weights.length) + " must be > 0");
+      // J mixes the two: a ratio beyond 1e12 leaves one term below the other's rounding.
+      for (const char* k : {"bending", "length"}) {
+        const double v = std::string(k) == "bending" ? cfg.solver.weights.bending : cfg.solver.weights.length;
+        if (!(v >= RobotLimits::kMinWeight && v <= RobotLimits::kMaxWeight))
+          rd.fail(w[k], std::string("solver.weights.") + k,
+                  "= " + num(v) + " is outside [" + num(RobotLimits::kMinWeight) + ", " + num(RobotLimits::kMaxWeight) +
+                      "]");
+      }
     }
     const YAML::Node it = solver["max_iterations"];
     if (it.IsDefined() && !it.IsNull()) {
@@ -187,7 +230,8 @@ Config parse_config(const std::string& text, const std::string& source) {
   if (daemon.IsDefined() && !daemon.IsNull()) {
     rd.expect_map(daemon, "daemon");
     rd.only_keys(daemon, "daemon",
-                 {"rate_hz", "lcm_url", "channels", "status_rate_hz", "target_timeout_s", "realtime"});
+                 {"rate_hz", "lcm_url", "channels", "status_rate_hz", "target_timeout_s", "realtime", "local_only",
+                  "solve_budget_fraction"});
     DaemonConfig& d = cfg.daemon;
     auto text = [&](const YAML::Node& n, const std::string& path) {
       if (!n.IsScalar()) rd.fail(n, path, "must be a string");
@@ -199,6 +243,9 @@ Config parse_config(const std::string& text, const std::string& source) {
       d.status_rate_hz = rd.number(daemon["status_rate_hz"], "daemon.status_rate_hz");
     if (daemon["target_timeout_s"].IsDefined())
       d.target_timeout_s = rd.number(daemon["target_timeout_s"], "daemon.target_timeout_s");
+    if (daemon["local_only"].IsDefined()) d.local_only = rd.boolean(daemon["local_only"], "daemon.local_only");
+    if (daemon["solve_budget_fraction"].IsDefined())
+      d.solve_budget_fraction = rd.number(daemon["solve_budget_fraction"], "daemon.solve_budget_fraction");
     const YAML::Node ch = daemon["channels"];
     if (ch.IsDefined() && !ch.IsNull()) {
       rd.expect_map(ch, "daemon.channels");
@@ -214,13 +261,8 @@ Config parse_config(const std::string& text, const std::string& source) {
       rd.only_keys(rt, "daemon.realtime", {"priority", "lock_memory", "cpu"});
       if (rt["priority"].IsDefined()) d.realtime_priority = rd.integer(rt["priority"], "daemon.realtime.priority");
       if (rt["cpu"].IsDefined()) d.realtime_cpu = rd.integer(rt["cpu"], "daemon.realtime.cpu");
-      if (rt["lock_memory"].IsDefined()) {
-        try {
-          d.realtime_lock_memory = rt["lock_memory"].as<bool>();
-        } catch (const YAML::Exception&) {
-          rd.fail(rt["lock_memory"], "daemon.realtime.lock_memory", "must be true or false");
-        }
-      }
+      if (rt["lock_memory"].IsDefined())
+        d.realtime_lock_memory = rd.boolean(rt["lock_memory"], "daemon.realtime.lock_memory");
     }
     try {
       validate_daemon_config(d);
@@ -230,30 +272,126 @@ Config parse_config(const std::string& text, const std::string& source) {
   }
   return cfg;
 }
+}  // namespace
 
 void validate_daemon_config(const DaemonConfig& d) {
+  using L = DaemonLimits;
   auto bad = [](const std::string& what) { throw ConfigError(what); };
-  if (!(d.rate_hz > 0.0 && d.rate_hz <= 20000.0)) bad("'daemon.rate_hz' = " + num(d.rate_hz) + " Hz is outside (0, 20000]");
-  if (!(d.status_rate_hz > 0.0 && d.status_rate_hz <= d.rate_hz))
-    bad("'daemon.status_rate_hz' = " + num(d.status_rate_hz) + " Hz is outside (0, rate_hz = " + num(d.rate_hz) + "]");
-  if (!(d.target_timeout_s > 0.0 && d.target_timeout_s <= 3600.0))
-    bad("'daemon.target_timeout_s' = " + num(d.target_timeout_s) + " s is outside (0, 3600]");
+  if (!(d.rate_hz >= L::kMinRateHz && d.rate_hz <= L::kMaxRateHz))
+    bad("'daemon.rate_hz' = " + num(d.rate_hz) + " Hz is outside [" + num(L::kMinRateHz) + ", " + num(L::kMaxRateHz) +
+        "]");
+  if (!(d.status_rate_hz >= d.rate_hz * L::kMinStatusRatio && d.status_rate_hz <= d.rate_hz))
+    bad("'daemon.status_rate_hz' = " + num(d.status_rate_hz) + " Hz is outside [rate_hz / 1e6, rate_hz] = [" +
+        num(d.rate_hz * L::kMinStatusRatio) + ", " + num(d.rate_hz) + "]");
+  const double min_timeout_s = L::kMinTimeoutPeriods / d.rate_hz;
+  if (!(d.target_timeout_s >= min_timeout_s && d.target_timeout_s <= L::kMaxTimeoutS))
+    bad("'daemon.target_timeout_s' = " + num(d.target_timeout_s) + " s is outside [2 periods, " +
+        num(L::kMaxTimeoutS) + "] = [" + num(min_timeout_s) + ", " + num(L::kMaxTimeoutS) + "] s");
+  if (!(d.solve_budget_fraction > 0.0 && d.solve_budget_fraction <= 0.9))
+    bad("'daemon.solve_budget_fraction' = " + num(d.solve_budget_fraction) +
+        " is outside (0, 0.9] (the rest of the period is for decoding, publishing and the timer)");
   if (d.realtime_priority < 0 || d.realtime_priority > 99)
     bad("'daemon.realtime.priority' = " + std::to_string(d.realtime_priority) + " is outside [0, 99] (0 = not requested)");
-  if (d.realtime_cpu < -1) bad("'daemon.realtime.cpu' = " + std::to_string(d.realtime_cpu) + " must be -1 or a CPU index");
-  for (const std::string* c : {&d.channel_target, &d.channel_configuration, &d.channel_status})
-    if (c->empty() || c->size() > 63) bad("'daemon.channels' names must be 1 to 63 characters");
+  if (d.realtime_cpu < -1 || d.realtime_cpu > 4095)
+    bad("'daemon.realtime.cpu' = " + std::to_string(d.realtime_cpu) + " must be -1 or a CPU index below 4096");
+  const std::pair<const char*, const std::string*> channels[] = {
+      {"target", &d.channel_target}, {"configuration", &d.channel_configuration}, {"status", &d.channel_status}};
+  for (const auto& [key, c] : channels) {
+    // LCM subscribes by regular expression: literal names only, so that a
+    // channel means exactly that channel ('.' is escaped when subscribing).
+    const bool literal = std::all_of(c->begin(), c->end(), [](char ch) {
+      return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.' || ch == '/';
+    });
+    if (c->empty() || c->size() > L::kMaxChannelLength || !literal)
+      bad(std::string("'daemon.channels.") + key + "' = '" + bounded_text(*c) +
+          "' must be 1 to 63 characters of A-Z, a-z, 0-9, '_', '-', '.', '/' (a channel name, not a pattern)");
+  }
   if (d.channel_target == d.channel_configuration || d.channel_target == d.channel_status ||
       d.channel_configuration == d.channel_status)
     bad("'daemon.channels' must be three different channels");
+  if (!d.lcm_url.empty()) {
+    LcmUrl u;
+    try {
+      u = parse_lcm_url(d.lcm_url);
+    } catch (const ConfigError& e) {
+      bad(std::string("'daemon.lcm_url': ") + e.what());
+    }
+    if (u.ttl > 0 && d.local_only)
+      bad("'daemon.lcm_url' = '" + d.lcm_url + "' has ttl=" + std::to_string(u.ttl) +
+          ": traffic would leave this host; set daemon.local_only: false to allow it");
+  }
+}
+
+
+LcmUrl parse_lcm_url(const std::string& url) {
+  LcmUrl u;
+  const std::size_t sep = url.find("://");
+  if (sep == std::string::npos) throw ConfigError("'" + bounded_text(url) + "' is not an LCM URL (provider://address?options)");
+  u.provider = url.substr(0, sep);
+  if (u.provider == "memq") {
+    if (url.size() != sep + 3) throw ConfigError("'" + bounded_text(url) + "': memq takes no address or options (memq://)");
+    return u;
+  }
+  if (u.provider != "udpm")
+    throw ConfigError("provider '" + bounded_text(u.provider) + "' in '" + bounded_text(url) +
+                      "' is not accepted: pcc-ikd talks udpm:// (or memq:// for tests)");
+  const std::string rest = url.substr(sep + 3);
+  const std::size_t q = rest.find('?');
+  const std::string address = rest.substr(0, q);
+  const std::size_t colon = address.rfind(':');
+  u.group = address.substr(0, colon);
+  in_addr a{};
+  if (colon == std::string::npos || inet_pton(AF_INET, u.group.c_str(), &a) != 1 ||
+      (ntohl(a.s_addr) >> 28) != 0xE)  // 224.0.0.0/4
+    throw ConfigError("'" + bounded_text(url) + "': udpm needs an IPv4 multicast group and a port (udpm://239.255.76.67:7667)");
+  const std::string port = address.substr(colon + 1);
+  if (port.empty() || port.size() > 5 || !std::all_of(port.begin(), port.end(), ::isdigit) || std::stoi(port) < 1 ||
+      std::stoi(port) > 65535)
+    throw ConfigError("'" + bounded_text(url) + "': the port must be 1 to 65535");
+  u.port = std::stoi(port);
+  std::string options = q == std::string::npos ? "" : rest.substr(q + 1);
+  while (!options.empty()) {
+    const std::size_t amp = options.find('&');
+    const std::string kv = options.substr(0, amp);
+    options = amp == std::string::npos ? "" : options.substr(amp + 1);
+    const std::size_t eq = kv.find('=');
+    const std::string key = kv.substr(0, eq), value = eq == std::string::npos ? "" : kv.substr(eq + 1);
+    const bool digits = !value.empty() && value.size() <= 9 && std::all_of(value.begin(), value.end(), ::isdigit);
+    if (key == "ttl" && digits && std::stoi(value) <= 255) {
+      u.ttl = std::stoi(value);
+    } else if (key == "recv_buf_size" && digits) {
+      // LCM's receive buffer [bytes]
+    } else {
+      throw ConfigError("'" + bounded_text(url) + "': option '" + bounded_text(kv) +
+                        "' is not accepted (ttl=0..255, recv_buf_size=BYTES)");
+    }
+  }
+  return u;
+}
+
+std::string resolve_lcm_url(const std::string& configured, const char** source) {
+  if (!configured.empty()) return *source = "configured", configured;
+  if (const char* env = std::getenv("LCM_DEFAULT_URL"); env && *env) return *source = "LCM_DEFAULT_URL", env;
+  return *source = "LCM's default", "udpm://239.255.76.67:7667?ttl=0";  // liblcm 1.5.3's built-in default
 }
 
 Config load_config_file(const std::string& path) {
-  std::ifstream f(path);
+  struct stat st {};
+  if (stat(path.c_str(), &st) != 0)
+    throw ConfigError(path + ": cannot open the configuration file: " + std::strerror(errno));
+  if (S_ISDIR(st.st_mode)) throw ConfigError(path + ": is a directory, not a configuration file");
+  if (!S_ISREG(st.st_mode) && !S_ISFIFO(st.st_mode))
+    throw ConfigError(path + ": is not a regular file (a device?); give a YAML file");
+  std::ifstream f(path, std::ios::binary);
   if (!f) throw ConfigError(path + ": cannot open the configuration file");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return parse_config(ss.str(), path);
+  // Bounded: a configuration is a few kB; a FIFO or a huge file must not exhaust memory.
+  std::string text(kMaxConfigBytes + 1, '\0');
+  f.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(f.gcount()));
+  if (text.size() > kMaxConfigBytes)
+    throw ConfigError(path + ": is larger than " + std::to_string(kMaxConfigBytes / 1024) + " KiB; not a configuration file");
+  if (text.find('\0') != std::string::npos) throw ConfigError(path + ": holds NUL bytes; not a YAML text file");
+  return parse_config(text, path);
 }
 
 }  // namespace pcc

@@ -3,6 +3,7 @@
 #include <pcc/kinematics.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <cstring>
 #include <ctime>
@@ -29,6 +30,24 @@ std::int64_t wall_utime() {
 
 namespace {
 constexpr std::size_t kMaxErrorLength = 255;
+constexpr std::size_t kMaxWindow = 1 << 16;  // statistics samples per status period
+
+// LCM subscribes by regular expression; the names are validated literal
+// (A-Z a-z 0-9 _ - . /), and '.' is the one of those that is special.
+std::string literal_channel(const std::string& name) {
+  std::string re;
+  for (char c : name) {
+    if (c == '.') re += '\\';
+    re += c;
+  }
+  return re;
+}
+
+SolverOptions with_budget(const Config& c) {
+  SolverOptions o = c.solver;
+  o.time_budget_ns = static_cast<std::int64_t>(c.daemon.solve_budget_fraction * 1e9 / c.daemon.rate_hz);
+  return o;
+}
 
 bool all_finite(const configuration_t& m) {
   for (int i = 0; i < 3; ++i)
@@ -53,34 +72,52 @@ double percentile(std::vector<double>& scratch, const std::vector<double>& data,
 }
 }  // namespace
 
-Daemon::Daemon(const Config& config, lcm::LCM& lcm)
+Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
     : config_(config),
       lcm_(lcm),
-      solver_(config.robot, config.solver),
+      instance_(std::move(instance)),
+      solver_(config.robot, with_budget(config)),
       period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.daemon.rate_hz))),
       status_period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.daemon.status_rate_hz))),
       timeout_ns_(static_cast<std::int64_t>(std::llround(config.daemon.target_timeout_s * 1e9))),
+      sender_clock_(timeout_ns_ / 1000),
       held_(config.robot.initial) {
   if (!lcm_.good()) throw std::runtime_error("LCM is not usable (lcm_url '" + config.daemon.lcm_url + "')");
-  subscription_ = lcm_.subscribe(config_.daemon.channel_target, &Daemon::on_target, this);
-  if (!subscription_) throw std::runtime_error("cannot subscribe to '" + config_.daemon.channel_target + "'");
+  lcm::Subscription* targets =
+      lcm_.subscribe(literal_channel(config_.daemon.channel_target), &Daemon::on_target, this);
+  if (!targets) throw std::runtime_error("cannot subscribe to '" + config_.daemon.channel_target + "'");
   // The receive thread drains continuously; the queue only absorbs bursts
   // while it is descheduled. LCM drops the *newest* message when the queue is
   // full, which would leave the loop on an old target until the next one: make
   // it deep enough for a 20 000 /s flood through a 2 s stall.
-  subscription_->setQueueCapacity(50000);
+  targets->setQueueCapacity(50000);
+  // Our own channels, to see whoever else publishes on them.
+  for (const std::string* ch : {&config_.daemon.channel_configuration, &config_.daemon.channel_status})
+    if (!lcm_.subscribe(literal_channel(*ch), &Daemon::on_own_channel, this))
+      throw std::runtime_error("cannot subscribe to '" + *ch + "'");
 
+  out_ = configuration_t{};  // the generated structs do not initialise their fields
+  status_ = status_t{};
   out_.tick = 0;
   out_.target_seq = out_.target_utime = out_.target_receive_utime = out_.solve_start_utime = -1;
   out_.status = configuration_t::NO_TARGET;
   write_configuration(held_, &out_);
   out_.position_error = out_.orientation_error = 0.0;
   out_.solve_ns = 0;
+  out_.instance_id = instance_.id;
+  status_.instance_id = instance_.id;
+  status_.instance = instance_.name;
   status_.last_error.reserve(kMaxErrorLength + 1);
   status_.last_error.clear();
+  // Decoding a peer's status assigns its strings: into reserved capacity.
+  peer_status_.last_error.reserve(4096);
+  peer_status_.instance.reserve(4096);
+  foreign_name_.reserve(4096);
   buffer_.resize(4096);
-  const std::size_t window =
-      static_cast<std::size_t>(std::ceil(config.daemon.rate_hz / config.daemon.status_rate_hz)) + 16;
+  // Statistics windows hold one status period of ticks, bounded (a status
+  // period of 10^6 ticks keeps the first kMaxWindow of them).
+  const std::size_t window = std::min<std::size_t>(
+      static_cast<std::size_t>(std::ceil(config.daemon.rate_hz / config.daemon.status_rate_hz)) + 16, kMaxWindow);
   jitter_us_.assign(window, 0.0);
   solve_us_.assign(window, 0.0);
   scratch_.assign(window, 0.0);
@@ -95,17 +132,60 @@ void Daemon::on_target(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     decode_failures_.fetch_add(1, std::memory_order_relaxed);
     return;
   }
+  targets_received_.fetch_add(1, std::memory_order_relaxed);
+  switch (judge_seq(have_stream_, stream_seq_, stream_utime_, decoded_.seq, decoded_.utime)) {
+    case SeqVerdict::kOutOfOrder:  // a late copy: an answer to it would step back in time
+      out_of_order_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    case SeqVerdict::kRestart:
+      sender_clock_.reset();
+      break;
+    case SeqVerdict::kAccept:
+      break;
+  }
+  have_stream_ = true;
+  stream_seq_ = decoded_.seq;
+  stream_utime_ = decoded_.utime;
   t.utime = decoded_.utime;
   t.seq = decoded_.seq;
+  t.transit_us = sender_clock_.on_target(t.utime, t.receive_utime);
   std::memcpy(t.position, decoded_.position, sizeof t.position);
   std::memcpy(t.orientation, decoded_.orientation, sizeof t.orientation);
   mailbox_.write(t);
-  targets_received_.fetch_add(1, std::memory_order_relaxed);
 }
 
-bool Daemon::is_stale(const ReceivedTarget& t, std::int64_t now_utime, std::int64_t now_ns) const noexcept {
-  // By the sender's stamp and by the arrival time (clocks of two machines may disagree).
-  return now_utime - t.utime > timeout_ns_ / 1000 || now_ns - t.receive_mono_ns > timeout_ns_;
+void Daemon::on_own_channel(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
+  const int n = static_cast<int>(rbuf->data_size);
+  std::int64_t id = 0;  // 0: not a pcc-ikd message (wrong type, garbage)
+  if (channel == config_.daemon.channel_configuration) {
+    if (peer_configuration_.decode(rbuf->data, 0, n) >= 0) id = peer_configuration_.instance_id;
+  } else if (peer_status_.decode(rbuf->data, 0, n) >= 0) {
+    id = peer_status_.instance_id;
+    if (id != instance_.id) foreign_name_.assign(peer_status_.instance, 0, 4000);
+  }
+  if (id == instance_.id) return;  // our own, looped back
+  foreign_messages_.fetch_add(1, std::memory_order_relaxed);
+  foreign_instance_id_.store(id, std::memory_order_relaxed);
+  // Loud, from the receive thread (never the tick), at most once a second.
+  const std::int64_t now = monotonic_ns();
+  if (now - last_foreign_log_ns_ >= 1000000000LL) {
+    last_foreign_log_ns_ = now;
+    std::fprintf(stderr, "pcc-ikd: WARNING: another publisher on %s (%s%lld); consumers should pin instance_id %lld\n",
+                 channel.c_str(), id ? "pcc-ikd instance_id " : "not a pcc-ikd: instance_id ",
+                 static_cast<long long>(id), static_cast<long long>(instance_.id));
+  }
+}
+
+void Daemon::refuse_if_another_instance(int window_ms) {
+  const std::int64_t end = monotonic_ns() + static_cast<std::int64_t>(window_ms) * 1000000LL;
+  for (std::int64_t now = monotonic_ns(); now < end; now = monotonic_ns())
+    receive(static_cast<int>(std::max<std::int64_t>(1, (end - now) / 1000000LL)));
+  const std::int64_t other = foreign_instance_id_.load();
+  if (other != 0)
+    throw std::runtime_error("another pcc-ikd publishes on '" + config_.daemon.channel_configuration + "' (instance_id " +
+                             std::to_string(other) + (foreign_name_.empty() ? "" : ", " + foreign_name_) +
+                             "); two daemons on one bus would answer every target twice: stop it, or give this one "
+                             "its own lcm_url or channels");
 }
 
 template <typename Message>
@@ -121,15 +201,29 @@ void Daemon::set_error(const char* text) noexcept {
   status_.last_error.assign(text, n);  // within the reserved capacity: no allocation
 }
 
+void Daemon::hold(const TargetPose& target) noexcept {
+  // A holding answer carries the errors of the held configuration against the
+  // target it answers: how far the arm is from what was asked.
+  std::array<Frame, kNumSegments + 1> tips;
+  forward_kinematics(held_.data(), kNumSegments, tips.data());
+  const Mat3 R_goal = target.q_BT.coeffs().allFinite() && target.q_BT.norm() > 0.0
+                          ? target.q_BT.normalized().toRotationMatrix()
+                          : tips[kNumSegments].R;
+  out_.position_error = (tips[kNumSegments].p - target.p_BT).norm();
+  out_.orientation_error = Eigen::AngleAxisd(tips[kNumSegments].R.transpose() * R_goal).angle();
+}
+
 void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
   if (counters_.ticks == 0) {
     start_ns_ = window_start_ns_ = now_ns;
     next_status_ns_ = now_ns + status_period_ns_;
   }
-  const std::int64_t now_utime = wall_utime();
   ++counters_.ticks;
   ++window_ticks_;
   if (n_jitter_ < jitter_us_.size()) jitter_us_[n_jitter_++] = std::abs(static_cast<double>(lateness_ns)) * 1e-3;
+  // Per tick: a solve's fields say what this tick did, not an older tick.
+  out_.solve_ns = 0;
+  out_.solve_start_utime = -1;
 
   ReceivedTarget t;
   if (mailbox_.read(&t)) {  // the newest target since the last tick
@@ -138,15 +232,16 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
     out_.target_seq = t.seq;
     out_.target_utime = t.utime;
     out_.target_receive_utime = t.receive_utime;
-    if (is_stale(t, now_utime, now_ns)) {
+    current_pose_.p_BT = Vec3(t.position[0], t.position[1], t.position[2]);
+    current_pose_.q_BT = Eigen::Quaterniond(t.orientation[0], t.orientation[1], t.orientation[2], t.orientation[3]);
+    const bool stale = t.transit_us > timeout_ns_ / 1000 || saturating_sub(now_ns, t.receive_mono_ns) > timeout_ns_;
+    if (stale) {
       out_.status = configuration_t::STALE_TARGET;
+      hold(current_pose_);
     } else {
-      TargetPose target;
-      target.p_BT = Vec3(t.position[0], t.position[1], t.position[2]);
-      target.q_BT = Eigen::Quaterniond(t.orientation[0], t.orientation[1], t.orientation[2], t.orientation[3]);
       out_.solve_start_utime = wall_utime();
-      const SolveResult r = solver_.solve(target, held_);
-      out_.solve_ns = static_cast<std::int32_t>(std::min<std::int64_t>(r.solve_ns, INT32_MAX));
+      const SolveResult r = solver_.solve(current_pose_, held_);
+      out_.solve_ns = static_cast<std::int32_t>(std::clamp<std::int64_t>(r.solve_ns, 0, INT32_MAX));
       if (n_solve_ < solve_us_.size()) solve_us_[n_solve_++] = static_cast<double>(r.solve_ns) * 1e-3;
       switch (r.status) {
         case SolveStatus::kOk:
@@ -159,15 +254,24 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
           out_.status = configuration_t::UNREACHABLE;
           ++counters_.targets_unreachable;
           set_error(r.reason);
+          hold(current_pose_);
           break;
         case SolveStatus::kInvalid:
           out_.status = configuration_t::INVALID_TARGET;
           ++counters_.targets_rejected;
           set_error(r.reason);
+          out_.position_error = out_.orientation_error = 0.0;  // no pose to measure against
+          break;
+        case SolveStatus::kBudgetExceeded:
+          out_.status = configuration_t::BUDGET_EXCEEDED;
+          ++counters_.solves_over_budget;
+          set_error(r.reason);
+          hold(current_pose_);
           break;
       }
     }
-  } else if (have_target_ && is_stale(current_, now_utime, now_ns)) {
+  } else if (have_target_ && out_.status != configuration_t::STALE_TARGET &&
+             saturating_sub(now_ns, current_.receive_mono_ns) > timeout_ns_) {
     out_.status = configuration_t::STALE_TARGET;  // the stream stopped: keep holding, say so
   }
 
@@ -198,6 +302,19 @@ void Daemon::publish_status(std::int64_t now_ns) noexcept {
   status_.targets_rejected = counters_.targets_rejected;
   status_.targets_unreachable = counters_.targets_unreachable;
   status_.decode_failures = decode_failures();
+  status_.targets_out_of_order = targets_out_of_order();
+  status_.solves_over_budget = counters_.solves_over_budget;
+  const std::int64_t foreign = foreign_messages();
+  if (foreign > status_.foreign_messages) {
+    char text[kMaxErrorLength + 1];
+    const std::int64_t id = foreign_instance_id_.load(std::memory_order_relaxed);
+    std::snprintf(text, sizeof text, "another publisher on our channels (%s %lld): pin consumers to instance_id %lld",
+                  id ? "pcc-ikd instance_id" : "not a pcc-ikd, instance_id", static_cast<long long>(id),
+                  static_cast<long long>(instance_.id));
+    set_error(text);
+  }
+  status_.foreign_messages = foreign;
+  status_.foreign_instance_id = foreign_instance_id_.load(std::memory_order_relaxed);
   const double window_s = static_cast<double>(now_ns - window_start_ns_) * 1e-9;
   status_.rate_hz = window_s > 0.0 ? static_cast<double>(window_ticks_ - 1) / window_s : 0.0;
   status_.jitter_p50_us = percentile(scratch_, jitter_us_, n_jitter_, 0.50);

@@ -12,6 +12,9 @@
 #include <pcc/status_t.hpp>
 #include <pcc/target_pose_t.hpp>
 
+#include "instance.hpp"
+#include "staleness.hpp"
+
 #include <array>
 #include <atomic>
 #include <cstdint>
@@ -31,6 +34,7 @@ struct ReceivedTarget {
   double orientation[4] = {1, 0, 0, 0};
   std::int64_t receive_utime = 0;  // wall clock at arrival [us]
   std::int64_t receive_mono_ns = 0;
+  std::int64_t transit_us = 0;     // delay beyond the sender's estimated clock offset (SenderClock) [us]
 };
 
 /// Single-producer single-consumer "latest value" mailbox: wait-free on both
@@ -59,10 +63,15 @@ class LatestTarget {
 class Daemon {
  public:
   /// Subscribes and preallocates; throws std::runtime_error on set-up failure.
-  Daemon(const Config& config, lcm::LCM& lcm);
+  Daemon(const Config& config, lcm::LCM& lcm, Instance instance = make_instance());
 
   /// Receive side: wait up to timeout_ms for one message and dispatch it.
   int receive(int timeout_ms) { return lcm_.handleTimeout(timeout_ms); }
+
+  /// Start-up: listens for `window_ms` on the configuration and status
+  /// channels; throws std::runtime_error naming another pcc-ikd that
+  /// publishes there (two daemons on one bus answer every target twice).
+  void refuse_if_another_instance(int window_ms);
 
   /// One tick at monotonic time now_ns, lateness_ns after its deadline:
   /// takes the newest target, solves it, publishes configuration_t, and the
@@ -78,39 +87,55 @@ class Daemon {
     std::int64_t missed_ticks = 0;
     std::int64_t targets_rejected = 0;
     std::int64_t targets_unreachable = 0;
+    std::int64_t solves_over_budget = 0;
     std::int64_t publish_failures = 0;
   };
   const Counters& counters() const { return counters_; }
   std::int64_t targets_received() const { return targets_received_.load(std::memory_order_relaxed); }
   std::int64_t decode_failures() const { return decode_failures_.load(std::memory_order_relaxed); }
+  std::int64_t targets_out_of_order() const { return out_of_order_.load(std::memory_order_relaxed); }
+  std::int64_t foreign_messages() const { return foreign_messages_.load(std::memory_order_relaxed); }
   const configuration_t& last_published() const { return out_; }
+  const Instance& instance() const { return instance_; }
 
  private:
   void on_target(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void on_own_channel(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void publish_status(std::int64_t now_ns) noexcept;
-  bool is_stale(const ReceivedTarget& t, std::int64_t now_utime, std::int64_t now_ns) const noexcept;
+  void hold(const TargetPose& target) noexcept;
   template <typename Message>
   void publish_encoded(const std::string& channel, const Message& m) noexcept;
   void set_error(const char* text) noexcept;
 
   Config config_;
   lcm::LCM& lcm_;
+  Instance instance_;
   Solver solver_;
-  lcm::Subscription* subscription_ = nullptr;
   std::int64_t period_ns_;
   std::int64_t status_period_ns_;
   std::int64_t timeout_ns_;
 
-  // receive side
+  // receive side (the receive thread only, but for the counters)
   LatestTarget mailbox_;
   std::atomic<std::int64_t> targets_received_{0};
   std::atomic<std::int64_t> decode_failures_{0};
+  std::atomic<std::int64_t> out_of_order_{0};
+  std::atomic<std::int64_t> foreign_messages_{0};
+  std::atomic<std::int64_t> foreign_instance_id_{0};
   target_pose_t decoded_;
+  configuration_t peer_configuration_;
+  status_t peer_status_;
+  std::string foreign_name_;        // a foreign pcc-ikd's instance name, for the start-up refusal
+  SenderClock sender_clock_;  // guarded by the target timeout (the constructor)
+  bool have_stream_ = false;
+  std::int64_t stream_seq_ = 0, stream_utime_ = 0;
+  std::int64_t last_foreign_log_ns_ = 0;
 
   // tick side
   Counters counters_;
   bool have_target_ = false;
   ReceivedTarget current_;
+  TargetPose current_pose_;
   Configuration held_;
   configuration_t out_;
   status_t status_;

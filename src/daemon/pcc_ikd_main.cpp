@@ -11,11 +11,13 @@
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
+#include <regex>
+#include <stdexcept>
 #include <string>
-#include <type_traits>
 #include <vector>
 
 #include "daemon.hpp"
+#include "instance.hpp"
 
 namespace {
 
@@ -43,32 +45,33 @@ const char* kUsage =
     "  --version               print the version and exit\n"
     "  -h, --help              this help\n";
 
-// The URL LCM will open for `configured`: "" means $LCM_DEFAULT_URL, else LCM's
-// built-in default (liblcm 1.5.3). `source` says which, for the start-up line.
-std::string resolve_lcm_url(const std::string& configured, const char** source) {
-  if (!configured.empty()) return *source = "configured", configured;
-  if (const char* env = std::getenv("LCM_DEFAULT_URL"); env && *env) return *source = "LCM_DEFAULT_URL", env;
-  return *source = "LCM's default", "udpm://239.255.76.67:7667?ttl=0";
+// Exit codes (README, docs/daemon.md): 0 stopped cleanly; 1 a run-time failure
+// that may pass (LCM not ready, a real-time setting refused): systemd retries;
+// 2 a bad command line; 3 a bad configuration: systemd does not retry; 4 another
+// pcc-ikd already publishes on the channels (retried: it may be stopping).
+constexpr int kExitRuntime = 1, kExitUsage = 2, kExitConfig = 3, kExitOtherInstance = 4;
+// How long start-up listens for another daemon [ms]: over two periods of a
+// 10 Hz daemon's configuration stream. One at a lower rate is still caught
+// while running (the heartbeat says so).
+constexpr int kInstanceWindowMs = 250;
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// A decimal number for a command-line flag, the whole string ("0x10", "1e",
+// "5 Hz" are errors, not 16, 1 and 5).
+double parse_decimal(const std::string& flag, const std::string& v) {
+  static const std::regex kDecimal(R"([+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?)");
+  if (v.size() > 64 || !std::regex_match(v, kDecimal))
+    throw UsageError(flag + " needs a decimal number, got '" + pcc::bounded_text(v, 64) + "'");
+  return std::strtod(v.c_str(), nullptr);  // finite: at most 64 digits of exponent syntax checked above
 }
 
-// A whole-string number for a command-line flag (stod / stoi), else an error naming the flag.
-template <typename T>
-T parse_number(const std::string& flag, const std::string& v) {
-  std::size_t used = 0;
-  T x{};
-  try {
-    if constexpr (std::is_same_v<T, int>) {
-      x = std::stoi(v, &used);
-    } else {
-      x = std::stod(v, &used);
-    }
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != v.size() || v.empty())
-    throw pcc::ConfigError(flag + (std::is_same_v<T, int> ? " needs an integer" : " needs a number") + ", got '" + v +
-                           "'");
-  return x;
+int parse_int(const std::string& flag, const std::string& v) {
+  static const std::regex kInt(R"([+-]?[0-9]{1,9})");
+  if (!std::regex_match(v, kInt)) throw UsageError(flag + " needs an integer, got '" + pcc::bounded_text(v, 64) + "'");
+  return std::stoi(v);
 }
 
 void apply_realtime(const pcc::DaemonConfig& d) {
@@ -97,17 +100,26 @@ void apply_realtime(const pcc::DaemonConfig& d) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // First, so that no signal in start-up kills it either: SIGINT, SIGTERM and
+  // SIGHUP stop it cleanly (SIGHUP is not a reload: restart the service to
+  // apply a new configuration); SIGPIPE, SIGUSR1 and SIGUSR2 are ignored.
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaction(sig, &sa, nullptr);
+  for (int sig : {SIGPIPE, SIGUSR1, SIGUSR2}) std::signal(sig, SIG_IGN);
   std::vector<std::string> args(argv + 1, argv + argc);
   std::string config_path;
   bool check_only = false;
   pcc::Config cfg;
+  const char* url_source = "";
   try {
     std::vector<std::pair<std::string, std::string>> overrides;
     bool lock_memory = false;
     for (std::size_t i = 0; i < args.size(); ++i) {
       const std::string& a = args[i];
       auto value = [&]() -> std::string {
-        if (i + 1 >= args.size()) throw pcc::ConfigError(a + " needs a value");
+        if (i + 1 >= args.size()) throw UsageError(a + " needs a value");
         return args[++i];
       };
       if (a == "-h" || a == "--help") {
@@ -126,32 +138,36 @@ int main(int argc, char** argv) {
                  a == "--priority" || a == "--cpu") {
         overrides.emplace_back(a, value());
       } else {
-        std::cerr << "pcc-ikd: unknown option '" << a << "'\n" << kUsage;
-        return 2;
+        throw UsageError("unknown option '" + pcc::bounded_text(a, 64) + "'");
       }
     }
-    if (config_path.empty()) {
-      std::cerr << "pcc-ikd: --config FILE is required (see config/default.yaml)\n";
-      return 2;
-    }
+    if (config_path.empty()) throw UsageError("--config FILE is required (see config/default.yaml)");
+    std::vector<std::pair<std::string, double>> numbers;  // parsed before the file: a bad flag is a usage error
+    for (const auto& [flag, v] : overrides)
+      if (flag != "--lcm-url") numbers.emplace_back(flag, flag == "--priority" || flag == "--cpu" ? parse_int(flag, v)
+                                                                                                 : parse_decimal(flag, v));
     cfg = pcc::load_config_file(config_path);
     pcc::DaemonConfig& d = cfg.daemon;
-    for (const auto& [flag, v] : overrides) {
+    for (const auto& [flag, v] : overrides)
       if (flag == "--lcm-url") d.lcm_url = v;
-      if (flag == "--rate") d.rate_hz = parse_number<double>(flag, v);
-      if (flag == "--status-rate") d.status_rate_hz = parse_number<double>(flag, v);
-      if (flag == "--target-timeout") d.target_timeout_s = parse_number<double>(flag, v);
-      if (flag == "--priority") d.realtime_priority = parse_number<int>(flag, v);
-      if (flag == "--cpu") d.realtime_cpu = parse_number<int>(flag, v);
+    for (const auto& [flag, x] : numbers) {
+      if (flag == "--rate") d.rate_hz = x;
+      if (flag == "--status-rate") d.status_rate_hz = x;
+      if (flag == "--target-timeout") d.target_timeout_s = x;
+      if (flag == "--priority") d.realtime_priority = static_cast<int>(x);
+      if (flag == "--cpu") d.realtime_cpu = static_cast<int>(x);
     }
     if (lock_memory) d.realtime_lock_memory = true;
+    // "" is resolved first, so that $LCM_DEFAULT_URL is validated too.
+    d.lcm_url = pcc::resolve_lcm_url(d.lcm_url, &url_source);
     pcc::validate_daemon_config(d);
+  } catch (const UsageError& e) {
+    std::cerr << "pcc-ikd: " << e.what() << "\n" << kUsage;
+    return kExitUsage;
   } catch (const pcc::ConfigError& e) {
     std::cerr << "pcc-ikd: " << e.what() << "\n";
-    return 1;
+    return kExitConfig;
   }
-  const char* url_source = "";
-  cfg.daemon.lcm_url = resolve_lcm_url(cfg.daemon.lcm_url, &url_source);
   const pcc::DaemonConfig& d = cfg.daemon;
   std::cerr << "pcc-ikd " << PCC_VERSION << ": config " << config_path << ": rate " << d.rate_hz << " Hz, status "
             << d.status_rate_hz << " Hz, target timeout " << d.target_timeout_s << " s, LCM " << d.lcm_url << " ("
@@ -162,21 +178,35 @@ int main(int argc, char** argv) {
     return 0;
   }
   try {
+    const pcc::LcmUrl url = pcc::parse_lcm_url(d.lcm_url);
+    if (d.local_only) {
+      pcc::check_local_route(url);
+    } else {
+      std::cerr << "pcc-ikd: WARNING: daemon.local_only is false: any host that reaches " << d.lcm_url
+                << " can send targets (LCM has no authentication)\n";
+    }
     lcm::LCM lcm(d.lcm_url);
     if (!lcm.good()) throw std::runtime_error("cannot create LCM for lcm_url '" + d.lcm_url + "'");
     pcc::Daemon daemon(cfg, lcm);
-    struct sigaction sa {};
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
+    try {
+      daemon.refuse_if_another_instance(kInstanceWindowMs);
+    } catch (const std::runtime_error& e) {
+      std::cerr << "pcc-ikd: " << e.what() << "\n";
+      return kExitOtherInstance;
+    }
+    std::cerr << "pcc-ikd: instance " << daemon.instance().name << " (instance_id " << daemon.instance().id << ")\n";
     apply_realtime(d);
     daemon.run(g_stop);
     std::cerr << "pcc-ikd: stopped after " << daemon.counters().ticks << " ticks (" << daemon.counters().missed_ticks
-              << " missed), " << daemon.targets_received() << " targets received\n";
+              << " missed), " << daemon.targets_received() << " targets received, "
+              << daemon.targets_out_of_order() << " out of order, " << daemon.counters().solves_over_budget
+              << " solves over budget, " << daemon.foreign_messages() << " messages from other publishers\n";
+  } catch (const pcc::ConfigError& e) {
+    std::cerr << "pcc-ikd: " << e.what() << "\n";
+    return kExitConfig;
   } catch (const std::exception& e) {
     std::cerr << "pcc-ikd: " << e.what() << "\n";
-    return 1;
+    return kExitRuntime;
   }
   return 0;
 }

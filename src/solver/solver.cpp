@@ -29,6 +29,7 @@ const char* to_string(SolveStatus s) {
     case SolveStatus::kOk: return "ok";
     case SolveStatus::kUnreachable: return "unreachable";
     case SolveStatus::kInvalid: return "invalid";
+    case SolveStatus::kBudgetExceeded: return "budget_exceeded";
   }
   return "unknown";
 }
@@ -167,7 +168,9 @@ namespace {
 // pull_while_infeasible: take the optimality part of the step before the
 // constraints are met (the warm start, whose step is small) or only after
 // (restarts, which first walk to the solution set and then descend J on it).
-Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec9& x_prev, const Vec9& x0,
+// deadline_ns: CLOCK_MONOTONIC time [ns] past which the attempt stops (0: none).
+Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, std::int64_t deadline_ns, const Vec9& x_prev,
+                    const Vec9& x0,
                     const Frame& target, bool pull_while_infeasible) {
   Vec9 w_inv;  // W^-1: the metric of J
   Vec9 step_scale;
@@ -201,6 +204,7 @@ Attempt run_attempt(const RobotModel& model, const SolverOptions& opt, const Vec
   Evaluation trial;
   const int max_iterations = pull_while_infeasible ? opt.max_iterations : 2 * opt.max_iterations;  // restarts start far
   for (int it = 0; it < max_iterations; ++it) {
+    if (deadline_ns != 0 && now_ns() > deadline_ns) break;  // the solve's time budget is spent
     a.iterations = it + 1;
     const bool converged_feasible =
         a.ev.position_error <= opt.tolerance_position && a.ev.orientation_error <= opt.tolerance_orientation;
@@ -407,9 +411,12 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   bool have_best = false;
   // A budget over all seeds bounds the worst case (see bench_solver).
   const int budget = options_.max_total_iterations;
+  // And a time budget: past it no attempt starts, and a running one stops.
+  const std::int64_t deadline = options_.time_budget_ns > 0 ? t0 + options_.time_budget_ns : 0;
+  auto out_of_time = [&] { return deadline != 0 && now_ns() > deadline; };
   auto consider = [&](const Vec9& x0, bool warm) {
-    if (res.iterations >= budget) return;
-    const Attempt a = run_attempt(model_, options_, x_prev, x0, goal, warm);
+    if (res.iterations >= budget || out_of_time()) return;
+    const Attempt a = run_attempt(model_, options_, deadline, x_prev, x0, goal, warm);
     res.iterations += a.iterations;
     ++res.seeds_tried;
     const double infeas = a.ev.position_error + a.ev.orientation_error;
@@ -439,7 +446,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     for (int j = 1; j <= kSubsteps && walked && res.iterations < budget; ++j) {
       const double frac = double(j) / kSubsteps;
       const Frame goal_j{q0.slerp(frac, q1).toRotationMatrix(), p0 + frac * (goal.p - p0)};
-      const Attempt step = run_attempt(model_, options_, x, x, goal_j, true);
+      const Attempt step = run_attempt(model_, options_, deadline, x, x, goal_j, true);
       res.iterations += step.iterations;
       walked = step.feasible;
       x = step.x;
@@ -499,6 +506,12 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       if (best.feasible) break;
     }
   }
+  if (!best.feasible && out_of_time()) {
+    std::snprintf(res.reason, sizeof res.reason,
+                  "time budget of %.0f us spent after %d iterations (%d seeds) without an exact answer",
+                  static_cast<double>(options_.time_budget_ns) * 1e-3, res.iterations, res.seeds_tried);
+    return finish(SolveStatus::kBudgetExceeded);
+  }
   if (!best.feasible) {
     int n = std::snprintf(res.reason, sizeof res.reason,
                           "no exact solution within limits found (closest: %.3g m, %.3g rad)",
@@ -533,6 +546,11 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
                   res.position_error, res.orientation_error);
     res.position_error = res.orientation_error = 0.0;
     return finish(SolveStatus::kUnreachable);
+  }
+  if (!std::isfinite(best.cost)) {  // a previous configuration far outside any sense (lengths of 1e308)
+    std::snprintf(res.reason, sizeof res.reason, "the change from the previous configuration is not finite");
+    res.position_error = res.orientation_error = 0.0;
+    return finish(SolveStatus::kInvalid);
   }
   res.configuration = q;
   res.cost = best.cost;  // J in the solver's coordinates, the same as cost(q, previous) up to rounding

@@ -51,4 +51,4 @@ def test_a_daemon_that_does_not_answer(tmp_path):
     bad.write_text((REPO / "config" / "default.yaml").read_text().replace("rate_hz: 1000", "rate_hz: -1"))
     p = run("run", "--config", str(bad), "--daemon", str(BUILD / "pcc-ikd"), "--out", str(tmp_path / "o"),
             "--duration", "0.1", "--lcm-url", "udpm://239.255.76.67:7695?ttl=0")
-    assert p.returncode == 1 and "exited with code 1" in p.stderr
+    assert p.returncode == 1 and "exited with code 3" in p.stderr  # 3: a bad configuration

@@ -8,13 +8,16 @@ from io import BytesIO
 import struct
 
 class configuration_t(object):
-    """ The daemon's answer, published on every tick (also while holding). """
+    """
+    The daemon's answer, published on every tick (also while holding).
+    Fields are never reordered: recorded logs depend on the fingerprint.
+    """
 
-    __slots__ = ["utime", "tick", "target_seq", "target_utime", "target_receive_utime", "solve_start_utime", "status", "theta", "phi", "length", "position_error", "orientation_error", "solve_ns"]
+    __slots__ = ["utime", "tick", "target_seq", "target_utime", "target_receive_utime", "solve_start_utime", "status", "theta", "phi", "length", "position_error", "orientation_error", "solve_ns", "instance_id"]
 
-    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int8_t", "double", "double", "double", "double", "double", "int32_t"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int8_t", "double", "double", "double", "double", "double", "int32_t", "int64_t"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, [3], [3], [3], None, None, None]
+    __dimensions__ = [None, None, None, None, None, None, None, [3], [3], [3], None, None, None, None]
 
     OK = 0
     """ one of the constants below """
@@ -26,6 +29,8 @@ class configuration_t(object):
     """ latest target older than target_timeout_s: holding """
     INVALID_TARGET = 4
     """ latest target not reachable within limits: holding """
+    BUDGET_EXCEEDED = 5
+    """ latest target malformed (non-finite, bad quaternion): holding """
 
     def __init__(self):
         self.utime = 0
@@ -62,13 +67,13 @@ class configuration_t(object):
 
         self.status = 0
         """
-        when the solve for that target started [us]; -1 before any
+        when this tick's solve started [us]; -1 when no solve ran on this tick
         LCM Type: int8_t
         """
 
         self.theta = [ 0.0 for dim0 in range(3) ]
         """
-        latest target malformed (non-finite, bad quaternion): holding
+        the solve ran out of its time budget (daemon.solve_budget_fraction): holding
         LCM Type: double[3]
         """
 
@@ -87,12 +92,15 @@ class configuration_t(object):
         self.position_error = 0.0
         """
         arc length per segment [m]
+        Errors of the published configuration against the target it answers
+        (also while holding: how far the held configuration is from the
+        target); 0 before any target.
         LCM Type: double
         """
 
         self.orientation_error = 0.0
         """
-        |p_FK - p_target| [m]; 0 while holding without a target
+        |p_FK - p_target| [m]
         LCM Type: double
         """
 
@@ -100,6 +108,12 @@ class configuration_t(object):
         """
         rotation angle between FK and target orientation [rad]
         LCM Type: int32_t
+        """
+
+        self.instance_id = 0
+        """
+        solver wall time on this tick [ns]; 0 when no solve ran (holding)
+        LCM Type: int64_t
         """
 
 
@@ -114,7 +128,7 @@ class configuration_t(object):
         buf.write(struct.pack('>3d', *self.theta[:3]))
         buf.write(struct.pack('>3d', *self.phi[:3]))
         buf.write(struct.pack('>3d', *self.length[:3]))
-        buf.write(struct.pack(">ddi", self.position_error, self.orientation_error, self.solve_ns))
+        buf.write(struct.pack(">ddiq", self.position_error, self.orientation_error, self.solve_ns, self.instance_id))
 
     @staticmethod
     def decode(data: bytes):
@@ -133,13 +147,13 @@ class configuration_t(object):
         self.theta = struct.unpack('>3d', buf.read(24))
         self.phi = struct.unpack('>3d', buf.read(24))
         self.length = struct.unpack('>3d', buf.read(24))
-        self.position_error, self.orientation_error, self.solve_ns = struct.unpack(">ddi", buf.read(20))
+        self.position_error, self.orientation_error, self.solve_ns, self.instance_id = struct.unpack(">ddiq", buf.read(28))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if configuration_t in parents: return 0
-        tmphash = (0xccbc01ad03008ebc) & 0xffffffffffffffff
+        tmphash = (0xd1a96094331d093b) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

@@ -8,13 +8,16 @@ from io import BytesIO
 import struct
 
 class status_t(object):
-    """ pcc-ikd heartbeat, published at daemon.status_rate_hz. """
+    """
+    pcc-ikd heartbeat, published at daemon.status_rate_hz.
+    Fields are never reordered: recorded logs depend on the fingerprint.
+    """
 
-    __slots__ = ["utime", "uptime_us", "ticks", "missed_ticks", "targets_received", "targets_rejected", "targets_unreachable", "decode_failures", "rate_hz", "jitter_p50_us", "jitter_p99_us", "jitter_max_us", "solve_p50_us", "solve_p99_us", "solve_max_us", "last_error"]
+    __slots__ = ["utime", "uptime_us", "ticks", "missed_ticks", "targets_received", "targets_rejected", "targets_unreachable", "decode_failures", "rate_hz", "jitter_p50_us", "jitter_p99_us", "jitter_max_us", "solve_p50_us", "solve_p99_us", "solve_max_us", "last_error", "instance_id", "instance", "targets_out_of_order", "solves_over_budget", "foreign_messages", "foreign_instance_id"]
 
-    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "double", "double", "double", "double", "double", "double", "double", "string"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "double", "double", "double", "double", "double", "double", "double", "string", "int64_t", "string", "int64_t", "int64_t", "int64_t", "int64_t"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
+    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
 
     def __init__(self):
         self.utime = 0
@@ -93,6 +96,42 @@ class status_t(object):
         """ LCM Type: double """
         self.last_error = ""
         """ LCM Type: string """
+        self.instance_id = 0
+        """
+        most recent error text, "" if none
+        LCM Type: int64_t
+        """
+
+        self.instance = ""
+        """
+        this daemon's id, as in configuration_t.instance_id
+        LCM Type: string
+        """
+
+        self.targets_out_of_order = 0
+        """
+        "host:pid:start_utime" of this daemon
+        LCM Type: int64_t
+        """
+
+        self.solves_over_budget = 0
+        """
+        targets dropped: an older seq than the held one from the same sender [-]
+        LCM Type: int64_t
+        """
+
+        self.foreign_messages = 0
+        """
+        solves stopped at their time budget [-]
+        LCM Type: int64_t
+        """
+
+        self.foreign_instance_id = 0
+        """
+        messages from another publisher on our configuration/status channels [-]
+        LCM Type: int64_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -106,6 +145,12 @@ class status_t(object):
         buf.write(struct.pack('>I', len(__last_error_encoded)+1))
         buf.write(__last_error_encoded)
         buf.write(b"\0")
+        buf.write(struct.pack(">q", self.instance_id))
+        __instance_encoded = self.instance.encode('utf-8')
+        buf.write(struct.pack('>I', len(__instance_encoded)+1))
+        buf.write(__instance_encoded)
+        buf.write(b"\0")
+        buf.write(struct.pack(">qqqq", self.targets_out_of_order, self.solves_over_budget, self.foreign_messages, self.foreign_instance_id))
 
     @staticmethod
     def decode(data: bytes):
@@ -123,12 +168,16 @@ class status_t(object):
         self.utime, self.uptime_us, self.ticks, self.missed_ticks, self.targets_received, self.targets_rejected, self.targets_unreachable, self.decode_failures, self.rate_hz, self.jitter_p50_us, self.jitter_p99_us, self.jitter_max_us, self.solve_p50_us, self.solve_p99_us, self.solve_max_us = struct.unpack(">qqqqqqqqddddddd", buf.read(120))
         __last_error_len = struct.unpack('>I', buf.read(4))[0]
         self.last_error = buf.read(__last_error_len)[:-1].decode('utf-8', 'replace')
+        self.instance_id = struct.unpack(">q", buf.read(8))[0]
+        __instance_len = struct.unpack('>I', buf.read(4))[0]
+        self.instance = buf.read(__instance_len)[:-1].decode('utf-8', 'replace')
+        self.targets_out_of_order, self.solves_over_budget, self.foreign_messages, self.foreign_instance_id = struct.unpack(">qqqq", buf.read(32))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if status_t in parents: return 0
-        tmphash = (0x439e7b38feac874) & 0xffffffffffffffff
+        tmphash = (0xa04b9e488cd5e243) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None
