@@ -1,6 +1,7 @@
 // The pcc-ik command-line tool, run as a user would: JSON lines in and out.
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sys/wait.h>
@@ -200,6 +201,76 @@ TEST(CliFk, BlankLinesAreSkipped) {
   ASSERT_EQ(r.exit_code, 0);
   ASSERT_EQ(r.lines.size(), 2u);
   EXPECT_EQ(r.lines[0], r.lines[1]);
+}
+
+// Reproducers of issue #10: none of these may abort, hang, flood or lose a later line.
+TEST(CliHostileInput, NonUtf8BytesGiveAnInvalidLineAndLaterLinesAreAnswered) {
+  const std::string good = R"({"segments": [{"theta": 0.2, "phi": 0.0, "length": 0.1}]})";
+  const CliRun r = run_cli("fk", "\xff\n" + good + "\n{\"segments\": \"\xc3\x28\"}\n" + good + "\n");
+  ASSERT_EQ(r.exit_code, 0);  // was rc 134: an uncaught type_error.316
+  ASSERT_EQ(r.lines.size(), 4u);
+  EXPECT_EQ(nlohmann::json::parse(r.lines[0])["status"], "invalid");
+  EXPECT_TRUE(nlohmann::json::parse(r.lines[1]).contains("position"));
+  EXPECT_EQ(nlohmann::json::parse(r.lines[2])["status"], "invalid");  // a string of invalid UTF-8, echoed replaced
+  EXPECT_EQ(r.lines[3], r.lines[1]);
+}
+
+TEST(CliHostileInput, DeepNestingAndHugeValuesGiveShortErrors) {
+  for (const int depth : {70000, 300000}) {  // was a stack overflow in dump() of the error text
+    const std::string nested = std::string(depth, '[') + std::string(depth, ']');
+    const CliRun r = run_cli("fk", "{\"segments\": [{\"theta\": " + nested + ", \"phi\": 0, \"length\": 0.1}]}\n");
+    ASSERT_EQ(r.exit_code, 0) << depth;
+    ASSERT_EQ(r.lines.size(), 1u);
+    EXPECT_LT(r.lines[0].size(), 400u);
+    EXPECT_NE(r.lines[0].find("must be a number, got an array"), std::string::npos) << r.lines[0];
+  }
+  // A 3 MB string value: one short error line, not a 3 MB one (lines are bounded at 1 MiB).
+  const std::string big = "{\"segments\": [{\"theta\": \"" + std::string(3 << 20, 'x') + "\", \"phi\": 0, \"length\": 0.1}]}";
+  CliRun r = run_cli("fk", big + "\n" + R"({"segments": [{"theta": 0.1, "phi": 0, "length": 0.1}]})" + "\n");
+  ASSERT_EQ(r.lines.size(), 2u);
+  EXPECT_LT(r.lines[0].size(), 400u);
+  EXPECT_NE(r.lines[0].find("longer than 1 MiB"), std::string::npos) << r.lines[0];
+  EXPECT_TRUE(nlohmann::json::parse(r.lines[1]).contains("position"));
+  // A bad value below the line bound is quoted cut short.
+  r = run_cli("fk", "{\"segments\": [{\"theta\": \"" + std::string(500000, 'y') + "\", \"phi\": 0, \"length\": 0.1}]}\n");
+  ASSERT_EQ(r.lines.size(), 1u);
+  EXPECT_LT(r.lines[0].size(), 400u) << r.lines[0].substr(0, 200);
+}
+
+TEST(CliHostileInput, FilesThatAreNotJsonLinesExitNonZero) {
+  // /dev/zero grew to 1 GB and exited 0 with no output; a directory exited 0 silently.
+  EXPECT_EQ(run_cli("fk --input /dev/zero", "").exit_code, 1);
+  EXPECT_EQ(run_cli("fk --input /tmp", "").exit_code, 1);
+  EXPECT_EQ(run_cli("fk", std::string("{\"segments\"\0: []}\n", 18)).exit_code, 1);
+  EXPECT_EQ(run_cli("solve --config /dev/zero", "").exit_code, 1);
+  EXPECT_EQ(run_cli("solve --config /tmp", "").exit_code, 1);
+}
+
+TEST(CliHostileInput, NonFiniteResultsAreInvalidLinesNeverNull) {
+  // FK overflow printed "position": [0.0, 0.0, null].
+  const CliRun r = run_cli(
+      "fk", R"({"segments": [{"theta": 0.0, "phi": 0, "length": 1e308}, {"theta": 0.0, "phi": 0, "length": 1e308}]})"
+            "\n");
+  ASSERT_EQ(r.lines.size(), 1u);
+  EXPECT_EQ(r.lines[0].find("null"), std::string::npos) << r.lines[0];
+  EXPECT_EQ(nlohmann::json::parse(r.lines[0])["status"], "invalid");
+  // solve with a previous configuration far outside any sense: not "ok" with a null cost.
+  const std::string config = std::string(PCC_SOURCE_DIR) + "/config/default.yaml";
+  const CliRun s = run_cli("solve --config " + config,
+                           R"({"position": [0, 0, 0.33], "orientation": [1, 0, 0, 0], "previous": {"segments": [)"
+                           R"({"theta": 0, "phi": 0, "length": 1e308}, {"theta": 0, "phi": 0, "length": 1e308},)"
+                           R"({"theta": 0, "phi": 0, "length": 1e308}]}})"
+                           "\n");
+  ASSERT_EQ(s.lines.size(), 1u);
+  const auto out = nlohmann::json::parse(s.lines[0]);
+  EXPECT_NE(out["status"], "ok") << s.lines[0];
+  EXPECT_TRUE(out["cost"].is_null() || std::isfinite(out["cost"].get<double>()));
+}
+
+TEST(CliHostileInput, AYamlKeyThatIsNotAScalarIsAnError) {
+  const std::string bad = ::testing::TempDir() + "pcc_cli_key.yaml";
+  std::ofstream(bad) << "? {a: 1}\n: 2\n";
+  EXPECT_EQ(run_cli("solve --config " + bad, "").exit_code, 1);  // was an uncaught YAML::TypedBadConversion
 }
 
 }  // namespace

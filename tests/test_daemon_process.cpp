@@ -2,6 +2,7 @@
 // tracking, a flood (latest wins, rate held), staleness, clean shutdown,
 // a restart mid-stream, and bad configurations.
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -9,6 +10,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <thread>
@@ -261,6 +263,179 @@ TEST(DaemonProcess, RestartMidStream) {
   EXPECT_TRUE(reaches(configuration_of(last), target_of(path((seq - 1) * 1e-3))));
   kill(pid, SIGTERM);
   EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0);
+}
+
+// A stream of targets that no configuration within the limits reaches (the
+// base point), at the tick rate: each solve stops at its time budget, and the
+// loop keeps its rate (issue #10: it fell to 400-500 Hz at ~1.2 ms a solve).
+TEST(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
+  const std::string url = url_for(7827), log = ::testing::TempDir() + "pcc_ikd_7827.log";
+  Client c(url);
+  std::vector<std::string> args = {"--config", kConfig, "--lcm-url", url};
+  if (geteuid() == 0) args.insert(args.end(), {"--priority", "20"});
+  const pid_t pid = spawn(args, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
+  TargetPose base = target_of(path(0.0));
+  base.p_BT = Vec3::Zero();
+  const auto start = std::chrono::steady_clock::now();
+  for (int ms = 0; ms < 2000; ++ms) {
+    c.send(base, ms);
+    std::this_thread::sleep_until(start + std::chrono::milliseconds(ms + 1));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  const auto statuses = c.statuses();
+  ASSERT_GE(statuses.size(), 15u);
+  std::vector<double> windows;
+  for (std::size_t i = 2; i < statuses.size(); ++i) windows.push_back(statuses[i].rate_hz);
+  std::sort(windows.begin(), windows.end());
+  const status_t& first = statuses[1];
+  const status_t& final = statuses.back();
+  const double seconds = double(final.uptime_us - first.uptime_us) * 1e-6;
+  const double ticks_per_s = double(final.ticks - first.ticks) / seconds;
+  const double ticks_and_missed = double(final.ticks + final.missed_ticks - first.ticks - first.missed_ticks) / seconds;
+  double solve_max_us = 0.0;
+  for (const auto& st : statuses) solve_max_us = std::max(solve_max_us, st.solve_max_us);
+  std::cout << "[pcc] unreachable stream: median 0.1 s window " << windows[windows.size() / 2] << " Hz, "
+            << ticks_per_s << " ticks/s, missed " << final.missed_ticks << ", solves over budget "
+            << final.solves_over_budget << ", solve max " << solve_max_us << " us\n";
+  EXPECT_GT(final.solves_over_budget + final.targets_unreachable, 1000);
+  EXPECT_NEAR(ticks_and_missed, 1000.0, 20.0);  // every deadline is either ticked or counted
+#if !defined(PCC_SANITIZE)
+  EXPECT_GT(windows[windows.size() / 2], 950.0);
+  EXPECT_GT(solve_max_us, 100.0);
+  EXPECT_LE(solve_max_us, 1000.0 * 0.5 + 200.0);  // the budget (half a period) and one iteration
+#endif
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
+}
+
+// Two daemons on one bus answer every target twice: the second refuses to
+// start and names the first (exit code 4).
+TEST(DaemonProcess, ASecondDaemonOnTheBusIsRefused) {
+  const std::string url = url_for(7828), log_a = ::testing::TempDir() + "pcc_ikd_7828a.log",
+                    log_b = ::testing::TempDir() + "pcc_ikd_7828b.log";
+  Client c(url);
+  const pid_t a = spawn({"--config", kConfig, "--lcm-url", url}, log_a);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log_a);
+  const std::int64_t id_a = c.configs().back().instance_id;
+  EXPECT_GT(id_a, 0);
+  const pid_t b = spawn({"--config", kConfig, "--lcm-url", url}, log_b);
+  EXPECT_EQ(wait_exit(b, std::chrono::seconds(5)), 4) << slurp(log_b);
+  EXPECT_NE(slurp(log_b).find(std::to_string(id_a)), std::string::npos) << slurp(log_b);
+  EXPECT_NE(slurp(log_b).find(":" + std::to_string(a) + ":"), std::string::npos) << slurp(log_b);  // host:pid:start
+  for (const auto& m : c.configs()) ASSERT_EQ(m.instance_id, id_a);  // only the first ever published
+  kill(a, SIGTERM);
+  EXPECT_EQ(wait_exit(a, std::chrono::milliseconds(1000)), 0);
+}
+
+// SIGPIPE, SIGUSR1 and SIGUSR2 do not kill it; SIGHUP stops it cleanly, with
+// its shutdown line (under systemd a signal death counts as a clean exit, so
+// the unit would not have restarted it).
+TEST(DaemonProcess, SignalsThatUsedToKillIt) {
+  const std::string url = url_for(7829), log = ::testing::TempDir() + "pcc_ikd_7829.log";
+  Client c(url);
+  const pid_t pid = spawn({"--config", kConfig, "--lcm-url", url}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
+  for (int sig : {SIGPIPE, SIGUSR1, SIGUSR2}) kill(pid, sig);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const std::int64_t tick = c.configs().back().tick;
+  ASSERT_TRUE(c.wait_for([&](const configuration_t& m) { return m.tick > tick + 50; }, std::chrono::seconds(2)))
+      << "stopped ticking after SIGPIPE/SIGUSR1/SIGUSR2\n" << slurp(log);
+  kill(pid, SIGHUP);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
+  EXPECT_NE(slurp(log).find("stopped after"), std::string::npos) << slurp(log);
+}
+
+// Reproducers of issue #10 that reach the process: a stamp of INT64_MIN (a
+// signed overflow that ended the sanitizer build), and configurations that
+// --check-config used to pass.
+TEST(DaemonProcess, HostileTargetsAndConfigurations) {
+  const std::string url = url_for(7830), log = ::testing::TempDir() + "pcc_ikd_7830.log";
+  Client c(url);
+  const pid_t pid = spawn({"--config", kConfig, "--lcm-url", url}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
+  const std::vector<std::uint8_t> min_stamp = encode_target(target_of(path(0.2)), 1, INT64_MIN);
+  c.send_raw(min_stamp.data(), static_cast<unsigned>(min_stamp.size()));
+  c.send(target_of(path(0.3)), 2);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 2 && m.status == configuration_t::OK; },
+                         std::chrono::seconds(2)))
+      << slurp(log);
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
+
+  const std::string text = slurp(kConfig);
+  auto check = [&](const std::string& yaml, const std::vector<std::string>& extra = {},
+                   const char* env_url = nullptr) {
+    const std::string path = ::testing::TempDir() + "pcc_hostile.yaml";
+    std::ofstream(path) << yaml;
+    std::vector<std::string> args = {"--config", path, "--check-config"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    if (env_url) setenv("LCM_DEFAULT_URL", env_url, 1);
+    const int rc = wait_exit(spawn(args, log), std::chrono::seconds(5));
+    unsetenv("LCM_DEFAULT_URL");
+    return rc;
+  };
+  std::string channel = text;
+  channel.replace(channel.find("target: PCC_TARGET"), 18, "target: '['");
+  EXPECT_EQ(check(channel), 3) << slurp(log);
+  EXPECT_NE(slurp(log).find("daemon.channels.target"), std::string::npos);
+  EXPECT_EQ(check(text, {"--lcm-url", "file:///tmp/pcc_overwritten?mode=w"}), 3);
+  EXPECT_NE(slurp(log).find("not accepted"), std::string::npos);
+  EXPECT_EQ(check(text, {}, "file:///tmp/pcc_overwritten?mode=w"), 3);  // LCM_DEFAULT_URL is checked too
+  EXPECT_EQ(check("? {a: 1}\n: 2\n"), 3);
+  EXPECT_EQ(check(text, {"--rate", "1e-11"}), 3);
+  EXPECT_EQ(check(text, {"--status-rate", "1e-5"}), 3);
+  struct stat st {};
+  EXPECT_NE(stat("/tmp/pcc_overwritten", &st), 0) << "a file:// URL wrote a file";
+}
+
+// Soak (off by default; test_daemon_process --soak=SECONDS): a 1 kHz stream for
+// that long; RSS and open file descriptors are flat, and every deadline is
+// either a tick or a counted miss.
+TEST(DaemonProcess, Soak) {
+  if (soak_seconds() <= 0.0) GTEST_SKIP() << "soak off (--soak=SECONDS)";
+  const std::string url = url_for(7831), log = ::testing::TempDir() + "pcc_ikd_7831.log";
+  Client c(url);
+  const pid_t pid = spawn({"--config", kConfig, "--lcm-url", url}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
+  auto rss_kb = [&] {
+    std::ifstream f("/proc/" + std::to_string(pid) + "/status");
+    std::string key;
+    long value = -1;
+    while (f >> key)
+      if (key == "VmRSS:" && (f >> value)) break;
+    return value;
+  };
+  auto fds = [&] {
+    int n = 0;
+    for (const auto& e : std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/fd")) (void)e, ++n;
+    return n;
+  };
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const long rss0 = rss_kb();
+  const int fds0 = fds();
+  const auto start = std::chrono::steady_clock::now();
+  const auto end = start + std::chrono::milliseconds(static_cast<long>(soak_seconds() * 1000));
+  for (std::int64_t k = 0; std::chrono::steady_clock::now() < end; ++k) {
+    c.send(target_of(path(k * 1e-3)), k);
+    std::this_thread::sleep_until(start + std::chrono::milliseconds(k + 1));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const long rss1 = rss_kb();
+  const int fds1 = fds();
+  const auto statuses = c.statuses();
+  ASSERT_GE(statuses.size(), 3u);
+  const status_t& s = statuses.back();
+  const double deadlines = double(s.ticks + s.missed_ticks);
+  const double expected = double(s.uptime_us) * 1e-3;  // 1 kHz
+  std::cout << "[pcc] soak " << soak_seconds() << " s: RSS " << rss0 << " -> " << rss1 << " kB, fds " << fds0 << " -> "
+            << fds1 << ", ticks " << s.ticks << " + missed " << s.missed_ticks << " over " << s.uptime_us * 1e-6
+            << " s\n";
+  EXPECT_LE(rss1, rss0 + 1024);  // flat within 1 MB
+  EXPECT_EQ(fds1, fds0);
+  EXPECT_NEAR(deadlines, expected, 2.0 + 1e-3 * expected);
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
 }
 
 // --version, and the start-up line names the LCM URL actually opened.

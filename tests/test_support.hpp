@@ -18,6 +18,8 @@ namespace pcc::test {
 int cases();
 /// Base seed of the random generators (--seed=S, default 20240301).
 std::uint64_t seed();
+/// Length of the process soak test [s] (--soak=SECONDS; 0, the default: skipped).
+double soak_seconds();
 
 /// A generator seeded from the base seed and a per-test salt, so that tests are
 /// independent of each other's order and count.
