@@ -14,6 +14,7 @@ option(PCC_BUILD_TESTS "Build the GoogleTest suites" ${PROJECT_IS_TOP_LEVEL})
 option(PCC_BUILD_BENCHMARKS "Build the Google Benchmark executables" ${PROJECT_IS_TOP_LEVEL})
 option(PCC_BUILD_JAVA "Build the Java LCM types jar (for lcm-spy) when a JDK is found" ON)
 option(PCC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(PCC_FUZZ "Build the libFuzzer targets in fuzz/ (clang; ASan+UBSan)" OFF)
 # Install layout. Relative paths follow --prefix; the Debian package sets them
 # absolute (packaging/ and the `package` preset), so /etc and /lib are used there.
 set(PCC_INSTALL_SYSCONFDIR "${CMAKE_INSTALL_SYSCONFDIR}/pcc-ik" CACHE STRING "Where pcc-ik.yaml is installed")
@@ -35,6 +36,17 @@ if(PCC_SANITIZE)
   # -O1: Eigen at -O0 is ~100x slower, too slow for the daemon's 1 kHz tests.
   add_compile_options(-O1 -fsanitize=address,undefined -fno-sanitize=vptr -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
+  add_compile_definitions(PCC_SANITIZE=1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(PCC_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PCC_FUZZ needs clang (libFuzzer): use the 'fuzz' preset")
+  endif()
+  # Everything instrumented for coverage and checked by ASan+UBSan; only the
+  # fuzz targets link libFuzzer's main.
+  add_compile_options(-O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize=vptr
+                      -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_compile_definitions(PCC_SANITIZE=1)
   add_link_options(-fsanitize=address,undefined)
 endif()
@@ -125,8 +137,11 @@ if(PCC_BUILD_JAVA)
 endif()
 
 # ---- command-line tool --------------------------------------------------------
-add_executable(pcc-ik src/cli/pcc_ik_main.cpp src/cli/json_io.cpp)
-target_link_libraries(pcc-ik PRIVATE pcc_kinematics pcc_solver pcc_config nlohmann_json::nlohmann_json)
+add_library(pcc_cli STATIC src/cli/commands.cpp src/cli/json_io.cpp)
+target_include_directories(pcc_cli PUBLIC ${PROJECT_SOURCE_DIR}/src/cli)
+target_link_libraries(pcc_cli PUBLIC pcc_solver pcc_config nlohmann_json::nlohmann_json)
+add_executable(pcc-ik src/cli/pcc_ik_main.cpp)
+target_link_libraries(pcc-ik PRIVATE pcc_cli)
 target_compile_definitions(pcc-ik PRIVATE PCC_VERSION="${PROJECT_VERSION}")
 
 # ---- the daemon --------------------------------------------------------------
@@ -149,6 +164,10 @@ endif()
 if(PCC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+endif()
+
+if(PCC_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 include(packaging/cpack.cmake)

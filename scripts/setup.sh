@@ -12,6 +12,8 @@ PRESET="${1:-release}"
 APT_PACKAGES=(build-essential cmake ninja-build pkg-config python3-venv
               libeigen3-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev nlohmann-json3-dev
               dpkg-dev systemd default-jdk-headless iproute2)
+# The fuzz preset builds with clang and links libFuzzer (clang's runtime).
+if [ "$PRESET" = fuzz ]; then APT_PACKAGES+=(clang libclang-rt-14-dev); fi
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

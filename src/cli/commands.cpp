@@ -1,0 +1,144 @@
+#include "commands.hpp"
+
+#include <pcc/config.hpp>
+#include <pcc/kinematics.hpp>
+
+#include <vector>
+
+#include "json_io.hpp"
+
+namespace pcc::cli {
+namespace {
+
+constexpr std::size_t kMaxSegments = 64;
+
+nlohmann::json fk_line(const std::string& line) {
+  nlohmann::json in;
+  try {
+    in = nlohmann::json::parse(line);
+  } catch (const nlohmann::json::exception& e) {  // parse errors and number overflow
+    throw InputError(std::string("malformed JSON: ") + bounded_text(e.what(), 200));
+  }
+  if (!in.is_object()) throw InputError("each line must be a JSON object");
+  reject_unknown_keys(in, {"segments"}, "line");
+  if (!in.contains("segments")) throw InputError("missing key 'line.segments'");
+  const std::vector<SegmentParams> q = parse_segments(in["segments"], "segments", kMaxSegments);
+  std::vector<Frame> tips(q.size() + 1);
+  forward_kinematics(q.data(), static_cast<int>(q.size()), tips.data());
+  nlohmann::json tips_json = nlohmann::json::array();
+  for (std::size_t i = 1; i < tips.size(); ++i) tips_json.push_back(to_json(tips[i].p));
+  return {{"position", to_json(tips.back().p)},
+          {"orientation", quaternion_wxyz(tips.back().R)},
+          {"tips", tips_json}};
+}
+
+Vec3 parse_vec3(const nlohmann::json& j, const char* key) {
+  const auto it = j.find(key);
+  if (it == j.end()) throw InputError(std::string("missing key 'line.") + key + "'");
+  if (!it->is_array() || it->size() != 3) throw InputError(std::string("'") + key + "' must be [x, y, z] in m");
+  Vec3 v;
+  for (int i = 0; i < 3; ++i) {
+    if (!(*it)[i].is_number()) throw InputError(std::string("'") + key + "' must hold numbers");
+    v(i) = (*it)[i].get<double>();
+  }
+  return v;
+}
+
+nlohmann::json configuration_json(const Configuration& q) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& s : q) a.push_back(to_json(s));
+  return a;
+}
+
+// One solve line; `held` is the configuration the next line starts from.
+nlohmann::json solve_line(const std::string& line, const Solver& solver, Configuration* held) {
+  nlohmann::json in;
+  try {
+    in = nlohmann::json::parse(line);
+    if (!in.is_object()) throw InputError("each line must be a JSON object");
+    // seq, time_s and configuration: the fields of `pcc-replay generate` streams.
+    reject_unknown_keys(in, {"position", "orientation", "previous", "seq", "time_s", "configuration"},
+                                  "line");
+    TargetPose target;
+    target.p_BT = parse_vec3(in, "position");
+    const auto o = in.find("orientation");
+    if (o == in.end()) throw InputError("missing key 'line.orientation'");
+    if (!o->is_array() || o->size() != 4) throw InputError("'orientation' must be a quaternion [w, x, y, z]");
+    for (int i = 0; i < 4; ++i)
+      if (!(*o)[i].is_number()) throw InputError("'orientation' must hold numbers");
+    target.q_BT = Eigen::Quaterniond((*o)[0].get<double>(), (*o)[1].get<double>(), (*o)[2].get<double>(),
+                                     (*o)[3].get<double>());
+    Configuration previous = *held;
+    if (const auto p = in.find("previous"); p != in.end()) {
+      if (!p->is_object()) throw InputError("'previous' must be {\"segments\": [...]}");
+      reject_unknown_keys(*p, {"segments"}, "previous");
+      if (!p->contains("segments")) throw InputError("missing key 'previous.segments'");
+      const auto segs = parse_segments((*p)["segments"], "previous.segments", 3);
+      if (segs.size() != 3) throw InputError("'previous.segments' must hold exactly 3 segments");
+      std::copy(segs.begin(), segs.end(), previous.begin());
+    }
+    const SolveResult r = solver.solve(target, previous);
+    nlohmann::json out = {{"status", to_string(r.status)},
+                          {"segments", configuration_json(r.configuration)},
+                          {"position_error", r.position_error},
+                          {"orientation_error", r.orientation_error},
+                          {"cost", r.cost},
+                          {"iterations", r.iterations},
+                          {"solve_ns", r.solve_ns}};
+    for (const char* echo : {"seq", "time_s"})
+      if (const auto e = in.find(echo); e != in.end()) {
+        if (!e->is_number()) throw InputError(std::string("'line.") + echo + "' must be a number");
+        out[echo] = *e;
+      }
+    if (r.status != SolveStatus::kOk) {
+      out["error"] = r.reason;
+      out["position_error"] = nullptr;  // no answer for this target: the held configuration is repeated
+      out["orientation_error"] = nullptr;
+      out["cost"] = nullptr;
+    }
+    *held = r.configuration;
+    return out;
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(std::string("malformed JSON: ") + bounded_text(e.what(), 200));
+  }
+}
+
+}  // namespace
+
+LineRead read_line(std::istream& in, std::string* line) {
+  line->clear();
+  std::streambuf* sb = in.rdbuf();
+  bool any = false, too_long = false;
+  for (int c = sb->sbumpc(); c != std::char_traits<char>::eof(); c = sb->sbumpc()) {
+    any = true;
+    if (c == '\n') return too_long ? LineRead::kTooLong : LineRead::kLine;
+    if (c == '\0') return LineRead::kBinary;
+    if (line->size() < kMaxLineBytes) {
+      line->push_back(static_cast<char>(c));
+    } else {
+      too_long = true;
+    }
+  }
+  if (!any) return LineRead::kEnd;
+  return too_long ? LineRead::kTooLong : LineRead::kLine;
+}
+
+std::string answer_line(Command command, const std::string& line, LineRead kind, long line_no, const Solver* solver,
+                        Configuration* held, bool* invalid) {
+  nlohmann::json result;
+  *invalid = false;
+  try {
+    if (kind == LineRead::kTooLong) throw InputError("longer than " + std::to_string(kMaxLineBytes >> 20) + " MiB: skipped");
+    result = command == Command::kFk ? fk_line(line) : solve_line(line, *solver, held);
+    if (!all_numbers_finite(result))  // never an answer with a non-finite number in it
+      throw InputError("the result is not finite (the input is too large to compute with)");
+  } catch (const std::exception& e) {
+    *invalid = true;
+    result = {{"status", "invalid"}, {"error", "line " + std::to_string(line_no) + ": " + bounded_text(e.what(), 300)}};
+    if (command == Command::kSolve) result["segments"] = configuration_json(*held);  // held unchanged
+  }
+  *invalid = *invalid || result.value("status", "") == "invalid";  // the solver's own "invalid" too
+  return dump_line(result);
+}
+
+}  // namespace pcc::cli
