@@ -8,6 +8,7 @@
 
 #include <array>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <string>
 
@@ -25,7 +26,10 @@ int main(int argc, char** argv) {
 
   bool answered = false;
   pcc::configuration_t answer;
+  std::int64_t pinned = 0;  // the instance_id of the daemon we listen to (LCM has no authentication)
   auto on_answer = [&](const lcm::ReceiveBuffer*, const std::string&, const pcc::configuration_t* m) {
+    if (pinned == 0) pinned = m->instance_id;  // the first daemon heard
+    if (m->instance_id != pinned) return std::fprintf(stderr, "send_target: ignoring another publisher\n"), void();
     if (m->target_seq == target.seq) answer = *m, answered = true;  // the answer to our target, not an older one
   };
   lcm.subscribe<pcc::configuration_t>("PCC_CONFIGURATION", on_answer);
@@ -37,7 +41,8 @@ int main(int argc, char** argv) {
     lcm.handleTimeout(100);
   }
   if (!answered) return std::fprintf(stderr, "send_target: no answer from pcc-ikd within 3 s\n"), 1;
-  std::printf("status %d (0 = OK), position error %.2e m\n", answer.status, answer.position_error);
+  std::printf("status %d (0 = OK), position error %.2e m, from pcc-ikd instance %lld\n", answer.status,
+              answer.position_error, static_cast<long long>(answer.instance_id));
   for (int i = 0; i < 3; ++i)
     std::printf("segment %d: theta %.6f rad, phi %.6f rad, length %.6f m\n", i + 1, answer.theta[i], answer.phi[i],
                 answer.length[i]);

@@ -18,6 +18,9 @@ from pcc_replay.lcmtypes import STATUS_NAMES, configuration_t, target_pose_t
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--lcm-url", default="", help="LCM URL (default: LCM's default, as pcc-ikd uses)")
+    ap.add_argument("--instance", type=int, default=0,
+                    help="listen only to this pcc-ikd instance_id (its start-up line and status_t name it); "
+                         "default: the first daemon heard")
     args = ap.parse_args()
     lc = lcm.LCM(args.lcm_url)
 
@@ -29,9 +32,15 @@ def main():
     target.orientation = list(quaternion_from_matrix(R))  # (w, x, y, z), base to tip
 
     answers = []
+    pinned = [args.instance] if args.instance else []  # the daemon we listen to (LCM has no authentication)
 
     def on_answer(channel, data):
         m = configuration_t.decode(data)
+        if not pinned:
+            pinned.append(m.instance_id)  # the first daemon heard; a real client may take it from the config
+        if m.instance_id != pinned[0]:
+            print(f"send_target: ignoring a configuration_t from instance {m.instance_id}", file=sys.stderr)
+            return
         if m.target_seq == target.seq:  # the answer to our target, not an older one
             answers.append(m)
 
@@ -45,7 +54,8 @@ def main():
         print("send_target: no answer from pcc-ikd within 3 s", file=sys.stderr)
         return 1
     a = answers[0]
-    print(f"status {STATUS_NAMES.get(a.status, a.status)}, position error {a.position_error:.2e} m")
+    print(f"status {STATUS_NAMES.get(a.status, a.status)}, position error {a.position_error:.2e} m, "
+          f"from pcc-ikd instance {a.instance_id}")
     for i in range(3):
         print(f"segment {i + 1}: theta {a.theta[i]:.6f} rad, phi {a.phi[i]:.6f} rad, length {a.length[i]:.6f} m")
     return 0 if a.status == configuration_t.OK else 1

@@ -37,7 +37,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const bool raw = in.ConsumeBool();  // raw doubles (NaN, inf, 1e308) or values in a sensible range
   const RobotModel model = robot_variant(which);
   SolverOptions options = fuzz::bundled_config().solver;
-  options.time_budget_ns = 20000000;  // 20 ms (sanitizers are slow)
+  options.time_budget_ns = 5000000;  // 5 ms: the bound is what is checked, and short runs fuzz more
   const Solver solver(model, options);
 
   Configuration previous;

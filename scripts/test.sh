@@ -2,19 +2,23 @@
 # The test command: installs what is missing, builds, and runs every test suite:
 # ctest on the release build, pytest for tools/ (against the release build), the
 # install checks (cmake --install, the consumer project, the .deb, the systemd
-# unit: tests/install/check_install.sh), then ctest on the ASan+UBSan build.
+# unit: tests/install/check_install.sh), the fuzzers (scripts/fuzz.sh, 30 s
+# each), then ctest on the ASan+UBSan build.
 # Every suite runs even when one before it fails; one summary line per suite.
 # Safe to run again.
-# Usage: scripts/test.sh [--no-sanitize] [--cases N]   (N random cases per property, default 2000)
+# Usage: scripts/test.sh [--no-sanitize] [--cases N] [--fuzz-seconds S]
+#   (N random cases per property, default 2000; S seconds per fuzz target, default 30)
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SANITIZE=1
 CASES=2000
+FUZZ_SECONDS=30
 while (($#)); do
   case "$1" in
     --no-sanitize) SANITIZE=0 ;;
     --cases) CASES="${2:?--cases needs a number}"; shift ;;
-    -h|--help) sed -n 2,8p "$0"; exit 0 ;;
+    --fuzz-seconds) FUZZ_SECONDS="${2:?--fuzz-seconds needs a number}"; shift ;;
+    -h|--help) sed -n 2,11p "$0"; exit 0 ;;
     *) echo "scripts/test.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
   shift
@@ -66,6 +70,7 @@ ctest_preset() {
 suite ctest-release ctest ctest_preset release
 suite pytest pytest env PCC_BUILD_DIR="$ROOT/build/release" .venv/bin/python -m pytest -q tools/tests
 suite install plain bash tests/install/check_install.sh "$ROOT/build/release"
+suite fuzz plain bash scripts/fuzz.sh "$FUZZ_SECONDS"
 if [ "$SANITIZE" = 1 ]; then
   suite ctest-sanitize ctest ctest_preset sanitize
 fi

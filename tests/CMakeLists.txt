@@ -51,3 +51,9 @@ if(TARGET pcc_lcmtypes_java)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/java/check_types.sh $<TARGET_FILE:lcm_encode_samples> ${Java_JAVA_EXECUTABLE}
                    "${PCC_LCM_JAR}:${_pcc_types_jar}:${_pcc_check_jar}" ${CMAKE_CURRENT_BINARY_DIR}/java_types)
 endif()
+
+# daemon.local_only against a real non-loopback route, in a network namespace (root; else skipped).
+add_test(NAME test_local_only_netns
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/security/local_only_netns.sh $<TARGET_FILE:pcc-ikd>
+                 ${PROJECT_SOURCE_DIR}/config/default.yaml)
+set_tests_properties(test_local_only_netns PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)

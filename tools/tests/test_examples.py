@@ -27,8 +27,54 @@ def test_send_target_py_gets_an_ok_answer_from_the_daemon(tmp_path):
     assert p.returncode == 0, p.stdout + p.stderr
     lines = p.stdout.splitlines()
     assert lines[0].startswith("status OK, position error"), p.stdout
-    assert float(lines[0].split()[-2]) <= 1e-9
+    assert float(lines[0].split("position error ")[1].split()[0]) <= 1e-9
     assert [l.split(":")[0] for l in lines[1:]] == ["segment 1", "segment 2", "segment 3"]
+
+
+def test_send_target_py_pinned_to_the_daemon_ignores_a_fake_publisher(tmp_path):
+    """A fake publisher on PCC_CONFIGURATION answers seq 1 with nonsense; a
+    client pinned to the daemon's instance_id takes only the daemon's answer."""
+    import threading
+
+    import lcm
+
+    from pcc_replay.lcmtypes import configuration_t, status_t
+    url = "udpm://239.255.76.67:7698?ttl=0"
+    log = open(tmp_path / "pcc-ikd.log", "w")
+    daemon = subprocess.Popen([str(BUILD / "pcc-ikd"), "--config", str(REPO / "config" / "default.yaml"),
+                               "--lcm-url", url], stderr=log)
+    lc = lcm.LCM(url)
+    ids = []
+    lc.subscribe("PCC_STATUS", lambda ch, data: ids.append(status_t.decode(data).instance_id))
+    end = time.time() + 5
+    while not ids and time.time() < end:
+        lc.handle_timeout(50)
+    stop = threading.Event()
+
+    def fake():
+        m = configuration_t()
+        m.target_seq, m.status, m.instance_id = 1, configuration_t.OK, 12345
+        m.theta, m.phi, m.length = [9.0] * 3, [0.0] * 3, [-1.0] * 3
+        while not stop.is_set():
+            lc.publish("PCC_CONFIGURATION", m.encode())
+            time.sleep(0.001)
+
+    faker = threading.Thread(target=fake)
+    faker.start()
+    try:
+        assert ids, "no heartbeat from the daemon"
+        p = subprocess.run([sys.executable, str(REPO / "examples" / "send_target.py"), "--lcm-url", url,
+                            "--instance", str(ids[0])], capture_output=True, text=True, timeout=30)
+    finally:
+        stop.set()
+        faker.join()
+        daemon.send_signal(signal.SIGTERM)
+        assert daemon.wait(timeout=5) == 0
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert f"from pcc-ikd instance {ids[0]}" in p.stdout
+    assert "ignoring a configuration_t from instance 12345" in p.stderr
+    assert "length -1" not in p.stdout
+    assert "another publisher" in (tmp_path / "pcc-ikd.log").read_text()  # the daemon flagged it too
 
 
 def test_solve_accepts_the_json_lines_that_generate_writes(settings, tmp_path):
