@@ -59,7 +59,7 @@ void check_local_route(const LcmUrl& url) {
   // LCM joins the group on the interface that the route to it names (the
   // main table; /proc/net/route needs no netlink socket, so the unit's
   // RestrictAddressFamilies=AF_INET AF_INET6 holds).
-  std::ifstream f("/proc/net/route");
+  std::ifstream f("/proc/self/net/route");  // not /proc/net: the unit's ProcSubset=pid hides it
   const std::string table((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   const std::string iface = route_interface(url.group, table);
   const std::string fix = "ip link set lo multicast on && ip route add " + url.group + "/32 dev lo";

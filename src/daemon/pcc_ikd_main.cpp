@@ -185,6 +185,9 @@ int main(int argc, char** argv) {
       std::cerr << "pcc-ikd: WARNING: daemon.local_only is false: any host that reaches " << d.lcm_url
                 << " can send targets (LCM has no authentication)\n";
     }
+    if (url.ttl > 0)
+      std::cerr << "pcc-ikd: WARNING: ttl=" << url.ttl << ": LCM traffic leaves this host (up to " << url.ttl
+                << " router hops)\n";
     lcm::LCM lcm(d.lcm_url);
     if (!lcm.good()) throw std::runtime_error("cannot create LCM for lcm_url '" + d.lcm_url + "'");
     pcc::Daemon daemon(cfg, lcm);

@@ -26,7 +26,8 @@ else
   echo "FAIL not refused with the route through d0 (exit $rc): $out"; fail=1
 fi
 lenient=$(mktemp /tmp/pcc-lenient.XXXXXX.yaml)
-sed 's/^daemon:.*/&\n  local_only: false/' "$config" > "$lenient"
+sed 's/local_only: true/local_only: false/' "$config" > "$lenient"
+grep -q "local_only: false" "$lenient" || { echo "FAIL the config has no 'local_only: true' to turn off"; exit 1; }
 out=$(ip netns exec "$ns" timeout --preserve-status -s TERM 1 "$ikd" --config "$lenient" --lcm-url "$url" 2>&1); rc=$?
 if [ $rc = 0 ] && grep -q "local_only is false" <<<"$out"; then
   echo "ok   local_only: false starts there, with a warning"

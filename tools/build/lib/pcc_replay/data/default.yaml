@@ -14,5 +14,7 @@ daemon:                     # every key may be omitted (defaults shown)
   lcm_url: ""               # "" = LCM's default ($LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)
   channels: {target: PCC_TARGET, configuration: PCC_CONFIGURATION, status: PCC_STATUS}
   status_rate_hz: 10
-  target_timeout_s: 0.25
+  target_timeout_s: 0.25     # [s] age since arrival, or transit delay beyond the sender's clock offset
+  solve_budget_fraction: 0.5 # a solve may take this fraction of the period, then the tick holds (BUDGET_EXCEEDED)
+  local_only: true           # refuse a udpm group not routed through loopback (LCM has no authentication)
   realtime: {priority: 0, lock_memory: false, cpu: -1}   # 0 / false / -1: not requested
