@@ -1,7 +1,8 @@
 // The daemon's tick path allocates nothing: operator new is counted (and, in
 // builds without AddressSanitizer, malloc too, which also sees LCM's C code)
 // over many ticks of every kind: holding before any target, tracking, invalid
-// and unreachable targets, stale holds, and heartbeats. Publishing goes over a
+// and unreachable targets, a solve out of its time budget, targets stale on
+// arrival, late copies, stale holds, and heartbeats. Publishing goes over a
 // private udpm:// port on loopback (memq:// copies every message on publish).
 // Counts are per thread: LCM's own receive thread may allocate, the tick may not.
 #include <atomic>
@@ -80,6 +81,27 @@ TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
   h.send(far, 1001);  // unreachable
   h.pump(5);
   counted_tick(5);
+  TargetPose base;  // within reach, reached by no configuration within the limits: the solve's time budget runs out
+  // Over udpm the pump may return before a target arrives: wait for it.
+  auto deliver = [&](std::int64_t received_before) {
+    for (int i = 0; i < 200 && h.daemon->targets_received() == received_before; ++i) h.pump(5);
+  };
+  h.send(base, 1002);
+  deliver(h.daemon->targets_received());
+  now = monotonic_ns();  // the tick's clock at the target's arrival, so that it is not aged
+  counted_tick(5);
+  EXPECT_EQ(h.daemon->counters().solves_over_budget, 1);
+  std::int64_t before = h.daemon->targets_received();
+  h.send(target_of(prev), 1003, wall_utime() - 10'000'000);  // a stamp far behind the sender's offset: stale on arrival
+  deliver(before);
+  now = monotonic_ns();
+  counted_tick(5);
+  EXPECT_EQ(int(h.daemon->last_published().status), int(configuration_t::STALE_TARGET));
+  before = h.daemon->targets_received();
+  h.send(target_of(prev), 900, wall_utime() - 20'000'000);  // older seq and stamp: a late copy, dropped on receipt
+  deliver(before);
+  counted_tick(5);
+  EXPECT_EQ(h.daemon->targets_out_of_order(), 1);
   now += 2'000'000'000LL;  // the stream stopped: stale holds, heartbeats
   counted_tick(300);
   h.pump(50);
