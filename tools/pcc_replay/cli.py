@@ -1,4 +1,4 @@
-"""pcc-replay command line: generate, play, report, run."""
+"""pcc-replay command line: generate, play, report, compare, run."""
 import argparse
 import os
 import sys
@@ -36,15 +36,31 @@ def parser():
     g.add_argument("--output", "-o", required=True)
     p = sub.add_parser("play", help="publish a stream and record what the daemon answers")
     _common(p)
-    p.add_argument("input", help="LCM log or JSON lines")
-    p.add_argument("--channel", help="target channel to read from an LCM log (default: the config's)")
+    p.add_argument("input", help="LCM log (its own, or any lcm-logger log) or JSON lines")
+    p.add_argument("--channel", metavar="SRC[=DST]",
+                   help="read targets from channel SRC of an LCM log and publish them on DST "
+                        "(default: the config's target channel for both)")
     p.add_argument("--speed", type=float, default=1.0, help="timing factor; 0 = as fast as possible")
+    p.add_argument("--loop", type=int, default=1, help="play the stream N times back to back")
+    p.add_argument("--from", dest="t_from", type=float, help="start this many seconds into the stream")
+    p.add_argument("--to", dest="t_to", type=float, help="stop this many seconds into the stream")
     p.add_argument("--lcm-url", default=None, help="default: the config's daemon.lcm_url, else LCM's default")
     p.add_argument("--record", "-o", required=True, help="LCM log to record into")
     r = sub.add_parser("report", help="report on a recording")
     _common(r)
     r.add_argument("recording")
     _report_args(r)
+    c = sub.add_parser("compare", help="hold a candidate recording against a baseline of the same stream")
+    _common(c)
+    c.add_argument("baseline")
+    c.add_argument("candidate")
+    c.add_argument("--max-bending-diff", type=float, default=1e-9, help="[rad] per segment (default 1e-9)")
+    c.add_argument("--max-length-diff", type=float, default=1e-9, help="[m] per segment (default 1e-9)")
+    c.add_argument("--max-status-changes", type=int, default=0, help="(default 0)")
+    c.add_argument("--max-p50-increase-us", type=float, help="fail when a stage's p50 rose by more, beyond noise")
+    c.add_argument("--max-p99-increase-us", type=float, help="fail when a stage's p99 rose by more, beyond noise")
+    c.add_argument("--json", help="also write the comparison as JSON to this file")
+    c.add_argument("--plot", metavar="DIR", help="write PNG plots into DIR")
     u = sub.add_parser("run", help="start pcc-ikd, play a stream against it, stop it, report")
     _common(u)
     u.add_argument("--input", help="stream to play (default: generate one)")
@@ -89,9 +105,12 @@ def main(argv=None):
             return 0
         if args.command == "play":
             from . import play, streams
-            stream = streams.read(args.input, args.channel or settings.channel_target)
+            src, _, dst = (args.channel or settings.channel_target).partition("=")
+            stream = streams.read(args.input, src)
+            stream = streams.looped(streams.window(stream, args.t_from, args.t_to), args.loop)
             url = args.lcm_url if args.lcm_url is not None else settings.lcm_url
-            sent, got = play.play(stream, url, settings, args.record, args.speed)
+            sent, got = play.play(stream, url, settings, args.record, args.speed,
+                                  target_channel=dst or settings.channel_target)
             print(f"sent {sent} targets, recorded {got} configurations into {args.record}")
             if got == 0:
                 raise ReplayError(f"the daemon did not answer (no {settings.channel_configuration} messages on "
@@ -99,6 +118,22 @@ def main(argv=None):
             return 0
         if args.command == "report":
             return _report(args, settings, args.recording)
+        if args.command == "compare":
+            from . import compare, report
+            base = report.load_recording(args.baseline, settings)
+            cand = report.load_recording(args.candidate, settings)
+            r = compare.compare(base, cand, settings.segments)
+            print(compare.format_table(r))
+            if args.json:
+                compare.write_json(r, args.json)
+            if args.plot:
+                for f in compare.plot(r, base, cand, args.plot):
+                    print(f"plot: {f}")
+            failures = compare.gates(r, args.max_bending_diff, args.max_length_diff, args.max_status_changes,
+                                     args.max_p50_increase_us, args.max_p99_increase_us)
+            for f in failures:
+                print(f"pcc-replay: regression: {f}", file=sys.stderr)
+            return 1 if failures else 0
         if args.command == "run":
             from . import generate, play, streams
             from .run import Daemon, default_daemon

@@ -10,13 +10,14 @@ from pcc_replay.lcmtypes import configuration_t, status_t, target_pose_t
 SEGS = [(0.5, 0.3, 0.12), (0.4, 2.0, 0.12), (0.2, -1.0, 0.09)]
 
 
-def write_recording(path, settings, n=10, answered=9, bad_answer=None):
+def write_recording(path, settings, n=10, answered=9, bad_answer=None, status=configuration_t.OK, scale=1,
+                    extra_latency_us=0, status_at=None, jitter_seed=None):
     R, p, _ = forward_kinematics(SEGS)
     q = quaternion_from_matrix(R)
     log = lcm.EventLog(str(path), "w", overwrite=True)
     t0 = 1_700_000_000_000_000
     for k in range(n):
-        sent = t0 + 1000 * k
+        sent = t0 + 1000 * k * scale
         m = target_pose_t()
         m.utime, m.seq, m.position, m.orientation = sent, k, p.tolist(), q.tolist()
         log.write_event(sent, settings.channel_target, m.encode())
@@ -24,10 +25,11 @@ def write_recording(path, settings, n=10, answered=9, bad_answer=None):
             c = configuration_t()
             c.utime, c.tick, c.target_seq, c.target_utime = sent + 130, k + 1, k, sent
             c.target_receive_utime, c.solve_start_utime, c.solve_ns = sent + 50, sent + 100, 20000
-            c.status = configuration_t.OK
+            c.status = status if k != status_at else configuration_t.UNREACHABLE
             segs = SEGS if k != bad_answer else [(0.5, 0.3, 0.12), (0.4, 2.0, 0.125), (0.2, -1.0, 0.09)]
             c.theta, c.phi, c.length = [s[0] for s in segs], [s[1] for s in segs], [s[2] for s in segs]
-            log.write_event(sent + 300, settings.channel_configuration, c.encode())
+            noise = 0 if jitter_seed is None else int(np.random.default_rng(jitter_seed * 100003 + k).integers(0, 40))
+            log.write_event(sent + 300 * scale + extra_latency_us + noise, settings.channel_configuration, c.encode())
     s = status_t()
     s.utime, s.missed_ticks, s.decode_failures, s.last_error = t0 + 20000, 3, 2, ""
     log.write_event(t0 + 20000, settings.channel_status, s.encode())
@@ -79,3 +81,43 @@ def test_recording_without_targets(settings, tmp_path):
     log.close()
     with pytest.raises(ReplayError, match="no sent targets"):
         report.load_recording(str(tmp_path / "e.lcm"), settings)
+
+
+def test_only_ok_answers_count_as_answered_and_gates_fail_without_one(settings, tmp_path):
+    write_recording(tmp_path / "r.lcm", settings, status=configuration_t.STALE_TARGET)
+    r = report.analyse(*report.load_recording(str(tmp_path / "r.lcm"), settings), settings.segments)
+    assert r["targets_answered"] == 0
+    assert r["targets_not_ok"] == {"STALE_TARGET": 9} and r["targets_unanswered"] == 1
+    assert r["latency_us"]["end_to_end"] is None
+    assert report.check_thresholds(r) == []  # no gate given: a report, not a verdict
+    assert report.check_thresholds(r, max_pose_error=1e-9) == ["no target was answered OK (of 10 sent)"]
+    assert "answered OK 0, answered otherwise (STALE_TARGET 9)" in report.format_table(r)
+
+
+def test_columns_stay_aligned_for_any_value(settings, tmp_path):
+    write_recording(tmp_path / "r.lcm", settings, scale=10**9)  # latencies of ~3e11 us
+    r = report.analyse(*report.load_recording(str(tmp_path / "r.lcm"), settings), settings.segments)
+    rows = [l for l in report.format_table(r).splitlines() if l.startswith(("latency", "end to end", "  ", "tick"))
+            and not l.startswith("  (")]
+    assert len({len(l) for l in rows}) == 1, rows  # every row as wide as the header
+    for l in rows[1:]:
+        assert all(len(tok) <= 10 for tok in l[24:].split()), l
+
+
+def test_histogram_and_p9999_rest_on_enough_samples(settings, tmp_path):
+    lat = np.random.default_rng(3).lognormal(6.0, 0.5, 20000)
+    s = report.stats(lat)
+    assert "p99.99" in s and s["n"] == 20000
+    assert "p99.99" not in report.stats(lat[:500])
+    h = report.log_histogram(lat)
+    assert sum(c for _, c in h) == 20000
+    bounds = [b for b, _ in h]
+    assert all(b2 / b1 == pytest.approx(10 ** 0.25) for b1, b2 in zip(bounds, bounds[1:]) if b2 / b1 < 1.8)
+
+
+def test_not_a_pcc_replay_recording(settings, tmp_path):
+    log = lcm.EventLog(str(tmp_path / "other.lcm"), "w", overwrite=True)
+    log.write_event(1, "SOMETHING_ELSE", b"x")
+    log.close()
+    with pytest.raises(ReplayError, match="not a pcc-replay recording"):
+        report.load_recording(str(tmp_path / "other.lcm"), settings)

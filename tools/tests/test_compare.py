@@ -1,0 +1,66 @@
+"""`compare`: planted differences are caught, and two runs of the same build on
+the same stream pass."""
+import json
+import subprocess
+import sys
+
+from conftest import BUILD, REPO
+from test_report import write_recording
+
+from pcc_replay import compare, report
+
+
+def run_compare(*args):
+    return subprocess.run([sys.executable, "-m", "pcc_replay.cli", "compare", *map(str, args)],
+                          capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
+
+
+def test_a_planted_configuration_difference_is_caught(settings, tmp_path):
+    write_recording(tmp_path / "base.lcm", settings)
+    write_recording(tmp_path / "cand.lcm", settings, bad_answer=4)  # L2 of seq 4 off by 5 mm
+    p = run_compare(tmp_path / "base.lcm", tmp_path / "cand.lcm", "--json", tmp_path / "c.json")
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert "length differs by 0.005 m at seq 4" in p.stderr
+    r = json.loads((tmp_path / "c.json").read_text())
+    assert r["largest_length_difference_m"]["seq"] == 4
+    assert run_compare(tmp_path / "base.lcm", tmp_path / "base.lcm").returncode == 0
+
+
+def test_a_planted_status_change_is_caught(settings, tmp_path):
+    write_recording(tmp_path / "base.lcm", settings)
+    write_recording(tmp_path / "cand.lcm", settings, status_at=6)
+    p = run_compare(tmp_path / "base.lcm", tmp_path / "cand.lcm")
+    assert p.returncode == 1 and "6: OK -> UNREACHABLE" in p.stderr, p.stderr
+
+
+def test_a_latency_regression_beyond_noise_is_caught_and_noise_is_not(settings, tmp_path):
+    write_recording(tmp_path / "base.lcm", settings, n=300, answered=300, jitter_seed=1)
+    write_recording(tmp_path / "noise.lcm", settings, n=300, answered=300, jitter_seed=2)  # same, other noise
+    write_recording(tmp_path / "slow.lcm", settings, n=300, answered=300, jitter_seed=3, extra_latency_us=200)
+    gate = ["--max-p50-increase-us", 50, "--max-p99-increase-us", 50]
+    p = run_compare(tmp_path / "base.lcm", tmp_path / "noise.lcm", *gate)
+    assert p.returncode == 0, p.stdout + p.stderr
+    p = run_compare(tmp_path / "base.lcm", tmp_path / "slow.lcm", *gate, "--plot", tmp_path / "plots")
+    assert p.returncode == 1 and "end_to_end p50 rose by" in p.stderr, p.stdout + p.stderr
+    assert (tmp_path / "plots" / "compare_latency_cdf.png").stat().st_size > 1000
+    r = compare.compare(report.load_recording(str(tmp_path / "base.lcm"), settings),
+                        report.load_recording(str(tmp_path / "slow.lcm"), settings), settings.segments)
+    lo, hi = r["latency_us"]["end_to_end"]["p50"]["ci95"]
+    assert lo <= 200 + 40 and hi >= 200 - 40  # the interval holds the planted 200 us
+
+
+def test_two_runs_of_the_same_build_pass(tmp_path):
+    # 50 targets a second: every target gets its own ticks, so both runs answer
+    # each from the same previous answer, and the answers must agree exactly.
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"run{k}"
+        p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--shape", "figure8", "--rate", "50",
+                            "--duration", "2", "--lcm-url", f"udpm://239.255.76.67:{7701 + k}?ttl=0",
+                            "--daemon", str(BUILD / "pcc-ikd"), "--out", str(out)],
+                           capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
+        assert p.returncode == 0, p.stdout + p.stderr
+        outs.append(out / "recording.lcm")
+    p = run_compare(outs[0], outs[1], "--max-p99-increase-us", 20000)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "matched by seq 100" in p.stdout
