@@ -25,7 +25,8 @@ install(DIRECTORY "${_pcc_lcm_inc}/lcm" DESTINATION ${PCC_LCM_INCLUDEDIR} FILES_
 file(RELATIVE_PATH _pcc_bin_to_lcm "/${CMAKE_INSTALL_BINDIR}" "/${PCC_LCM_LIBDIR}")
 set_target_properties(pcc-ikd PROPERTIES INSTALL_RPATH "$ORIGIN/${_pcc_bin_to_lcm}")
 
-install(TARGETS pcc-ik pcc-ikd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+set_target_properties(pcc-timer-floor PROPERTIES INSTALL_RPATH "$ORIGIN/${_pcc_bin_to_lcm}")
+install(TARGETS pcc-ik pcc-ikd pcc-timer-floor RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS pcc_kinematics pcc_solver pcc_config pcc_lcmtypes EXPORT pcc_ikTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -107,6 +107,8 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
       {kValid + "daemon: {target_timeout_s: 0.001}\n", {"daemon.target_timeout_s", "2 periods"}},
       {kValid + "daemon: {solve_budget_fraction: 1.5}\n", {"daemon.solve_budget_fraction", "(0, 0.9]"}},
       {kValid + "daemon: {local_only: perhaps}\n", {"daemon.local_only", "true or false"}},
+      {kValid + "daemon: {tick_phase: follow}\n", {"daemon.tick_phase", "free or follow_targets", "follow"}},
+      {kValid + "daemon: {tick_phase_margin_us: 800}\n", {"daemon.tick_phase_margin_us", "half a period"}},
       // Only the providers the daemon is meant for (issue #10, security).
       {kValid + "daemon: {lcm_url: 'file:///tmp/x?mode=w'}\n", {"daemon.lcm_url", "provider 'file'", "not accepted"}},
       {kValid + "daemon: {lcm_url: 'udpm://239.255.76.67:7667?ttl=1'}\n", {"daemon.lcm_url", "ttl=1", "local_only"}},

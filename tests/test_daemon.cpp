@@ -333,6 +333,67 @@ TEST(Daemon, LocalRouteIsTheMostSpecificUpRoute) {
   EXPECT_NO_THROW(check_local_route(parse_lcm_url("memq://")));
 }
 
+// daemon.tick_phase follow_targets: with a regular stream the ticks move, at
+// most 1 % of a period per tick, until they fall the margin after the
+// arrivals; an irregular stream never moves them.
+TEST(PhaseFollower, RegularArrivalsAreFollowedWithinTheStepBound) {
+  const std::int64_t P = 1000000, margin = 100000;  // 1 kHz, 100 us
+  for (const std::int64_t offset : {300000LL, 900000LL, 50000LL}) {  // where in the period the targets arrive
+    PhaseFollower f(P, margin);
+    std::int64_t deadline = P, shift_total = 0;
+    std::int64_t wait_first = -1, wait_last = -1;
+    for (int k = 1; k <= 400; ++k) {
+      // The newest target at or before this deadline (one a period, with 20 us of jitter).
+      const std::int64_t jitter = (k * 7919 % 41 - 20) * 1000;
+      std::int64_t arrival = (deadline - offset) / P * P + offset + jitter;
+      if (arrival > deadline) arrival -= P;
+      const std::int64_t shift = f.on_arrival(arrival, deadline);
+      ASSERT_LE(std::abs(shift), P / 100) << k;  // every output period within +-1 % of nominal
+      shift_total += shift;
+      if (k == 1) wait_first = deadline - arrival;
+      wait_last = deadline - arrival;
+      deadline += P + shift;
+    }
+    EXPECT_NEAR(double(wait_last), double(margin), 30000.0) << "offset " << offset << ", first wait " << wait_first;
+    EXPECT_GT(f.regularity(), 0.9);
+  }
+}
+
+TEST(PhaseFollower, AnIrregularStreamNeverMovesTheTicks) {
+  const std::int64_t P = 1000000;
+  PhaseFollower f(P, 100000);
+  std::mt19937_64 g(12);
+  std::uniform_int_distribution<std::int64_t> anywhere(0, P - 1);
+  std::int64_t deadline = P;
+  for (int k = 0; k < 500; ++k, deadline += P) EXPECT_EQ(f.on_arrival(deadline - anywhere(g), deadline), 0) << k;
+  EXPECT_LT(f.regularity(), PhaseFollower::kMinRegularity);
+}
+
+TEST(PhaseFollower, TheDaemonMovesOnlyInFollowModeAndOnlyOnANewTarget) {
+  Config cfg = default_config(kUrl);
+  cfg.daemon.tick_phase = TickPhase::kFollowTargets;
+  Harness follow(kUrl, cfg, false);
+  Harness free_running(kUrl);
+  std::mt19937_64 g(13);
+  const TargetPose t = target_of(nearby(g, cfg.robot, cfg.robot.initial, 0.05, 0.005));
+  int moved = 0;
+  for (int k = 0; k < PhaseFollower::kWindow; ++k) {
+    follow.send(t, k);
+    follow.pump();
+    free_running.send(t, k);
+    free_running.pump();
+    const std::int64_t now = monotonic_ns();
+    follow.daemon->tick(now, 0);
+    free_running.daemon->tick(now, 0);
+    EXPECT_EQ(free_running.daemon->phase_shift_ns(now - 500000), 0);
+    moved += follow.daemon->phase_shift_ns(now - 500000) != 0;  // the target arrived ~0.5 ms after this "deadline"
+  }
+  EXPECT_GT(moved, 0);
+  const std::int64_t now = monotonic_ns();
+  follow.daemon->tick(now, 0);  // no new target
+  EXPECT_EQ(follow.daemon->phase_shift_ns(now), 0);
+}
+
 TEST(Daemon, HeartbeatAtTheStatusRate) {
   Harness h(kUrl);
   const std::int64_t t0 = monotonic_ns();

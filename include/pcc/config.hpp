@@ -15,6 +15,10 @@ struct ConfigError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// When the ticks fall: on a free-running grid, or moved (a bounded amount
+/// per tick) to fall tick_phase_margin_us after the targets' arrival.
+enum class TickPhase { kFree, kFollowTargets };
+
 /// The daemon section; every key may be omitted and takes these defaults.
 struct DaemonConfig {
   double rate_hz = 1000.0;             // tick rate [Hz]
@@ -29,6 +33,8 @@ struct DaemonConfig {
   int realtime_cpu = -1;               // CPU to pin the loop to; -1 = not requested
   bool local_only = true;              // refuse a udpm group whose route leaves this host
   double solve_budget_fraction = 0.5;  // a solve may take this fraction of the period, then the tick holds
+  TickPhase tick_phase = TickPhase::kFree;
+  double tick_phase_margin_us = 100.0; // follow_targets: ticks fall this long after the targets' arrival [us]
 };
 
 /// Limits the daemon section is checked against (validate_daemon_config).

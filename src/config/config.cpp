@@ -231,7 +231,7 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     rd.expect_map(daemon, "daemon");
     rd.only_keys(daemon, "daemon",
                  {"rate_hz", "lcm_url", "channels", "status_rate_hz", "target_timeout_s", "realtime", "local_only",
-                  "solve_budget_fraction"});
+                  "solve_budget_fraction", "tick_phase", "tick_phase_margin_us"});
     DaemonConfig& d = cfg.daemon;
     auto text = [&](const YAML::Node& n, const std::string& path) {
       if (!n.IsScalar()) rd.fail(n, path, "must be a string");
@@ -246,6 +246,14 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     if (daemon["local_only"].IsDefined()) d.local_only = rd.boolean(daemon["local_only"], "daemon.local_only");
     if (daemon["solve_budget_fraction"].IsDefined())
       d.solve_budget_fraction = rd.number(daemon["solve_budget_fraction"], "daemon.solve_budget_fraction");
+    if (daemon["tick_phase"].IsDefined()) {
+      const std::string mode = text(daemon["tick_phase"], "daemon.tick_phase");
+      if (mode != "free" && mode != "follow_targets")
+        rd.fail(daemon["tick_phase"], "daemon.tick_phase", "must be free or follow_targets, got '" + bounded_text(mode) + "'");
+      d.tick_phase = mode == "free" ? TickPhase::kFree : TickPhase::kFollowTargets;
+    }
+    if (daemon["tick_phase_margin_us"].IsDefined())
+      d.tick_phase_margin_us = rd.number(daemon["tick_phase_margin_us"], "daemon.tick_phase_margin_us");
     const YAML::Node ch = daemon["channels"];
     if (ch.IsDefined() && !ch.IsNull()) {
       rd.expect_map(ch, "daemon.channels");
@@ -290,6 +298,9 @@ void validate_daemon_config(const DaemonConfig& d) {
   if (!(d.solve_budget_fraction > 0.0 && d.solve_budget_fraction <= 0.9))
     bad("'daemon.solve_budget_fraction' = " + num(d.solve_budget_fraction) +
         " is outside (0, 0.9] (the rest of the period is for decoding, publishing and the timer)");
+  if (!(d.tick_phase_margin_us >= 0.0 && d.tick_phase_margin_us <= 0.5e6 / d.rate_hz))
+    bad("'daemon.tick_phase_margin_us' = " + num(d.tick_phase_margin_us) + " us is outside [0, half a period = " +
+        num(0.5e6 / d.rate_hz) + " us]");
   if (d.realtime_priority < 0 || d.realtime_priority > 99)
     bad("'daemon.realtime.priority' = " + std::to_string(d.realtime_priority) + " is outside [0, 99] (0 = not requested)");
   if (d.realtime_cpu < -1 || d.realtime_cpu > 4095)

@@ -81,7 +81,8 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
       status_period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.daemon.status_rate_hz))),
       timeout_ns_(static_cast<std::int64_t>(std::llround(config.daemon.target_timeout_s * 1e9))),
       sender_clock_(timeout_ns_ / 1000),
-      held_(config.robot.initial) {
+      held_(config.robot.initial),
+      phase_(period_ns_, static_cast<std::int64_t>(config.daemon.tick_phase_margin_us * 1e3)) {
   if (!lcm_.good()) throw std::runtime_error("LCM is not usable (lcm_url '" + config.daemon.lcm_url + "')");
   lcm::Subscription* targets =
       lcm_.subscribe(literal_channel(config_.daemon.channel_target), &Daemon::on_target, this);
@@ -229,6 +230,8 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
   if (mailbox_.read(&t)) {  // the newest target since the last tick
     have_target_ = true;
     current_ = t;
+    new_arrival_ = true;
+    arrival_ns_ = t.receive_mono_ns;
     out_.target_seq = t.seq;
     out_.target_utime = t.utime;
     out_.target_receive_utime = t.receive_utime;
@@ -291,6 +294,12 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
     next_status_ns_ += status_period_ns_;
     if (next_status_ns_ <= now_ns) next_status_ns_ = now_ns + status_period_ns_;
   }
+}
+
+std::int64_t Daemon::phase_shift_ns(std::int64_t deadline_ns) noexcept {
+  if (config_.daemon.tick_phase != TickPhase::kFollowTargets || !new_arrival_) return 0;  // holds when targets stop
+  new_arrival_ = false;
+  return phase_.on_arrival(arrival_ns_, deadline_ns);
 }
 
 void Daemon::publish_status(std::int64_t now_ns) noexcept {
@@ -358,20 +367,13 @@ void Daemon::run(const std::atomic<bool>& stop) {
     }
     while (!stop.load(std::memory_order_relaxed)) receive(20);
   });
-  std::int64_t next = monotonic_ns() + period_ns_;
+  TickClock clock(period_ns_, monotonic_ns() + period_ns_);
+  std::int64_t late = 0, missed = 0;
   while (!stop.load(std::memory_order_relaxed)) {
-    timespec ts{static_cast<time_t>(next / 1000000000LL), static_cast<long>(next % 1000000000LL)};
-    if (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) != 0) continue;  // EINTR: check stop
-    const std::int64_t now = monotonic_ns();
-    std::int64_t late = now - next;
-    if (late >= period_ns_) {  // overrun: skip the missed deadlines instead of bunching them
-      const std::int64_t missed = late / period_ns_;
-      counters_.missed_ticks += missed;
-      next += missed * period_ns_;
-      late -= missed * period_ns_;
-    }
-    tick(now, late);
-    next += period_ns_;
+    if (!clock.wait(monotonic_ns, &late, &missed)) continue;  // EINTR: check stop
+    counters_.missed_ticks += missed;
+    tick(clock.deadline_ns() + late, late);
+    clock.shift(phase_shift_ns(clock.deadline_ns()));
   }
   receiver.join();
 }

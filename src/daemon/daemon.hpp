@@ -14,6 +14,7 @@
 
 #include "instance.hpp"
 #include "staleness.hpp"
+#include "tick_clock.hpp"
 
 #include <array>
 #include <atomic>
@@ -77,6 +78,11 @@ class Daemon {
   /// takes the newest target, solves it, publishes configuration_t, and the
   /// heartbeat when due. Real-time safe.
   void tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept;
+
+  /// daemon.tick_phase: how far to move the following deadlines after the
+  /// tick at deadline_ns [ns] (PhaseFollower); 0 in free mode or without a
+  /// new target.
+  std::int64_t phase_shift_ns(std::int64_t deadline_ns) noexcept;
 
   /// The fixed-rate loop (absolute deadlines on CLOCK_MONOTONIC) with the
   /// receive thread, until stop becomes true.
@@ -146,6 +152,11 @@ class Daemon {
   std::int64_t window_ticks_ = 0;
   std::vector<double> jitter_us_, solve_us_, scratch_;  // preallocated windows
   std::size_t n_jitter_ = 0, n_solve_ = 0;
+
+  // tick phase (follow_targets): the newest target's arrival, for the follower.
+  bool new_arrival_ = false;
+  std::int64_t arrival_ns_ = 0;
+  PhaseFollower phase_;
 };
 
 }  // namespace pcc

@@ -18,6 +18,7 @@
 
 #include "daemon.hpp"
 #include "instance.hpp"
+#include "realtime.hpp"
 
 namespace {
 
@@ -39,6 +40,7 @@ const char* kUsage =
     "  --rate HZ               tick rate [Hz]\n"
     "  --status-rate HZ        heartbeat rate [Hz]\n"
     "  --target-timeout S      age after which a target is stale [s]\n"
+    "  --tick-phase MODE       free | follow_targets (ticks fall a margin after the targets arrive)\n"
     "  --priority P            SCHED_FIFO priority 1..99 (0: not requested)\n"
     "  --cpu N                 pin the loop to CPU N (-1: not requested)\n"
     "  --lock-memory           mlockall the process\n"
@@ -72,29 +74,6 @@ int parse_int(const std::string& flag, const std::string& v) {
   static const std::regex kInt(R"([+-]?[0-9]{1,9})");
   if (!std::regex_match(v, kInt)) throw UsageError(flag + " needs an integer, got '" + pcc::bounded_text(v, 64) + "'");
   return std::stoi(v);
-}
-
-void apply_realtime(const pcc::DaemonConfig& d) {
-  // Each setting is applied only when asked for, and failing is an error.
-  if (d.realtime_lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
-    throw std::runtime_error(std::string("daemon.realtime.lock_memory: mlockall failed: ") + std::strerror(errno) +
-                             " (needs CAP_IPC_LOCK or LimitMEMLOCK=infinity)");
-  if (d.realtime_cpu >= 0) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    CPU_SET(d.realtime_cpu, &set);
-    if (sched_setaffinity(0, sizeof set, &set) != 0)
-      throw std::runtime_error("daemon.realtime.cpu = " + std::to_string(d.realtime_cpu) +
-                               ": sched_setaffinity failed: " + std::strerror(errno));
-  }
-  if (d.realtime_priority > 0) {
-    sched_param p{};
-    p.sched_priority = d.realtime_priority;
-    if (sched_setscheduler(0, SCHED_FIFO, &p) != 0)
-      throw std::runtime_error("daemon.realtime.priority = " + std::to_string(d.realtime_priority) +
-                               ": sched_setscheduler(SCHED_FIFO) failed: " + std::strerror(errno) +
-                               " (needs CAP_SYS_NICE or LimitRTPRIO)");
-  }
 }
 
 }  // namespace
@@ -134,7 +113,7 @@ int main(int argc, char** argv) {
         check_only = true;
       } else if (a == "--lock-memory") {
         lock_memory = true;
-      } else if (a == "--lcm-url" || a == "--rate" || a == "--status-rate" || a == "--target-timeout" ||
+      } else if (a == "--lcm-url" || a == "--rate" || a == "--status-rate" || a == "--target-timeout" || a == "--tick-phase" ||
                  a == "--priority" || a == "--cpu") {
         overrides.emplace_back(a, value());
       } else {
@@ -144,12 +123,18 @@ int main(int argc, char** argv) {
     if (config_path.empty()) throw UsageError("--config FILE is required (see config/default.yaml)");
     std::vector<std::pair<std::string, double>> numbers;  // parsed before the file: a bad flag is a usage error
     for (const auto& [flag, v] : overrides)
-      if (flag != "--lcm-url") numbers.emplace_back(flag, flag == "--priority" || flag == "--cpu" ? parse_int(flag, v)
+      if (flag != "--lcm-url" && flag != "--tick-phase") numbers.emplace_back(flag, flag == "--priority" || flag == "--cpu" ? parse_int(flag, v)
                                                                                                  : parse_decimal(flag, v));
     cfg = pcc::load_config_file(config_path);
     pcc::DaemonConfig& d = cfg.daemon;
-    for (const auto& [flag, v] : overrides)
+    for (const auto& [flag, v] : overrides) {
       if (flag == "--lcm-url") d.lcm_url = v;
+      if (flag == "--tick-phase") {
+        if (v != "free" && v != "follow_targets")
+          throw UsageError("--tick-phase must be free or follow_targets, got '" + pcc::bounded_text(v, 64) + "'");
+        d.tick_phase = v == "free" ? pcc::TickPhase::kFree : pcc::TickPhase::kFollowTargets;
+      }
+    }
     for (const auto& [flag, x] : numbers) {
       if (flag == "--rate") d.rate_hz = x;
       if (flag == "--status-rate") d.status_rate_hz = x;
@@ -170,7 +155,8 @@ int main(int argc, char** argv) {
   }
   const pcc::DaemonConfig& d = cfg.daemon;
   std::cerr << "pcc-ikd " << PCC_VERSION << ": config " << config_path << ": rate " << d.rate_hz << " Hz, status "
-            << d.status_rate_hz << " Hz, target timeout " << d.target_timeout_s << " s, LCM " << d.lcm_url << " ("
+            << d.status_rate_hz << " Hz, target timeout " << d.target_timeout_s << " s, tick phase "
+            << (d.tick_phase == pcc::TickPhase::kFree ? "free" : "follow_targets") << ", LCM " << d.lcm_url << " ("
             << url_source << "), channels "
             << d.channel_target << " -> " << d.channel_configuration << ", " << d.channel_status << "\n";
   if (check_only) {
@@ -198,7 +184,7 @@ int main(int argc, char** argv) {
       return kExitOtherInstance;
     }
     std::cerr << "pcc-ikd: instance " << daemon.instance().name << " (instance_id " << daemon.instance().id << ")\n";
-    apply_realtime(d);
+    pcc::apply_realtime(d.realtime_priority, d.realtime_lock_memory, d.realtime_cpu);
     daemon.run(g_stop);
     std::cerr << "pcc-ikd: stopped after " << daemon.counters().ticks << " ticks (" << daemon.counters().missed_ticks
               << " missed), " << daemon.targets_received() << " targets received, "

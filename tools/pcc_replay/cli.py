@@ -1,5 +1,6 @@
 """pcc-replay command line: generate, play, report, compare, run."""
 import argparse
+import json
 import os
 import sys
 
@@ -49,6 +50,9 @@ def parser():
     r = sub.add_parser("report", help="report on a recording")
     _common(r)
     r.add_argument("recording")
+    r.add_argument("--floor", metavar="FILE",
+                   help="a machine-floor measurement (floor.json of `run --baseline`, or pcc-timer-floor's output) "
+                        "to read the tick jitter against")
     _report_args(r)
     c = sub.add_parser("compare", help="hold a candidate recording against a baseline of the same stream")
     _common(c)
@@ -72,6 +76,12 @@ def parser():
     u.add_argument("--lcm-url", default=DEFAULT_RUN_URL, help=f"a private URL by default ({DEFAULT_RUN_URL})")
     u.add_argument("--daemon", help="pcc-ikd binary (default: the clone's build/release/pcc-ikd, else pcc-ikd on PATH)")
     u.add_argument("--out", default="out", help="folder for the stream, recording, daemon log and report")
+    u.add_argument("--baseline", action="store_true",
+                   help="measure the machine's timer floor during the run (cyclictest, else pcc-timer-floor) and "
+                        "report the daemon's tick jitter against it")
+    u.add_argument("--tick-phase", choices=("free", "follow_targets", "both"), default=None,
+                   help="the daemon's daemon.tick_phase for this run (default: the config's); both: one run each, "
+                        "side by side")
     _report_args(u)
     return ap
 
@@ -80,6 +90,17 @@ def _report(args, settings, recording):
     from . import report
     r = report.analyse(*report.load_recording(recording, settings), settings.segments)
     print(report.format_table(r))
+    if getattr(args, "floor", None):
+        import json as json_mod
+        from . import floor as floor_mod
+        try:
+            with open(args.floor) as f:
+                floor = json_mod.load(f)
+            floor["lateness_us"]["p50"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise ReplayError(f"{args.floor}: not a floor measurement ({e})")
+        r["floor"] = floor_mod.versus(r, floor)
+        print(floor_mod.format_versus(r["floor"]))
     if args.json:
         report.write_json(r, args.json)
         print(f"report written to {args.json}")
@@ -90,6 +111,70 @@ def _report(args, settings, recording):
     for f in failures:
         print(f"pcc-replay: threshold exceeded: {f}", file=sys.stderr)
     return 1 if failures else 0
+
+
+def _run_once(args, settings, stream, out, tick_phase):
+    """One daemon, one replay, one report: returns (exit code, report)."""
+    from . import floor as floor_mod, play, report
+    from .run import Daemon, default_daemon
+    os.makedirs(out, exist_ok=True)
+    binary = args.daemon or default_daemon()
+    recording = os.path.join(out, "recording.lcm")
+    extra = ["--tick-phase", tick_phase] if tick_phase else []
+    daemon = Daemon(binary, args.config, args.lcm_url, os.path.join(out, "pcc-ikd.log"), extra)
+    floor = None
+    try:
+        daemon.wait_ready(args.lcm_url, settings.channel_configuration)
+        if args.baseline:
+            span = (stream[-1][0] - stream[0][0]) / (args.speed or 1.0) + 0.5
+            floor = floor_mod.Floor(settings.rate_hz, span, settings.priority, settings.cpu, binary)
+        sent, got = play.play(stream, args.lcm_url, settings, recording, args.speed)
+    finally:
+        code = daemon.stop()
+    print(f"sent {sent} targets, recorded {got} configurations: {recording}; pcc-ikd exited with {code}")
+    r = report.analyse(*report.load_recording(recording, settings), settings.segments)
+    print(report.format_table(r))
+    if floor is not None:
+        measured = floor.result()
+        with open(os.path.join(out, "floor.json"), "w") as f:
+            json.dump(measured, f, indent=1)
+        r["floor"] = floor_mod.versus(r, measured)
+        print(floor_mod.format_versus(r["floor"]))
+    report.write_json(r, args.json or os.path.join(out, "report.json"))
+    for f in report.plot(r, args.plot or os.path.join(out, "plots")):
+        print(f"plot: {f}")
+    failures = report.check_thresholds(r, args.max_p99_latency_us, args.max_pose_error)
+    for f in failures:
+        print(f"pcc-replay: threshold exceeded: {f}", file=sys.stderr)
+    return (1 if failures or code != 0 else 0), r
+
+
+def _run(args, settings):
+    from . import generate, streams
+    os.makedirs(args.out, exist_ok=True)
+    if args.input:
+        stream = streams.read(args.input, settings.channel_target)
+    else:
+        gen = generate.generate(settings, args.shape, args.rate, args.duration, args.seed)
+        path = os.path.join(args.out, f"{args.shape}.lcm")
+        generate.write(gen, path, settings)
+        stream = streams.read(path, settings.channel_target)
+        print(f"generated {len(stream)} targets ({args.shape}, {args.rate:g} Hz, {args.duration:g} s): {path}")
+    if args.tick_phase != "both":
+        return _run_once(args, settings, stream, args.out, args.tick_phase)[0]
+    # The same stream against both tick phases, one after the other, and the two side by side.
+    rc, results = 0, {}
+    for mode in ("free", "follow_targets"):
+        print(f"== tick_phase: {mode}")
+        code, results[mode] = _run_once(args, settings, stream, os.path.join(args.out, mode), mode)
+        rc |= code
+    print("== tick phase, side by side [us]")
+    print(f"{'':<16}{'e2e p50':>10}{'e2e p99':>10}{'wait p50':>10}{'period p50':>12}{'period p99':>12}")
+    for mode, r in results.items():
+        e, w, p = r["latency_us"]["end_to_end"] or {}, r["latency_us"]["wait_for_tick"] or {}, r["tick_period_us"] or {}
+        print(f"{mode:<16}{e.get('p50', 0):>10.1f}{e.get('p99', 0):>10.1f}{w.get('p50', 0):>10.1f}"
+              f"{p.get('p50', 0):>12.1f}{p.get('p99', 0):>12.1f}")
+    return rc
 
 
 def main(argv=None):
@@ -135,31 +220,7 @@ def main(argv=None):
                 print(f"pcc-replay: regression: {f}", file=sys.stderr)
             return 1 if failures else 0
         if args.command == "run":
-            from . import generate, play, streams
-            from .run import Daemon, default_daemon
-            os.makedirs(args.out, exist_ok=True)
-            if args.input:
-                stream = streams.read(args.input, settings.channel_target)
-            else:
-                gen = generate.generate(settings, args.shape, args.rate, args.duration, args.seed)
-                path = os.path.join(args.out, f"{args.shape}.lcm")
-                generate.write(gen, path, settings)
-                stream = streams.read(path, settings.channel_target)
-                print(f"generated {len(stream)} targets ({args.shape}, {args.rate:g} Hz, {args.duration:g} s): {path}")
-            recording = os.path.join(args.out, "recording.lcm")
-            daemon = Daemon(args.daemon or default_daemon(), args.config, args.lcm_url, os.path.join(args.out, "pcc-ikd.log"))
-            try:
-                daemon.wait_ready(args.lcm_url, settings.channel_configuration)
-                sent, got = play.play(stream, args.lcm_url, settings, recording, args.speed)
-            finally:
-                code = daemon.stop()
-            print(f"sent {sent} targets, recorded {got} configurations: {recording}; pcc-ikd exited with {code}")
-            if args.plot is None:
-                args.plot = os.path.join(args.out, "plots")
-            if args.json is None:
-                args.json = os.path.join(args.out, "report.json")
-            rc = _report(args, settings, recording)
-            return rc if code == 0 else 1
+            return _run(args, settings)
     except ReplayError as e:
         print(f"pcc-replay: {e}", file=sys.stderr)
         return 1

@@ -25,12 +25,12 @@ def default_daemon():
 
 
 class Daemon:
-    def __init__(self, binary, config, url, log_path):
+    def __init__(self, binary, config, url, log_path, extra_args=()):
         if not os.path.isfile(binary):
             raise ReplayError(f"{binary}: pcc-ikd not found (install pcc-ik, build it with scripts/setup.sh, "
                               "or pass --daemon)")
         self.log = open(log_path, "w")
-        self.proc = subprocess.Popen([binary, "--config", config, "--lcm-url", url], stderr=self.log)
+        self.proc = subprocess.Popen([binary, "--config", config, "--lcm-url", url, *extra_args], stderr=self.log)
 
     def wait_ready(self, url, channel, timeout_s=5.0):
         lc = lcm.LCM(url)

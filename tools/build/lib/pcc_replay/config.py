@@ -23,6 +23,8 @@ class Settings:
     channel_status: str = "PCC_STATUS"
     rate_hz: float = 1000.0
     lcm_url: str = ""
+    priority: int = 0
+    cpu: int = -1
     extra: dict = field(default_factory=dict)
 
 
@@ -49,4 +51,6 @@ def load(path):
                     channel_configuration=ch.get("configuration", "PCC_CONFIGURATION"),
                     channel_status=ch.get("status", "PCC_STATUS"),
                     rate_hz=float(d.get("rate_hz", 1000.0)),
-                    lcm_url=d.get("lcm_url", "") or "")
+                    lcm_url=d.get("lcm_url", "") or "",
+                    priority=int((d.get("realtime") or {}).get("priority", 0)),
+                    cpu=int((d.get("realtime") or {}).get("cpu", -1)))

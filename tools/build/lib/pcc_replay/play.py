@@ -3,13 +3,17 @@ fast as possible), stamping utime and seq, while recording everything the daemon
 publishes, stamped on arrival, into an LCM log. The sent targets go into the
 same log (on the target channel, stamped at sending) so that `report` can match
 answers to targets."""
+import json
 import sys
 import time
 
 import lcm
 
-from . import ReplayError
+from . import ReplayError, __version__
 from .lcmtypes import target_pose_t
+
+# The recording's own record of the replay: one event, JSON, written last.
+META_CHANNEL = "PCC_REPLAY_META"
 
 
 def now_us():
@@ -43,14 +47,21 @@ def _progress(i, n, start):
     sys.stderr.flush()
 
 
-def play(stream, url, settings, record_path, speed=1.0, drain_s=0.5):
-    """Returns (sent, configs received). Ctrl-C stops sending and keeps the recording."""
+def play(stream, url, settings, record_path, speed=1.0, drain_s=0.5, target_channel=None):
+    """Returns (sent, configs received). Ctrl-C stops sending and keeps the recording.
+    Targets go out on target_channel (default: the config's), re-stamped with
+    the send time and a fresh seq. The recording also gets, last, one event on
+    META_CHANNEL: the tool, the speed and each target's lateness against its
+    schedule (the sender's own delay: a stalled sender hides latency, so the
+    report shows it)."""
+    target_channel = target_channel or settings.channel_target
     if speed < 0:
         raise ReplayError("--speed must be >= 0 (0: as fast as possible)")
     lc = lcm.LCM(url) if url else lcm.LCM()
     log = lcm.EventLog(str(record_path), "w", overwrite=True)
     rec = Recorder(lc, log, settings)
     sent = 0
+    lateness_us = []
     start = time.time()
     t_first = stream[0][0]
     try:
@@ -65,8 +76,9 @@ def play(stream, url, settings, record_path, speed=1.0, drain_s=0.5):
             m.utime, m.seq = now_us(), i
             m.position, m.orientation = position, orientation
             data = m.encode()
-            lc.publish(settings.channel_target, data)
+            lc.publish(target_channel, data)
             log.write_event(m.utime, settings.channel_target, data)
+            lateness_us.append(max(0, m.utime - int(due * 1e6)) if speed > 0 else 0)
             sent += 1
             while lc.handle_timeout(0) > 0:
                 pass
@@ -78,5 +90,8 @@ def play(stream, url, settings, record_path, speed=1.0, drain_s=0.5):
     except KeyboardInterrupt:
         sys.stderr.write(f"\npcc-replay: interrupted after {sent} targets; the recording is kept\n")
     finally:
+        meta = {"tool": "pcc-replay", "version": __version__, "speed": speed, "targets": sent,
+                "target_channel": target_channel, "sender_lateness_us": lateness_us}
+        log.write_event(now_us(), META_CHANNEL, json.dumps(meta).encode())
         log.close()
     return sent, rec.configs

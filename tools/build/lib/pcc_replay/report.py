@@ -10,17 +10,30 @@ import numpy as np
 from . import ReplayError
 from .kinematics import bending_vector, pose_error
 from .lcmtypes import STATUS_NAMES, configuration_t, status_t, target_pose_t
+from .play import META_CHANNEL
 
-PCTS = (50, 90, 99, 99.9)
+PCTS = (50, 90, 99, 99.9, 99.99)
+P9999_MIN_SAMPLES = 10000  # p99.99 is shown only when it rests on at least one sample beyond it
 
 
 def stats(values):
     v = np.asarray(values, dtype=float)
     if v.size == 0:
         return None
-    out = {f"p{p:g}": float(np.percentile(v, p)) for p in PCTS}
+    out = {f"p{p:g}": float(np.percentile(v, p)) for p in PCTS if p != 99.99 or v.size >= P9999_MIN_SAMPLES}
     out.update(max=float(v.max()), mean=float(v.mean()), n=int(v.size))
     return out
+
+
+def log_histogram(values, per_decade=4):
+    """Counts in log-spaced buckets (the HdrHistogram idea): [(upper bound, count)], bounds 10^(k/per_decade)."""
+    v = np.asarray(values, dtype=float)
+    v = v[v > 0]
+    if v.size == 0:
+        return []
+    k = np.ceil(np.log10(v) * per_decade).astype(int)
+    ks, counts = np.unique(k, return_counts=True)
+    return [(float(10 ** (kk / per_decade)), int(c)) for kk, c in zip(ks, counts)]
 
 
 def load_recording(path, settings):
@@ -30,49 +43,74 @@ def load_recording(path, settings):
         log = lcm.EventLog(str(path), "r")
     except (IOError, OSError) as e:
         raise ReplayError(f"{path}: not an LCM log ({e})")
-    targets, configs, statuses = {}, [], []
+    targets, configs, statuses, meta = {}, [], [], None
     kinds = {settings.channel_target: target_pose_t, settings.channel_configuration: configuration_t,
              settings.channel_status: status_t}
-    for ev in log:
-        kind = kinds.get(ev.channel)
-        if kind is None:
-            continue
-        try:
-            m = kind.decode(ev.data)
-        except ValueError:
-            raise ReplayError(f"{path}: messages on '{ev.channel}' do not decode as pcc.{kind.__name__} "
-                              "(type fingerprint mismatch: built from other lcmtypes?)")
-        if kind is target_pose_t:
-            targets[m.seq] = (ev.timestamp, m)
-        elif kind is configuration_t:
-            configs.append((ev.timestamp, m))
-        else:
-            statuses.append((ev.timestamp, m))
+    channels = set()
+    try:
+        for ev in log:
+            channels.add(ev.channel)
+            if ev.channel == META_CHANNEL:
+                try:
+                    meta = json.loads(ev.data.decode())
+                except (ValueError, UnicodeDecodeError):
+                    raise ReplayError(f"{path}: the {META_CHANNEL} event is not pcc-replay's")
+                continue
+            kind = kinds.get(ev.channel)
+            if kind is None:
+                continue
+            try:
+                m = kind.decode(ev.data)
+            except ValueError:
+                raise ReplayError(f"{path}: messages on '{ev.channel}' do not decode as pcc.{kind.__name__} "
+                                  "(type fingerprint mismatch: built from other lcmtypes?)")
+            if kind is target_pose_t:
+                targets[m.seq] = (ev.timestamp, m)
+            elif kind is configuration_t:
+                configs.append((ev.timestamp, m))
+            else:
+                statuses.append((ev.timestamp, m))
+    except (IOError, OSError) as e:
+        raise ReplayError(f"{path}: cannot read the LCM log ({e})")
     if not targets:
-        raise ReplayError(f"{path}: no sent targets on '{settings.channel_target}' in the recording")
-    return targets, configs, statuses
+        have = ", ".join(sorted(channels)) or "none"
+        hint = "" if meta else (f"; it is not a pcc-replay recording either (no {META_CHANNEL} event): "
+                                "record one with `pcc-replay play` or `pcc-replay run`")
+        raise ReplayError(f"{path}: no sent targets on '{settings.channel_target}' in the recording "
+                          f"(channels: {have}){hint}")
+    return targets, configs, statuses, meta
 
 
-def analyse(targets, configs, statuses, segments_limits):
-    first = {}
+def analyse(targets, configs, statuses, meta, segments_limits):
+    # A target is answered when an answer with its seq says OK (the first such
+    # is its latency); the others are counted by what they got instead.
+    first_ok, first_any = {}, {}
     for arrival, c in configs:
-        if c.target_seq >= 0 and c.target_seq in targets and c.target_seq not in first:
-            first[c.target_seq] = (arrival, c)
-    e2e, transport, wait, solve, publish, back = [], [], [], [], [], []
+        if c.target_seq < 0 or c.target_seq not in targets:
+            continue
+        first_any.setdefault(c.target_seq, (arrival, c))
+        if c.status == configuration_t.OK:
+            first_ok.setdefault(c.target_seq, (arrival, c))
+    not_ok = {}
+    for seq, (_, c) in first_any.items():
+        if seq not in first_ok:
+            name = STATUS_NAMES.get(c.status, str(c.status))
+            not_ok[name] = not_ok.get(name, 0) + 1
+    e2e, transport, wait, solve, publish, back, stages_t = [], [], [], [], [], [], []
     pos_err, ori_err = [], []
-    for seq, (arrival, c) in first.items():
+    for seq, (arrival, c) in sorted(first_ok.items()):
         sent_us, t = targets[seq]
         e2e.append(arrival - sent_us)
         transport.append(c.target_receive_utime - t.utime)
+        back.append(arrival - c.utime)
         if c.solve_start_utime > 0:
             wait.append(c.solve_start_utime - c.target_receive_utime)
             solve.append(c.solve_ns * 1e-3)
             publish.append(c.utime - c.solve_start_utime - c.solve_ns * 1e-3)
-        back.append(arrival - c.utime)
-        if c.status == configuration_t.OK:
-            ep, eo = pose_error(list(zip(c.theta, c.phi, c.length)), t.position, t.orientation)
-            pos_err.append(ep)
-            ori_err.append(eo)
+            stages_t.append((arrival, transport[-1], wait[-1], solve[-1], publish[-1], back[-1]))
+        ep, eo = pose_error(list(zip(c.theta, c.phi, c.length)), t.position, t.orientation)
+        pos_err.append(ep)
+        ori_err.append(eo)
     pub = np.array([c.utime for _, c in configs], dtype=float)
     period = np.diff(pub) if pub.size > 1 else np.array([])
     steps, per_target = [], []
@@ -90,42 +128,69 @@ def analyse(targets, configs, statuses, segments_limits):
         counts[name] = counts.get(name, 0) + 1
     last_status = statuses[-1][1] if statuses else None
     nominal = float(np.median(period)) if period.size else 0.0
+    lateness = (meta or {}).get("sender_lateness_us", [])
     return {
         "targets_sent": len(targets),
-        "targets_answered": len(first),
-        "targets_unanswered": len(targets) - len(first),
+        "targets_answered": len(first_ok),
+        "targets_not_ok": not_ok,
+        "targets_unanswered": len(targets) - len(first_any),
         "configurations": len(configs),
         "status_counts": counts,
         "missed_ticks": int(last_status.missed_ticks) if last_status else None,
         "decode_failures": int(last_status.decode_failures) if last_status else None,
         "latency_us": {"end_to_end": stats(e2e), "transport": stats(transport), "wait_for_tick": stats(wait),
                        "solve": stats(solve), "publish": stats(publish), "return_transport": stats(back)},
+        "latency_histogram_us": log_histogram(e2e),
+        "sender_lateness_us": stats(lateness),
         "tick_period_us": stats(period),
         "tick_jitter_us": stats(np.abs(period - nominal)) if period.size else None,
         "pose_error": {"position_m": stats(pos_err), "orientation_rad": stats(ori_err)},
         "continuity": {"largest_step": float(max(steps)) if steps else 0.0, "step": stats(steps),
                        "largest_step_per_target": float(max(per_target)) if per_target else 0.0},
-        "_series": {"e2e": e2e, "pos_err": pos_err, "period": period.tolist(), "arrival": [a for a, _ in first.values()]},
+        "_series": {"e2e": e2e, "pos_err": pos_err, "period": period.tolist(),
+                    "arrival": [a for a, _ in sorted(first_ok.values(), key=lambda x: x[1].target_seq)],
+                    "stages": stages_t},
     }
 
 
+def fmt(v, width=10):
+    """A number in at most `width` characters, whatever its size (columns never run together)."""
+    if v is None:
+        return f"{'-':>{width}}"
+    a = abs(v)
+    text = f"{v:.1f}" if a < 1e6 else f"{v:.3e}"
+    return f"{text:>{width}}"
+
+
 def format_table(r):
-    lines = [f"targets sent {r['targets_sent']}, answered {r['targets_answered']}, never answered "
-             f"{r['targets_unanswered']} (superseded by a newer one within a tick, or lost); "
-             f"configurations received {r['configurations']}"]
-    lines.append("statuses: " + ", ".join(f"{k} {v}" for k, v in sorted(r["status_counts"].items())))
-    lines.append(f"missed ticks {r['missed_ticks']}, decode failures {r['decode_failures']}")
-    lines.append(f"{'latency [us]':<26}" + "".join(f"{'p' + format(p, 'g'):>10}" for p in PCTS) + f"{'max':>10}")
-    rows = [("end to end", r["latency_us"]["end_to_end"]), ("  transport (to daemon)", r["latency_us"]["transport"]),
+    not_ok = ", ".join(f"{k} {v}" for k, v in sorted(r["targets_not_ok"].items())) or "none"
+    lines = [f"targets sent {r['targets_sent']}: answered OK {r['targets_answered']}, answered otherwise ({not_ok}), "
+             f"never answered {r['targets_unanswered']} (superseded by a newer one within a tick, or lost)",
+             f"configurations received {r['configurations']}; statuses: "
+             + ", ".join(f"{k} {v}" for k, v in sorted(r["status_counts"].items())),
+             f"missed ticks {r['missed_ticks']}, decode failures {r['decode_failures']}"]
+    shown = [p for p in PCTS if any(s and f"p{p:g}" in s for s in r["latency_us"].values())]
+    lines.append(f"{'latency [us]':<24}{'n':>8}" + "".join(f"{'p' + format(p, 'g'):>10}" for p in shown) + f"{'max':>10}")
+    rows = [("end to end (OK answers)", r["latency_us"]["end_to_end"]), ("  transport (to daemon)", r["latency_us"]["transport"]),
             ("  wait for the tick", r["latency_us"]["wait_for_tick"]), ("  solve", r["latency_us"]["solve"]),
             ("  publish", r["latency_us"]["publish"]), ("  transport (back)", r["latency_us"]["return_transport"]),
-            ("tick period", r["tick_period_us"]), ("tick jitter", r["tick_jitter_us"])]
+            ("sender lateness", r["sender_lateness_us"]), ("tick period", r["tick_period_us"]),
+            ("tick jitter", r["tick_jitter_us"])]
     for name, s in rows:
         if s:
-            lines.append(f"{name:<26}" + "".join(f"{s['p' + format(p, 'g')]:>10.1f}" for p in PCTS) + f"{s['max']:>10.1f}")
+            lines.append(f"{name:<24}{s['n']:>8}" + "".join(fmt(s.get('p' + format(p, 'g'))) for p in shown)
+                         + fmt(s["max"]))
+    lat = r["sender_lateness_us"]
+    if lat:
+        lines.append(f"  (sender lateness: how late the sender itself published against its schedule; when it is "
+                     f"large the sender stalled and the latencies above understate: coordinated omission)")
+    hist = r["latency_histogram_us"]
+    if hist:
+        lines.append("end-to-end histogram [us, log buckets]: " + ", ".join(f"<={b:.3g}: {c}" for b, c in hist))
     pe, oe = r["pose_error"]["position_m"], r["pose_error"]["orientation_rad"]
     if pe:
-        lines.append(f"pose error (own FK): position max {pe['max']:.3g} m, orientation max {oe['max']:.3g} rad")
+        lines.append(f"pose error of OK answers (own FK): position max {pe['max']:.3g} m, orientation max "
+                     f"{oe['max']:.3g} rad (n {pe['n']})")
     lines.append(f"continuity: largest configuration step per tick {r['continuity']['largest_step']:.4g}, per target "
                  f"the stream advanced {r['continuity']['largest_step_per_target']:.4g} "
                  "(bending vector [rad] or length / nominal)")
@@ -147,11 +212,25 @@ def plot(r, outdir):
         plt.close(fig)
         files.append(path)
 
-    fig, ax = plt.subplots(figsize=(7, 4))
-    ax.hist(s["e2e"], bins=80)
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4), gridspec_kw={"width_ratios": [1, 2]})
+    e2e = np.asarray(s["e2e"], dtype=float)
+    e2e = e2e[e2e > 0]
+    if e2e.size:  # log-spaced buckets, 4 a decade
+        lo, hi = np.floor(np.log10(e2e.min()) * 4) / 4, np.ceil(np.log10(e2e.max()) * 4) / 4 + 0.25
+        ax.hist(e2e, bins=10 ** np.arange(lo, hi + 1e-9, 0.25))
+        ax.set_xscale("log")
     ax.set_xlabel("end-to-end latency [us]")
     ax.set_ylabel("targets")
     ax.set_yscale("log")
+    # The stages of each OK answer, stacked, over time: where the latency goes.
+    if s["stages"]:
+        st = np.array(s["stages"], dtype=float)
+        t = (st[:, 0] - st[0, 0]) * 1e-6
+        labels = ["transport", "wait for the tick", "solve", "publish", "return"]
+        ax2.stackplot(t, np.clip(st[:, 1:], 0, None).T, labels=labels, linewidth=0)
+        ax2.legend(loc="upper right", fontsize=8)
+    ax2.set_xlabel("time [s]")
+    ax2.set_ylabel("latency [us], stacked by stage")
     save(fig, "latency_histogram.png")
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     if s["arrival"]:
@@ -172,6 +251,9 @@ def plot(r, outdir):
 
 def check_thresholds(r, max_p99_latency_us=None, max_pose_error=None):
     failures = []
+    if (max_p99_latency_us is not None or max_pose_error is not None) and r["targets_answered"] == 0:
+        failures.append(f"no target was answered OK (of {r['targets_sent']} sent)")
+        return failures
     e2e = r["latency_us"]["end_to_end"]
     if max_p99_latency_us is not None and (e2e is None or e2e["p99"] > max_p99_latency_us):
         failures.append(f"p99 end-to-end latency {e2e['p99'] if e2e else 'n/a'} us > {max_p99_latency_us} us")

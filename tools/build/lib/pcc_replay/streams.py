@@ -6,6 +6,29 @@ import os
 from . import ReplayError
 
 
+def window(stream, t_from=None, t_to=None):
+    """The part of a stream between t_from and t_to [s from its start]."""
+    if not stream:
+        return stream
+    t0 = stream[0][0]
+    out = [s for s in stream if (t_from is None or s[0] - t0 >= t_from) and (t_to is None or s[0] - t0 <= t_to)]
+    if not out:
+        raise ReplayError(f"no targets between --from {t_from} s and --to {t_to} s "
+                          f"(the stream lasts {stream[-1][0] - t0:.3f} s)")
+    return out
+
+
+def looped(stream, times):
+    """The stream played `times` times back to back, one mean period apart."""
+    if times < 1:
+        raise ReplayError("--loop must be at least 1")
+    if times == 1 or len(stream) < 2:
+        return stream
+    span = stream[-1][0] - stream[0][0]
+    gap = span / (len(stream) - 1)
+    return [(t + k * (span + gap), p, q) for k in range(times) for t, p, q in stream]
+
+
 def read(path, channel):
     if not os.path.isfile(path):
         raise ReplayError(f"{path}: no such file")

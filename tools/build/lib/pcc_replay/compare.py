@@ -1,0 +1,170 @@
+"""`compare BASELINE CANDIDATE`: hold one recording of a target stream against
+another (two builds, two configs, two robots), answer by answer, matched by
+target seq: the largest configuration difference, status changes, and the
+change of each latency stage's p50 and p99 with a bootstrap confidence
+interval, so that noise is not called a regression."""
+import json
+import os
+
+import numpy as np
+
+from . import ReplayError
+from .kinematics import bending_vector
+from .lcmtypes import STATUS_NAMES, configuration_t
+
+STAGES = ("end_to_end", "transport", "wait_for_tick", "solve", "publish", "return_transport")
+
+
+def _answers(targets, configs):
+    """seq -> (first answer, first OK answer or None, arrival of that OK answer)."""
+    out = {}
+    for arrival, c in configs:
+        if c.target_seq < 0 or c.target_seq not in targets:
+            continue
+        first, ok, t_ok = out.get(c.target_seq, (c, None, None))
+        if ok is None and c.status == configuration_t.OK:
+            ok, t_ok = c, arrival
+        out[c.target_seq] = (first, ok, t_ok)
+    return out
+
+
+def _stages(targets, answers):
+    st = {k: {} for k in STAGES}
+    for seq, (_, c, arrival) in answers.items():
+        if c is None:
+            continue
+        sent_us, t = targets[seq]
+        st["end_to_end"][seq] = arrival - sent_us
+        st["transport"][seq] = c.target_receive_utime - t.utime
+        st["return_transport"][seq] = arrival - c.utime
+        if c.solve_start_utime > 0:
+            st["wait_for_tick"][seq] = c.solve_start_utime - c.target_receive_utime
+            st["solve"][seq] = c.solve_ns * 1e-3
+            st["publish"][seq] = c.utime - c.solve_start_utime - c.solve_ns * 1e-3
+    return st
+
+
+def bootstrap_diff(a, b, q, rounds=1000, seed=0):
+    """Percentile q of b minus that of a, with a 95 % bootstrap interval (each
+    sample resampled with replacement)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.size == 0 or b.size == 0:
+        return None
+    rng = np.random.default_rng(seed)
+    ia = rng.integers(0, a.size, (rounds, a.size))
+    ib = rng.integers(0, b.size, (rounds, b.size))
+    d = np.percentile(b[ib], q, axis=1) - np.percentile(a[ia], q, axis=1)
+    lo, hi = np.percentile(d, [2.5, 97.5])
+    return {"base": float(np.percentile(a, q)), "candidate": float(np.percentile(b, q)),
+            "change": float(np.percentile(b, q) - np.percentile(a, q)), "ci95": [float(lo), float(hi)]}
+
+
+def _config_diff(a, b, limits):
+    db, dl = 0.0, 0.0
+    for i in range(3):
+        db = max(db, float(np.linalg.norm(bending_vector(a.theta[i], a.phi[i]) - bending_vector(b.theta[i], b.phi[i]))))
+        dl = max(dl, abs(a.length[i] - b.length[i]))
+    return db, dl
+
+
+def compare(base, cand, limits):
+    """base, cand: (targets, configs, statuses, meta) from report.load_recording."""
+    bt, bc = base[0], base[1]
+    ct, cc = cand[0], cand[1]
+    common = sorted(set(bt) & set(ct))
+    if not common:
+        raise ReplayError("the recordings share no target seq: they are not of the same stream")
+    ba, ca = _answers(bt, bc), _answers(ct, cc)
+    changes, worst_b, worst_l = [], (0.0, None), (0.0, None)
+    for seq in common:
+        fa, oka, _ = ba.get(seq, (None, None, None))
+        fb, okb, _ = ca.get(seq, (None, None, None))
+        sa = "OK" if oka is not None else (STATUS_NAMES.get(fa.status, str(fa.status)) if fa else "none")
+        sb = "OK" if okb is not None else (STATUS_NAMES.get(fb.status, str(fb.status)) if fb else "none")
+        if sa != sb:
+            changes.append({"seq": seq, "base": sa, "candidate": sb})
+        if oka is not None and okb is not None:
+            db, dl = _config_diff(oka, okb, limits)
+            if db > worst_b[0]:
+                worst_b = (db, seq)
+            if dl > worst_l[0]:
+                worst_l = (dl, seq)
+    sb_, sc_ = _stages(bt, ba), _stages(ct, ca)
+    latency = {}
+    for k in STAGES:
+        a, b = list(sb_[k].values()), list(sc_[k].values())
+        latency[k] = {"p50": bootstrap_diff(a, b, 50), "p99": bootstrap_diff(a, b, 99), "n": [len(a), len(b)]}
+    return {"targets": {"base": len(bt), "candidate": len(ct), "common": len(common)},
+            "largest_bending_difference_rad": {"value": worst_b[0], "seq": worst_b[1]},
+            "largest_length_difference_m": {"value": worst_l[0], "seq": worst_l[1]},
+            "status_changes": changes, "latency_us": latency}
+
+
+def gates(r, max_bending_diff, max_length_diff, max_status_changes, max_p50_increase_us, max_p99_increase_us):
+    """Failures past the thresholds. A latency stage regresses only when the
+    whole 95 % interval of its change lies above the threshold."""
+    out = []
+    b, l = r["largest_bending_difference_rad"], r["largest_length_difference_m"]
+    if b["value"] > max_bending_diff:
+        out.append(f"bending vector differs by {b['value']:.3g} rad at seq {b['seq']} (> {max_bending_diff:g})")
+    if l["value"] > max_length_diff:
+        out.append(f"length differs by {l['value']:.3g} m at seq {l['seq']} (> {max_length_diff:g})")
+    if len(r["status_changes"]) > max_status_changes:
+        shown = ", ".join(f"{c['seq']}: {c['base']} -> {c['candidate']}" for c in r["status_changes"][:5])
+        out.append(f"{len(r['status_changes'])} status changes (> {max_status_changes}): {shown}")
+    for q, limit in (("p50", max_p50_increase_us), ("p99", max_p99_increase_us)):
+        if limit is None:
+            continue
+        for stage, d in r["latency_us"].items():
+            if d[q] and d[q]["ci95"][0] > limit:
+                out.append(f"{stage} {q} rose by {d[q]['change']:.1f} us (95 % interval {d[q]['ci95'][0]:.1f} to "
+                           f"{d[q]['ci95'][1]:.1f} us, > {limit:g} us)")
+    return out
+
+
+def format_table(r):
+    t = r["targets"]
+    b, l = r["largest_bending_difference_rad"], r["largest_length_difference_m"]
+    lines = [f"targets: baseline {t['base']}, candidate {t['candidate']}, matched by seq {t['common']}",
+             f"largest configuration difference: bending vector {b['value']:.3g} rad (seq {b['seq']}), "
+             f"length {l['value']:.3g} m (seq {l['seq']})",
+             f"status changes: {len(r['status_changes'])}"
+             + "".join(f"\n  seq {c['seq']}: {c['base']} -> {c['candidate']}" for c in r["status_changes"][:10])
+             + ("\n  ..." if len(r["status_changes"]) > 10 else ""),
+             f"{'latency change [us]':<22}{'n base/cand':>14}{'p50 base':>11}{'p50 cand':>11}{'change':>10}"
+             f"{'95% CI':>22}{'p99 base':>11}{'p99 cand':>11}{'change':>10}{'95% CI':>22}"]
+    f = lambda v: f"{v:.1f}" if abs(v) < 1e6 else f"{v:.3e}"
+    for stage, d in r["latency_us"].items():
+        row = f"{stage:<22}{'/'.join(map(str, d['n'])):>14}"
+        for q in ("p50", "p99"):
+            x = d[q]
+            row += (f"{f(x['base']):>11}{f(x['candidate']):>11}{f(x['change']):>10}"
+                    f"{'[' + f(x['ci95'][0]) + ', ' + f(x['ci95'][1]) + ']':>22}") if x else f"{'-':>54}"
+        lines.append(row)
+    return "\n".join(lines)
+
+
+def plot(r, base, cand, outdir):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    os.makedirs(outdir, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label, rec in (("baseline", base), ("candidate", cand)):
+        e2e = np.sort(list(_stages(rec[0], _answers(rec[0], rec[1]))["end_to_end"].values()))
+        if e2e.size:
+            ax.plot(e2e, np.arange(1, e2e.size + 1) / e2e.size, label=label)
+    ax.set_xscale("log")
+    ax.set_xlabel("end-to-end latency [us]")
+    ax.set_ylabel("fraction of OK answers")
+    ax.legend()
+    path = os.path.join(outdir, "compare_latency_cdf.png")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return [path]
+
+
+def write_json(r, path):
+    with open(path, "w") as f:
+        json.dump(r, f, indent=1)

@@ -1,0 +1,38 @@
+"""The machine's floor measured beside the daemon, and the tick phase modes,
+in one `run`."""
+import json
+import subprocess
+import sys
+
+from conftest import BUILD, REPO
+from pcc_replay import floor
+
+
+def test_the_timer_floor_tool_measures_wake_up_lateness(monkeypatch):
+    monkeypatch.setattr(floor.shutil, "which", lambda name: None)  # as on a machine without rt-tests
+    f = floor.Floor(1000.0, 0.3, 0, -1, str(BUILD / "pcc-ikd"))
+    assert f.tool == "pcc-timer-floor"
+    r = f.result()
+    lat = r["lateness_us"]
+    assert lat["n"] == 300 and 0 <= lat["p50"] <= lat["p99"] <= lat["max"]
+
+
+def test_run_with_the_floor_and_both_tick_phases(tmp_path):
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--shape", "circle", "--rate", "1000",
+                        "--duration", "1", "--baseline", "--tick-phase", "both", "--daemon", str(BUILD / "pcc-ikd"),
+                        "--lcm-url", "udpm://239.255.76.67:7706?ttl=0", "--out", str(out)],
+                       capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "== tick phase, side by side [us]" in p.stdout
+    waits = {}
+    for mode in ("free", "follow_targets"):
+        r = json.loads((out / mode / "report.json").read_text())
+        assert r["floor"]["floor"]["lateness_us"]["n"] > 0
+        assert "jitter_over_floor_p99" in r["floor"]
+        assert (out / mode / "floor.json").is_file()
+        assert r["pose_error"]["position_m"]["max"] <= 1e-9
+        waits[mode] = r["latency_us"]["wait_for_tick"]["p50"]
+        assert "tick phase " + mode in (out / mode / "pcc-ikd.log").read_text()
+    # Ticks that follow the targets wait about the margin (100 us), not half a period.
+    assert waits["follow_targets"] < waits["free"], waits
