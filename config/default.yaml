@@ -17,4 +17,8 @@ daemon:                     # every key may be omitted (defaults shown)
   target_timeout_s: 0.25     # [s] age since arrival, or transit delay beyond the sender's clock offset
   solve_budget_fraction: 0.5 # a solve may take this fraction of the period, then the tick holds (BUDGET_EXCEEDED)
   local_only: true           # refuse a udpm group not routed through loopback (LCM has no authentication)
+  motion:                    # optional; without it there are no caps (the start-up line says so)
+    max_bending_rate: 10.0   # [rad/s] per segment, on the bending vector: 10 mrad a tick at 1 kHz
+    max_length_rate: 0.5     # [m/s] per segment
+    max_goal_distance: 25.0  # [J] a target farther than this is refused (wrong frame or units), not slewed to
   realtime: {priority: 0, lock_memory: false, cpu: -1}   # 0 / false / -1: not requested

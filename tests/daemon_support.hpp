@@ -14,9 +14,16 @@
 
 namespace pcc::test {
 
+// The bundled configuration without its daemon.motion caps (the tick logic
+// answers a target on its own tick; the motion tests set the caps they test)
+// and with a solve budget of a second, not half a period: the budget is wall
+// time, and this VM preempts threads for milliseconds now and then, which
+// would make logic tests flaky. The budget tests set their own.
 inline Config default_config(const std::string& url) {
   Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
   c.daemon.lcm_url = url;
+  c.daemon.motion = MotionLimits{};
+  c.daemon.solve_budget_fraction = c.daemon.rate_hz;  // x period = 1 s
   return c;
 }
 

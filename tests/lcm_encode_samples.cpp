@@ -93,6 +93,7 @@ int main(int argc, char** argv) {
     m.instance = "host:" + std::string(argv[2]) + ":1";
     lines.put("instance", m.instance);
     PUT(targets_out_of_order); PUT(solves_over_budget); PUT(foreign_messages); PUT(foreign_instance_id);
+    PUT(targets_too_far);
     write(dir, "status_t", m, lines);
   }
   return 0;

@@ -394,6 +394,121 @@ TEST(PhaseFollower, TheDaemonMovesOnlyInFollowModeAndOnlyOnANewTarget) {
   EXPECT_EQ(follow.daemon->phase_shift_ns(now), 0);
 }
 
+// daemon.motion (issue #9): a far step target is slewed to, never jumped to.
+Config capped_config(double bending_rate, double length_rate, double goal_distance = 0.0) {
+  Config cfg = default_config(kUrl);
+  cfg.daemon.motion.max_bending_rate = bending_rate;
+  cfg.daemon.motion.max_length_rate = length_rate;
+  cfg.daemon.motion.max_goal_distance = goal_distance;
+  return cfg;
+}
+
+TEST(Motion, AStepTargetIsSlewedWithinTheCapsAndArrivesExactly) {
+  auto g = rng(30);
+  for (int trial = 0; trial < 20; ++trial) {
+    const double bend_cap = 2.0 + trial, len_cap = 0.05 + 0.02 * trial;  // [rad/s], [m/s]
+    Harness h(kUrl, capped_config(bend_cap, len_cap), false);
+    const double dt = 1.0 / h.cfg.daemon.rate_hz;
+    const Configuration start = h.cfg.robot.initial;
+    const Configuration goal = nearby(g, h.cfg.robot, start, 0.8, 0.03);
+    const TargetPose target = target_of(goal);
+    h.send(target, 1);
+    h.pump();
+    Configuration prev = start, exact{};
+    int ticks = 0;
+    bool arrived = false;
+    double last_remaining = INFINITY;
+    for (; ticks < 5000 && !arrived; ++ticks) {
+      const configuration_t& c = h.tick();
+      const Configuration q = configuration_of(c);
+      const ConfigurationChange d = largest_change(prev, q);
+      ASSERT_LE(d.bending, bend_cap * dt + 1e-12) << "tick " << ticks;  // no tick exceeds a cap
+      ASSERT_LE(d.length, len_cap * dt + 1e-12) << "tick " << ticks;
+      ASSERT_TRUE(within_limits(h.cfg.robot, q));
+      arrived = c.status == configuration_t::OK;
+      if (!arrived) ASSERT_EQ(int(c.status), int(configuration_t::MOVING)) << ticks;
+      if (ticks == 0) {
+        // The goal: the exact minimal-change solution from the start (the daemon's own solve).
+        const SolveResult r = Solver(h.cfg.robot, h.cfg.solver).solve(target, start);
+        ASSERT_EQ(r.status, SolveStatus::kOk);
+        exact = r.configuration;
+      }
+      const ConfigurationChange rem = largest_change(q, exact);
+      const double remaining = std::max(rem.bending / bend_cap, rem.length / len_cap);
+      ASSERT_LE(remaining, last_remaining + 1e-12) << "overshoot at tick " << ticks;  // never away from the goal
+      last_remaining = remaining;
+      prev = q;
+      if (arrived) {
+        EXPECT_TRUE(reaches(q, target)) << trial;  // exact to 1e-9 once arrived
+        EXPECT_LE(c.position_error, 1e-9);
+      }
+    }
+    ASSERT_TRUE(arrived) << trial;
+    const ConfigurationChange whole = largest_change(start, exact);
+    const int expected = static_cast<int>(std::ceil(std::max(whole.bending / (bend_cap * dt), whole.length / (len_cap * dt))));
+    EXPECT_NEAR(ticks, expected, 1) << trial;  // arrival takes ceil(distance / (cap dt)) ticks
+  }
+}
+
+TEST(Motion, TheFirstTargetAfterStartIsSlewedFromTheInitialConfiguration) {
+  Harness h(kUrl, capped_config(10.0, 0.5), false);
+  std::mt19937_64 g(31);
+  const TargetPose t = target_of(nearby(g, h.cfg.robot, h.cfg.robot.initial, 0.9, 0.02));
+  h.send(t, 1);
+  h.pump();
+  const configuration_t& c = h.tick();
+  EXPECT_EQ(int(c.status), int(configuration_t::MOVING));
+  EXPECT_LE(largest_change(h.cfg.robot.initial, configuration_of(c)).bending, 0.01 + 1e-12);  // one 10 mrad step
+}
+
+TEST(Motion, AFarTargetIsRefusedAndANearOneAfterItIsTaken) {
+  Harness h(kUrl, capped_config(10.0, 0.5, 0.05), false);
+  std::mt19937_64 g(32);
+  const Configuration home = h.cfg.robot.initial;
+  Configuration far = home;
+  far[0].theta = 1.2, far[1].theta = 1.0, far[1].phi = 2.0;  // J of about 2.4 from home
+  h.send(target_of(far), 1);
+  h.pump();
+  configuration_t c = h.tick();
+  EXPECT_EQ(int(c.status), int(configuration_t::TARGET_TOO_FAR));
+  EXPECT_TRUE(reaches(configuration_of(c), target_of(home)));  // held where it was
+  EXPECT_EQ(h.daemon->counters().targets_too_far, 1);
+  const Configuration near = nearby(g, h.cfg.robot, home, 0.05, 0.002);
+  h.send(target_of(near), 2);
+  h.pump();
+  for (int k = 0; k < 100 && c.status != configuration_t::OK; ++k) c = h.tick();
+  EXPECT_EQ(int(c.status), int(configuration_t::OK));
+  EXPECT_TRUE(reaches(configuration_of(c), target_of(near)));
+  h.tick(monotonic_ns() + 1000000000LL);
+  ASSERT_FALSE(h.rec.statuses.empty());
+  EXPECT_EQ(h.rec.statuses.back().targets_too_far, 1);
+  EXPECT_NE(h.rec.statuses.back().last_error.find("max_goal_distance"), std::string::npos);
+}
+
+TEST(Motion, SlewStepIsTheStraightLineInBendingCoordinates) {
+  auto g = rng(33);
+  const RobotModel& m = default_config(kUrl).robot;
+  for (int k = 0; k < cases(); ++k) {
+    const Configuration a = nearby(g, m, m.initial, 1.5, 0.03), b = nearby(g, m, m.initial, 1.5, 0.03);
+    if (!within_limits(m, a) || !within_limits(m, b)) continue;
+    MotionLimits lim;
+    lim.max_bending_rate = 1.0 + k % 7;
+    lim.max_length_rate = 0.1;
+    const SlewStep s = slew_step(a, b, lim, 1e-3);
+    const ConfigurationChange d = largest_change(a, s.q);
+    ASSERT_LE(d.bending, lim.max_bending_rate * 1e-3 + 1e-12);
+    ASSERT_LE(d.length, lim.max_length_rate * 1e-3 + 1e-12);
+    ASSERT_TRUE(within_limits(m, s.q)) << k;  // convex limits: the line stays inside
+    for (int i = 0; i < kNumSegments; ++i) {  // on the line: q = a + s (b - a) in (b, L)
+      const Vec2 expect = to_bending(a[i]).b + s.fraction * (to_bending(b[i]).b - to_bending(a[i]).b);
+      ASSERT_LE((to_bending(s.q[i]).b - expect).norm(), 1e-12);
+    }
+  }
+  MotionLimits none;
+  const Configuration a = m.initial;
+  EXPECT_TRUE(slew_step(a, a, none, 1e-3).arrived);
+}
+
 TEST(Daemon, HeartbeatAtTheStatusRate) {
   Harness h(kUrl);
   const std::int64_t t0 = monotonic_ns();

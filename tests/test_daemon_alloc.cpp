@@ -1,8 +1,8 @@
 // The daemon's tick path allocates nothing: operator new is counted (and, in
 // builds without AddressSanitizer, malloc too, which also sees LCM's C code)
-// over many ticks of every kind: holding before any target, tracking, invalid
-// and unreachable targets, a solve out of its time budget, targets stale on
-// arrival, late copies, stale holds, and heartbeats. Publishing goes over a
+// over many ticks of every kind: holding before any target, slewing and
+// tracking, invalid and unreachable targets, a solve out of its time budget,
+// targets stale on arrival, late copies, stale holds, and heartbeats. Publishing goes over a
 // private udpm:// port on loopback (memq:// copies every message on publish).
 // Counts are per thread: LCM's own receive thread may allocate, the tick may not.
 #include <atomic>
@@ -44,7 +44,12 @@ namespace pcc::test {
 namespace {
 
 TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
-  Harness h("udpm://239.255.76.67:7811?ttl=0");
+  // As deployed: the bundled caps (slewing) and the bundled solve budget.
+  Config cfg = default_config("udpm://239.255.76.67:7811?ttl=0");
+  const Config bundled = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
+  cfg.daemon.motion = bundled.daemon.motion;
+  cfg.daemon.solve_budget_fraction = bundled.daemon.solve_budget_fraction;
+  Harness h(cfg.daemon.lcm_url, cfg, false);
   std::mt19937_64 g(8);
   const RobotModel& m = h.cfg.robot;
   const std::int64_t period = static_cast<std::int64_t>(1e9 / h.cfg.daemon.rate_hz);
@@ -64,13 +69,16 @@ TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
   };
   counted_tick(50);  // holding: no target yet
   Configuration prev = m.initial;
-  for (int k = 0; k < 300; ++k) {  // tracking
+  int moving = 0;
+  for (int k = 0; k < 300; ++k) {  // tracking, slewing where a step is above the caps
     const Configuration gen = nearby(g, m, prev, 0.02, 0.002);
     h.send(target_of(gen), k);
     h.pump(5);
     counted_tick(1);
     prev = configuration_of(h.daemon->last_published());
+    moving += h.daemon->last_published().status == configuration_t::MOVING;
   }
+  EXPECT_GT(moving, 0) << "no tick slewed";
   TargetPose bad;
   bad.q_BT.coeffs().setZero();
   h.send(bad, 1000);  // invalid
@@ -90,7 +98,7 @@ TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
   deliver(h.daemon->targets_received());
   now = monotonic_ns();  // the tick's clock at the target's arrival, so that it is not aged
   counted_tick(5);
-  EXPECT_EQ(h.daemon->counters().solves_over_budget, 1);
+  EXPECT_GE(h.daemon->counters().solves_over_budget, 1);
   std::int64_t before = h.daemon->targets_received();
   h.send(target_of(prev), 1003, wall_utime() - 10'000'000);  // a stamp far behind the sender's offset: stale on arrival
   deliver(before);

@@ -3,6 +3,7 @@
 // that names the file, the key path, the line and the offending value.
 #pragma once
 
+#include <pcc/motion.hpp>
 #include <pcc/robot_model.hpp>
 
 #include <cstddef>
@@ -35,6 +36,7 @@ struct DaemonConfig {
   double solve_budget_fraction = 0.5;  // a solve may take this fraction of the period, then the tick holds
   TickPhase tick_phase = TickPhase::kFree;
   double tick_phase_margin_us = 100.0; // follow_targets: ticks fall this long after the targets' arrival [us]
+  MotionLimits motion;                 // daemon.motion: rate caps and the far-target guard; all 0 (off) when absent
 };
 
 /// Limits the daemon section is checked against (validate_daemon_config).

@@ -231,7 +231,7 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     rd.expect_map(daemon, "daemon");
     rd.only_keys(daemon, "daemon",
                  {"rate_hz", "lcm_url", "channels", "status_rate_hz", "target_timeout_s", "realtime", "local_only",
-                  "solve_budget_fraction", "tick_phase", "tick_phase_margin_us"});
+                  "solve_budget_fraction", "tick_phase", "tick_phase_margin_us", "motion"});
     DaemonConfig& d = cfg.daemon;
     auto text = [&](const YAML::Node& n, const std::string& path) {
       if (!n.IsScalar()) rd.fail(n, path, "must be a string");
@@ -262,6 +262,20 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
       if (ch["configuration"].IsDefined())
         d.channel_configuration = text(ch["configuration"], "daemon.channels.configuration");
       if (ch["status"].IsDefined()) d.channel_status = text(ch["status"], "daemon.channels.status");
+    }
+    const YAML::Node mo = daemon["motion"];
+    if (mo.IsDefined() && !mo.IsNull()) {
+      rd.expect_map(mo, "daemon.motion");
+      rd.only_keys(mo, "daemon.motion", {"max_bending_rate", "max_length_rate", "max_goal_distance"});
+      const std::pair<const char*, double*> caps[] = {{"max_bending_rate", &d.motion.max_bending_rate},
+                                                      {"max_length_rate", &d.motion.max_length_rate},
+                                                      {"max_goal_distance", &d.motion.max_goal_distance}};
+      for (const auto& [key, field] : caps) {
+        if (!mo[key].IsDefined()) continue;
+        const std::string path = std::string("daemon.motion.") + key;
+        *field = rd.number(mo[key], path);
+        if (!(*field > 0.0 && *field <= 1e6)) rd.fail(mo[key], path, "= " + num(*field) + " must be in (0, 1e6] (omit it: no cap)");
+      }
     }
     const YAML::Node rt = daemon["realtime"];
     if (rt.IsDefined() && !rt.IsNull()) {

@@ -215,6 +215,7 @@ void Daemon::hold(const TargetPose& target) noexcept {
 }
 
 void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
+  const MotionLimits& motion = config_.daemon.motion;
   if (counters_.ticks == 0) {
     start_ns_ = window_start_ns_ = now_ns;
     next_status_ns_ = now_ns + status_period_ns_;
@@ -240,18 +241,36 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
     const bool stale = t.transit_us > timeout_ns_ / 1000 || saturating_sub(now_ns, t.receive_mono_ns) > timeout_ns_;
     if (stale) {
       out_.status = configuration_t::STALE_TARGET;
+      moving_ = false;
       hold(current_pose_);
     } else {
       out_.solve_start_utime = wall_utime();
       const SolveResult r = solver_.solve(current_pose_, held_);
       out_.solve_ns = static_cast<std::int32_t>(std::clamp<std::int64_t>(r.solve_ns, 0, INT32_MAX));
       if (n_solve_ < solve_us_.size()) solve_us_[n_solve_++] = static_cast<double>(r.solve_ns) * 1e-3;
+      moving_ = false;  // a new target replaces the goal, or stops the slew when it fails
       switch (r.status) {
         case SolveStatus::kOk:
-          held_ = r.configuration;
-          out_.status = configuration_t::OK;
-          out_.position_error = r.position_error;
-          out_.orientation_error = r.orientation_error;
+          if (motion.max_goal_distance > 0.0 && r.cost > motion.max_goal_distance) {
+            // Far beyond any step a stream makes: a target in the wrong frame or units.
+            out_.status = configuration_t::TARGET_TOO_FAR;
+            ++counters_.targets_too_far;
+            char text[kMaxErrorLength + 1];
+            std::snprintf(text, sizeof text,
+                          "target refused: its solution is J = %.4g from the current configuration, beyond "
+                          "daemon.motion.max_goal_distance = %.4g (wrong frame or units?)",
+                          r.cost, motion.max_goal_distance);
+            set_error(text);
+            hold(current_pose_);
+          } else if (!motion.any_cap()) {
+            held_ = r.configuration;
+            out_.status = configuration_t::OK;
+            out_.position_error = r.position_error;
+            out_.orientation_error = r.orientation_error;
+          } else {
+            goal_ = r.configuration;  // slewed to below, from the last published configuration
+            moving_ = true;
+          }
           break;
         case SolveStatus::kUnreachable:
           out_.status = configuration_t::UNREACHABLE;
@@ -276,6 +295,14 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
   } else if (have_target_ && out_.status != configuration_t::STALE_TARGET &&
              saturating_sub(now_ns, current_.receive_mono_ns) > timeout_ns_) {
     out_.status = configuration_t::STALE_TARGET;  // the stream stopped: keep holding, say so
+    moving_ = false;
+  }
+  if (moving_) {  // one capped step along the straight line in (b, L) towards the goal
+    const SlewStep step = slew_step(held_, goal_, motion, static_cast<double>(period_ns_) * 1e-9);
+    held_ = step.q;
+    moving_ = !step.arrived;
+    out_.status = step.arrived ? configuration_t::OK : configuration_t::MOVING;
+    hold(current_pose_);  // the errors of what is published
   }
 
   out_.utime = wall_utime();
@@ -313,6 +340,7 @@ void Daemon::publish_status(std::int64_t now_ns) noexcept {
   status_.decode_failures = decode_failures();
   status_.targets_out_of_order = targets_out_of_order();
   status_.solves_over_budget = counters_.solves_over_budget;
+  status_.targets_too_far = counters_.targets_too_far;
   const std::int64_t foreign = foreign_messages();
   if (foreign > status_.foreign_messages) {
     char text[kMaxErrorLength + 1];

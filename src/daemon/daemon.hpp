@@ -6,6 +6,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 #include <pcc/config.hpp>
+#include <pcc/motion.hpp>
 #include <pcc/solver.hpp>
 
 #include <pcc/configuration_t.hpp>
@@ -94,6 +95,7 @@ class Daemon {
     std::int64_t targets_rejected = 0;
     std::int64_t targets_unreachable = 0;
     std::int64_t solves_over_budget = 0;
+    std::int64_t targets_too_far = 0;
     std::int64_t publish_failures = 0;
   };
   const Counters& counters() const { return counters_; }
@@ -142,7 +144,9 @@ class Daemon {
   bool have_target_ = false;
   ReceivedTarget current_;
   TargetPose current_pose_;
-  Configuration held_;
+  Configuration held_;   // the last published configuration
+  Configuration goal_;   // daemon.motion: the exact solution being slewed to
+  bool moving_ = false;
   configuration_t out_;
   status_t status_;
   std::vector<std::uint8_t> buffer_;  // preallocated encode buffer

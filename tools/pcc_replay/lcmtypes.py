@@ -9,4 +9,5 @@ __all__ = ["target_pose_t", "configuration_t", "status_t", "STATUS_NAMES"]
 
 STATUS_NAMES = {configuration_t.OK: "OK", configuration_t.NO_TARGET: "NO_TARGET",
                 configuration_t.STALE_TARGET: "STALE_TARGET", configuration_t.UNREACHABLE: "UNREACHABLE",
-                configuration_t.INVALID_TARGET: "INVALID_TARGET", configuration_t.BUDGET_EXCEEDED: "BUDGET_EXCEEDED"}
+                configuration_t.INVALID_TARGET: "INVALID_TARGET", configuration_t.BUDGET_EXCEEDED: "BUDGET_EXCEEDED",
+                configuration_t.MOVING: "MOVING", configuration_t.TARGET_TOO_FAR: "TARGET_TOO_FAR"}

@@ -31,6 +31,10 @@ class configuration_t(object):
     """ latest target not reachable within limits: holding """
     BUDGET_EXCEEDED = 5
     """ latest target malformed (non-finite, bad quaternion): holding """
+    MOVING = 6
+    """ the solve ran out of its time budget (daemon.solve_budget_fraction): holding """
+    TARGET_TOO_FAR = 7
+    """ slewing towards the latest target's solution within daemon.motion's caps """
 
     def __init__(self):
         self.utime = 0
@@ -73,7 +77,7 @@ class configuration_t(object):
 
         self.theta = [ 0.0 for dim0 in range(3) ]
         """
-        the solve ran out of its time budget (daemon.solve_budget_fraction): holding
+        the solution is beyond daemon.motion.max_goal_distance: refused, holding
         LCM Type: double[3]
         """
 

@@ -13,11 +13,11 @@ class status_t(object):
     Fields are never reordered: recorded logs depend on the fingerprint.
     """
 
-    __slots__ = ["utime", "uptime_us", "ticks", "missed_ticks", "targets_received", "targets_rejected", "targets_unreachable", "decode_failures", "rate_hz", "jitter_p50_us", "jitter_p99_us", "jitter_max_us", "solve_p50_us", "solve_p99_us", "solve_max_us", "last_error", "instance_id", "instance", "targets_out_of_order", "solves_over_budget", "foreign_messages", "foreign_instance_id"]
+    __slots__ = ["utime", "uptime_us", "ticks", "missed_ticks", "targets_received", "targets_rejected", "targets_unreachable", "decode_failures", "rate_hz", "jitter_p50_us", "jitter_p99_us", "jitter_max_us", "solve_p50_us", "solve_p99_us", "solve_max_us", "last_error", "instance_id", "instance", "targets_out_of_order", "solves_over_budget", "foreign_messages", "foreign_instance_id", "targets_too_far"]
 
-    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "double", "double", "double", "double", "double", "double", "double", "string", "int64_t", "string", "int64_t", "int64_t", "int64_t", "int64_t"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "double", "double", "double", "double", "double", "double", "double", "string", "int64_t", "string", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
+    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
 
     def __init__(self):
         self.utime = 0
@@ -132,6 +132,12 @@ class status_t(object):
         LCM Type: int64_t
         """
 
+        self.targets_too_far = 0
+        """
+        the last such publisher's instance_id (0: not a pcc-ikd, or none) [-]
+        LCM Type: int64_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -150,7 +156,7 @@ class status_t(object):
         buf.write(struct.pack('>I', len(__instance_encoded)+1))
         buf.write(__instance_encoded)
         buf.write(b"\0")
-        buf.write(struct.pack(">qqqq", self.targets_out_of_order, self.solves_over_budget, self.foreign_messages, self.foreign_instance_id))
+        buf.write(struct.pack(">qqqqq", self.targets_out_of_order, self.solves_over_budget, self.foreign_messages, self.foreign_instance_id, self.targets_too_far))
 
     @staticmethod
     def decode(data: bytes):
@@ -171,13 +177,13 @@ class status_t(object):
         self.instance_id = struct.unpack(">q", buf.read(8))[0]
         __instance_len = struct.unpack('>I', buf.read(4))[0]
         self.instance = buf.read(__instance_len)[:-1].decode('utf-8', 'replace')
-        self.targets_out_of_order, self.solves_over_budget, self.foreign_messages, self.foreign_instance_id = struct.unpack(">qqqq", buf.read(32))
+        self.targets_out_of_order, self.solves_over_budget, self.foreign_messages, self.foreign_instance_id, self.targets_too_far = struct.unpack(">qqqqq", buf.read(40))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if status_t in parents: return 0
-        tmphash = (0xa04b9e488cd5e243) & 0xffffffffffffffff
+        tmphash = (0xdbfd38c19a4e3ee) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None
