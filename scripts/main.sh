@@ -15,4 +15,4 @@ $B/pcc-ik solve --config config/default.yaml --input examples/solve_example.json
 # On a port of its own, so that the demo cannot meet a stream on LCM's default URL.
 echo "== pcc-replay run --config config/default.yaml --shape circle --duration 5 =="
 .venv/bin/pcc-replay run --config config/default.yaml --shape circle --rate 1000 --duration 5 --out out \
-  --lcm-url "${PCC_DEMO_LCM_URL:-udpm://239.255.76.67:7690?ttl=0}"
+  --lcm-url "${PCC_DEMO_LCM_URL:-udpm://239.255.76.67:7690?ttl=0}" --check-caps --max-pose-error 1e-9

@@ -22,6 +22,8 @@ def _report_args(p):
     p.add_argument("--plot", metavar="DIR", help="write PNG plots into DIR")
     p.add_argument("--max-p99-latency-us", type=float, help="exit 1 if the p99 end-to-end latency is above this")
     p.add_argument("--max-pose-error", type=float, help="exit 1 if any answer misses its target by more (m and rad)")
+    p.add_argument("--check-caps", action="store_true",
+                   help="exit 1 if any tick changed the configuration by more than daemon.motion's caps allow")
 
 
 def parser():
@@ -86,9 +88,15 @@ def parser():
     return ap
 
 
+def _caps(settings):
+    if not (settings.max_bending_rate or settings.max_length_rate):
+        return None
+    return (settings.max_bending_rate, settings.max_length_rate, 1.0 / settings.rate_hz)
+
+
 def _report(args, settings, recording):
     from . import report
-    r = report.analyse(*report.load_recording(recording, settings), settings.segments)
+    r = report.analyse(*report.load_recording(recording, settings), settings.segments, _caps(settings))
     print(report.format_table(r))
     if getattr(args, "floor", None):
         import json as json_mod
@@ -107,7 +115,7 @@ def _report(args, settings, recording):
     if args.plot:
         for f in report.plot(r, args.plot):
             print(f"plot: {f}")
-    failures = report.check_thresholds(r, args.max_p99_latency_us, args.max_pose_error)
+    failures = report.check_thresholds(r, args.max_p99_latency_us, args.max_pose_error, args.check_caps)
     for f in failures:
         print(f"pcc-replay: threshold exceeded: {f}", file=sys.stderr)
     return 1 if failures else 0
@@ -132,7 +140,7 @@ def _run_once(args, settings, stream, out, tick_phase):
     finally:
         code = daemon.stop()
     print(f"sent {sent} targets, recorded {got} configurations: {recording}; pcc-ikd exited with {code}")
-    r = report.analyse(*report.load_recording(recording, settings), settings.segments)
+    r = report.analyse(*report.load_recording(recording, settings), settings.segments, _caps(settings))
     print(report.format_table(r))
     if floor is not None:
         measured = floor.result()
@@ -143,7 +151,7 @@ def _run_once(args, settings, stream, out, tick_phase):
     report.write_json(r, args.json or os.path.join(out, "report.json"))
     for f in report.plot(r, args.plot or os.path.join(out, "plots")):
         print(f"plot: {f}")
-    failures = report.check_thresholds(r, args.max_p99_latency_us, args.max_pose_error)
+    failures = report.check_thresholds(r, args.max_p99_latency_us, args.max_pose_error, args.check_caps)
     for f in failures:
         print(f"pcc-replay: threshold exceeded: {f}", file=sys.stderr)
     return (1 if failures or code != 0 else 0), r

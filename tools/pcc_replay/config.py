@@ -25,6 +25,8 @@ class Settings:
     lcm_url: str = ""
     priority: int = 0
     cpu: int = -1
+    max_bending_rate: float = 0.0  # daemon.motion [rad/s]; 0: no cap
+    max_length_rate: float = 0.0   # [m/s]
     extra: dict = field(default_factory=dict)
 
 
@@ -53,4 +55,6 @@ def load(path):
                     rate_hz=float(d.get("rate_hz", 1000.0)),
                     lcm_url=d.get("lcm_url", "") or "",
                     priority=int((d.get("realtime") or {}).get("priority", 0)),
-                    cpu=int((d.get("realtime") or {}).get("cpu", -1)))
+                    cpu=int((d.get("realtime") or {}).get("cpu", -1)),
+                    max_bending_rate=float((d.get("motion") or {}).get("max_bending_rate", 0.0)),
+                    max_length_rate=float((d.get("motion") or {}).get("max_length_rate", 0.0)))

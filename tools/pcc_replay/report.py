@@ -81,7 +81,8 @@ def load_recording(path, settings):
     return targets, configs, statuses, meta
 
 
-def analyse(targets, configs, statuses, meta, segments_limits):
+def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
+    """caps: (max_bending_rate [rad/s], max_length_rate [m/s], tick period [s]) of daemon.motion, or None."""
     # A target is answered when an answer with its seq says OK (the first such
     # is its latency); the others are counted by what they got instead.
     first_ok, first_any = {}, {}
@@ -114,7 +115,13 @@ def analyse(targets, configs, statuses, meta, segments_limits):
     pub = np.array([c.utime for _, c in configs], dtype=float)
     period = np.diff(pub) if pub.size > 1 else np.array([])
     steps, per_target = [], []
+    tick_bend, tick_len = 0.0, 0.0  # the largest change per tick [rad], [m] (over the ticks between two recorded answers)
     for (_, a), (_, b) in zip(configs, configs[1:]):
+        ticks = max(1, b.tick - a.tick)
+        for i in range(3):
+            tick_bend = max(tick_bend, float(np.linalg.norm(bending_vector(a.theta[i], a.phi[i])
+                                                          - bending_vector(b.theta[i], b.phi[i]))) / ticks)
+            tick_len = max(tick_len, abs(a.length[i] - b.length[i]) / ticks)
         s = 0.0
         for i in range(3):
             s = max(s, float(np.linalg.norm(bending_vector(a.theta[i], a.phi[i]) - bending_vector(b.theta[i], b.phi[i]))))
@@ -146,7 +153,10 @@ def analyse(targets, configs, statuses, meta, segments_limits):
         "tick_jitter_us": stats(np.abs(period - nominal)) if period.size else None,
         "pose_error": {"position_m": stats(pos_err), "orientation_rad": stats(ori_err)},
         "continuity": {"largest_step": float(max(steps)) if steps else 0.0, "step": stats(steps),
-                       "largest_step_per_target": float(max(per_target)) if per_target else 0.0},
+                       "largest_step_per_target": float(max(per_target)) if per_target else 0.0,
+                       "largest_bending_step_per_tick_rad": tick_bend, "largest_length_step_per_tick_m": tick_len,
+                       "caps_per_tick": ({"bending_rad": caps[0] * caps[2], "length_m": caps[1] * caps[2]}
+                                         if caps else None)},
         "_series": {"e2e": e2e, "pos_err": pos_err, "period": period.tolist(),
                     "arrival": [a for a, _ in sorted(first_ok.values(), key=lambda x: x[1].target_seq)],
                     "stages": stages_t},
@@ -194,6 +204,12 @@ def format_table(r):
     lines.append(f"continuity: largest configuration step per tick {r['continuity']['largest_step']:.4g}, per target "
                  f"the stream advanced {r['continuity']['largest_step_per_target']:.4g} "
                  "(bending vector [rad] or length / nominal)")
+    c = r["continuity"]
+    caps = c["caps_per_tick"]
+    cap_text = lambda v: f"cap {v:.4g}" if v else "no cap"
+    lines.append(f"per tick, largest change of a segment: bending vector {c['largest_bending_step_per_tick_rad']:.4g} rad "
+                 f"({cap_text(caps and caps['bending_rad'])}), length {c['largest_length_step_per_tick_m']:.4g} m "
+                 f"({cap_text(caps and caps['length_m'])})")
     return "\n".join(lines)
 
 
@@ -249,9 +265,22 @@ def plot(r, outdir):
     return files
 
 
-def check_thresholds(r, max_p99_latency_us=None, max_pose_error=None):
-    failures = []
-    if (max_p99_latency_us is not None or max_pose_error is not None) and r["targets_answered"] == 0:
+def cap_violations(r, slack=1e-12):
+    c = r["continuity"]
+    caps = c["caps_per_tick"] or {}
+    out = []
+    if caps.get("bending_rad") and c["largest_bending_step_per_tick_rad"] > caps["bending_rad"] + slack:
+        out.append(f"a tick changed a bending vector by {c['largest_bending_step_per_tick_rad']:.6g} rad, above the cap "
+                   f"{caps['bending_rad']:.6g} rad a tick")
+    if caps.get("length_m") and c["largest_length_step_per_tick_m"] > caps["length_m"] + slack:
+        out.append(f"a tick changed a length by {c['largest_length_step_per_tick_m']:.6g} m, above the cap "
+                   f"{caps['length_m']:.6g} m a tick")
+    return out
+
+
+def check_thresholds(r, max_p99_latency_us=None, max_pose_error=None, check_caps=False):
+    failures = cap_violations(r) if check_caps else []
+    if (max_p99_latency_us is not None or max_pose_error is not None or check_caps) and r["targets_answered"] == 0:
         failures.append(f"no target was answered OK (of {r['targets_sent']} sent)")
         return failures
     e2e = r["latency_us"]["end_to_end"]

@@ -52,15 +52,20 @@ def test_a_latency_regression_beyond_noise_is_caught_and_noise_is_not(settings, 
 def test_two_runs_of_the_same_build_pass(tmp_path):
     # 50 targets a second: every target gets its own ticks, so both runs answer
     # each from the same previous answer, and the answers must agree exactly.
+    # Without daemon.motion: a slew's intermediate steps depend on timing.
+    config = tmp_path / "no-motion.yaml"
+    text = (REPO / "config" / "default.yaml").read_text()
+    config.write_text(text[:text.index("  motion:")] + text[text.index("  realtime:"):])
     outs = []
     for k in range(2):
         out = tmp_path / f"run{k}"
-        p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--shape", "figure8", "--rate", "50",
+        p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(config), "--shape", "figure8",
+                            "--rate", "50",
                             "--duration", "2", "--lcm-url", f"udpm://239.255.76.67:{7701 + k}?ttl=0",
                             "--daemon", str(BUILD / "pcc-ikd"), "--out", str(out)],
                            capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
         assert p.returncode == 0, p.stdout + p.stderr
         outs.append(out / "recording.lcm")
-    p = run_compare(outs[0], outs[1], "--max-p99-increase-us", 20000)
+    p = run_compare(outs[0], outs[1], "--config", config, "--max-p99-increase-us", 20000)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "matched by seq 100" in p.stdout

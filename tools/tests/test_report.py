@@ -121,3 +121,15 @@ def test_not_a_pcc_replay_recording(settings, tmp_path):
     log.close()
     with pytest.raises(ReplayError, match="not a pcc-replay recording"):
         report.load_recording(str(tmp_path / "other.lcm"), settings)
+
+
+def test_the_largest_step_per_tick_is_held_against_the_caps(settings, tmp_path):
+    write_recording(tmp_path / "r.lcm", settings, bad_answer=4)  # L2 jumps by 5 mm for one tick
+    rec = report.load_recording(str(tmp_path / "r.lcm"), settings)
+    r = report.analyse(*rec, settings.segments, (10.0, 0.5, 1e-3))  # 10 mrad, 0.5 mm a tick
+    assert r["continuity"]["largest_length_step_per_tick_m"] == pytest.approx(0.005)
+    assert report.check_thresholds(r, check_caps=True) == [
+        "a tick changed a length by 0.005 m, above the cap 0.0005 m a tick"]
+    assert "length 0.005 m (cap 0.0005)" in report.format_table(r)
+    ok = report.analyse(*rec, settings.segments, (10.0, 10.0, 1e-3))
+    assert report.check_thresholds(ok, check_caps=True) == []
