@@ -3,6 +3,7 @@ and `pip install ./tools` into a fresh venv gives a working tool with no build
 tree or clone on its path."""
 import filecmp
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -41,9 +42,12 @@ def test_pip_install_into_a_fresh_venv_works_without_a_build_tree(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     py = venv / "bin" / "python"
+    # From a copy: pip builds in the source folder, which must stay clean.
+    src = tmp_path / "src"
+    shutil.copytree(REPO / "tools", src, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__", "tests"))
     # Same pins as the project's own venv (tools/requirements.txt), as constraints.
     subprocess.run([str(py), "-m", "pip", "install", "-q", "--disable-pip-version-check",
-                    "-c", str(REPO / "tools" / "requirements.txt"), str(REPO / "tools")],
+                    "-c", str(REPO / "tools" / "requirements.txt"), str(src)],
                    check=True, timeout=900)
     work = tmp_path / "elsewhere"
     work.mkdir()

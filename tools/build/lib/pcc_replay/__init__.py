@@ -1,7 +1,0 @@
-"""pcc-replay: generate, play, record and report target streams for pcc-ikd."""
-
-__version__ = "0.2.0"
-
-
-class ReplayError(Exception):
-    """A user-facing error: printed as one line, exit code 1 (never a traceback)."""
