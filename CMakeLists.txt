@@ -87,7 +87,8 @@ pcc_add_library(pcc_kinematics kinematics
   src/kinematics/one_segment.cpp
   src/kinematics/two_segment.cpp
   src/kinematics/three_segment.cpp
-  src/kinematics/jacobian.cpp)
+  src/kinematics/jacobian.cpp
+  src/actuators/actuators.cpp)
 target_include_directories(pcc_kinematics PUBLIC ${PCC_INCLUDE_DIRS})
 target_compile_features(pcc_kinematics PUBLIC cxx_std_17)
 target_link_libraries(pcc_kinematics PUBLIC Eigen3::Eigen)

@@ -57,3 +57,4 @@ add_test(NAME test_local_only_netns
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/security/local_only_netns.sh $<TARGET_FILE:pcc-ikd>
                  ${PROJECT_SOURCE_DIR}/config/default.yaml)
 set_tests_properties(test_local_only_netns PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+pcc_add_test(test_actuators test_actuators.cpp)

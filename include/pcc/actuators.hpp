@@ -1,0 +1,88 @@
+// Actuator space: tendon (cable) and chamber (pneumatic, hydraulic, bellows)
+// lengths of a PCC robot, forward from a configuration and inverse from
+// measured lengths. Eigen only.
+//
+// The map. Under PCC with the paper's frames (Eq. (2): R(s) = Rz(phi) Ry(kappa s)
+// Rz(-phi), so cross-sections do not twist), take a line parallel to the
+// backbone at radius r and angle sigma in a segment's cross-section:
+// q(s) = p(s) + R(s) rho, rho = (r cos sigma, r sin sigma, 0). With
+// dp/ds = R e_z and dR/ds = R [omega]x, omega = kappa Rz(phi) e_y =
+// kappa (-sin phi, cos phi, 0):
+//   dq/ds = R (e_z + omega x rho) = R (0, 0, 1 - kappa r cos(phi - sigma)),
+// so (while kappa r < 1) the line's length through the segment is
+//   l = L - r theta cos(phi - sigma) = L - r (b_x cos sigma + b_y sin sigma),
+// exact, and linear in the solver's coordinates (b, L). A tendon routed from
+// the base and anchored at the tip of segment k crosses segments 1..k (radius
+// and angle may differ per segment); its length is the sum. A chamber lies in
+// one segment. Displacements are against the straight robot at nominal lengths.
+#pragma once
+
+#include <pcc/robot_model.hpp>
+
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace pcc {
+
+constexpr int kMaxActuators = 24;
+
+enum class ActuatorKind : std::uint8_t { kTendon, kChamber };
+
+struct Actuator {
+  ActuatorKind kind = ActuatorKind::kTendon;
+  int first_segment = 0;                       // 0-based, inclusive: a tendon 0, a chamber its segment
+  int last_segment = 0;                        // a tendon's anchor segment, a chamber's segment
+  std::array<double, kNumSegments> radius{};   // [m] in each segment crossed (unused elsewhere)
+  std::array<double, kNumSegments> angle{};    // sigma [rad] from the x axis of the segment's base frame
+  double displacement_min = -std::numeric_limits<double>::infinity();  // [m]
+  double displacement_max = std::numeric_limits<double>::infinity();   // [m]
+  std::array<char, 32> name{};                 // NUL-terminated
+};
+
+/// The robot's actuators, fixed-size (read-only on the tick path).
+struct ActuatorModel {
+  int count = 0;
+  std::array<Actuator, kMaxActuators> actuators{};
+};
+
+/// Lengths [m] and displacements [m] (against the straight robot at nominal
+/// lengths), in the model's order.
+struct ActuatorValues {
+  int count = 0;
+  std::array<double, kMaxActuators> length{};
+  std::array<double, kMaxActuators> displacement{};
+};
+
+/// Length of one actuator in a configuration [m]. Real-time safe.
+double actuator_length(const Actuator& a, const Configuration& q) noexcept;
+
+/// All actuators: lengths and displacements. Real-time safe.
+void actuator_forward(const ActuatorModel& model, const RobotModel& robot, const Configuration& q,
+                      ActuatorValues* out) noexcept;
+
+/// The actuator's length as a linear function of x = (b_1, L_1, b_2, L_2, b_3,
+/// L_3): length = row . x (no constant). The solver's coordinates.
+Eigen::Matrix<double, 1, 9> actuator_row(const Actuator& a) noexcept;
+
+enum class ActuatorInverseStatus : std::uint8_t {
+  kOk = 0,
+  kTooFew,      // fewer lengths than the 9 unknowns, or not one per actuator
+  kDegenerate,  // the actuators do not determine every segment (collinear angles, a segment without any)
+};
+const char* to_string(ActuatorInverseStatus s);
+
+struct ActuatorInverse {
+  ActuatorInverseStatus status = ActuatorInverseStatus::kTooFew;
+  Configuration configuration{};
+  double residual_m = 0.0;  // RMS of (model lengths - measured lengths) [m]
+};
+
+/// The configuration from measured lengths [m] (one per actuator, in order):
+/// linear least squares on the rows above, exact with three or more
+/// actuators at non-collinear angles per segment. Start-up / offline use
+/// (allocates).
+ActuatorInverse actuator_inverse(const ActuatorModel& model, const std::vector<double>& lengths_m);
+
+}  // namespace pcc
