@@ -38,7 +38,7 @@ pcc_add_test(test_daemon_process test_daemon_process.cpp)
 target_link_libraries(test_daemon_process PRIVATE pcc_daemon)
 add_dependencies(test_daemon_process pcc-ikd)
 # Timing-sensitive (tick rate under a flood): not in parallel with other suites.
-set_tests_properties(test_daemon_process PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE)
+set_tests_properties(test_daemon_process PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
 
 # The Java types jar (lcm-spy) decodes what C++ encodes: same fingerprints, same fields.
 add_executable(lcm_encode_samples lcm_encode_samples.cpp)

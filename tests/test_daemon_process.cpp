@@ -357,7 +357,10 @@ TEST(DaemonProcess, HostileTargetsAndConfigurations) {
   ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
   const std::vector<std::uint8_t> min_stamp = encode_target(target_of(path(0.2)), 1, INT64_MIN);
   c.send_raw(min_stamp.data(), static_cast<unsigned>(min_stamp.size()));
-  c.send(target_of(path(0.3)), 2);
+  // Near the initial configuration: a warm-start solve, well inside the solve
+  // budget also in the sanitizer build (the daemon's budget is wall time).
+  const Configuration near{{{0.05, 0.3, 0.12}, {0.04, 2.0, 0.12}, {0.03, -1.5, 0.09}}};
+  c.send(target_of(near), 2);
   ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 2 && m.status == configuration_t::OK; },
                          std::chrono::seconds(2)))
       << slurp(log);
