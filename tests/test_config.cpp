@@ -166,6 +166,59 @@ TEST(Config, FilesThatAreNotConfigurations) {
   EXPECT_THROW(load_config_file(nul), ConfigError);
 }
 
+TEST(Config, TheExampleActuatorRobotsLoad) {
+  const Config t = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
+  ASSERT_EQ(t.actuators.count, 9);
+  EXPECT_STREQ(t.actuators.actuators[4].name.data(), "t2.2");
+  EXPECT_EQ(t.actuators.actuators[4].first_segment, 0);  // routed from the base
+  EXPECT_EQ(t.actuators.actuators[4].last_segment, 1);
+  EXPECT_DOUBLE_EQ(t.actuators.actuators[4].radius[1], 0.010);
+  EXPECT_NEAR(t.actuators.actuators[4].angle[0], 160.0 * M_PI / 180.0, 1e-15);
+  EXPECT_EQ(t.actuators.actuators[8].displacement_max, 0.07);
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/chamber.yaml");
+  ASSERT_EQ(c.actuators.count, 9);
+  EXPECT_EQ(c.actuators.actuators[3].first_segment, 1);  // within its segment
+  EXPECT_NEAR(c.actuators.actuators[3].displacement_min, 0.06 - 0.12, 1e-15);  // length limits kept as displacements
+  // Both determine the configuration from their lengths.
+  for (const Config* cfg : {&t, &c}) {
+    const Configuration q{{{0.4, 0.3, 0.12}, {0.7, -1.2, 0.11}, {0.5, 2.0, 0.09}}};
+    ActuatorValues v;
+    actuator_forward(cfg->actuators, cfg->robot, q, &v);
+    const ActuatorInverse inv = actuator_inverse(cfg->actuators, std::vector<double>(v.length.begin(), v.length.begin() + v.count));
+    ASSERT_EQ(inv.status, ActuatorInverseStatus::kOk);
+    EXPECT_NEAR(inv.configuration[1].length, 0.11, 1e-12);
+  }
+  EXPECT_EQ(load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml").actuators.count, 0);
+}
+
+TEST(Config, ActuatorMistakesNameTheKey) {
+  const std::string head = kValid + "actuators:\n  kind: tendon\n  angle_unit: degrees\n  groups:\n";
+  const std::string group = "    - {segment: 1, radius: 0.01, angles: [0, 120, 240]}\n";
+  const std::vector<std::pair<std::string, std::vector<std::string>>> cases = {
+      {kValid + "actuators:\n  kind: cable\n  angle_unit: degrees\n  groups: []\n", {"actuators.kind", "tendon or chamber", "cable"}},
+      {kValid + "actuators:\n  kind: tendon\n  groups: []\n", {"actuators.angle_unit", "missing"}},
+      {head + "    - {segment: 4, radius: 0.01, angles: [0]}\n", {"actuators.groups[0].segment", "1, 2 or 3"}},
+      {head + "    - {segment: 2, radius: [0.01], angles: [0]}\n", {"actuators.groups[0].radius", "2 segment(s)"}},
+      {head + "    - {segment: 1, radius: -0.01, angles: [0]}\n", {"actuators.groups[0].radius", "(0, 1]"}},
+      {head + "    - {segment: 1, radius: 0.01, angles: [0, 90], names: [a]}\n", {"actuators.groups[0].names", "one name per angle"}},
+      {head + group + "    - {segment: 2, radius: 0.01, angles: [0], names: [t1.2]}\n", {"actuators.groups[1].names[0]", "used twice"}},
+      {head + "    - {segment: 1, radius: 0.01, angles: [0], displacement: {min: 0.01, max: -0.01}}\n",
+       {"actuators.groups[0].displacement", "must be below"}},
+      {head + "    - {segment: 1, radius: 0.01, angles: [0], displacement: {min: 0.01, max: 0.02}}\n",
+       {"actuators.groups[0].displacement", "excludes the straight robot"}},
+      {head + "    - {segment: 1, radius: 0.01, angles: [0], length: {min: 0.1, max: 0.2}, displacement: {min: -1, max: 1}}\n",
+       {"actuators.groups[0]", "both displacement and length"}},
+      {head + "    - {segment: 1, radius: 0.01, angles: [0], lenght: {min: 0.1, max: 0.2}}\n", {"actuators.groups[0].lenght", "not a known key"}},
+      {head + "    - {segment: 1, radius: 0.01, angles: [" + std::string(24 * 3, ' ').replace(0, 0, "0,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20,21,22,23,24") + "]}\n",
+       {"actuators.groups[0].angles", "more than 24"}},
+  };
+  for (const auto& [yaml, expected] : cases) {
+    const std::string err = error_of(yaml);
+    ASSERT_FALSE(err.empty()) << "accepted:\n" << yaml;
+    for (const std::string& e : expected) EXPECT_NE(err.find(e), std::string::npos) << "'" << e << "' not in: " << err;
+  }
+}
+
 TEST(Config, LcmUrls) {
   const LcmUrl u = parse_lcm_url("udpm://239.255.76.67:7667?ttl=0&recv_buf_size=2097152");
   EXPECT_EQ(u.provider, "udpm");

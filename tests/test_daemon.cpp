@@ -426,7 +426,9 @@ TEST(Motion, AStepTargetIsSlewedWithinTheCapsAndArrivesExactly) {
       ASSERT_LE(d.length, len_cap * dt + 1e-12) << "tick " << ticks;
       ASSERT_TRUE(within_limits(h.cfg.robot, q));
       arrived = c.status == configuration_t::OK;
-      if (!arrived) ASSERT_EQ(int(c.status), int(configuration_t::MOVING)) << ticks;
+      if (!arrived) {
+        ASSERT_EQ(int(c.status), int(configuration_t::MOVING)) << ticks;
+      }
       if (ticks == 0) {
         // The goal: the exact minimal-change solution from the start (the daemon's own solve).
         const SolveResult r = Solver(h.cfg.robot, h.cfg.solver).solve(target, start);

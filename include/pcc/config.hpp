@@ -3,6 +3,7 @@
 // that names the file, the key path, the line and the offending value.
 #pragma once
 
+#include <pcc/actuators.hpp>
 #include <pcc/motion.hpp>
 #include <pcc/robot_model.hpp>
 
@@ -69,6 +70,7 @@ struct Config {
   RobotModel robot;
   SolverOptions solver;
   DaemonConfig daemon;
+  ActuatorModel actuators;  // the optional `actuators:` section; count 0 when absent
 };
 
 /// `text`, cut to max_chars with its size appended: error messages quote

@@ -146,6 +146,97 @@ SegmentParams parse_segment(const Reader& rd, const YAML::Node& n, const std::st
 }
 
 Config parse_config_checked(const std::string& text, const std::string& source);
+
+// actuators: {kind, angle_unit, groups: [{segment, radius, angles, names, displacement | length}]}
+ActuatorModel parse_actuators(const Reader& rd, const YAML::Node& n, const RobotModel& robot) {
+  rd.expect_map(n, "actuators");
+  rd.only_keys(n, "actuators", {"kind", "angle_unit", "groups"});
+  auto word = [&](const char* key, std::initializer_list<const char*> allowed) {
+    const YAML::Node v = rd.require(n, "actuators", key);
+    const std::string path = std::string("actuators.") + key;
+    if (!v.IsScalar()) rd.fail(v, path, "must be a word");
+    std::string list;
+    for (const char* a : allowed) {
+      if (v.Scalar() == a) return v.Scalar();
+      list += std::string(list.empty() ? "" : " or ") + a;
+    }
+    rd.fail(v, path, "must be " + list + ", got '" + bounded_text(v.Scalar()) + "'");
+  };
+  const bool tendon = word("kind", {"tendon", "chamber"}) == "tendon";
+  const double to_rad = word("angle_unit", {"degrees", "radians"}) == "degrees" ? M_PI / 180.0 : 1.0;
+  const YAML::Node groups = rd.require(n, "actuators", "groups");
+  if (!groups.IsSequence() || groups.size() == 0) rd.fail(groups, "actuators.groups", "must be a non-empty list");
+  ActuatorModel m;
+  std::vector<std::string> names;
+  for (std::size_t gi = 0; gi < groups.size(); ++gi) {
+    const YAML::Node g = groups[gi];
+    const std::string path = Reader::index("actuators.groups", gi);
+    rd.expect_map(g, path);
+    rd.only_keys(g, path, {"segment", "radius", "angles", "names", "displacement", "length"});
+    const YAML::Node segn = rd.require(g, path, "segment");
+    const int seg = rd.integer(segn, path + ".segment");
+    if (seg < 1 || seg > kNumSegments) rd.fail(segn, path + ".segment", "= " + std::to_string(seg) + " must be 1, 2 or 3");
+    const int first = tendon ? 0 : seg - 1, last = seg - 1, crossed = last - first + 1;
+    // radius [m]: one number for every segment crossed, or one per segment crossed (base to tip)
+    std::array<double, kNumSegments> radius{};
+    const YAML::Node rn = rd.require(g, path, "radius");
+    if (rn.IsSequence()) {
+      if (static_cast<int>(rn.size()) != crossed)
+        rd.fail(rn, path + ".radius", "lists " + std::to_string(rn.size()) + " radii for the " + std::to_string(crossed) +
+                                          " segment(s) this group crosses");
+      for (int i = 0; i < crossed; ++i) radius[first + i] = rd.number(rn[i], Reader::index(path + ".radius", i));
+    } else {
+      const double r = rd.number(rn, path + ".radius");
+      for (int i = first; i <= last; ++i) radius[i] = r;
+    }
+    for (int i = first; i <= last; ++i)
+      if (!(radius[i] > 0.0 && radius[i] <= 1.0)) rd.fail(rn, path + ".radius", "= " + num(radius[i]) + " m must be in (0, 1] m");
+    const YAML::Node an = rd.require(g, path, "angles");
+    if (!an.IsSequence() || an.size() == 0) rd.fail(an, path + ".angles", "must be a non-empty list, one angle per actuator");
+    const YAML::Node nn = g["names"];
+    if (nn.IsDefined() && (!nn.IsSequence() || nn.size() != an.size()))
+      rd.fail(nn, path + ".names", "must list one name per angle (" + std::to_string(an.size()) + ")");
+    double dmin = -INFINITY, dmax = INFINITY, nominal = 0.0;
+    for (int i = first; i <= last; ++i) nominal += robot.segments[i].length_nominal;
+    const bool has_disp = g["displacement"].IsDefined(), has_len = g["length"].IsDefined();
+    if (has_disp && has_len) rd.fail(g, path, "gives both displacement and length limits: give one");
+    if (has_disp || has_len) {
+      const char* key = has_disp ? "displacement" : "length";
+      const YAML::Node lim = g[key];
+      const std::string lpath = path + "." + key;
+      rd.expect_map(lim, lpath);
+      rd.only_keys(lim, lpath, {"min", "max"});
+      dmin = rd.number(rd.require(lim, lpath, "min"), lpath + ".min");
+      dmax = rd.number(rd.require(lim, lpath, "max"), lpath + ".max");
+      if (!(dmin < dmax)) rd.fail(lim, lpath, "min = " + num(dmin) + " m must be below max = " + num(dmax) + " m");
+      if (has_len) dmin -= nominal, dmax -= nominal;  // kept as displacements
+      if (!(dmin <= 0.0 && dmax >= 0.0))
+        rd.fail(lim, lpath, "excludes the straight robot at nominal lengths (displacement 0): the limits cannot hold there");
+    }
+    for (std::size_t k = 0; k < an.size(); ++k) {
+      if (m.count >= kMaxActuators)
+        rd.fail(an, path + ".angles", "more than " + std::to_string(kMaxActuators) + " actuators in all");
+      Actuator& a = m.actuators[m.count++];
+      a.kind = tendon ? ActuatorKind::kTendon : ActuatorKind::kChamber;
+      a.first_segment = first;
+      a.last_segment = last;
+      a.radius = radius;
+      const double angle = rd.number(an[k], Reader::index(path + ".angles", k)) * to_rad;
+      for (int i = first; i <= last; ++i) a.angle[i] = angle;
+      a.displacement_min = dmin;
+      a.displacement_max = dmax;
+      std::string name = nn.IsDefined() ? (nn[k].IsScalar() ? nn[k].Scalar() : std::string())
+                                        : std::string(tendon ? "t" : "c") + std::to_string(seg) + "." + std::to_string(k + 1);
+      if (name.empty() || name.size() >= a.name.size())
+        rd.fail(nn.IsDefined() ? nn[k] : an[k], Reader::index(path + ".names", k), "must be a name of 1 to 31 characters");
+      if (std::find(names.begin(), names.end(), name) != names.end())
+        rd.fail(nn.IsDefined() ? nn[k] : an[k], Reader::index(path + ".names", k), "'" + name + "' is used twice");
+      names.push_back(name);
+      std::copy(name.begin(), name.end(), a.name.begin());
+    }
+  }
+  return m;
+}
 constexpr std::size_t kMaxConfigBytes = 1 << 20;  // [bytes]
 
 }  // namespace
@@ -175,7 +266,7 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
   Config cfg;
   if (!root.IsDefined() || root.IsNull()) throw ConfigError(source + ": the file is empty (a 'robot' section is required)");
   rd.expect_map(root, "");
-  rd.only_keys(root, "", {"robot", "solver", "daemon"});
+  rd.only_keys(root, "", {"robot", "solver", "daemon", "actuators"});
 
   const YAML::Node robot = rd.require(root, "", "robot");
   rd.expect_map(robot, "robot");
@@ -226,6 +317,8 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
         rd.fail(it, "solver.max_iterations", "= " + std::to_string(cfg.solver.max_iterations) + " is outside [1, 1000]");
     }
   }
+  const YAML::Node act = root["actuators"];
+  if (act.IsDefined() && !act.IsNull()) cfg.actuators = parse_actuators(rd, act, cfg.robot);
   const YAML::Node daemon = root["daemon"];
   if (daemon.IsDefined() && !daemon.IsNull()) {
     rd.expect_map(daemon, "daemon");

@@ -1,0 +1,45 @@
+# pcc-ik example: a pneumatic three-segment arm (the default robot with
+# actuators): three bellows chambers per segment at 120 degrees, each within
+# its segment, with length limits. SI units: metres, radians (angles below in
+# degrees, as angle_unit says).
+robot:
+  segments:                 # base to tip
+    - {length_min: 0.08, length_max: 0.16, length_nominal: 0.12, theta_max: 3.14159}
+    - {length_min: 0.08, length_max: 0.16, length_nominal: 0.12, theta_max: 3.14159}
+    - {length_min: 0.06, length_max: 0.12, length_nominal: 0.09, theta_max: 3.14159}
+  initial: straight         # or a list of 3 {theta, phi, length}
+solver:
+  # J = sum_i bending * |b_i - b'_i|^2 + length * ((L_i - L'_i) / length_nominal_i)^2
+  weights: {bending: 1.0, length: 1.0}
+daemon:                     # every key may be omitted (defaults shown)
+  rate_hz: 1000
+  lcm_url: ""               # "" = LCM's default ($LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)
+  channels: {target: PCC_TARGET, configuration: PCC_CONFIGURATION, status: PCC_STATUS}
+  status_rate_hz: 10
+  target_timeout_s: 0.25     # [s] age since arrival, or transit delay beyond the sender's clock offset
+  solve_budget_fraction: 0.5 # a solve may take this fraction of the period, then the tick holds (BUDGET_EXCEEDED)
+  local_only: true           # refuse a udpm group not routed through loopback (LCM has no authentication)
+  motion:                    # optional; without it there are no caps (the start-up line says so)
+    max_bending_rate: 10.0   # [rad/s] per segment, on the bending vector: 10 mrad a tick at 1 kHz
+    max_length_rate: 0.5     # [m/s] per segment
+    max_goal_distance: 25.0  # [J] a target farther than this is refused (wrong frame or units), not slewed to
+  realtime: {priority: 0, lock_memory: false, cpu: -1}   # 0 / false / -1: not requested
+actuators:
+  kind: chamber             # chamber: within `segment`
+  angle_unit: degrees
+  groups:
+    - segment: 1
+      radius: 0.015         # [m] chamber centre from the backbone
+      angles: [0, 120, 240]
+      names: [c1.a, c1.b, c1.c]
+      length: {min: 0.06, max: 0.18}          # [m] the chamber's own length
+    - segment: 2
+      radius: 0.015
+      angles: [0, 120, 240]
+      names: [c2.a, c2.b, c2.c]
+      length: {min: 0.06, max: 0.18}
+    - segment: 3
+      radius: 0.012
+      angles: [60, 180, 300]
+      names: [c3.a, c3.b, c3.c]
+      length: {min: 0.045, max: 0.135}
