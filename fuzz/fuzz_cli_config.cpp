@@ -1,4 +1,5 @@
-// The pcc-ik line handler (fk and solve) and the YAML loader on arbitrary text.
+// The pcc-ik line handler (fk, solve and actuate, with the tendon robot's
+// actuators) and the YAML loader on arbitrary text.
 // Properties: the loader returns a configuration or throws ConfigError, nothing
 // else; the line handler never throws, and its answer is one line of valid
 // JSON (an object) whose numbers are all finite, with an OK solve exact.
@@ -15,7 +16,7 @@ using namespace pcc;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   FuzzedDataProvider in(data, size);
-  const int what = in.ConsumeIntegralInRange<int>(0, 2);
+  const int what = in.ConsumeIntegralInRange<int>(0, 3);  // the loader, fk, solve, actuate
   const std::string text = in.ConsumeRemainingBytesAsString();
   if (what == 0) {
     try {
@@ -33,10 +34,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   static const Solver solver(fuzz::bundled_config().robot, fuzz::bundled_config().solver);
   Configuration held = fuzz::bundled_config().robot.initial;
-  const cli::Command command = what == 1 ? cli::Command::kFk : cli::Command::kSolve;
+  const cli::Command command = what == 1 ? cli::Command::kFk : what == 2 ? cli::Command::kSolve : cli::Command::kActuate;
   bool invalid = false;
   const std::string line = text.substr(0, text.find('\n'));  // one line, as read_line hands it over
-  const std::string answer = cli::answer_line(command, line, cli::LineRead::kLine, 1, &solver, &held, &invalid);
+  static const Config tendon = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
+  const std::string answer =
+      cli::answer_line(command, line, cli::LineRead::kLine, 1, &solver, &tendon.actuators, &held, &invalid);
   PCC_FUZZ_CHECK(answer.find('\n') == std::string::npos, "the answer spans lines");
   const nlohmann::json out = nlohmann::json::parse(answer, nullptr, false);
   PCC_FUZZ_CHECK(out.is_object(), "the answer is not a JSON object: %.200s", answer.c_str());

@@ -6,8 +6,10 @@
 #include <fstream>
 #include <sys/wait.h>
 
+#include <pcc/config.hpp>
 #include <pcc/solver.hpp>
 
+#include "solver_support.hpp"
 #include "test_support.hpp"
 
 namespace pcc::test {
@@ -201,6 +203,44 @@ TEST(CliFk, BlankLinesAreSkipped) {
   ASSERT_EQ(r.exit_code, 0);
   ASSERT_EQ(r.lines.size(), 2u);
   EXPECT_EQ(r.lines[0], r.lines[1]);
+}
+
+// actuate maps a configuration to its actuators and back; solve adds the
+// actuators of every answer when the configuration has them.
+TEST(CliActuate, BothWaysAndInSolve) {
+  const std::string tendon = std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml";
+  const Config cfg = load_config_file(tendon);
+  const Configuration q{{{0.4, 0.3, 0.12}, {0.7, -1.2, 0.11}, {0.5, 2.0, 0.09}}};
+  nlohmann::json segs = nlohmann::json::array();
+  for (const auto& s : q) segs.push_back({{"theta", s.theta}, {"phi", s.phi}, {"length", s.length}});
+  CliRun r = run_cli("actuate --config " + tendon, nlohmann::json{{"segments", segs}}.dump() + "\n");
+  ASSERT_EQ(r.exit_code, 0);
+  ASSERT_EQ(r.lines.size(), 1u);
+  const auto fwd = nlohmann::json::parse(r.lines[0]);
+  ASSERT_EQ(fwd["lengths"].size(), 9u);
+  EXPECT_EQ(fwd["names"][3], "t2.1");
+  ActuatorValues v;
+  actuator_forward(cfg.actuators, cfg.robot, q, &v);
+  for (int j = 0; j < 9; ++j) EXPECT_EQ(fwd["lengths"][j].get<double>(), v.length[j]);  // the library's numbers
+  r = run_cli("actuate --config " + tendon, nlohmann::json{{"lengths", fwd["lengths"]}}.dump() + "\n" +
+                                               R"({"lengths": [0.1, 0.2]})" + "\n");
+  ASSERT_EQ(r.lines.size(), 2u);
+  const auto back = nlohmann::json::parse(r.lines[0]);
+  ASSERT_EQ(back["status"], "ok");
+  EXPECT_LE(back["residual"].get<double>(), 1e-14);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(back["segments"][i]["length"].get<double>(), q[i].length, 1e-12);
+  EXPECT_EQ(nlohmann::json::parse(r.lines[1])["status"], "invalid");
+  // solve, with actuators: every answer carries them.
+  const TargetPose t = target_of(q);
+  const nlohmann::json line = {{"position", {t.p_BT.x(), t.p_BT.y(), t.p_BT.z()}},
+                               {"orientation", {t.q_BT.w(), t.q_BT.x(), t.q_BT.y(), t.q_BT.z()}}};
+  r = run_cli("solve --config " + tendon, line.dump() + "\n");
+  ASSERT_EQ(r.lines.size(), 1u);
+  const auto sol = nlohmann::json::parse(r.lines[0]);
+  ASSERT_EQ(sol["status"], "ok") << r.lines[0];
+  ASSERT_EQ(sol["actuators"]["lengths"].size(), 9u);
+  // Without an actuators section, actuate says so.
+  EXPECT_EQ(run_cli("actuate --config " + std::string(PCC_SOURCE_DIR) + "/config/default.yaml", "").exit_code, 2);
 }
 
 // Reproducers of issue #10: none of these may abort, hang, flood or lose a later line.

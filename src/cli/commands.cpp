@@ -3,6 +3,7 @@
 #include <pcc/config.hpp>
 #include <pcc/kinematics.hpp>
 
+#include <cmath>
 #include <vector>
 
 #include "json_io.hpp"
@@ -51,6 +52,59 @@ nlohmann::json configuration_json(const Configuration& q) {
 }
 
 // One solve line; `held` is the configuration the next line starts from.
+nlohmann::json actuators_json(const ActuatorModel& m, const RobotModel& robot, const Configuration& q) {
+  ActuatorValues v;
+  actuator_forward(m, robot, q, &v);
+  nlohmann::json names = nlohmann::json::array(), lengths = nlohmann::json::array(), disp = nlohmann::json::array();
+  bool within = true;
+  for (int j = 0; j < v.count; ++j) {
+    names.push_back(m.actuators[j].name.data());
+    lengths.push_back(v.length[j]);
+    disp.push_back(v.displacement[j]);
+    within = within && v.displacement[j] >= m.actuators[j].displacement_min && v.displacement[j] <= m.actuators[j].displacement_max;
+  }
+  return {{"names", names}, {"lengths", lengths}, {"displacements", disp}, {"within_limits", within}};
+}
+
+// actuate: {"segments": [3 x {theta, phi, length}]} -> the actuators' lengths
+// and displacements; {"lengths": [one per actuator]} -> the configuration.
+nlohmann::json actuate_line(const std::string& line, const RobotModel& robot, const ActuatorModel& m) {
+  nlohmann::json in;
+  try {
+    in = nlohmann::json::parse(line);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(std::string("malformed JSON: ") + bounded_text(e.what(), 200));
+  }
+  if (!in.is_object()) throw InputError("each line must be a JSON object");
+  reject_unknown_keys(in, {"segments", "lengths"}, "line");
+  if (in.contains("segments") == in.contains("lengths"))
+    throw InputError("give either 'segments' (to map to actuators) or 'lengths' (to map back)");
+  if (in.contains("segments")) {
+    const auto segs = parse_segments(in["segments"], "segments", 3);
+    if (segs.size() != 3) throw InputError("'segments' must hold exactly 3 segments");
+    Configuration q;
+    std::copy(segs.begin(), segs.end(), q.begin());
+    return actuators_json(m, robot, q);
+  }
+  const auto& l = in["lengths"];
+  if (!l.is_array() || static_cast<int>(l.size()) != m.count)
+    throw InputError("'lengths' must list " + std::to_string(m.count) + " lengths [m], one per actuator in the "
+                     "configuration's order");
+  std::vector<double> lengths;
+  for (std::size_t j = 0; j < l.size(); ++j) {
+    if (!l[j].is_number() || !std::isfinite(l[j].get<double>()))
+      throw InputError("'lengths[" + std::to_string(j) + "]' must be a finite number, got " + describe(l[j]));
+    lengths.push_back(l[j].get<double>());
+  }
+  const ActuatorInverse inv = actuator_inverse(m, lengths);
+  nlohmann::json out = {{"status", to_string(inv.status)}};
+  if (inv.status == ActuatorInverseStatus::kOk) {
+    out["segments"] = configuration_json(inv.configuration);
+    out["residual"] = inv.residual_m;
+  }
+  return out;
+}
+
 nlohmann::json solve_line(const std::string& line, const Solver& solver, Configuration* held) {
   nlohmann::json in;
   try {
@@ -124,12 +178,19 @@ LineRead read_line(std::istream& in, std::string* line) {
 }
 
 std::string answer_line(Command command, const std::string& line, LineRead kind, long line_no, const Solver* solver,
-                        Configuration* held, bool* invalid) {
+                        const ActuatorModel* actuators, Configuration* held, bool* invalid) {
   nlohmann::json result;
   *invalid = false;
   try {
     if (kind == LineRead::kTooLong) throw InputError("longer than " + std::to_string(kMaxLineBytes >> 20) + " MiB: skipped");
-    result = command == Command::kFk ? fk_line(line) : solve_line(line, *solver, held);
+    if (command == Command::kFk) {
+      result = fk_line(line);
+    } else if (command == Command::kActuate) {
+      result = actuate_line(line, solver->model(), *actuators);
+    } else {
+      result = solve_line(line, *solver, held);
+      if (actuators && actuators->count > 0) result["actuators"] = actuators_json(*actuators, solver->model(), *held);
+    }
     if (!all_numbers_finite(result))  // never an answer with a non-finite number in it
       throw InputError("the result is not finite (the input is too large to compute with)");
   } catch (const std::exception& e) {

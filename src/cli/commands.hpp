@@ -3,6 +3,7 @@
 // line). Shared by pcc-ik and the fuzzer (fuzz/fuzz_cli_config.cpp).
 #pragma once
 
+#include <pcc/actuators.hpp>
 #include <pcc/solver.hpp>
 
 #include <cstddef>
@@ -11,7 +12,7 @@
 
 namespace pcc::cli {
 
-enum class Command { kFk, kSolve };
+enum class Command { kFk, kSolve, kActuate };
 
 // Input lines are bounded: a JSON request is a few hundred bytes.
 constexpr std::size_t kMaxLineBytes = 1 << 20;
@@ -24,9 +25,10 @@ LineRead read_line(std::istream& in, std::string* line);
 
 // The answer to request line `line_no` (kLine or kTooLong): a JSON object as
 // one line of text, whose numbers are all finite. `solver` and `held` (the
-// configuration the next solve starts from) are for kSolve only. Sets
+// configuration the next solve starts from) are for kSolve, `actuators` (may be
+// null) for kSolve (the answer's actuator values) and kActuate. Sets
 // *invalid when the answer is {"status": "invalid", ...}.
 std::string answer_line(Command command, const std::string& line, LineRead kind, long line_no, const Solver* solver,
-                        Configuration* held, bool* invalid);
+                        const ActuatorModel* actuators, Configuration* held, bool* invalid);
 
 }  // namespace pcc::cli

@@ -30,6 +30,7 @@ const char* kUsage =
     "commands:\n"
     "  fk      forward kinematics of JSON lines\n"
     "  solve   minimal-change IK of JSON lines\n"
+    "  actuate actuator lengths from a configuration, or a configuration from lengths\n"
     "\n"
     "  pcc-ik <command> --help   the command's input, output and options\n"
     "  pcc-ik --version          the version\n";
@@ -45,6 +46,24 @@ const char* kFkUsage =
     "skipped (they give no output line).\n"
     "\n"
     "  --config FILE   a configuration to validate (YAML); fk itself does not use it\n"
+    "  --input FILE    read from FILE instead of standard input\n"
+    "  --output FILE   write to FILE instead of standard output\n"
+    "  -h, --help      this help\n";
+
+const char* kActuateUsage =
+    "usage: pcc-ik actuate --config FILE [--input FILE] [--output FILE]\n"
+    "\n"
+    "Actuator space of the configuration's `actuators:` section (tendons or chambers). Each input\n"
+    "line is either\n"
+    "  {\"segments\": [3 x {\"theta\": rad, \"phi\": rad, \"length\": m}]}\n"
+    "    -> {\"names\": [...], \"lengths\": [m], \"displacements\": [m], \"within_limits\": bool}\n"
+    "(displacements against the straight robot at nominal lengths), or\n"
+    "  {\"lengths\": [m, one per actuator in the configuration's order]}\n"
+    "    -> {\"status\": \"ok\" | \"too_few\" | \"degenerate\", \"segments\": [...], \"residual\": m}\n"
+    "(least squares; exact with three or more actuators at non-collinear angles per segment).\n"
+    "A bad line gives {\"status\": \"invalid\", \"error\": ...}; blank lines are skipped.\n"
+    "\n"
+    "  --config FILE   robot and actuators (YAML; required)\n"
     "  --input FILE    read from FILE instead of standard input\n"
     "  --output FILE   write to FILE instead of standard output\n"
     "  -h, --help      this help\n";
@@ -81,11 +100,11 @@ int main(int argc, char** argv) {
     return 0;
   }
   const std::string command = args[0];
-  if (command != "fk" && command != "solve") {
+  if (command != "fk" && command != "solve" && command != "actuate") {
     std::cerr << "pcc-ik: unknown command '" << command << "'\n" << kUsage;
     return 2;
   }
-  const char* usage = command == "fk" ? kFkUsage : kSolveUsage;
+  const char* usage = command == "fk" ? kFkUsage : command == "actuate" ? kActuateUsage : kSolveUsage;
   std::string input_path, output_path, config_path;
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -104,8 +123,8 @@ int main(int argc, char** argv) {
   }
   // Configuration: required by solve, validated by fk when given.
   std::unique_ptr<pcc::Config> config;
-  if (command == "solve" && config_path.empty()) {
-    std::cerr << "pcc-ik: solve needs --config FILE (see config/default.yaml)\n";
+  if (command != "fk" && config_path.empty()) {
+    std::cerr << "pcc-ik: " << command << " needs --config FILE (see config/default.yaml)\n";
     return 2;
   }
   if (!config_path.empty()) {
@@ -146,7 +165,13 @@ int main(int argc, char** argv) {
   std::istream& in = input_path.empty() ? std::cin : in_file;
   std::ostream& out = output_path.empty() ? std::cout : out_file;
 
-  const pcc::cli::Command cmd = command == "fk" ? pcc::cli::Command::kFk : pcc::cli::Command::kSolve;
+  const pcc::cli::Command cmd = command == "fk"        ? pcc::cli::Command::kFk
+                                : command == "actuate" ? pcc::cli::Command::kActuate
+                                                       : pcc::cli::Command::kSolve;
+  if (cmd == pcc::cli::Command::kActuate && config->actuators.count == 0) {
+    std::cerr << "pcc-ik: actuate needs a configuration with an `actuators:` section (see config/tendon.yaml)\n";
+    return 2;
+  }
   std::string line;
   long line_no = 0, invalid = 0;
   for (;;) {
@@ -161,7 +186,8 @@ int main(int argc, char** argv) {
     if (got == pcc::cli::LineRead::kLine && line.find_first_not_of(" \t\r") == std::string::npos)
       continue;  // blank lines carry no request
     bool bad = false;
-    out << pcc::cli::answer_line(cmd, line, got, line_no, solver.get(), &held, &bad) << '\n';
+    out << pcc::cli::answer_line(cmd, line, got, line_no, solver.get(), config ? &config->actuators : nullptr, &held, &bad)
+        << '\n';
     invalid += bad;
   }
   out.flush();
