@@ -102,7 +102,8 @@ pcc_add_library(pcc_config config src/config/config.cpp)
 target_link_libraries(pcc_config PUBLIC pcc_solver PRIVATE yaml-cpp)
 
 # ---- LCM message types (generated; none hand-written) -------------------------
-set(PCC_LCMTYPES lcmtypes/pcc_target_pose_t.lcm lcmtypes/pcc_configuration_t.lcm lcmtypes/pcc_status_t.lcm)
+set(PCC_LCMTYPES lcmtypes/pcc_target_pose_t.lcm lcmtypes/pcc_configuration_t.lcm lcmtypes/pcc_status_t.lcm
+                 lcmtypes/pcc_actuator_command_t.lcm)
 set(PCC_LCMGEN_DIR ${PROJECT_BINARY_DIR}/lcmgen)
 lcm_wrap_types(
   CPP_HEADERS pcc_lcm_cpp_headers

@@ -1,8 +1,9 @@
-// Encodes one pcc.target_pose_t, pcc.configuration_t and pcc.status_t with
+// Encodes one pcc.target_pose_t, configuration_t, status_t and actuator_command_t with
 // seeded random field values into DIR/<type>.bin, and writes the values as
 // name=value lines (doubles as IEEE-754 bits in hex) into DIR/<type>.txt, for
 // the Java decode check (tests/java/check_types.sh).
 //   lcm_encode_samples DIR SEED
+#include <pcc/actuator_command_t.hpp>
 #include <pcc/configuration_t.hpp>
 #include <pcc/status_t.hpp>
 #include <pcc/target_pose_t.hpp>
@@ -94,7 +95,20 @@ int main(int argc, char** argv) {
     lines.put("instance", m.instance);
     PUT(targets_out_of_order); PUT(solves_over_budget); PUT(foreign_messages); PUT(foreign_instance_id);
     PUT(targets_too_far);
+    m.actuator_names = "t1.1,t1.2";
+    lines.put("actuator_names", m.actuator_names);
     write(dir, "status_t", m, lines);
+  }
+  {
+    pcc::actuator_command_t m{};
+    Lines lines;
+    PUT(utime); PUT(tick); PUT(target_seq); PUT(status); PUT(instance_id);
+    m.count = 1 + static_cast<int>(rng() % 9);
+    lines.put("count", m.count);
+    for (int i = 0; i < m.count; ++i) m.length.push_back(any_double()), lines.put("length[" + std::to_string(i) + "]", m.length.back());
+    for (int i = 0; i < m.count; ++i)
+      m.displacement.push_back(any_double()), lines.put("displacement[" + std::to_string(i) + "]", m.displacement.back());
+    write(dir, "actuator_command_t", m, lines);
   }
   return 0;
 }

@@ -511,6 +511,66 @@ TEST(Motion, SlewStepIsTheStraightLineInBendingCoordinates) {
   EXPECT_TRUE(slew_step(a, a, none, 1e-3).arrived);
 }
 
+// With actuators: every tick also publishes actuator_command_t, whose lengths
+// are the model's map of the configuration published on the same tick; the
+// actuator rate cap holds; an exact answer outside the actuator limits is
+// refused, never commanded.
+TEST(Actuators, TheDaemonPublishesTheActuatorsOfWhatItPublishes) {
+  Config cfg = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
+  cfg.daemon.lcm_url = kUrl;
+  cfg.daemon.solve_budget_fraction = cfg.daemon.rate_hz;  // no wall-clock budget in logic tests
+  cfg.daemon.motion = MotionLimits{};
+  cfg.daemon.motion.max_actuator_rate = 0.02;  // [m/s]: 20 um a tick
+  Harness h(kUrl, cfg, false);
+  std::vector<actuator_command_t> commands;
+  struct Rec {
+    std::vector<actuator_command_t>* out;
+    void on(const lcm::ReceiveBuffer* rbuf, const std::string&) { decode_into(rbuf, out); }
+  } rec{&commands};
+  h.lcm.subscribe(cfg.daemon.channel_actuators, &Rec::on, &rec);
+  std::mt19937_64 g(34);
+  const Configuration goal = nearby(g, cfg.robot, cfg.robot.initial, 0.3, 0.01);
+  h.send(target_of(goal), 1);
+  h.pump();
+  for (int k = 0; k < 2000 && h.daemon->last_published().status != configuration_t::OK; ++k) h.tick();
+  ASSERT_EQ(int(h.daemon->last_published().status), int(configuration_t::OK));
+  h.pump();
+  ASSERT_EQ(commands.size(), h.rec.configs.size());
+  ASSERT_GT(commands.size(), 10u);  // it slewed
+  for (std::size_t k = 0; k < commands.size(); ++k) {
+    const actuator_command_t& a = commands[k];
+    const configuration_t& c = h.rec.configs[k];
+    ASSERT_EQ(a.tick, c.tick);
+    ASSERT_EQ(a.status, c.status);
+    ASSERT_EQ(a.count, 9);
+    ActuatorValues v;
+    actuator_forward(cfg.actuators, cfg.robot, configuration_of(c), &v);
+    for (int j = 0; j < 9; ++j) {
+      ASSERT_NEAR(a.length[j], v.length[j], 1e-15);
+      if (k > 0) ASSERT_LE(std::abs(a.length[j] - commands[k - 1].length[j]), 0.02e-3 + 1e-12) << "tick " << k;
+    }
+  }
+  h.tick(monotonic_ns() + 1000000000LL);
+  ASSERT_FALSE(h.rec.statuses.empty());
+  EXPECT_EQ(h.rec.statuses.back().actuator_names, "t1.1,t1.2,t1.3,t2.1,t2.2,t2.3,t3.1,t3.2,t3.3");
+  // A tighter limit that the exact answer breaks: refused, named.
+  Config tight = cfg;
+  tight.actuators.actuators[0].displacement_max = 1e-6;
+  tight.actuators.actuators[0].displacement_min = -1e-6;
+  tight.daemon.motion = MotionLimits{};
+  Harness t(kUrl, tight, false);
+  Configuration bent = cfg.robot.initial;
+  bent[0].theta = 0.5, bent[0].phi = 0.0;  // pulls t1.1 (at 0 degrees) in by 6 mm
+  t.send(target_of(bent), 1);
+  t.pump();
+  const configuration_t& c = t.tick();
+  EXPECT_EQ(int(c.status), int(configuration_t::UNREACHABLE));
+  t.tick(monotonic_ns() + 1000000000LL);
+  ASSERT_FALSE(t.rec.statuses.empty());
+  EXPECT_NE(t.rec.statuses.back().last_error.find("t1.1 at displacement"), std::string::npos)
+      << t.rec.statuses.back().last_error;
+}
+
 TEST(Daemon, HeartbeatAtTheStatusRate) {
   Harness h(kUrl);
   const std::int64_t t0 = monotonic_ns();

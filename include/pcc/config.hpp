@@ -28,6 +28,7 @@ struct DaemonConfig {
   std::string channel_target = "PCC_TARGET";
   std::string channel_configuration = "PCC_CONFIGURATION";
   std::string channel_status = "PCC_STATUS";
+  std::string channel_actuators = "PCC_ACTUATORS";  // actuator_command_t, when the config has actuators
   double status_rate_hz = 10.0;        // heartbeat rate [Hz], at most rate_hz
   double target_timeout_s = 0.25;      // older targets are stale [s]
   int realtime_priority = 0;           // SCHED_FIFO priority 1..99; 0 = not requested

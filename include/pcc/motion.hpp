@@ -3,6 +3,7 @@
 // published configuration towards the exact minimal-change solution.
 #pragma once
 
+#include <pcc/actuators.hpp>
 #include <pcc/robot_model.hpp>
 
 namespace pcc {
@@ -12,7 +13,8 @@ struct MotionLimits {
   double max_bending_rate = 0.0;   // [rad/s] on |b_i(t+dt) - b_i(t)| per segment (b = theta (cos phi, sin phi))
   double max_length_rate = 0.0;    // [m/s] on |L_i(t+dt) - L_i(t)| per segment
   double max_goal_distance = 0.0;  // [J units] a target whose solution is farther is refused, not slewed to
-  bool any_cap() const { return max_bending_rate > 0.0 || max_length_rate > 0.0; }
+  double max_actuator_rate = 0.0;  // [m/s] on every actuator's length, when actuators are configured
+  bool any_cap() const { return max_bending_rate > 0.0 || max_length_rate > 0.0 || max_actuator_rate > 0.0; }
 };
 
 struct SlewStep {
@@ -28,8 +30,11 @@ struct SlewStep {
 /// |b| <= theta_max, an interval of L), so every point of the line between two
 /// configurations within limits is within them too. At s = 1 the goal itself
 /// is returned (arrived, bit for bit). Real-time safe.
-SlewStep slew_step(const Configuration& from, const Configuration& goal, const MotionLimits& limits,
-                   double dt_s) noexcept;
+/// With `actuators` (may be null), max_actuator_rate caps every actuator's
+/// length change too: lengths are linear in (b, L), so along the line each
+/// changes by s times its whole change.
+SlewStep slew_step(const Configuration& from, const Configuration& goal, const MotionLimits& limits, double dt_s,
+                   const ActuatorModel* actuators = nullptr) noexcept;
 
 /// The largest per-segment change between two configurations: bending vector
 /// [rad] and length [m].

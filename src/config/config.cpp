@@ -350,18 +350,20 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     const YAML::Node ch = daemon["channels"];
     if (ch.IsDefined() && !ch.IsNull()) {
       rd.expect_map(ch, "daemon.channels");
-      rd.only_keys(ch, "daemon.channels", {"target", "configuration", "status"});
+      rd.only_keys(ch, "daemon.channels", {"target", "configuration", "status", "actuators"});
       if (ch["target"].IsDefined()) d.channel_target = text(ch["target"], "daemon.channels.target");
       if (ch["configuration"].IsDefined())
         d.channel_configuration = text(ch["configuration"], "daemon.channels.configuration");
       if (ch["status"].IsDefined()) d.channel_status = text(ch["status"], "daemon.channels.status");
+      if (ch["actuators"].IsDefined()) d.channel_actuators = text(ch["actuators"], "daemon.channels.actuators");
     }
     const YAML::Node mo = daemon["motion"];
     if (mo.IsDefined() && !mo.IsNull()) {
       rd.expect_map(mo, "daemon.motion");
-      rd.only_keys(mo, "daemon.motion", {"max_bending_rate", "max_length_rate", "max_goal_distance"});
+      rd.only_keys(mo, "daemon.motion", {"max_bending_rate", "max_length_rate", "max_actuator_rate", "max_goal_distance"});
       const std::pair<const char*, double*> caps[] = {{"max_bending_rate", &d.motion.max_bending_rate},
                                                       {"max_length_rate", &d.motion.max_length_rate},
+                                                      {"max_actuator_rate", &d.motion.max_actuator_rate},
                                                       {"max_goal_distance", &d.motion.max_goal_distance}};
       for (const auto& [key, field] : caps) {
         if (!mo[key].IsDefined()) continue;
@@ -385,6 +387,9 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
       throw ConfigError(source + ": " + e.what());
     }
   }
+  if (cfg.daemon.motion.max_actuator_rate > 0.0 && cfg.actuators.count == 0)
+    rd.fail(root["daemon"]["motion"]["max_actuator_rate"], "daemon.motion.max_actuator_rate",
+            "needs an `actuators:` section (there are no actuators to cap)");
   return cfg;
 }
 }  // namespace
@@ -413,7 +418,8 @@ void validate_daemon_config(const DaemonConfig& d) {
   if (d.realtime_cpu < -1 || d.realtime_cpu > 4095)
     bad("'daemon.realtime.cpu' = " + std::to_string(d.realtime_cpu) + " must be -1 or a CPU index below 4096");
   const std::pair<const char*, const std::string*> channels[] = {
-      {"target", &d.channel_target}, {"configuration", &d.channel_configuration}, {"status", &d.channel_status}};
+      {"target", &d.channel_target}, {"configuration", &d.channel_configuration}, {"status", &d.channel_status},
+      {"actuators", &d.channel_actuators}};
   for (const auto& [key, c] : channels) {
     // LCM subscribes by regular expression: literal names only, so that a
     // channel means exactly that channel ('.' is escaped when subscribing).
@@ -424,9 +430,10 @@ void validate_daemon_config(const DaemonConfig& d) {
       bad(std::string("'daemon.channels.") + key + "' = '" + bounded_text(*c) +
           "' must be 1 to 63 characters of A-Z, a-z, 0-9, '_', '-', '.', '/' (a channel name, not a pattern)");
   }
-  if (d.channel_target == d.channel_configuration || d.channel_target == d.channel_status ||
-      d.channel_configuration == d.channel_status)
-    bad("'daemon.channels' must be three different channels");
+  const std::string* names[] = {&d.channel_target, &d.channel_configuration, &d.channel_status, &d.channel_actuators};
+  for (int i = 0; i < 4; ++i)
+    for (int j = i + 1; j < 4; ++j)
+      if (*names[i] == *names[j]) bad("'daemon.channels' must be four different channels ('" + *names[i] + "' twice)");
   if (!d.lcm_url.empty()) {
     LcmUrl u;
     try {

@@ -108,13 +108,20 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
   out_.instance_id = instance_.id;
   status_.instance_id = instance_.id;
   status_.instance = instance_.name;
+  // Actuators: the command message sized once; the names in the heartbeat.
+  actuators_out_.count = config_.actuators.count;
+  actuators_out_.length.assign(config_.actuators.count, 0.0);
+  actuators_out_.displacement.assign(config_.actuators.count, 0.0);
+  actuators_out_.instance_id = instance_.id;
+  for (int j = 0; j < config_.actuators.count; ++j)
+    status_.actuator_names += std::string(j ? "," : "") + config_.actuators.actuators[j].name.data();
+  buffer_.resize(4096 + 16 * static_cast<std::size_t>(config_.actuators.count));
   status_.last_error.reserve(kMaxErrorLength + 1);
   status_.last_error.clear();
   // Decoding a peer's status assigns its strings: into reserved capacity.
   peer_status_.last_error.reserve(4096);
   peer_status_.instance.reserve(4096);
   foreign_name_.reserve(4096);
-  buffer_.resize(4096);
   // Statistics windows hold one status period of ticks, bounded (a status
   // period of 10^6 ticks keeps the first kMaxWindow of them).
   const std::size_t window = std::min<std::size_t>(
@@ -262,6 +269,13 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
                           r.cost, motion.max_goal_distance);
             set_error(text);
             hold(current_pose_);
+          } else if (char why[kMaxErrorLength + 1]; actuator_limit_violated(r.configuration, why, sizeof why)) {
+            // The solver does not search within actuator limits yet: an exact
+            // answer outside them is refused, never commanded.
+            out_.status = configuration_t::UNREACHABLE;
+            ++counters_.targets_unreachable;
+            set_error(why);
+            hold(current_pose_);
           } else if (!motion.any_cap()) {
             held_ = r.configuration;
             out_.status = configuration_t::OK;
@@ -298,7 +312,7 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
     moving_ = false;
   }
   if (moving_) {  // one capped step along the straight line in (b, L) towards the goal
-    const SlewStep step = slew_step(held_, goal_, motion, static_cast<double>(period_ns_) * 1e-9);
+    const SlewStep step = slew_step(held_, goal_, motion, static_cast<double>(period_ns_) * 1e-9, &config_.actuators);
     held_ = step.q;
     moving_ = !step.arrived;
     out_.status = step.arrived ? configuration_t::OK : configuration_t::MOVING;
@@ -316,11 +330,38 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
     write_configuration(held_, &out_);
   }
   publish_encoded(config_.daemon.channel_configuration, out_);
+  if (config_.actuators.count > 0) {
+    ActuatorValues v;
+    actuator_forward(config_.actuators, config_.robot, held_, &v);
+    std::copy(v.length.begin(), v.length.begin() + v.count, actuators_out_.length.begin());
+    std::copy(v.displacement.begin(), v.displacement.begin() + v.count, actuators_out_.displacement.begin());
+    actuators_out_.utime = out_.utime;
+    actuators_out_.tick = out_.tick;
+    actuators_out_.target_seq = out_.target_seq;
+    actuators_out_.status = out_.status;
+    publish_encoded(config_.daemon.channel_actuators, actuators_out_);
+  }
   if (now_ns >= next_status_ns_) {
     publish_status(now_ns);
     next_status_ns_ += status_period_ns_;
     if (next_status_ns_ <= now_ns) next_status_ns_ = now_ns + status_period_ns_;
   }
+}
+
+bool Daemon::actuator_limit_violated(const Configuration& q, char* text, std::size_t size) const noexcept {
+  ActuatorValues v;
+  actuator_forward(config_.actuators, config_.robot, q, &v);
+  for (int j = 0; j < v.count; ++j) {
+    const Actuator& a = config_.actuators.actuators[j];
+    const bool low = v.displacement[j] < a.displacement_min - 1e-12, high = v.displacement[j] > a.displacement_max + 1e-12;
+    if (!low && !high) continue;
+    std::snprintf(text, size,
+                  "the least-change solution puts %s at displacement %.4g m, beyond displacement_%s = %.4g m "
+                  "(refused: actuator limits are checked, not yet searched within)",
+                  a.name.data(), v.displacement[j], low ? "min" : "max", low ? a.displacement_min : a.displacement_max);
+    return true;
+  }
+  return false;
 }
 
 std::int64_t Daemon::phase_shift_ns(std::int64_t deadline_ns) noexcept {

@@ -9,6 +9,7 @@
 #include <pcc/motion.hpp>
 #include <pcc/solver.hpp>
 
+#include <pcc/actuator_command_t.hpp>
 #include <pcc/configuration_t.hpp>
 #include <pcc/status_t.hpp>
 #include <pcc/target_pose_t.hpp>
@@ -111,6 +112,8 @@ class Daemon {
   void on_own_channel(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void publish_status(std::int64_t now_ns) noexcept;
   void hold(const TargetPose& target) noexcept;
+  /// The first actuator limit that q violates, written into text; false if none.
+  bool actuator_limit_violated(const Configuration& q, char* text, std::size_t size) const noexcept;
   template <typename Message>
   void publish_encoded(const std::string& channel, const Message& m) noexcept;
   void set_error(const char* text) noexcept;
@@ -148,6 +151,7 @@ class Daemon {
   Configuration goal_;   // daemon.motion: the exact solution being slewed to
   bool moving_ = false;
   configuration_t out_;
+  actuator_command_t actuators_out_;  // preallocated to the model's count
   status_t status_;
   std::vector<std::uint8_t> buffer_;  // preallocated encode buffer
   std::int64_t start_ns_ = 0;

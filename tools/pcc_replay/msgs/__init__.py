@@ -6,3 +6,4 @@ DO NOT MODIFY BY HAND!!!!
 from .target_pose_t import target_pose_t
 from .configuration_t import configuration_t
 from .status_t import status_t
+from .actuator_command_t import actuator_command_t

@@ -13,11 +13,11 @@ class status_t(object):
     Fields are never reordered: recorded logs depend on the fingerprint.
     """
 
-    __slots__ = ["utime", "uptime_us", "ticks", "missed_ticks", "targets_received", "targets_rejected", "targets_unreachable", "decode_failures", "rate_hz", "jitter_p50_us", "jitter_p99_us", "jitter_max_us", "solve_p50_us", "solve_p99_us", "solve_max_us", "last_error", "instance_id", "instance", "targets_out_of_order", "solves_over_budget", "foreign_messages", "foreign_instance_id", "targets_too_far"]
+    __slots__ = ["utime", "uptime_us", "ticks", "missed_ticks", "targets_received", "targets_rejected", "targets_unreachable", "decode_failures", "rate_hz", "jitter_p50_us", "jitter_p99_us", "jitter_max_us", "solve_p50_us", "solve_p99_us", "solve_max_us", "last_error", "instance_id", "instance", "targets_out_of_order", "solves_over_budget", "foreign_messages", "foreign_instance_id", "targets_too_far", "actuator_names"]
 
-    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "double", "double", "double", "double", "double", "double", "double", "string", "int64_t", "string", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "double", "double", "double", "double", "double", "double", "double", "string", "int64_t", "string", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "string"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
+    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
 
     def __init__(self):
         self.utime = 0
@@ -138,6 +138,12 @@ class status_t(object):
         LCM Type: int64_t
         """
 
+        self.actuator_names = ""
+        """
+        targets refused by daemon.motion.max_goal_distance [-]
+        LCM Type: string
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -157,6 +163,10 @@ class status_t(object):
         buf.write(__instance_encoded)
         buf.write(b"\0")
         buf.write(struct.pack(">qqqqq", self.targets_out_of_order, self.solves_over_budget, self.foreign_messages, self.foreign_instance_id, self.targets_too_far))
+        __actuator_names_encoded = self.actuator_names.encode('utf-8')
+        buf.write(struct.pack('>I', len(__actuator_names_encoded)+1))
+        buf.write(__actuator_names_encoded)
+        buf.write(b"\0")
 
     @staticmethod
     def decode(data: bytes):
@@ -178,12 +188,14 @@ class status_t(object):
         __instance_len = struct.unpack('>I', buf.read(4))[0]
         self.instance = buf.read(__instance_len)[:-1].decode('utf-8', 'replace')
         self.targets_out_of_order, self.solves_over_budget, self.foreign_messages, self.foreign_instance_id, self.targets_too_far = struct.unpack(">qqqqq", buf.read(40))
+        __actuator_names_len = struct.unpack('>I', buf.read(4))[0]
+        self.actuator_names = buf.read(__actuator_names_len)[:-1].decode('utf-8', 'replace')
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if status_t in parents: return 0
-        tmphash = (0xdbfd38c19a4e3ee) & 0xffffffffffffffff
+        tmphash = (0xe2b25078bebc4633) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None
