@@ -121,5 +121,38 @@ TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
   EXPECT_EQ(h.daemon->counters().publish_failures, 0);
 }
 
+// With actuators (the tendon example): the actuator command is computed and
+// published every tick, and slews are capped in actuator space too.
+TEST(DaemonAllocation, NoHeapAllocationWithActuators) {
+  Config cfg = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
+  cfg.daemon.lcm_url = "udpm://239.255.76.67:7812?ttl=0";
+  cfg.daemon.motion.max_actuator_rate = 0.05;
+  Harness h(cfg.daemon.lcm_url, cfg, false);
+  std::mt19937_64 g(9);
+  const std::int64_t period = static_cast<std::int64_t>(1e9 / cfg.daemon.rate_hz);
+  std::int64_t now = monotonic_ns();
+  long news = 0, mallocs_in_ticks = 0;
+  Configuration prev = cfg.robot.initial;
+  int moving = 0;
+  for (int k = 0; k < 200; ++k) {
+    const std::int64_t before = h.daemon->targets_received();
+    h.send(target_of(nearby(g, cfg.robot, prev, 0.03, 0.002)), k);
+    for (int i = 0; i < 200 && h.daemon->targets_received() == before; ++i) h.pump(5);
+    now = monotonic_ns();
+    for (int t = 0; t < 3; ++t) {
+      const long a0 = allocations(), m0 = mallocs();
+      h.daemon->tick(now, 0);
+      news += allocations() - a0;
+      mallocs_in_ticks += mallocs() - m0;
+      now += period;
+      moving += h.daemon->last_published().status == configuration_t::MOVING;
+    }
+    prev = configuration_of(h.daemon->last_published());
+  }
+  EXPECT_EQ(news, 0);
+  EXPECT_EQ(mallocs_in_ticks, 0);
+  EXPECT_GT(moving, 0);
+}
+
 }  // namespace
 }  // namespace pcc::test
