@@ -33,14 +33,14 @@ actuators:
       radius: 0.012         # [m] from the backbone, in every segment crossed (or a list, base to tip)
       angles: [0, 120, 240]
       names: [t1.1, t1.2, t1.3]
-      displacement: {min: -0.03, max: 0.03}   # [m] against the straight robot at nominal lengths
+      displacement: {min: -0.08, max: 0.08}   # [m] against the straight robot at nominal lengths (bending and extension)
     - segment: 2
       radius: [0.012, 0.010]
       angles: [40, 160, 280]
       names: [t2.1, t2.2, t2.3]
-      displacement: {min: -0.05, max: 0.05}
+      displacement: {min: -0.15, max: 0.15}
     - segment: 3
       radius: [0.012, 0.010, 0.008]
       angles: [80, 200, 320]
       names: [t3.1, t3.2, t3.3]
-      displacement: {min: -0.07, max: 0.07}
+      displacement: {min: -0.20, max: 0.20}

@@ -174,7 +174,7 @@ TEST(Config, TheExampleActuatorRobotsLoad) {
   EXPECT_EQ(t.actuators.actuators[4].last_segment, 1);
   EXPECT_DOUBLE_EQ(t.actuators.actuators[4].radius[1], 0.010);
   EXPECT_NEAR(t.actuators.actuators[4].angle[0], 160.0 * M_PI / 180.0, 1e-15);
-  EXPECT_EQ(t.actuators.actuators[8].displacement_max, 0.07);
+  EXPECT_EQ(t.actuators.actuators[8].displacement_max, 0.20);
   const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/chamber.yaml");
   ASSERT_EQ(c.actuators.count, 9);
   EXPECT_EQ(c.actuators.actuators[3].first_segment, 1);  // within its segment

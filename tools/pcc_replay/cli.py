@@ -89,9 +89,9 @@ def parser():
 
 
 def _caps(settings):
-    if not (settings.max_bending_rate or settings.max_length_rate):
+    if not (settings.max_bending_rate or settings.max_length_rate or settings.max_actuator_rate):
         return None
-    return (settings.max_bending_rate, settings.max_length_rate, 1.0 / settings.rate_hz)
+    return (settings.max_bending_rate, settings.max_length_rate, 1.0 / settings.rate_hz, settings.max_actuator_rate)
 
 
 def _report(args, settings, recording):

@@ -21,12 +21,14 @@ class Settings:
     channel_target: str = "PCC_TARGET"
     channel_configuration: str = "PCC_CONFIGURATION"
     channel_status: str = "PCC_STATUS"
+    channel_actuators: str = "PCC_ACTUATORS"
     rate_hz: float = 1000.0
     lcm_url: str = ""
     priority: int = 0
     cpu: int = -1
     max_bending_rate: float = 0.0  # daemon.motion [rad/s]; 0: no cap
     max_length_rate: float = 0.0   # [m/s]
+    max_actuator_rate: float = 0.0 # [m/s]
     extra: dict = field(default_factory=dict)
 
 
@@ -52,9 +54,11 @@ def load(path):
                     channel_target=ch.get("target", "PCC_TARGET"),
                     channel_configuration=ch.get("configuration", "PCC_CONFIGURATION"),
                     channel_status=ch.get("status", "PCC_STATUS"),
+                    channel_actuators=ch.get("actuators", "PCC_ACTUATORS"),
                     rate_hz=float(d.get("rate_hz", 1000.0)),
                     lcm_url=d.get("lcm_url", "") or "",
                     priority=int((d.get("realtime") or {}).get("priority", 0)),
                     cpu=int((d.get("realtime") or {}).get("cpu", -1)),
                     max_bending_rate=float((d.get("motion") or {}).get("max_bending_rate", 0.0)),
-                    max_length_rate=float((d.get("motion") or {}).get("max_length_rate", 0.0)))
+                    max_length_rate=float((d.get("motion") or {}).get("max_length_rate", 0.0)),
+                    max_actuator_rate=float((d.get("motion") or {}).get("max_actuator_rate", 0.0)))

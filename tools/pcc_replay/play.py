@@ -25,7 +25,9 @@ class Recorder:
         self.log = log
         self.configs = 0
         self.statuses = 0
-        for ch, attr in ((settings.channel_configuration, "configs"), (settings.channel_status, "statuses")):
+        self.actuators = 0
+        for ch, attr in ((settings.channel_configuration, "configs"), (settings.channel_status, "statuses"),
+                         (settings.channel_actuators, "actuators")):
             sub = lc.subscribe(ch, self._handler(ch, attr))
             sub.set_queue_capacity(100000)  # answers arrive at the daemon's rate; keep them all
 

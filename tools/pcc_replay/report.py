@@ -9,7 +9,7 @@ import numpy as np
 
 from . import ReplayError
 from .kinematics import bending_vector, pose_error
-from .lcmtypes import STATUS_NAMES, configuration_t, status_t, target_pose_t
+from .lcmtypes import STATUS_NAMES, actuator_command_t, configuration_t, status_t, target_pose_t
 from .play import META_CHANNEL
 
 PCTS = (50, 90, 99, 99.9, 99.99)
@@ -43,9 +43,9 @@ def load_recording(path, settings):
         log = lcm.EventLog(str(path), "r")
     except (IOError, OSError) as e:
         raise ReplayError(f"{path}: not an LCM log ({e})")
-    targets, configs, statuses, meta = {}, [], [], None
+    targets, configs, statuses, meta, actuators = {}, [], [], None, []
     kinds = {settings.channel_target: target_pose_t, settings.channel_configuration: configuration_t,
-             settings.channel_status: status_t}
+             settings.channel_status: status_t, settings.channel_actuators: actuator_command_t}
     channels = set()
     try:
         for ev in log:
@@ -68,6 +68,8 @@ def load_recording(path, settings):
                 targets[m.seq] = (ev.timestamp, m)
             elif kind is configuration_t:
                 configs.append((ev.timestamp, m))
+            elif kind is actuator_command_t:
+                actuators.append((ev.timestamp, m))
             else:
                 statuses.append((ev.timestamp, m))
     except (IOError, OSError) as e:
@@ -78,6 +80,9 @@ def load_recording(path, settings):
                                 "record one with `pcc-replay play` or `pcc-replay run`")
         raise ReplayError(f"{path}: no sent targets on '{settings.channel_target}' in the recording "
                           f"(channels: {have}){hint}")
+    if meta is None:
+        meta = {}
+    meta["_actuators"] = actuators
     return targets, configs, statuses, meta
 
 
@@ -136,6 +141,12 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
     last_status = statuses[-1][1] if statuses else None
     nominal = float(np.median(period)) if period.size else 0.0
     lateness = (meta or {}).get("sender_lateness_us", [])
+    acts = (meta or {}).get("_actuators", [])
+    act_step = 0.0  # the largest change of an actuator's length per tick [m]
+    for (_, a), (_, b) in zip(acts, acts[1:]):
+        ticks = max(1, b.tick - a.tick)
+        if a.count == b.count and a.count:
+            act_step = max(act_step, max(abs(x - y) for x, y in zip(a.length, b.length)) / ticks)
     return {
         "targets_sent": len(targets),
         "targets_answered": len(first_ok),
@@ -155,9 +166,15 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
         "continuity": {"largest_step": float(max(steps)) if steps else 0.0, "step": stats(steps),
                        "largest_step_per_target": float(max(per_target)) if per_target else 0.0,
                        "largest_bending_step_per_tick_rad": tick_bend, "largest_length_step_per_tick_m": tick_len,
-                       "caps_per_tick": ({"bending_rad": caps[0] * caps[2], "length_m": caps[1] * caps[2]}
+                       "largest_actuator_step_per_tick_m": act_step if acts else None,
+                       "caps_per_tick": ({"bending_rad": caps[0] * caps[2], "length_m": caps[1] * caps[2],
+                                          "actuator_m": (caps[3] * caps[2] if len(caps) > 3 else 0.0)}
                                          if caps else None)},
+        "actuator_commands": len(acts),
         "_series": {"e2e": e2e, "pos_err": pos_err, "period": period.tolist(),
+                    "config_t": [c.utime for _, c in configs],
+                    "bending": [[float(np.hypot(*bending_vector(c.theta[i], c.phi[i]))) for i in range(3)] for _, c in configs],
+                    "act_t": [a.utime for _, a in acts], "act_disp": [list(a.displacement) for _, a in acts],
                     "arrival": [a for a, _ in sorted(first_ok.values(), key=lambda x: x[1].target_seq)],
                     "stages": stages_t},
     }
@@ -210,6 +227,9 @@ def format_table(r):
     lines.append(f"per tick, largest change of a segment: bending vector {c['largest_bending_step_per_tick_rad']:.4g} rad "
                  f"({cap_text(caps and caps['bending_rad'])}), length {c['largest_length_step_per_tick_m']:.4g} m "
                  f"({cap_text(caps and caps['length_m'])})")
+    if c.get("largest_actuator_step_per_tick_m") is not None:
+        lines.append(f"actuator commands {r['actuator_commands']}: largest change of an actuator per tick "
+                     f"{c['largest_actuator_step_per_tick_m']:.4g} m ({cap_text(caps and caps.get('actuator_m'))})")
     return "\n".join(lines)
 
 
@@ -257,6 +277,20 @@ def plot(r, outdir):
     a2.set_ylabel("position error [m]")
     a2.set_xlabel("time [s]")
     save(fig, "latency_and_error_over_time.png")
+    if s.get("config_t"):
+        fig, (b1, b2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+        t = (np.array(s["config_t"], dtype=float) - s["config_t"][0]) * 1e-6
+        bend = np.array(s["bending"])
+        for i in range(3):
+            b1.plot(t, bend[:, i], lw=1, label=f"segment {i + 1}")
+        b1.set_ylabel("|b| = theta [rad]")
+        b1.legend(fontsize=8)
+        if s.get("act_t"):
+            ta = (np.array(s["act_t"], dtype=float) - s["config_t"][0]) * 1e-6
+            b2.plot(ta, np.array(s["act_disp"]) * 1e3, lw=0.8)
+            b2.set_ylabel("actuator displacement [mm]")
+        b2.set_xlabel("time [s] (the start: the slew from the initial configuration)")
+        save(fig, "configuration_over_time.png")
     fig, ax = plt.subplots(figsize=(8, 3.5))
     ax.plot(s["period"], ".", ms=2)
     ax.set_xlabel("tick")
@@ -272,6 +306,9 @@ def cap_violations(r, slack=1e-12):
     if caps.get("bending_rad") and c["largest_bending_step_per_tick_rad"] > caps["bending_rad"] + slack:
         out.append(f"a tick changed a bending vector by {c['largest_bending_step_per_tick_rad']:.6g} rad, above the cap "
                    f"{caps['bending_rad']:.6g} rad a tick")
+    act = c.get("largest_actuator_step_per_tick_m")
+    if caps.get("actuator_m") and act is not None and act > caps["actuator_m"] + slack:
+        out.append(f"a tick changed an actuator by {act:.6g} m, above the cap {caps['actuator_m']:.6g} m a tick")
     if caps.get("length_m") and c["largest_length_step_per_tick_m"] > caps["length_m"] + slack:
         out.append(f"a tick changed a length by {c['largest_length_step_per_tick_m']:.6g} m, above the cap "
                    f"{caps['length_m']:.6g} m a tick")

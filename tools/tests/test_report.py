@@ -70,7 +70,7 @@ def test_plots_and_json(settings, tmp_path):
     write_recording(tmp_path / "r.lcm", settings)
     r = report.analyse(*report.load_recording(str(tmp_path / "r.lcm"), settings), settings.segments)
     files = report.plot(r, str(tmp_path / "plots"))
-    assert len(files) == 3 and all((tmp_path / "plots" / f.split("/")[-1]).stat().st_size > 1000 for f in files)
+    assert len(files) == 4 and all((tmp_path / "plots" / f.split("/")[-1]).stat().st_size > 1000 for f in files)
     report.write_json(r, str(tmp_path / "r.json"))
     assert "_series" not in (tmp_path / "r.json").read_text()
 
