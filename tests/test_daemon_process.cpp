@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -64,6 +65,7 @@ class Client {
   explicit Client(const std::string& url) : lcm_(url) {
     lcm_.subscribe("PCC_CONFIGURATION", &Client::on_config, this);
     lcm_.subscribe("PCC_STATUS", &Client::on_status, this);
+    lcm_.subscribe("PCC_ACTUATORS", &Client::on_actuators, this);
     thread_ = std::thread([this] {
       while (!stop_) lcm_.handleTimeout(10);
     });
@@ -80,6 +82,10 @@ class Client {
   std::vector<configuration_t> configs() {
     std::lock_guard<std::mutex> l(mu_);
     return configs_;
+  }
+  std::vector<actuator_command_t> actuators() {
+    std::lock_guard<std::mutex> l(mu_);
+    return actuators_;
   }
   std::vector<status_t> statuses() {
     std::lock_guard<std::mutex> l(mu_);
@@ -108,10 +114,15 @@ class Client {
     std::lock_guard<std::mutex> l(mu_);
     decode_into(rbuf, &statuses_);
   }
+  void on_actuators(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    std::lock_guard<std::mutex> l(mu_);
+    decode_into(rbuf, &actuators_);
+  }
   lcm::LCM lcm_;
   std::mutex mu_;
   std::vector<configuration_t> configs_;
   std::vector<status_t> statuses_;
+  std::vector<actuator_command_t> actuators_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
@@ -440,6 +451,61 @@ TEST(DaemonProcess, Soak) {
   EXPECT_NEAR(deadlines, expected, 2.0 + 1e-3 * expected);
   kill(pid, SIGTERM);
   EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
+}
+
+// The tendon robot over LCM: both channels recorded and checked against each
+// other: every actuator_command_t holds the model's map of the configuration_t
+// of its tick, and no tick's change exceeds the caps.
+TEST(DaemonProcess, ActuatorCommandsMatchThePublishedConfigurations) {
+  const std::string tendon = std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml";
+  const Config cfg = load_config_file(tendon);
+  const std::string url = url_for(7833), log = ::testing::TempDir() + "pcc_ikd_7833.log";
+  Client c(url);
+  const pid_t pid = spawn({"--config", tendon, "--lcm-url", url}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
+  for (int k = 0; k < 300; ++k) {
+    c.send(target_of(path(k * 1e-3)), k);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 299 && m.status == configuration_t::OK; },
+                         std::chrono::seconds(3)))
+      << slurp(log);
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0);
+  const auto configs = c.configs();
+  const auto acts = c.actuators();
+  std::map<std::int64_t, const configuration_t*> by_tick;
+  for (const auto& m : configs) by_tick[m.tick] = &m;
+  int matched = 0, moving = 0;
+  const double dt = 1.0 / cfg.daemon.rate_hz;
+  const configuration_t* prev = nullptr;
+  for (const auto& a : acts) {
+    const auto it = by_tick.find(a.tick);
+    if (it == by_tick.end()) continue;  // its configuration_t was lost on the way (UDP)
+    const configuration_t& m = *it->second;
+    ASSERT_EQ(a.count, 9);
+    ASSERT_EQ(a.status, m.status);
+    ASSERT_EQ(a.instance_id, m.instance_id);
+    ActuatorValues v;
+    actuator_forward(cfg.actuators, cfg.robot, configuration_of(m), &v);
+    for (int j = 0; j < 9; ++j) {
+      ASSERT_NEAR(a.length[j], v.length[j], 1e-15) << "tick " << a.tick;
+      ASSERT_NEAR(a.displacement[j], v.displacement[j], 1e-15);
+    }
+    if (prev && m.tick == prev->tick + 1) {
+      const ConfigurationChange d = largest_change(configuration_of(*prev), configuration_of(m));
+      ASSERT_LE(d.bending, cfg.daemon.motion.max_bending_rate * dt + 1e-12) << "tick " << m.tick;
+      ASSERT_LE(d.length, cfg.daemon.motion.max_length_rate * dt + 1e-12);
+    }
+    prev = &m;
+    moving += m.status == configuration_t::MOVING;
+    ++matched;
+  }
+  EXPECT_GT(matched, 300);
+  EXPECT_GT(moving, 0);  // the start from the straight pose was slewed
+  const auto statuses = c.statuses();
+  ASSERT_FALSE(statuses.empty());
+  EXPECT_EQ(statuses.back().actuator_names.substr(0, 14), "t1.1,t1.2,t1.3");
 }
 
 // --version, and the start-up line names the LCM URL actually opened.
