@@ -89,6 +89,22 @@ def compare(base, cand, limits):
                 worst_b = (db, seq)
             if dl > worst_l[0]:
                 worst_l = (dl, seq)
+    # Actuators, where both recordings have them: the largest difference of a
+    # length between the commands of the answers matched above (by tick).
+    act_diff = None
+    ab = {a.tick: a for _, a in (base[3] or {}).get("_actuators", [])}
+    ac = {a.tick: a for _, a in (cand[3] or {}).get("_actuators", [])}
+    if ab and ac:
+        act_diff = {"value": 0.0, "seq": None}
+        for seq in common:
+            oka, okb = ba.get(seq, (None, None, None))[1], ca.get(seq, (None, None, None))[1]
+            if oka is None or okb is None or oka.tick not in ab or okb.tick not in ac:
+                continue
+            x, y = ab[oka.tick], ac[okb.tick]
+            if x.count == y.count and x.count:
+                d = max(abs(p - q) for p, q in zip(x.length, y.length))
+                if d > act_diff["value"]:
+                    act_diff = {"value": d, "seq": seq}
     sb_, sc_ = _stages(bt, ba), _stages(ct, ca)
     latency = {}
     for k in STAGES:
@@ -97,6 +113,7 @@ def compare(base, cand, limits):
     return {"targets": {"base": len(bt), "candidate": len(ct), "common": len(common)},
             "largest_bending_difference_rad": {"value": worst_b[0], "seq": worst_b[1]},
             "largest_length_difference_m": {"value": worst_l[0], "seq": worst_l[1]},
+            "largest_actuator_difference_m": act_diff,
             "status_changes": changes, "latency_us": latency}
 
 
@@ -109,6 +126,9 @@ def gates(r, max_bending_diff, max_length_diff, max_status_changes, max_p50_incr
         out.append(f"bending vector differs by {b['value']:.3g} rad at seq {b['seq']} (> {max_bending_diff:g})")
     if l["value"] > max_length_diff:
         out.append(f"length differs by {l['value']:.3g} m at seq {l['seq']} (> {max_length_diff:g})")
+    a = r.get("largest_actuator_difference_m")
+    if a and a["value"] > max_length_diff:
+        out.append(f"an actuator length differs by {a['value']:.3g} m at seq {a['seq']} (> {max_length_diff:g})")
     if len(r["status_changes"]) > max_status_changes:
         shown = ", ".join(f"{c['seq']}: {c['base']} -> {c['candidate']}" for c in r["status_changes"][:5])
         out.append(f"{len(r['status_changes'])} status changes (> {max_status_changes}): {shown}")
@@ -127,7 +147,9 @@ def format_table(r):
     b, l = r["largest_bending_difference_rad"], r["largest_length_difference_m"]
     lines = [f"targets: baseline {t['base']}, candidate {t['candidate']}, matched by seq {t['common']}",
              f"largest configuration difference: bending vector {b['value']:.3g} rad (seq {b['seq']}), "
-             f"length {l['value']:.3g} m (seq {l['seq']})",
+             f"length {l['value']:.3g} m (seq {l['seq']})"
+             + (f", actuator {r['largest_actuator_difference_m']['value']:.3g} m (seq {r['largest_actuator_difference_m']['seq']})"
+                if r.get("largest_actuator_difference_m") else ""),
              f"status changes: {len(r['status_changes'])}"
              + "".join(f"\n  seq {c['seq']}: {c['base']} -> {c['candidate']}" for c in r["status_changes"][:10])
              + ("\n  ..." if len(r["status_changes"]) > 10 else ""),
