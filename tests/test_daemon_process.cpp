@@ -26,6 +26,10 @@ const std::string kConfig = std::string(PCC_SOURCE_DIR) + "/config/default.yaml"
 
 std::string url_for(int port) { return "udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0"; }
 
+// Every daemon a test starts: the fixture's TearDown kills the ones still
+// running, so that a failed assertion never leaves a daemon on the bus.
+std::vector<pid_t> g_spawned;
+
 pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
   const pid_t pid = fork();
   if (pid == 0) {
@@ -38,8 +42,21 @@ pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
     execv(kDaemon.c_str(), argv.data());
     _exit(127);
   }
+  g_spawned.push_back(pid);
   return pid;
 }
+
+class DaemonProcess : public ::testing::Test {
+ protected:
+  void TearDown() override {
+    for (const pid_t pid : g_spawned)
+      if (waitpid(pid, nullptr, WNOHANG) == 0) {  // still running (reaped ones give -1)
+        kill(pid, SIGKILL);
+        waitpid(pid, nullptr, 0);
+      }
+    g_spawned.clear();
+  }
+};
 
 // Waits up to timeout for the process to end; returns its exit code or -1.
 int wait_exit(pid_t pid, std::chrono::milliseconds timeout) {
@@ -133,7 +150,7 @@ Configuration path(double t) {
                         {0.5 + 0.2 * std::cos(4.0 * t), -1.5, 0.09}}};
 }
 
-TEST(DaemonProcess, TracksGoesStaleAndShutsDownCleanly) {
+TEST_F(DaemonProcess, TracksGoesStaleAndShutsDownCleanly) {
   const std::string url = url_for(7821), log = ::testing::TempDir() + "pcc_ikd_7821.log";
   Client c(url);
   const pid_t pid = spawn({"--config", kConfig, "--lcm-url", url}, log);
@@ -186,7 +203,7 @@ TEST(DaemonProcess, TracksGoesStaleAndShutsDownCleanly) {
   EXPECT_GE(statuses.back().targets_received, 390);
 }
 
-TEST(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
+TEST_F(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
   const std::string url = url_for(7822), log = ::testing::TempDir() + "pcc_ikd_7822.log";
   Client c(url);
   // As deployed: SCHED_FIFO for the loop (root here; the flood and this
@@ -233,7 +250,7 @@ TEST(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
   EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
 }
 
-TEST(DaemonProcess, GarbageOnTheTargetChannelIsCounted) {
+TEST_F(DaemonProcess, GarbageOnTheTargetChannelIsCounted) {
   const std::string url = url_for(7823), log = ::testing::TempDir() + "pcc_ikd_7823.log";
   Client c(url);
   const pid_t pid = spawn({"--config", kConfig, "--lcm-url", url, "--status-rate", "50"}, log);
@@ -249,7 +266,7 @@ TEST(DaemonProcess, GarbageOnTheTargetChannelIsCounted) {
   EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0);
 }
 
-TEST(DaemonProcess, RestartMidStream) {
+TEST_F(DaemonProcess, RestartMidStream) {
   const std::string url = url_for(7824), log = ::testing::TempDir() + "pcc_ikd_7824.log";
   Client c(url);
   pid_t pid = spawn({"--config", kConfig, "--lcm-url", url}, log);
@@ -279,7 +296,7 @@ TEST(DaemonProcess, RestartMidStream) {
 // A stream of targets that no configuration within the limits reaches (the
 // base point), at the tick rate: each solve stops at its time budget, and the
 // loop keeps its rate (issue #10: it fell to 400-500 Hz at ~1.2 ms a solve).
-TEST(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
+TEST_F(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
   const std::string url = url_for(7827), log = ::testing::TempDir() + "pcc_ikd_7827.log";
   Client c(url);
   std::vector<std::string> args = {"--config", kConfig, "--lcm-url", url};
@@ -323,7 +340,7 @@ TEST(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
 
 // Two daemons on one bus answer every target twice: the second refuses to
 // start and names the first (exit code 4).
-TEST(DaemonProcess, ASecondDaemonOnTheBusIsRefused) {
+TEST_F(DaemonProcess, ASecondDaemonOnTheBusIsRefused) {
   const std::string url = url_for(7828), log_a = ::testing::TempDir() + "pcc_ikd_7828a.log",
                     log_b = ::testing::TempDir() + "pcc_ikd_7828b.log";
   Client c(url);
@@ -343,7 +360,7 @@ TEST(DaemonProcess, ASecondDaemonOnTheBusIsRefused) {
 // SIGPIPE, SIGUSR1 and SIGUSR2 do not kill it; SIGHUP stops it cleanly, with
 // its shutdown line (under systemd a signal death counts as a clean exit, so
 // the unit would not have restarted it).
-TEST(DaemonProcess, SignalsThatUsedToKillIt) {
+TEST_F(DaemonProcess, SignalsThatUsedToKillIt) {
   const std::string url = url_for(7829), log = ::testing::TempDir() + "pcc_ikd_7829.log";
   Client c(url);
   const pid_t pid = spawn({"--config", kConfig, "--lcm-url", url}, log);
@@ -361,7 +378,7 @@ TEST(DaemonProcess, SignalsThatUsedToKillIt) {
 // Reproducers of issue #10 that reach the process: a stamp of INT64_MIN (a
 // signed overflow that ended the sanitizer build), and configurations that
 // --check-config used to pass.
-TEST(DaemonProcess, HostileTargetsAndConfigurations) {
+TEST_F(DaemonProcess, HostileTargetsAndConfigurations) {
   const std::string url = url_for(7830), log = ::testing::TempDir() + "pcc_ikd_7830.log";
   Client c(url);
   const pid_t pid = spawn({"--config", kConfig, "--lcm-url", url}, log);
@@ -407,7 +424,7 @@ TEST(DaemonProcess, HostileTargetsAndConfigurations) {
 // Soak (off by default; test_daemon_process --soak=SECONDS): a 1 kHz stream for
 // that long; RSS and open file descriptors are flat, and every deadline is
 // either a tick or a counted miss.
-TEST(DaemonProcess, Soak) {
+TEST_F(DaemonProcess, Soak) {
   if (soak_seconds() <= 0.0) GTEST_SKIP() << "soak off (--soak=SECONDS)";
   const std::string url = url_for(7831), log = ::testing::TempDir() + "pcc_ikd_7831.log";
   Client c(url);
@@ -456,7 +473,7 @@ TEST(DaemonProcess, Soak) {
 // The tendon robot over LCM: both channels recorded and checked against each
 // other: every actuator_command_t holds the model's map of the configuration_t
 // of its tick, and no tick's change exceeds the caps.
-TEST(DaemonProcess, ActuatorCommandsMatchThePublishedConfigurations) {
+TEST_F(DaemonProcess, ActuatorCommandsMatchThePublishedConfigurations) {
   const std::string tendon = std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml";
   const Config cfg = load_config_file(tendon);
   const std::string url = url_for(7833), log = ::testing::TempDir() + "pcc_ikd_7833.log";
@@ -509,7 +526,7 @@ TEST(DaemonProcess, ActuatorCommandsMatchThePublishedConfigurations) {
 }
 
 // --version, and the start-up line names the LCM URL actually opened.
-TEST(DaemonProcess, VersionAndTheLcmUrlInUse) {
+TEST_F(DaemonProcess, VersionAndTheLcmUrlInUse) {
   FILE* p = popen((kDaemon + " --version").c_str(), "r");
   ASSERT_NE(p, nullptr);
   char line[256] = {0};
@@ -528,7 +545,7 @@ TEST(DaemonProcess, VersionAndTheLcmUrlInUse) {
   EXPECT_NE(slurp(log).find("LCM udpm://239.255.76.67:7667?ttl=0 (LCM's default)"), std::string::npos) << slurp(log);
 }
 
-TEST(DaemonProcess, BadConfigurationsAndFlagsExitNonZero) {
+TEST_F(DaemonProcess, BadConfigurationsAndFlagsExitNonZero) {
   const std::string bad = ::testing::TempDir() + "pcc_bad.yaml";
   std::string text = slurp(kConfig);
   text.replace(text.find("status_rate_hz"), 14, "statu_rate_hz");
