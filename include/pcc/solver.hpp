@@ -38,8 +38,9 @@ struct SolveResult {
   char reason[192] = {0};          // why, when status != kOk (NUL-terminated)
 };
 
-/// The robot model is kept by value and read-only; all scratch space is in the
-/// object, so one Solver serves one thread.
+/// The robot model and options are kept by value and read-only; solve() is
+/// const and keeps no state (its scratch space is on the stack, fixed-size),
+/// so one Solver can be shared between threads.
 class Solver {
  public:
   Solver(const RobotModel& model, const SolverOptions& options = SolverOptions{});
