@@ -30,17 +30,18 @@ int main(int argc, char** argv) {
   auto on_answer = [&](const lcm::ReceiveBuffer*, const std::string&, const pcc::configuration_t* m) {
     if (pinned == 0) pinned = m->instance_id;  // the first daemon heard
     if (m->instance_id != pinned) return std::fprintf(stderr, "send_target: ignoring another publisher\n"), void();
-    if (m->target_seq == target.seq) answer = *m, answered = true;  // the answer to our target, not an older one
+    // The answer to our target (not an older one), once a slew within daemon.motion's caps has arrived.
+    if (m->target_seq == target.seq && m->status != pcc::configuration_t::MOVING) answer = *m, answered = true;
   };
   lcm.subscribe<pcc::configuration_t>("PCC_CONFIGURATION", on_answer);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   while (!answered && std::chrono::steady_clock::now() < deadline) {
     target.utime = std::chrono::duration_cast<std::chrono::microseconds>(
                        std::chrono::system_clock::now().time_since_epoch()).count();  // [us since the epoch]
     lcm.publish("PCC_TARGET", &target);
     lcm.handleTimeout(100);
   }
-  if (!answered) return std::fprintf(stderr, "send_target: no answer from pcc-ikd within 3 s\n"), 1;
+  if (!answered) return std::fprintf(stderr, "send_target: no final answer from pcc-ikd within 5 s\n"), 1;
   std::printf("status %d (0 = OK), position error %.2e m, from pcc-ikd instance %lld\n", answer.status,
               answer.position_error, static_cast<long long>(answer.instance_id));
   for (int i = 0; i < 3; ++i)

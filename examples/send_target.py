@@ -41,17 +41,17 @@ def main():
         if m.instance_id != pinned[0]:
             print(f"send_target: ignoring a configuration_t from instance {m.instance_id}", file=sys.stderr)
             return
-        if m.target_seq == target.seq:  # the answer to our target, not an older one
-            answers.append(m)
+        if m.target_seq == target.seq and m.status != configuration_t.MOVING:
+            answers.append(m)  # the answer to our target (not an older one), once the slew has arrived
 
     lc.subscribe("PCC_CONFIGURATION", on_answer)
-    deadline = time.time() + 3.0
+    deadline = time.time() + 5.0  # a slew within daemon.motion's caps takes up to a few hundred ms
     while not answers and time.time() < deadline:
         target.utime = int(time.time() * 1e6)  # [us since the epoch]
         lc.publish("PCC_TARGET", target.encode())
         lc.handle_timeout(100)
     if not answers:
-        print("send_target: no answer from pcc-ikd within 3 s", file=sys.stderr)
+        print("send_target: no final answer from pcc-ikd within 5 s", file=sys.stderr)
         return 1
     a = answers[0]
     print(f"status {STATUS_NAMES.get(a.status, a.status)}, position error {a.position_error:.2e} m, "

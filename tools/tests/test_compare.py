@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from conftest import BUILD, REPO
+from conftest import BUILD, REPO, no_motion_config
 from test_report import write_recording
 
 from pcc_replay import compare, report
@@ -53,9 +53,7 @@ def test_two_runs_of_the_same_build_pass(tmp_path):
     # 50 targets a second: every target gets its own ticks, so both runs answer
     # each from the same previous answer, and the answers must agree exactly.
     # Without daemon.motion: a slew's intermediate steps depend on timing.
-    config = tmp_path / "no-motion.yaml"
-    text = (REPO / "config" / "default.yaml").read_text()
-    config.write_text(text[:text.index("  motion:")] + text[text.index("  realtime:"):])
+    config = no_motion_config(tmp_path)
     outs = []
     for k in range(2):
         out = tmp_path / f"run{k}"

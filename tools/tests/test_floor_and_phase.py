@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from conftest import BUILD, REPO
+from conftest import BUILD, REPO, no_motion_config
 from pcc_replay import floor
 
 
@@ -19,7 +19,8 @@ def test_the_timer_floor_tool_measures_wake_up_lateness(monkeypatch):
 
 def test_run_with_the_floor_and_both_tick_phases(tmp_path):
     out = tmp_path / "out"
-    p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--shape", "circle", "--rate", "1000",
+    p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(no_motion_config(tmp_path)),
+                        "--shape", "circle", "--rate", "1000",
                         "--duration", "1", "--baseline", "--tick-phase", "both", "--daemon", str(BUILD / "pcc-ikd"),
                         "--lcm-url", "udpm://239.255.76.67:7706?ttl=0", "--out", str(out)],
                        capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)

@@ -9,16 +9,15 @@ import time
 
 import lcm
 
-from conftest import BUILD, REPO
+from conftest import BUILD, REPO, no_motion_config
 from pcc_replay import generate, streams
 from pcc_replay.lcmtypes import configuration_t, target_pose_t
 
 VENV_BIN = os.path.dirname(sys.executable)
 
 
-def start_daemon(url, log_path):
-    d = subprocess.Popen([str(BUILD / "pcc-ikd"), "--config", str(REPO / "config" / "default.yaml"), "--lcm-url", url],
-                         stderr=open(log_path, "w"))
+def start_daemon(url, log_path, config):
+    d = subprocess.Popen([str(BUILD / "pcc-ikd"), "--config", str(config), "--lcm-url", url], stderr=open(log_path, "w"))
     time.sleep(0.4)
     return d
 
@@ -32,7 +31,7 @@ def test_lcm_logplayer_replays_a_generated_log_with_ok_answers(settings, tmp_pat
     log = tmp_path / "circle.lcm"
     generate.write(generate.generate(settings, "circle", 200.0, 1.0, 0), log, settings)  # stamps from 2001
     url = "udpm://239.255.76.67:7703?ttl=0"
-    d = start_daemon(url, tmp_path / "d.log")
+    d = start_daemon(url, tmp_path / "d.log", no_motion_config(tmp_path))  # staleness, not slewing, is tested
     lc = lcm.LCM(url)
     got = []
     lc.subscribe("PCC_CONFIGURATION", lambda ch, data: got.append(configuration_t.decode(data)))
@@ -68,7 +67,7 @@ def test_play_takes_any_lcm_logger_log_with_a_channel_map_window_and_loops(setti
     assert len(streams.read(str(tmp_path / "robot.lcm"), "ARM_GOAL")) == 100
     assert len(streams.window(streams.read(str(tmp_path / "robot.lcm"), "ARM_GOAL"), 0.25, 0.5)) == 26
     url = "udpm://239.255.76.67:7704?ttl=0"
-    d = start_daemon(url, tmp_path / "d.log")
+    d = start_daemon(url, tmp_path / "d.log", REPO / "config" / "default.yaml")
     try:
         p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "play", str(tmp_path / "robot.lcm"),
                             "--channel", "ARM_GOAL=PCC_TARGET", "--from", "0.25", "--to", "0.5", "--loop", "2",
