@@ -302,13 +302,13 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
       if (w["bending"].IsDefined()) cfg.solver.weights.bending = rd.number(w["bending"], "solver.weights.bending");
       if (w["length"].IsDefined()) cfg.solver.weights.length = rd.number(w["length"], "solver.weights.length");
       // J mixes the two: a ratio beyond 1e12 leaves one term below the other's rounding.
-      for (const char* k : {"bending", "length"}) {
-        const double v = std::string(k) == "bending" ? cfg.solver.weights.bending : cfg.solver.weights.length;
+      const std::pair<const char*, double> weights[] = {{"bending", cfg.solver.weights.bending},
+                                                        {"length", cfg.solver.weights.length}};
+      for (const auto& [k, v] : weights)
         if (!(v >= RobotLimits::kMinWeight && v <= RobotLimits::kMaxWeight))
           rd.fail(w[k], std::string("solver.weights.") + k,
                   "= " + num(v) + " is outside [" + num(RobotLimits::kMinWeight) + ", " + num(RobotLimits::kMaxWeight) +
                       "]");
-      }
     }
     const YAML::Node it = solver["max_iterations"];
     if (it.IsDefined() && !it.IsNull()) {

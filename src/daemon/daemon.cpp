@@ -218,7 +218,7 @@ void Daemon::hold(const TargetPose& target) noexcept {
                           ? target.q_BT.normalized().toRotationMatrix()
                           : tips[kNumSegments].R;
   out_.position_error = (tips[kNumSegments].p - target.p_BT).norm();
-  out_.orientation_error = Eigen::AngleAxisd(tips[kNumSegments].R.transpose() * R_goal).angle();
+  out_.orientation_error = orientation_distance(tips[kNumSegments].R, R_goal);
 }
 
 void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
