@@ -94,36 +94,43 @@ def _caps(settings):
     return (settings.max_bending_rate, settings.max_length_rate, 1.0 / settings.rate_hz, settings.max_actuator_rate)
 
 
-def _report(args, settings, recording):
-    from . import report
+def _report_on(args, settings, recording, floor=None, json_path=None, plot_dir=None):
+    """The report of one recording: the table, the floor beside it when there
+    is one, JSON and plots when asked, and the thresholds. Returns (failures, report)."""
+    from . import floor as floor_mod, report
     r = report.analyse(*report.load_recording(recording, settings), settings.segments, _caps(settings))
     print(report.format_table(r))
-    if getattr(args, "floor", None):
-        import json as json_mod
-        from . import floor as floor_mod
-        try:
-            with open(args.floor) as f:
-                floor = json_mod.load(f)
-            floor["lateness_us"]["p50"]
-        except (OSError, ValueError, KeyError, TypeError) as e:
-            raise ReplayError(f"{args.floor}: not a floor measurement ({e})")
+    if floor is not None:
         r["floor"] = floor_mod.versus(r, floor)
         print(floor_mod.format_versus(r["floor"]))
-    if args.json:
-        report.write_json(r, args.json)
-        print(f"report written to {args.json}")
-    if args.plot:
-        for f in report.plot(r, args.plot):
+    if json_path:
+        report.write_json(r, json_path)
+        print(f"report written to {json_path}")
+    if plot_dir:
+        for f in report.plot(r, plot_dir):
             print(f"plot: {f}")
     failures = report.check_thresholds(r, args.max_p99_latency_us, args.max_pose_error, args.check_caps)
     for f in failures:
         print(f"pcc-replay: threshold exceeded: {f}", file=sys.stderr)
+    return failures, r
+
+
+def _report(args, settings, recording):
+    floor = None
+    if args.floor:
+        try:
+            with open(args.floor) as f:
+                floor = json.load(f)
+            floor["lateness_us"]["p50"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise ReplayError(f"{args.floor}: not a floor measurement ({e})")
+    failures, _ = _report_on(args, settings, recording, floor, args.json, args.plot)
     return 1 if failures else 0
 
 
 def _run_once(args, settings, stream, out, tick_phase):
     """One daemon, one replay, one report: returns (exit code, report)."""
-    from . import floor as floor_mod, play, report
+    from . import floor as floor_mod, play
     from .run import Daemon, default_daemon
     os.makedirs(out, exist_ok=True)
     binary = args.daemon or default_daemon()
@@ -140,20 +147,13 @@ def _run_once(args, settings, stream, out, tick_phase):
     finally:
         code = daemon.stop()
     print(f"sent {sent} targets, recorded {got} configurations: {recording}; pcc-ikd exited with {code}")
-    r = report.analyse(*report.load_recording(recording, settings), settings.segments, _caps(settings))
-    print(report.format_table(r))
+    measured = None
     if floor is not None:
         measured = floor.result()
         with open(os.path.join(out, "floor.json"), "w") as f:
             json.dump(measured, f, indent=1)
-        r["floor"] = floor_mod.versus(r, measured)
-        print(floor_mod.format_versus(r["floor"]))
-    report.write_json(r, args.json or os.path.join(out, "report.json"))
-    for f in report.plot(r, args.plot or os.path.join(out, "plots")):
-        print(f"plot: {f}")
-    failures = report.check_thresholds(r, args.max_p99_latency_us, args.max_pose_error, args.check_caps)
-    for f in failures:
-        print(f"pcc-replay: threshold exceeded: {f}", file=sys.stderr)
+    failures, r = _report_on(args, settings, recording, measured, args.json or os.path.join(out, "report.json"),
+                             args.plot or os.path.join(out, "plots"))
     return (1 if failures or code != 0 else 0), r
 
 
