@@ -63,6 +63,8 @@ def parser():
     c.add_argument("--max-bending-diff", type=float, default=1e-9, help="[rad] per segment (default 1e-9)")
     c.add_argument("--max-length-diff", type=float, default=1e-9, help="[m] per segment (default 1e-9)")
     c.add_argument("--max-status-changes", type=int, default=0, help="(default 0)")
+    c.add_argument("--max-deadline-changes", type=int, default=0,
+                   help="answers that are BUDGET_EXCEEDED in one recording only (default 0)")
     c.add_argument("--max-p50-increase-us", type=float, help="fail when a stage's p50 rose by more, beyond noise")
     c.add_argument("--max-p99-increase-us", type=float, help="fail when a stage's p99 rose by more, beyond noise")
     c.add_argument("--json", help="also write the comparison as JSON to this file")
@@ -223,7 +225,7 @@ def main(argv=None):
                 for f in compare.plot(r, base, cand, args.plot):
                     print(f"plot: {f}")
             failures = compare.gates(r, args.max_bending_diff, args.max_length_diff, args.max_status_changes,
-                                     args.max_p50_increase_us, args.max_p99_increase_us)
+                                     args.max_p50_increase_us, args.max_p99_increase_us, args.max_deadline_changes)
             for f in failures:
                 print(f"pcc-replay: regression: {f}", file=sys.stderr)
             return 1 if failures else 0

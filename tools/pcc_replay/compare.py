@@ -75,14 +75,17 @@ def compare(base, cand, limits):
     if not common:
         raise ReplayError("the recordings share no target seq: they are not of the same stream")
     ba, ca = _answers(bt, bc), _answers(ct, cc)
-    changes, worst_b, worst_l = [], (0.0, None), (0.0, None)
+    changes, deadlines, worst_b, worst_l = [], [], (0.0, None), (0.0, None)
     for seq in common:
         fa, oka, _ = ba.get(seq, (None, None, None))
         fb, okb, _ = ca.get(seq, (None, None, None))
         sa = "OK" if oka is not None else (STATUS_NAMES.get(fa.status, str(fa.status)) if fa else "none")
         sb = "OK" if okb is not None else (STATUS_NAMES.get(fb.status, str(fb.status)) if fb else "none")
         if sa != sb:
-            changes.append({"seq": seq, "base": sa, "candidate": sb})
+            # A solve that ran out of its time budget on one side only is a
+            # deadline change (timing: the host stalled, or the solver got
+            # slower), counted and gated apart from a change of answer.
+            (deadlines if "BUDGET_EXCEEDED" in (sa, sb) else changes).append({"seq": seq, "base": sa, "candidate": sb})
         if oka is not None and okb is not None:
             db, dl = _config_diff(oka, okb, limits)
             if db > worst_b[0]:
@@ -114,10 +117,11 @@ def compare(base, cand, limits):
             "largest_bending_difference_rad": {"value": worst_b[0], "seq": worst_b[1]},
             "largest_length_difference_m": {"value": worst_l[0], "seq": worst_l[1]},
             "largest_actuator_difference_m": act_diff,
-            "status_changes": changes, "latency_us": latency}
+            "status_changes": changes, "deadline_changes": deadlines, "latency_us": latency}
 
 
-def gates(r, max_bending_diff, max_length_diff, max_status_changes, max_p50_increase_us, max_p99_increase_us):
+def gates(r, max_bending_diff, max_length_diff, max_status_changes, max_p50_increase_us, max_p99_increase_us,
+          max_deadline_changes=0):
     """Failures past the thresholds. A latency stage regresses only when the
     whole 95 % interval of its change lies above the threshold."""
     out = []
@@ -132,6 +136,10 @@ def gates(r, max_bending_diff, max_length_diff, max_status_changes, max_p50_incr
     if len(r["status_changes"]) > max_status_changes:
         shown = ", ".join(f"{c['seq']}: {c['base']} -> {c['candidate']}" for c in r["status_changes"][:5])
         out.append(f"{len(r['status_changes'])} status changes (> {max_status_changes}): {shown}")
+    dl = r.get("deadline_changes", [])
+    if len(dl) > max_deadline_changes:
+        shown = ", ".join(f"{c['seq']}: {c['base']} -> {c['candidate']}" for c in dl[:5])
+        out.append(f"{len(dl)} deadline changes (> {max_deadline_changes}): {shown}")
     for q, limit in (("p50", max_p50_increase_us), ("p99", max_p99_increase_us)):
         if limit is None:
             continue
@@ -153,6 +161,8 @@ def format_table(r):
              f"status changes: {len(r['status_changes'])}"
              + "".join(f"\n  seq {c['seq']}: {c['base']} -> {c['candidate']}" for c in r["status_changes"][:10])
              + ("\n  ..." if len(r["status_changes"]) > 10 else ""),
+             f"deadline changes (BUDGET_EXCEEDED on one side): {len(r.get('deadline_changes', []))}"
+             + "".join(f"\n  seq {c['seq']}: {c['base']} -> {c['candidate']}" for c in r.get("deadline_changes", [])[:10]),
              f"{'latency change [us]':<22}{'n base/cand':>14}{'p50 base':>11}{'p50 cand':>11}{'change':>10}"
              f"{'95% CI':>22}{'p99 base':>11}{'p99 cand':>11}{'change':>10}{'95% CI':>22}"]
     f = lambda v: f"{v:.1f}" if abs(v) < 1e6 else f"{v:.3e}"

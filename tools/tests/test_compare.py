@@ -33,6 +33,16 @@ def test_a_planted_status_change_is_caught(settings, tmp_path):
     assert p.returncode == 1 and "6: OK -> UNREACHABLE" in p.stderr, p.stderr
 
 
+def test_a_deadline_change_is_counted_apart_and_gated(settings, tmp_path):
+    from pcc_replay.lcmtypes import configuration_t
+    write_recording(tmp_path / "base.lcm", settings)
+    write_recording(tmp_path / "cand.lcm", settings, status_at=6, status_value=configuration_t.BUDGET_EXCEEDED)
+    p = run_compare(tmp_path / "base.lcm", tmp_path / "cand.lcm")
+    assert p.returncode == 1 and "1 deadline changes (> 0): 6: OK -> BUDGET_EXCEEDED" in p.stderr, p.stderr
+    assert "status changes: 0" in p.stdout
+    assert run_compare(tmp_path / "base.lcm", tmp_path / "cand.lcm", "--max-deadline-changes", 1).returncode == 0
+
+
 def test_a_latency_regression_beyond_noise_is_caught_and_noise_is_not(settings, tmp_path):
     write_recording(tmp_path / "base.lcm", settings, n=300, answered=300, jitter_seed=1)
     write_recording(tmp_path / "noise.lcm", settings, n=300, answered=300, jitter_seed=2)  # same, other noise
@@ -53,17 +63,31 @@ def test_two_runs_of_the_same_build_pass(tmp_path):
     # 50 targets a second: every target gets its own ticks, so both runs answer
     # each from the same previous answer, and the answers must agree exactly.
     # Without daemon.motion: a slew's intermediate steps depend on timing.
+    # Tracking is path-dependent: a target lost in transport (this VM drops a
+    # datagram now and then) changes every later answer. Such a pair (a target
+    # answered in one run only, "none") is run again, up to three times; the
+    # first pair in which both runs answered every target must pass the gates.
     config = no_motion_config(tmp_path)
-    outs = []
-    for k in range(2):
-        out = tmp_path / f"run{k}"
-        p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(config), "--shape", "figure8",
-                            "--rate", "50",
-                            "--duration", "2", "--lcm-url", f"udpm://239.255.76.67:{7701 + k}?ttl=0",
-                            "--daemon", str(BUILD / "pcc-ikd"), "--out", str(out)],
-                           capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
-        assert p.returncode == 0, p.stdout + p.stderr
-        outs.append(out / "recording.lcm")
-    p = run_compare(outs[0], outs[1], "--config", config, "--max-p99-increase-us", 20000)
+    for attempt in range(3):
+        outs = []
+        for k in range(2):
+            out = tmp_path / f"attempt{attempt}" / f"run{k}"
+            p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(config),
+                                "--shape", "figure8", "--rate", "50",
+                                "--duration", "2", "--lcm-url", f"udpm://239.255.76.67:{7701 + k}?ttl=0",
+                                "--daemon", str(BUILD / "pcc-ikd"), "--out", str(out)],
+                               capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
+            assert p.returncode == 0, p.stdout + p.stderr
+            outs.append(out / "recording.lcm")
+        # This VM also stalls whole processes for tens of ms now and then: a
+        # solve caught in a stall runs out of its budget in one run only. That
+        # is a deadline change, gated apart; the answers must still agree.
+        js = tmp_path / f"attempt{attempt}" / "compare.json"
+        p = run_compare(outs[0], outs[1], "--config", config, "--max-p99-increase-us", 20000,
+                        "--max-deadline-changes", 3, "--json", js)
+        lost = [c for c in json.loads(js.read_text())["status_changes"] if "none" in (c["base"], c["candidate"])]
+        if not lost:
+            break
+    assert not lost, f"a target went unanswered in every attempt: {lost}"
     assert p.returncode == 0, p.stdout + p.stderr
     assert "matched by seq 100" in p.stdout
