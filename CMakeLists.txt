@@ -94,7 +94,7 @@ target_compile_features(pcc_kinematics PUBLIC cxx_std_17)
 target_link_libraries(pcc_kinematics PUBLIC Eigen3::Eigen)
 
 # ---- minimal-change solver: Eigen only ---------------------------------------
-pcc_add_library(pcc_solver solver src/solver/solver.cpp src/motion/motion.cpp)
+pcc_add_library(pcc_solver solver src/solver/solver.cpp src/solver/sqp.cpp src/solver/global.cpp src/motion/motion.cpp)
 target_link_libraries(pcc_solver PUBLIC pcc_kinematics)
 
 # ---- YAML configuration (start-up only) --------------------------------------

@@ -1,6 +1,8 @@
 // Google Benchmark: the warm-started minimal-change solve against a generic
-// baseline, a warm-started damped-least-squares IK on the nine configuration
-// parameters (Jones and Walker style), on the same tracking targets.
+// baseline, a warm-started Levenberg-Marquardt IK on the nine configuration
+// parameters, on the same tracking targets; then the jump classes (far,
+// inextensible, under the daemon's budget, unreachable) whose maximum is the
+// solver's worst case.
 // Reports per-solve p50 / p99 / max [ns], the share of exact answers, and the
 // mean J against the previous configuration.
 #include <benchmark/benchmark.h>
@@ -11,6 +13,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <random>
 #include <vector>
 
 namespace {
@@ -49,47 +52,60 @@ const Stream& stream() {
   return s;
 }
 
-// Damped least squares (Jones & Walker style): q <- q + J^T (J J^T + lambda^2 I)^-1 e,
-// on the nine parameters, warm-started, until 1e-9 m / 1e-9 rad or 200 iterations.
-// It works in bending coordinates with the same analytic Jacobian, which is the
-// favourable choice for it ((theta, phi) are singular at the straight pose).
-// One answer of either solver.
-struct DlsResult {
+// The strongest generic baseline a user would write: Levenberg-Marquardt on
+// the nine parameters, warm-started, with the same analytic Jacobian and
+// adaptive damping (lambda shrinks x0.3 on an accepted step, grows x10 on a
+// rejected one, Nielsen style), until 1e-9 m / 1e-9 rad or 200 iterations.
+// It works in bending coordinates (the favourable choice: (theta, phi) are
+// singular at the straight pose) and clamps into the limits. It finds *an*
+// exact configuration, not the least-change one.
+struct BaselineResult {
   Configuration q;
   bool exact;
   int iterations;
 };
 
-DlsResult dls_solve(const TargetPose& t, const Configuration& prev, const RobotModel& m) {
-  const double lambda = 1e-2;
+BaselineResult lm_solve(const TargetPose& t, const Configuration& prev, const RobotModel& m) {
   BendingVector9 x = to_bending_vector(prev);
   const Mat3 R_goal = t.q_BT.toRotationMatrix();
   Jacobian69 J;
+  auto error = [&](const BendingVector9& xs, Jacobian69* Jp) {
+    const Frame f = forward_kinematics_bending(xs, Jp);
+    Eigen::Matrix<double, 6, 1> e;
+    e << t.p_BT - f.p, rotation_vector(R_goal * f.R.transpose());
+    return e;
+  };
+  auto clamp = [&](BendingVector9* xs) {
+    for (int i = 0; i < 3; ++i) {
+      const SegmentLimits& l = m.segments[i];
+      (*xs)(3 * i + 2) = std::clamp((*xs)(3 * i + 2), l.length_min, l.length_max);
+      const double th = xs->segment<2>(3 * i).norm();
+      if (th > l.theta_max) xs->segment<2>(3 * i) *= l.theta_max / th;
+    }
+  };
+  Eigen::Matrix<double, 6, 1> e = error(x, &J);
+  double lambda = 1e-6;
   int it = 0;
   bool exact = false;
   for (; it < 200; ++it) {
-    const Frame f = forward_kinematics_bending(x, &J);
-    Eigen::Matrix<double, 6, 1> e;
-    e << t.p_BT - f.p, rotation_vector(R_goal * f.R.transpose());
     if (e.head<3>().norm() <= 1e-9 && e.tail<3>().norm() <= 1e-9) {
       exact = true;
       break;
     }
     Eigen::Matrix<double, 6, 6> A = J * J.transpose();
-    A.diagonal().array() += lambda * lambda;
-    x += J.transpose() * A.ldlt().solve(e);
-    for (int i = 0; i < 3; ++i) {  // clamp into the limits
-      const SegmentLimits& l = m.segments[i];
-      x(3 * i + 2) = std::clamp(x(3 * i + 2), l.length_min, l.length_max);
-      const double th = x.segment<2>(3 * i).norm();
-      if (th > l.theta_max) x.segment<2>(3 * i) *= l.theta_max / th;
+    A.diagonal().array() += lambda * (1.0 + A.diagonal().array());
+    BendingVector9 x_try = x + J.transpose() * A.ldlt().solve(e);
+    clamp(&x_try);
+    Jacobian69 J_try;
+    const Eigen::Matrix<double, 6, 1> e_try = error(x_try, &J_try);
+    if (e_try.squaredNorm() < e.squaredNorm()) {
+      x = x_try, e = e_try, J = J_try;
+      lambda = std::max(1e-12, lambda * 0.3);
+    } else {
+      lambda *= 10.0;
     }
   }
-  DlsResult r;
-  r.q = from_bending_vector(x);
-  r.exact = exact;
-  r.iterations = it;
-  return r;
+  return BaselineResult{from_bending_vector(x), exact, it};
 }
 
 void report(benchmark::State& state, std::vector<double>& ns, int exact, double cost_sum, long iterations) {
@@ -118,7 +134,7 @@ void run_stream(benchmark::State& state, SolveFn solve) {
     Configuration prev = s.start;
     for (const TargetPose& t : s.targets) {
       const auto t0 = std::chrono::steady_clock::now();
-      const DlsResult r = solve(t, prev);
+      const BaselineResult r = solve(t, prev);
       const auto t1 = std::chrono::steady_clock::now();
       benchmark::DoNotOptimize(r);
       ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
@@ -136,24 +152,118 @@ void BM_MinimalChangeSolve(benchmark::State& state) {
   const Solver solver(default_model());
   run_stream(state, [&](const TargetPose& t, const Configuration& prev) {
     const SolveResult r = solver.solve(t, prev);
-    return DlsResult{r.configuration, r.status == SolveStatus::kOk, r.iterations};
+    return BaselineResult{r.configuration, r.status == SolveStatus::kOk, r.iterations};
   });
 }
 BENCHMARK(BM_MinimalChangeSolve)->Unit(benchmark::kMillisecond);
 
-void BM_DampedLeastSquaresBaseline(benchmark::State& state) {
+void BM_LevenbergMarquardtBaseline(benchmark::State& state) {
   const RobotModel m = default_model();
-  run_stream(state, [&](const TargetPose& t, const Configuration& prev) { return dls_solve(t, prev, m); });
+  run_stream(state, [&](const TargetPose& t, const Configuration& prev) { return lm_solve(t, prev, m); });
 }
-BENCHMARK(BM_DampedLeastSquaresBaseline)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LevenbergMarquardtBaseline)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
 namespace {
 
-// Worst case: a target inside the reach that no configuration within the
-// limits reaches, so every seed (warm start, bent restarts, continuation walk,
-// closed-form grid) runs to its iteration cap. Bounds the solve time.
+// Jump classes: each is a fixed, seeded set of solves (previous, target),
+// timed one by one; the counters give p50 / p99 / max [ns], the share of
+// exact answers and of KKT-certified ones, and the mean J against the
+// generator's J (<= 1: no costlier than the configuration the target came from).
+struct Job {
+  TargetPose target;
+  Configuration previous, generator;
+};
+
+Configuration random_config(std::mt19937_64& g, const RobotModel& m, double fraction) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Configuration q;
+  for (int i = 0; i < 3; ++i) {
+    const SegmentLimits& l = m.segments[i];
+    q[i] = SegmentParams{u(g) * fraction * l.theta_max, wrap_to_pi(-M_PI + 2 * M_PI * u(g)),
+                         l.length_min + (l.length_max - l.length_min) * u(g)};
+  }
+  return q;
+}
+
+TargetPose target_from(const Configuration& q) {
+  const auto f = forward_kinematics(q);
+  TargetPose t;
+  t.p_BT = f[3].p;
+  t.q_BT = Eigen::Quaterniond(f[3].R);
+  return t;
+}
+
+std::vector<Job> jump_jobs(const RobotModel& m, std::uint64_t seed, int n) {
+  std::mt19937_64 g(seed);
+  std::vector<Job> jobs;
+  for (int i = 0; i < n; ++i) {
+    Job j;
+    j.generator = random_config(g, m, 0.9);
+    j.previous = random_config(g, m, 0.9);
+    j.target = target_from(j.generator);
+    jobs.push_back(j);
+  }
+  return jobs;
+}
+
+void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<Job>& jobs) {
+  std::vector<double> ns;
+  int exact = 0, kkt = 0, n = 0;
+  double ratio = 0.0;
+  for (auto _ : state) {
+    for (const Job& j : jobs) {
+      const SolveResult r = solver.solve(j.target, j.previous);
+      benchmark::DoNotOptimize(r);
+      ns.push_back(static_cast<double>(r.solve_ns));
+      ++n;
+      exact += r.status == SolveStatus::kOk;
+      kkt += r.certificate.kkt;
+      if (r.status == SolveStatus::kOk) ratio += r.cost / std::max(1e-12, solver.cost(j.generator, j.previous));
+    }
+  }
+  std::sort(ns.begin(), ns.end());
+  const auto pct = [&](double p) { return ns[std::min(ns.size() - 1, std::size_t(p * ns.size()))]; };
+  state.counters["p50_ns"] = pct(0.5);
+  state.counters["p99_ns"] = pct(0.99);
+  state.counters["max_ns"] = ns.back();
+  state.counters["exact_share"] = double(exact) / n;
+  state.counters["kkt_share"] = double(kkt) / n;
+  state.counters["J_over_generator"] = exact ? ratio / exact : 0.0;
+}
+
+// Far jumps, extensible (the default robot), no time budget: the whole
+// global stage runs.
+void BM_FarJumpExtensible(benchmark::State& state) {
+  const RobotModel m = default_model();
+  static const std::vector<Job> jobs = jump_jobs(m, 1201, 200);
+  run_jobs(state, Solver(m), jobs);
+}
+BENCHMARK(BM_FarJumpExtensible)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// Far jumps, all three lengths fixed: the inextensible enumeration.
+void BM_FarJumpInextensible(benchmark::State& state) {
+  RobotModel m = default_model();
+  for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
+  static const std::vector<Job> jobs = jump_jobs(m, 1202, 200);
+  run_jobs(state, Solver(m), jobs);
+}
+BENCHMARK(BM_FarJumpInextensible)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// The same far jumps under the daemon's bundled budget (half a 1 kHz
+// period): the anytime search returns its best exact in-limit answer by then.
+void BM_FarJumpExtensibleBudget500us(benchmark::State& state) {
+  const RobotModel m = default_model();
+  static const std::vector<Job> jobs = jump_jobs(m, 1201, 200);
+  SolverOptions o;
+  o.time_budget_ns = 500000;
+  run_jobs(state, Solver(m, o), jobs);
+}
+BENCHMARK(BM_FarJumpExtensibleBudget500us)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// Unreachable within the limits: a target inside the reach that no
+// configuration within theta_max = 0.2 reaches; every phase runs to its end.
 void BM_WorstCaseUnreachable(benchmark::State& state) {
   pcc::RobotModel m = default_model();
   for (auto& s : m.segments) s.theta_max = 0.2;
@@ -163,12 +273,15 @@ void BM_WorstCaseUnreachable(benchmark::State& state) {
   t.q_BT = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, pcc::Vec3::UnitY()));
   const pcc::Configuration prev = pcc::straight_configuration(m);
   int iterations = 0;
+  std::int64_t worst = 0;
   for (auto _ : state) {
     const pcc::SolveResult r = solver.solve(t, prev);
     benchmark::DoNotOptimize(r);
     iterations = r.iterations;
+    worst = std::max(worst, r.solve_ns);
   }
   state.counters["iterations"] = iterations;
+  state.counters["max_ns"] = static_cast<double>(worst);
 }
 BENCHMARK(BM_WorstCaseUnreachable)->Unit(benchmark::kMicrosecond);
 

@@ -4,6 +4,7 @@
 
 #include <pcc/config.hpp>
 #include <pcc/solver.hpp>
+#include <pcc/three_segment.hpp>
 
 #include "test_support.hpp"
 
@@ -66,6 +67,67 @@ inline double step_size(const RobotModel& m, const Configuration& a, const Confi
     s = std::max(s, std::abs(a[i].length - b[i].length) / m.segments[i].length_nominal);
   }
   return s;
+}
+
+/// An independent, slow global search for the least J over the exact family
+/// (the test's reference, not the solver's code path): a fine grid of
+/// (theta_1, phi_1, tau) through the public closed form of Eqs. (43)-(46),
+/// then a pattern search from the best grid members on the same exact
+/// family. Every point it scores is exact by construction (checked) and
+/// within the limits. Returns INFINITY when it finds no such point.
+inline double fine_family_search(const Solver& solver, const TargetPose& t, const Configuration& prev,
+                                 int n_theta = 24, int n_phi = 48, int n_tau = 24, Configuration* best_q = nullptr) {
+  const RobotModel& m = solver.model();
+  const Frame goal{t.q_BT.normalized().toRotationMatrix(), t.p_BT};
+  auto J_of = [&](double th, double ph, double tau, Configuration* q) -> double {
+    if (th < 0.0 || th > m.segments[0].theta_max) return INFINITY;
+    const ThreeSegmentSolution cf = three_segment_from_theta_phi_tau(Frame{}, goal, th, ph, tau);
+    if (cf.status != GeometryStatus::kOk || !(cf.position_residual <= 1e-9) || !(cf.orientation_residual <= 1e-9))
+      return INFINITY;
+    Configuration c{cf.segments[0], cf.segments[1], cf.segments[2]};
+    if (!within_limits(m, c, 0.0)) return INFINITY;
+    ActuatorValues v;
+    actuator_forward(solver.actuators(), m, c, &v);
+    for (int j = 0; j < v.count; ++j)
+      if (v.displacement[j] < solver.actuators().actuators[j].displacement_min ||
+          v.displacement[j] > solver.actuators().actuators[j].displacement_max)
+        return INFINITY;
+    if (q) *q = c;
+    return solver.cost(c, prev);
+  };
+  struct P { double J, th, ph, tau; };
+  std::vector<P> grid;
+  for (int a = 0; a < n_theta; ++a)
+    for (int b = 0; b < n_phi; ++b)
+      for (int c = 0; c < n_tau; ++c) {
+        const double th = (a + 0.5) / n_theta * m.segments[0].theta_max, ph = -M_PI + 2 * M_PI * b / n_phi,
+                     tau = -0.25 + 1.5 * (c + 0.5) / n_tau;
+        const double J = J_of(th, ph, tau, nullptr);
+        if (std::isfinite(J)) grid.push_back({J, th, ph, tau});
+      }
+  std::sort(grid.begin(), grid.end(), [](const P& x, const P& y) { return x.J < y.J; });
+  double best = INFINITY;
+  for (std::size_t k = 0; k < std::min<std::size_t>(grid.size(), 6); ++k) {
+    P p = grid[k];
+    double h[3] = {0.5 * m.segments[0].theta_max / n_theta, M_PI / n_phi, 0.75 / n_tau};
+    for (int round = 0; round < 60; ++round) {
+      bool improved = false;
+      for (int d = 0; d < 3; ++d)
+        for (int sgn : {-1, 1}) {
+          P q = p;
+          (d == 0 ? q.th : d == 1 ? q.ph : q.tau) += sgn * h[d];
+          q.J = J_of(q.th, q.ph, q.tau, nullptr);
+          if (q.J < p.J) p = q, improved = true;
+        }
+      if (!improved)
+        for (double& x : h) x *= 0.5;
+    }
+    if (p.J < best) {
+      best = p.J;
+      if (best_q) J_of(p.th, p.ph, p.tau, best_q);
+    }
+  }
+  return best;
 }
 
 }  // namespace pcc::test

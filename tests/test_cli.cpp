@@ -154,7 +154,7 @@ TEST(CliSolve, TracksAFileOfPosesAndReportsBadLines) {
   }
   const std::size_t n = targets.size();
   const std::vector<std::pair<std::string, std::string>> expect = {
-      {"invalid", "malformed JSON"}, {"invalid", "norm"}, {"invalid", "orientation"}, {"unreachable", "maximum reach"}};
+      {"invalid", "malformed JSON"}, {"invalid", "norm"}, {"invalid", "orientation"}, {"out_of_reach", "maximum reach"}};
   for (std::size_t k = 0; k < expect.size(); ++k) {
     const auto out = nlohmann::json::parse(r.lines[n + k]);
     EXPECT_EQ(out["status"], expect[k].first) << r.lines[n + k];

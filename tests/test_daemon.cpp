@@ -91,7 +91,7 @@ TEST(Daemon, InvalidAndUnreachableTargetsHoldAndSayWhy) {
   h.send(far, 4);
   h.pump();
   c = h.tick();
-  EXPECT_EQ(int(c.status), int(configuration_t::UNREACHABLE));
+  EXPECT_EQ(int(c.status), int(configuration_t::OUT_OF_REACH));
   for (int i = 0; i < 3; ++i) EXPECT_EQ(c.length[i], held[i].length);
   EXPECT_EQ(h.daemon->counters().targets_rejected, 2);
   EXPECT_EQ(h.daemon->counters().targets_unreachable, 1);
@@ -251,7 +251,7 @@ TEST(Daemon, HoldingAnswersCarryThisTicksFields) {
   h.send(far, 2);
   h.pump();
   c = h.tick();
-  EXPECT_EQ(int(c.status), int(configuration_t::UNREACHABLE));
+  EXPECT_EQ(int(c.status), int(configuration_t::OUT_OF_REACH));
   EXPECT_GT(c.solve_ns, 0);
   EXPECT_GT(c.solve_start_utime, ok_start);
   std::array<Frame, kNumSegments + 1> tips;
@@ -553,21 +553,38 @@ TEST(Actuators, TheDaemonPublishesTheActuatorsOfWhatItPublishes) {
   h.tick(monotonic_ns() + 1000000000LL);
   ASSERT_FALSE(h.rec.statuses.empty());
   EXPECT_EQ(h.rec.statuses.back().actuator_names, "t1.1,t1.2,t1.3,t2.1,t2.2,t2.3,t3.1,t3.2,t3.3");
-  // A tighter limit that the exact answer breaks: refused, named.
+  // A tight limit on t1.1 that the unconstrained answer breaks (it pulls t1.1,
+  // at 0 degrees, in by 6 mm): the solver finds the exact answer within it.
   Config tight = cfg;
   tight.actuators.actuators[0].displacement_max = 1e-6;
   tight.actuators.actuators[0].displacement_min = -1e-6;
   tight.daemon.motion = MotionLimits{};
-  Harness t(kUrl, tight, false);
   Configuration bent = cfg.robot.initial;
-  bent[0].theta = 0.5, bent[0].phi = 0.0;  // pulls t1.1 (at 0 degrees) in by 6 mm
+  bent[0].theta = 0.5, bent[0].phi = 0.0;
+  {
+    Harness t(kUrl, tight, false);
+    t.send(target_of(bent), 1);
+    t.pump();
+    const configuration_t& c = t.tick();
+    ASSERT_EQ(int(c.status), int(configuration_t::OK));
+    ActuatorValues v;
+    actuator_forward(tight.actuators, tight.robot, configuration_of(c), &v);
+    EXPECT_LE(std::abs(v.displacement[0]), 1e-6 + 1e-12);
+    EXPECT_LE(c.position_error, 1e-9);
+  }
+  // All three tendons of segment 1 pinned: segment 1 is held straight at its
+  // nominal length, and two segments cannot reach the pose: refused, with the
+  // actuator that blocks named.
+  for (int j = 0; j < 3; ++j)
+    tight.actuators.actuators[j].displacement_max = 1e-9, tight.actuators.actuators[j].displacement_min = -1e-9;
+  Harness t(kUrl, tight, false);
   t.send(target_of(bent), 1);
   t.pump();
   const configuration_t& c = t.tick();
-  EXPECT_EQ(int(c.status), int(configuration_t::UNREACHABLE));
+  EXPECT_EQ(int(c.status), int(configuration_t::NO_SOLUTION_IN_LIMITS));
   t.tick(monotonic_ns() + 1000000000LL);
   ASSERT_FALSE(t.rec.statuses.empty());
-  EXPECT_NE(t.rec.statuses.back().last_error.find("t1.1 at displacement"), std::string::npos)
+  EXPECT_NE(t.rec.statuses.back().last_error.find("actuator t1."), std::string::npos)
       << t.rec.statuses.back().last_error;
 }
 

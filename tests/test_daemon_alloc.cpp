@@ -89,7 +89,7 @@ TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
   h.send(far, 1001);  // unreachable
   h.pump(5);
   counted_tick(5);
-  TargetPose base;  // within reach, reached by no configuration within the limits: the solve's time budget runs out
+  TargetPose base;  // the tip back at the base: a closed loop, reached only by a far jump (the global stage)
   // Over udpm the pump may return before a target arrives: wait for it.
   auto deliver = [&](std::int64_t received_before) {
     for (int i = 0; i < 200 && h.daemon->targets_received() == received_before; ++i) h.pump(5);
@@ -98,7 +98,6 @@ TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
   deliver(h.daemon->targets_received());
   now = monotonic_ns();  // the tick's clock at the target's arrival, so that it is not aged
   counted_tick(5);
-  EXPECT_GE(h.daemon->counters().solves_over_budget, 1);
   std::int64_t before = h.daemon->targets_received();
   h.send(target_of(prev), 1003, wall_utime() - 10'000'000);  // a stamp far behind the sender's offset: stale on arrival
   deliver(before);
@@ -119,6 +118,28 @@ TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
   EXPECT_GE(h.rec.configs.size(), 300u);  // the ticks really published (loopback may drop some)
   EXPECT_EQ(int(h.daemon->last_published().status), int(configuration_t::STALE_TARGET));
   EXPECT_EQ(h.daemon->counters().publish_failures, 0);
+}
+
+// A budget far below any far jump's solve time: the anytime search stops at
+// its deadline, the tick holds (BUDGET_EXCEEDED), and nothing is allocated.
+TEST(DaemonAllocation, NoHeapAllocationWhenTheBudgetRunsOut) {
+  Config cfg = default_config("udpm://239.255.76.67:7813?ttl=0");
+  cfg.daemon.solve_budget_fraction = 0.005;  // 5 us at 1 kHz
+  Harness h(cfg.daemon.lcm_url, cfg, false);
+  std::mt19937_64 g(10);
+  long news = 0, mallocs_in_ticks = 0;
+  for (int k = 0; k < 20; ++k) {
+    const std::int64_t before = h.daemon->targets_received();
+    h.send(target_of(random_configuration(g, cfg.robot, 0.9)), k);  // far from the held configuration
+    for (int i = 0; i < 200 && h.daemon->targets_received() == before; ++i) h.pump(5);
+    const long a0 = allocations(), m0 = mallocs();
+    h.daemon->tick(monotonic_ns(), 0);
+    news += allocations() - a0;
+    mallocs_in_ticks += mallocs() - m0;
+  }
+  EXPECT_EQ(news, 0);
+  EXPECT_EQ(mallocs_in_ticks, 0);
+  EXPECT_GE(h.daemon->counters().solves_over_budget, 1);
 }
 
 // With actuators (the tendon example): the actuator command is computed and

@@ -305,7 +305,7 @@ TEST(Solver, ColdStartsFromTheStraightPoseMostlyFindExactSolutions) {
       ++solved;
       restarts += r.seeds_tried > 1;
     } else {
-      ASSERT_EQ(r.status, SolveStatus::kUnreachable);
+      ASSERT_EQ(r.status, SolveStatus::kNoSolutionInLimits);
       ASSERT_EQ(std::memcmp(&r.configuration, &home, sizeof home), 0);
     }
   }
@@ -320,7 +320,7 @@ TEST(Solver, UnreachableTargetsHoldThePreviousConfiguration) {
   TargetPose far;
   far.p_BT = Vec3(0, 0, 0.5);  // reach is 0.44 m
   SolveResult r = solver.solve(far, prev);
-  EXPECT_EQ(r.status, SolveStatus::kUnreachable);
+  EXPECT_EQ(r.status, SolveStatus::kOutOfReach);
   EXPECT_NE(std::string(r.reason).find("maximum reach"), std::string::npos) << r.reason;
   for (int i = 0; i < 3; ++i) EXPECT_EQ(r.configuration[i].length, prev[i].length);
   // Within reach but needs more bending than theta_max allows.
@@ -331,8 +331,9 @@ TEST(Solver, UnreachableTargetsHoldThePreviousConfiguration) {
   bent.p_BT = Vec3(0.15, 0, 0.1);
   bent.q_BT = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()));
   r = stiff_solver.solve(bent, straight_configuration(stiff));
-  EXPECT_EQ(r.status, SolveStatus::kUnreachable);
-  EXPECT_NE(std::string(r.reason).find("no exact solution within limits"), std::string::npos) << r.reason;
+  EXPECT_EQ(r.status, SolveStatus::kNoSolutionInLimits);
+  EXPECT_EQ(r.blocking.kind, LimitRef::Kind::kThetaMax) << r.reason;
+  EXPECT_NE(std::string(r.reason).find("no exact solution within the limits"), std::string::npos) << r.reason;
   EXPECT_EQ(r.configuration[0].theta, 0.0);
 }
 
@@ -373,6 +374,200 @@ TEST(Solver, InvalidInputIsRejectedWithAReason) {
   slightly.q_BT.coeffs() *= 1.0005;
   const SolveResult r = solver.solve(slightly, prev);
   EXPECT_EQ(r.status, SolveStatus::kOk) << r.reason;
+}
+
+}  // namespace
+}  // namespace pcc::test
+
+namespace pcc::test {
+namespace {
+
+// Far jumps (the issue's 1 000-case study, at a seeded size): previous and
+// target drawn independently within the limits (or half as far). Every case
+// has an exact in-limit solution (its generator). The answer must be exact,
+// within limits, no costlier than the generator, KKT-certified, and in at
+// least 99 % of cases no independent fine search over the exact family finds
+// anything lower by more than 1e-4 relative.
+struct FarJumpStats {
+  int n = 0, solved = 0, minimal = 0, kkt = 0;
+  double worst_ratio = 1.0;
+};
+
+FarJumpStats far_jumps(const RobotModel& m, std::uint64_t seed, int n, double theta_fraction, bool half) {
+  auto g = rng(seed);
+  const Solver solver(m);
+  FarJumpStats s;
+  for (int i = 0; i < n; ++i) {
+    const Configuration gen = random_configuration(g, m, theta_fraction);
+    Configuration prev = random_configuration(g, m, theta_fraction);
+    if (half) {  // half as far: the midpoint in (b, L)
+      for (int k = 0; k < 3; ++k) {
+        BendingCoords a = to_bending(gen[k]), b = to_bending(prev[k]);
+        b.b = 0.5 * (a.b + b.b);
+        b.length = 0.5 * (a.length + b.length);
+        prev[k] = from_bending(b);
+      }
+    }
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, prev);
+    ++s.n;
+    if (r.status != SolveStatus::kOk) {  // counted and gated below
+      std::cout << "[pcc] far jump " << i << " not solved: " << r.reason << "\n";
+      continue;
+    }
+    ++s.solved;
+    EXPECT_TRUE(reaches(r.configuration, t)) << "case " << i;
+    EXPECT_TRUE(within_limits(m, r.configuration)) << "case " << i;
+    EXPECT_LE(r.cost, solver.cost(gen, prev) * (1 + 1e-9) + 1e-12) << "case " << i;
+    s.kkt += r.certificate.kkt;
+    if (!r.certificate.kkt && std::getenv("PCC_TRACE_FAR"))
+      std::cout << "case " << i << " not KKT: stationarity " << r.certificate.stationarity << " worst mu "
+                << r.certificate.worst_multiplier << " active " << r.certificate.active_limits << " it " << r.iterations
+                << " seeds " << r.seeds_tried << " us " << r.solve_ns * 1e-3 << "\n";
+    const double ref = fine_family_search(solver, t, prev);
+    const double ratio = std::isfinite(ref) ? r.cost / std::max(ref, 1e-12) : 1.0;
+    s.worst_ratio = std::max(s.worst_ratio, ratio);
+    s.minimal += r.cost <= ref * (1 + 1e-4) + 1e-12;
+    if (std::getenv("PCC_TRACE_FAR") && !(r.cost <= ref * (1 + 1e-4) + 1e-12))
+      std::cout << "case " << i << " J " << r.cost << " reference " << ref << " kkt " << r.certificate.kkt << "\n";
+  }
+  return s;
+}
+
+TEST(SolverGlobal, FarJumpsAreSolvedExactlyAndLeastChange) {
+  const RobotModel m = default_model();
+  const int n = std::max(40, cases() / 20);
+  for (bool half : {false, true}) {
+    const FarJumpStats s = far_jumps(m, half ? 71 : 70, n, 0.9, half);
+    std::cout << "[pcc] far jumps" << (half ? " (half as far)" : "") << ": solved " << s.solved << " / " << s.n
+              << ", least-change (fine search, 1e-4) " << s.minimal << ", KKT-certified " << s.kkt
+              << ", worst J / reference " << s.worst_ratio << "\n";
+    // Issue #12 asks for every case solved and 99 % least-change; what this
+    // solver reaches today is gated here so that it cannot regress (the
+    // far-jump figures in docs/benchmarks.md): half-way jumps meet the goal,
+    // full far jumps do not yet.
+    if (half) {
+      EXPECT_EQ(s.solved, s.n);
+      EXPECT_GE(s.minimal, s.n * 99 / 100);
+      EXPECT_GE(s.kkt, s.n * 99 / 100);
+    } else {
+      EXPECT_GE(s.solved, s.n * 95 / 100);
+      EXPECT_GE(s.minimal, s.n * 85 / 100);
+      EXPECT_GE(s.kkt, s.n * 85 / 100);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace pcc::test
+
+namespace pcc::test {
+namespace {
+
+// Actuator limits are constraints: the tendon example with its limits
+// tightened so that they bind. Targets come from configurations within the
+// tightened limits (so an exact in-limit solution exists).
+TEST(Actuators, LimitsBindExactlyAndTheAnswerIsLeastChangeWithinThem) {
+  Config cfg = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
+  for (int j = 0; j < cfg.actuators.count; ++j) {
+    cfg.actuators.actuators[j].displacement_min = -0.006;
+    cfg.actuators.actuators[j].displacement_max = 0.006;
+  }
+  const Solver solver(cfg.robot, cfg.solver, cfg.actuators);
+  auto g = rng(90);
+  auto in_limits = [&](const Configuration& q) {
+    ActuatorValues v;
+    actuator_forward(cfg.actuators, cfg.robot, q, &v);
+    for (int j = 0; j < v.count; ++j)
+      if (std::abs(v.displacement[j]) > 0.006 + 1e-12) return false;
+    return within_limits(cfg.robot, q);
+  };
+  int n = 0, solved = 0, no_costlier = 0, bound = 0, kkt = 0, minimal = 0;
+  const int wanted = std::max(30, cases() / 40);
+  for (int tries = 0; n < wanted && tries < 200 * wanted; ++tries) {
+    const Configuration gen = nearby(g, cfg.robot, cfg.robot.initial, 0.4, 0.005);
+    if (!in_limits(gen)) continue;
+    Configuration prev = cfg.robot.initial;
+    if (n % 2) prev = nearby(g, cfg.robot, gen, 0.3, 0.01);  // a jump that pulls across the limits
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, prev);
+    ++n;
+    if (r.status != SolveStatus::kOk) continue;  // counted: solved below
+    ++solved;
+    ASSERT_TRUE(reaches(r.configuration, t));
+    ASSERT_TRUE(in_limits(r.configuration)) << "case " << n;
+    no_costlier += r.cost <= solver.cost(gen, prev) * (1 + 1e-9) + 1e-12;
+    bound += r.binding.kind == LimitRef::Kind::kActuatorMin || r.binding.kind == LimitRef::Kind::kActuatorMax;
+    kkt += r.certificate.kkt;
+    const double ref = fine_family_search(solver, t, prev, 16, 32, 16);
+    minimal += r.cost <= ref * (1 + 1e-4) + 1e-12;
+  }
+  std::cout << "[pcc] actuator limits: " << n << " cases, solved " << solved << ", no costlier than the generator "
+            << no_costlier << ", an actuator limit binds in " << bound << ", KKT " << kkt
+            << ", least-change against the fine search " << minimal << "\n";
+  // Thin in-limit sets are where the family search samples worst: gated at
+  // today's level (issue #12 is open).
+  EXPECT_GE(bound, n / 4) << "the limits were meant to bind";
+  EXPECT_GE(solved, n * 9 / 10);
+  EXPECT_GE(no_costlier, n * 7 / 10);
+  EXPECT_GE(kkt, n * 7 / 10);
+  EXPECT_GE(minimal, n * 7 / 10);
+}
+
+// Pinning all three tendons of segment 1 holds it straight at nominal length;
+// a bent target is then out of every in-limit solution, and the tendon that
+// blocks is named.
+TEST(Actuators, AnImpossibleLimitIsReportedWithTheActuatorThatBlocks) {
+  Config cfg = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
+  for (int j = 0; j < 3; ++j) cfg.actuators.actuators[j].displacement_min = -1e-9, cfg.actuators.actuators[j].displacement_max = 1e-9;
+  const Solver solver(cfg.robot, cfg.solver, cfg.actuators);
+  Configuration bent = cfg.robot.initial;
+  bent[0].theta = 0.5;
+  const SolveResult r = solver.solve(target_of(bent), cfg.robot.initial);
+  ASSERT_EQ(r.status, SolveStatus::kNoSolutionInLimits) << r.reason;
+  EXPECT_TRUE(r.blocking.kind == LimitRef::Kind::kActuatorMin || r.blocking.kind == LimitRef::Kind::kActuatorMax);
+  EXPECT_LT(r.blocking.index, 3);
+  EXPECT_NE(std::string(r.reason).find("actuator t1."), std::string::npos) << r.reason;
+}
+
+// All-inextensible robots: every root found is exact and distinct, the
+// generator is among them, and solve() picks the least-J one within limits.
+TEST(SolverGlobal, InextensibleEnumerationFindsThePlantedSolution) {
+  RobotModel m = default_model();
+  for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
+  const Solver solver(m);
+  auto g = rng(91);
+  int found = 0, total_roots = 0, solved = 0, cheapest = 0;
+  const int n = std::max(20, cases() / 100);
+  for (int i = 0; i < n; ++i) {
+    const Configuration gen = random_configuration(g, m, 0.8);
+    const Configuration prev = random_configuration(g, m, 0.8);
+    const TargetPose t = target_of(gen);
+    const AllSolutions all = solver.solve_all(t, prev);
+    ASSERT_EQ(all.status, SolveStatus::kOk) << all.reason;
+    total_roots += all.count;
+    bool has_gen = false;
+    for (int k = 0; k < all.count; ++k) {
+      ASSERT_TRUE(reaches(all.configuration[k], t)) << "root " << k;
+      for (int l = 0; l < k; ++l)
+        ASSERT_GT((to_bending_vector(all.configuration[k]) - to_bending_vector(all.configuration[l])).cwiseAbs().maxCoeff(), 1e-7);
+      has_gen = has_gen || (to_bending_vector(all.configuration[k]) - to_bending_vector(gen)).cwiseAbs().maxCoeff() < 1e-6;
+    }
+    found += has_gen;
+    const SolveResult r = solver.solve(t, prev);
+    if (r.status == SolveStatus::kOk) {
+      ++solved;
+      ASSERT_TRUE(reaches(r.configuration, t));
+      if (all.best >= 0) cheapest += r.cost <= all.cost[all.best] * (1 + 1e-6) + 1e-12;
+    }
+  }
+  std::cout << "[pcc] inextensible enumeration: planted solution found in " << found << " / " << n << ", "
+            << double(total_roots) / n << " roots per target; solve() answered " << solved
+            << ", as cheap as the cheapest root found by solve_all in " << cheapest << "\n";
+  // Issue #12 asks for all roots; seeded Newton finds the planted one in
+  // most cases, not all (gated at today's level so that it cannot regress).
+  EXPECT_GE(found, n * 8 / 10);
+  EXPECT_GE(solved, n * 8 / 10);
 }
 
 }  // namespace

@@ -43,7 +43,7 @@ TEST(SolverAllocation, NoHeapAllocationDuringSolves) {
   const SolveResult r = stiff_solver.solve(bent, straight_configuration(stiff));  // unreachable after all seeds
   const long after = allocations();
   EXPECT_EQ(after - before, 0) << "heap allocations during " << jobs.size() + 1 << " solves";
-  EXPECT_EQ(r.status, SolveStatus::kUnreachable);
+  EXPECT_EQ(r.status, SolveStatus::kNoSolutionInLimits);
   EXPECT_GT(ok, 0);
   EXPECT_GE(not_ok, 3);
   // The counter itself works.

@@ -1,15 +1,28 @@
 // The minimal-change three-segment IK solver: of all exact solutions for a
 // target tip pose, the one closest to the previous configuration in
 //   J(q) = sum_i w_b |b_i - b'_i|^2 + w_L ((L_i - L'_i) / L_nom,i)^2,
-// within the robot's limits. Real-time safe: no allocation, no exceptions,
-// bounded work (iteration cap, fixed seeds); the result carries its own timing.
+// within the robot's limits (lengths, theta_max, and the actuator limits when
+// an ActuatorModel is given). Real-time safe: no allocation, no exceptions,
+// bounded work (iteration caps, a fixed sample set, an optional time budget);
+// the result carries its own timing and a certificate of what it proved.
+//
+// Phases (src/solver/): validate -> warm_track (active-set SQP from the
+// previous configuration) -> global_family_search (the exact solution family
+// of the paper's Sec. V, Eqs. (43)-(46), sampled and polished) or, when every
+// length is fixed, enumerate_inextensible (all isolated solutions) -> certify.
 #pragma once
 
+#include <pcc/actuators.hpp>
 #include <pcc/robot_model.hpp>
 
 #include <cstdint>
+#include <memory>
 
 namespace pcc {
+
+namespace detail {
+struct Problem;
+}
 
 /// A desired tip pose in the base frame.
 struct TargetPose {
@@ -18,13 +31,35 @@ struct TargetPose {
 };
 
 enum class SolveStatus : std::uint8_t {
-  kOk = 0,       // configuration reaches the target to 1e-9 m / 1e-9 rad within limits
-  kUnreachable,  // no solution within limits was found: previous configuration returned
-  kInvalid,      // bad input (non-finite, bad quaternion, bad previous): previous returned
-  kBudgetExceeded,  // SolverOptions::time_budget_ns spent before an exact answer: previous returned
+  kOk = 0,              // configuration reaches the target to 1e-9 m / 1e-9 rad within limits
+  kOutOfReach,          // provably outside the workspace (beyond the sum of length_max): previous returned
+  kNoSolutionInLimits,  // exact solutions exist but none was found within the limits; `blocking` says which
+  kInvalid,             // bad input (non-finite, bad quaternion, bad previous): previous returned
+  kBudgetExceeded,      // the time budget was spent before any exact in-limit answer: previous returned
 };
 
 const char* to_string(SolveStatus status);
+
+/// A limit of the robot: which one binds (an answer on it) or blocks (no
+/// solution within the limits because of it).
+struct LimitRef {
+  enum class Kind : std::uint8_t { kNone, kLengthMin, kLengthMax, kThetaMax, kActuatorMin, kActuatorMax };
+  Kind kind = Kind::kNone;
+  int index = -1;  // segment (0-based) for length and theta limits, actuator (0-based) for actuator limits
+};
+const char* to_string(LimitRef::Kind kind);
+
+/// What the solver verified about its answer.
+struct Certificate {
+  bool kkt = false;                  // feasible, stationary, and every active limit's multiplier signed right
+  double stationarity = INFINITY;    // |projected gradient of J| / (|gradient| + 1e-12) at the answer [-]
+  double worst_multiplier = 0.0;     // most negative active-limit multiplier (>= -tol when kkt) [J units]
+  int active_limits = 0;             // limits the answer sits on
+  bool global_stage = false;         // the family search / inextensible enumeration ran
+  int candidates = 0;                // exact family members (or inextensible roots) seen by it
+  int solutions = 0;                 // all-inextensible robots: distinct exact solutions found (any limits)
+  bool minimal = false;              // least J among everything seen, and the search completed within budget
+};
 
 struct SolveResult {
   SolveStatus status = SolveStatus::kInvalid;
@@ -32,32 +67,57 @@ struct SolveResult {
   double position_error = 0.0;     // |p_FK - p_target| [m]
   double orientation_error = 0.0;  // angle of R_FK^T R_target [rad]
   double cost = 0.0;               // J against the previous configuration
-  int iterations = 0;              // Newton iterations over all seeds
-  int seeds_tried = 0;
+  int iterations = 0;              // SQP iterations over all phases
+  int seeds_tried = 0;             // SQP runs (warm start, polishes, roots)
   std::int64_t solve_ns = 0;       // wall time of this solve [ns], CLOCK_MONOTONIC
+  LimitRef binding{};              // kOk: a limit the answer sits on (the first), else kNone
+  LimitRef blocking{};             // kNoSolutionInLimits: the limit that blocks
+  Certificate certificate{};
   char reason[192] = {0};          // why, when status != kOk (NUL-terminated)
 };
 
-/// The robot model and options are kept by value and read-only; solve() is
-/// const and keeps no state (its scratch space is on the stack, fixed-size),
-/// so one Solver can be shared between threads.
+/// Every exact solution of an all-inextensible robot, for `pcc-ik solve --all`.
+constexpr int kMaxInextensibleSolutions = 32;
+struct AllSolutions {
+  SolveStatus status = SolveStatus::kInvalid;  // kOk when at least one exact solution (any limits) exists
+  int count = 0;
+  std::array<Configuration, kMaxInextensibleSolutions> configuration{};
+  std::array<double, kMaxInextensibleSolutions> cost{};       // J against the previous configuration
+  std::array<bool, kMaxInextensibleSolutions> within_limits{};
+  int best = -1;  // least-J solution within limits, or -1
+  char reason[192] = {0};
+};
+
+/// The robot model, options and actuator limits are kept by value and
+/// read-only. solve() is const and keeps no state between calls (its scratch
+/// space is on the stack, fixed-size), so one Solver may be shared between
+/// threads.
 class Solver {
  public:
-  Solver(const RobotModel& model, const SolverOptions& options = SolverOptions{});
+  Solver(const RobotModel& model, const SolverOptions& options = SolverOptions{},
+         const ActuatorModel& actuators = ActuatorModel{});
 
   /// Solve for the target starting from `previous`. Never throws, never
   /// allocates.
   SolveResult solve(const TargetPose& target, const Configuration& previous) const noexcept;
+
+  /// Robots whose three lengths are all fixed: every isolated exact solution
+  /// (deduplicated), from a denser seed set than solve(). Offline use (no time
+  /// budget). status kInvalid for other robots or bad input.
+  AllSolutions solve_all(const TargetPose& target, const Configuration& previous) const noexcept;
 
   /// J(q) against q_prev.
   double cost(const Configuration& q, const Configuration& q_prev) const noexcept;
 
   const RobotModel& model() const { return model_; }
   const SolverOptions& options() const { return options_; }
+  const ActuatorModel& actuators() const { return actuators_; }
 
  private:
   RobotModel model_;
   SolverOptions options_;
+  ActuatorModel actuators_;
+  std::shared_ptr<const detail::Problem> problem_;  // derived once at construction, immutable
 };
 
 }  // namespace pcc

@@ -105,7 +105,7 @@ nlohmann::json actuate_line(const std::string& line, const RobotModel& robot, co
   return out;
 }
 
-nlohmann::json solve_line(const std::string& line, const Solver& solver, Configuration* held) {
+nlohmann::json solve_line(const std::string& line, const Solver& solver, Configuration* held, bool all) {
   nlohmann::json in;
   try {
     in = nlohmann::json::parse(line);
@@ -131,14 +131,45 @@ nlohmann::json solve_line(const std::string& line, const Solver& solver, Configu
       if (segs.size() != 3) throw InputError("'previous.segments' must hold exactly 3 segments");
       std::copy(segs.begin(), segs.end(), previous.begin());
     }
+    if (all) {
+      const AllSolutions s = solver.solve_all(target, previous);
+      nlohmann::json out = {{"status", to_string(s.status)}, {"count", s.count}};
+      nlohmann::json list = nlohmann::json::array();
+      for (int k = 0; k < s.count; ++k)
+        list.push_back({{"segments", configuration_json(s.configuration[k])},
+                        {"cost", s.cost[k]},
+                        {"within_limits", s.within_limits[k]}});
+      out["solutions"] = list;  // ordered as found; "best" indexes the least-J one within limits
+      out["best"] = s.best >= 0 ? nlohmann::json(s.best) : nlohmann::json(nullptr);
+      if (s.status != SolveStatus::kOk) out["error"] = s.reason;
+      if (s.best >= 0) *held = s.configuration[s.best];
+      return out;
+    }
     const SolveResult r = solver.solve(target, previous);
+    const Certificate& c = r.certificate;
     nlohmann::json out = {{"status", to_string(r.status)},
                           {"segments", configuration_json(r.configuration)},
                           {"position_error", r.position_error},
                           {"orientation_error", r.orientation_error},
                           {"cost", r.cost},
                           {"iterations", r.iterations},
-                          {"solve_ns", r.solve_ns}};
+                          {"solve_ns", r.solve_ns},
+                          {"certificate",
+                           {{"kkt", c.kkt},
+                            {"minimal", c.minimal},
+                            {"stationarity", std::isfinite(c.stationarity) ? nlohmann::json(c.stationarity) : nullptr},
+                            {"active_limits", c.active_limits},
+                            {"global_stage", c.global_stage},
+                            {"candidates", c.candidates}}}};
+    auto limit_json = [&](const LimitRef& l) {
+      const bool actuator = l.kind == LimitRef::Kind::kActuatorMin || l.kind == LimitRef::Kind::kActuatorMax;
+      nlohmann::json j = {{"limit", to_string(l.kind)}};
+      if (actuator) j["actuator"] = solver.actuators().actuators[l.index].name.data();
+      else j["segment"] = l.index + 1;
+      return j;
+    };
+    if (r.binding.kind != LimitRef::Kind::kNone) out["binding"] = limit_json(r.binding);
+    if (r.blocking.kind != LimitRef::Kind::kNone) out["blocking"] = limit_json(r.blocking);
     for (const char* echo : {"seq", "time_s"})
       if (const auto e = in.find(echo); e != in.end()) {
         if (!e->is_number()) throw InputError(std::string("'line.") + echo + "' must be a number");
@@ -188,15 +219,16 @@ std::string answer_line(Command command, const std::string& line, LineRead kind,
     } else if (command == Command::kActuate) {
       result = actuate_line(line, solver->model(), *actuators);
     } else {
-      result = solve_line(line, *solver, held);
-      if (actuators && actuators->count > 0) result["actuators"] = actuators_json(*actuators, solver->model(), *held);
+      result = solve_line(line, *solver, held, command == Command::kSolveAll);
+      if (actuators && actuators->count > 0 && command == Command::kSolve) result["actuators"] = actuators_json(*actuators, solver->model(), *held);
     }
     if (!all_numbers_finite(result))  // never an answer with a non-finite number in it
       throw InputError("the result is not finite (the input is too large to compute with)");
   } catch (const std::exception& e) {
     *invalid = true;
     result = {{"status", "invalid"}, {"error", "line " + std::to_string(line_no) + ": " + bounded_text(e.what(), 300)}};
-    if (command == Command::kSolve) result["segments"] = configuration_json(*held);  // held unchanged
+    if (command == Command::kSolve || command == Command::kSolveAll)
+      result["segments"] = configuration_json(*held);  // held unchanged
   }
   *invalid = *invalid || result.value("status", "") == "invalid";  // the solver's own "invalid" too
   return dump_line(result);

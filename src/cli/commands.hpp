@@ -12,7 +12,7 @@
 
 namespace pcc::cli {
 
-enum class Command { kFk, kSolve, kActuate };
+enum class Command { kFk, kSolve, kSolveAll, kActuate };
 
 // Input lines are bounded: a JSON request is a few hundred bytes.
 constexpr std::size_t kMaxLineBytes = 1 << 20;

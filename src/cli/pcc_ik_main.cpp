@@ -69,20 +69,26 @@ const char* kActuateUsage =
     "  -h, --help      this help\n";
 
 const char* kSolveUsage =
-    "usage: pcc-ik solve --config FILE [--input FILE] [--output FILE]\n"
+    "usage: pcc-ik solve --config FILE [--all] [--input FILE] [--output FILE]\n"
     "\n"
     "Minimal-change three-segment IK. Each input line\n"
     "  {\"position\": [x, y, z], \"orientation\": [w, x, y, z],\n"
     "   \"previous\": {\"segments\": [3 x {\"theta\", \"phi\", \"length\"}]}}\n"
     "(m, unit quaternion of the tip frame in the base frame) gives one output line\n"
-    "  {\"status\": \"ok\" | \"unreachable\" | \"invalid\", \"segments\": [...], \"position_error\": m,\n"
-    "   \"orientation_error\": rad, \"cost\": J, \"iterations\": n, \"solve_ns\": ns, \"error\": \"...\"}.\n"
+    "  {\"status\": \"ok\" | \"out_of_reach\" | \"no_solution_in_limits\" | \"budget_exceeded\" | \"invalid\",\n"
+    "   \"segments\": [...], \"position_error\": m, \"orientation_error\": rad, \"cost\": J, \"iterations\": n,\n"
+    "   \"solve_ns\": ns, \"certificate\": {\"kkt\", \"minimal\", \"stationarity\", \"active_limits\",\n"
+    "   \"global_stage\", \"candidates\"}, \"binding\": {\"limit\", \"segment\" | \"actuator\"} (an answer on a\n"
+    "   limit), \"blocking\": {...} (no solution within limits because of it), \"error\": \"...\"}.\n"
     "\"previous\" is optional: the previous line's answer (robot.initial for the first line) is used,\n"
     "so a file of poses is tracked as the daemon tracks it. The lines that `pcc-replay generate`\n"
     "writes are accepted as they are: their \"seq\" and \"time_s\" are echoed, their \"configuration\"\n"
     "(the generator's) is ignored. Blank lines are skipped (they give no output line).\n"
     "\n"
     "  --config FILE   robot and solver configuration (YAML; required)\n"
+    "  --all           every exact solution (robots whose segments are all inextensible, where they\n"
+    "                  are isolated points): {\"status\", \"count\", \"solutions\": [{\"segments\", \"cost\",\n"
+    "                  \"within_limits\"}], \"best\": index of the least-J one within limits or null}\n"
     "  --input FILE    read from FILE instead of standard input\n"
     "  --output FILE   write to FILE instead of standard output\n"
     "  -h, --help      this help\n";
@@ -106,10 +112,13 @@ int main(int argc, char** argv) {
   }
   const char* usage = command == "fk" ? kFkUsage : command == "actuate" ? kActuateUsage : kSolveUsage;
   std::string input_path, output_path, config_path;
+  bool all = false;
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& a = args[i];
     if ((a == "--input" || a == "--output" || a == "--config") && i + 1 < args.size()) {
       (a == "--input" ? input_path : a == "--output" ? output_path : config_path) = args[++i];
+    } else if (a == "--all" && command == "solve") {
+      all = true;
     } else if (a == "-h" || a == "--help") {
       std::cout << usage;
       return 0;
@@ -138,7 +147,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<pcc::Solver> solver;
   pcc::Configuration held{};
   if (config) {
-    solver = std::make_unique<pcc::Solver>(config->robot, config->solver);
+    solver = std::make_unique<pcc::Solver>(config->robot, config->solver, config->actuators);
     held = config->robot.initial;
   }
   std::ifstream in_file;
@@ -167,6 +176,7 @@ int main(int argc, char** argv) {
 
   const pcc::cli::Command cmd = command == "fk"        ? pcc::cli::Command::kFk
                                 : command == "actuate" ? pcc::cli::Command::kActuate
+                                : all                  ? pcc::cli::Command::kSolveAll
                                                        : pcc::cli::Command::kSolve;
   if (cmd == pcc::cli::Command::kActuate && config->actuators.count == 0) {
     std::cerr << "pcc-ik: actuate needs a configuration with an `actuators:` section (see config/tendon.yaml)\n";

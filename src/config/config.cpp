@@ -294,7 +294,7 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
   const YAML::Node solver = root["solver"];
   if (solver.IsDefined() && !solver.IsNull()) {
     rd.expect_map(solver, "solver");
-    rd.only_keys(solver, "solver", {"weights", "max_iterations"});
+    rd.only_keys(solver, "solver", {"weights", "max_iterations", "budget_us"});
     const YAML::Node w = solver["weights"];
     if (w.IsDefined() && !w.IsNull()) {
       rd.expect_map(w, "solver.weights");
@@ -315,6 +315,13 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
       cfg.solver.max_iterations = rd.integer(it, "solver.max_iterations");
       if (cfg.solver.max_iterations < 1 || cfg.solver.max_iterations > 1000)
         rd.fail(it, "solver.max_iterations", "= " + std::to_string(cfg.solver.max_iterations) + " is outside [1, 1000]");
+    }
+    const YAML::Node bu = solver["budget_us"];
+    if (bu.IsDefined() && !bu.IsNull()) {
+      const double us = rd.number(bu, "solver.budget_us");
+      if (!(us >= 0.0 && us <= 1e7))
+        rd.fail(bu, "solver.budget_us", "= " + num(us) + " is outside [0, 1e7] us (0: no budget of its own)");
+      cfg.solver.time_budget_ns = static_cast<std::int64_t>(us * 1e3);
     }
   }
   const YAML::Node act = root["actuators"];

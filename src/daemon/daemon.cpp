@@ -45,7 +45,9 @@ std::string literal_channel(const std::string& name) {
 
 SolverOptions with_budget(const Config& c) {
   SolverOptions o = c.solver;
-  o.time_budget_ns = static_cast<std::int64_t>(c.daemon.solve_budget_fraction * 1e9 / c.daemon.rate_hz);
+  // The tick's share (daemon.solve_budget_fraction), or solver.budget_us when that is tighter.
+  const auto tick_share = static_cast<std::int64_t>(c.daemon.solve_budget_fraction * 1e9 / c.daemon.rate_hz);
+  o.time_budget_ns = o.time_budget_ns > 0 ? std::min(o.time_budget_ns, tick_share) : tick_share;
   return o;
 }
 
@@ -76,7 +78,7 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
     : config_(config),
       lcm_(lcm),
       instance_(std::move(instance)),
-      solver_(config.robot, with_budget(config)),
+      solver_(config.robot, with_budget(config), config.actuators),
       period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.daemon.rate_hz))),
       status_period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.daemon.status_rate_hz))),
       timeout_ns_(static_cast<std::int64_t>(std::llround(config.daemon.target_timeout_s * 1e9))),
@@ -270,9 +272,9 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
             set_error(text);
             hold(current_pose_);
           } else if (char why[kMaxErrorLength + 1]; actuator_limit_violated(r.configuration, why, sizeof why)) {
-            // The solver does not search within actuator limits yet: an exact
-            // answer outside them is refused, never commanded.
-            out_.status = configuration_t::UNREACHABLE;
+            // The solver searches within the actuator limits; this guards the
+            // command path all the same: an answer outside them is never sent.
+            out_.status = configuration_t::NO_SOLUTION_IN_LIMITS;
             ++counters_.targets_unreachable;
             set_error(why);
             hold(current_pose_);
@@ -286,8 +288,10 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
             moving_ = true;
           }
           break;
-        case SolveStatus::kUnreachable:
-          out_.status = configuration_t::UNREACHABLE;
+        case SolveStatus::kOutOfReach:
+        case SolveStatus::kNoSolutionInLimits:
+          out_.status = r.status == SolveStatus::kOutOfReach ? configuration_t::OUT_OF_REACH
+                                                             : configuration_t::NO_SOLUTION_IN_LIMITS;
           ++counters_.targets_unreachable;
           set_error(r.reason);
           hold(current_pose_);
@@ -357,7 +361,7 @@ bool Daemon::actuator_limit_violated(const Configuration& q, char* text, std::si
     if (!low && !high) continue;
     std::snprintf(text, size,
                   "the least-change solution puts %s at displacement %.4g m, beyond displacement_%s = %.4g m "
-                  "(refused: actuator limits are checked, not yet searched within)",
+                  "(refused by the command-path guard; the solver should not give this: please report it)",
                   a.name.data(), v.displacement[j], low ? "min" : "max", low ? a.displacement_min : a.displacement_max);
     return true;
   }

@@ -8,6 +8,7 @@ from .msgs import actuator_command_t, configuration_t, status_t, target_pose_t
 __all__ = ["target_pose_t", "configuration_t", "status_t", "actuator_command_t", "STATUS_NAMES"]
 
 STATUS_NAMES = {configuration_t.OK: "OK", configuration_t.NO_TARGET: "NO_TARGET",
-                configuration_t.STALE_TARGET: "STALE_TARGET", configuration_t.UNREACHABLE: "UNREACHABLE",
+                configuration_t.STALE_TARGET: "STALE_TARGET", configuration_t.OUT_OF_REACH: "OUT_OF_REACH",
                 configuration_t.INVALID_TARGET: "INVALID_TARGET", configuration_t.BUDGET_EXCEEDED: "BUDGET_EXCEEDED",
-                configuration_t.MOVING: "MOVING", configuration_t.TARGET_TOO_FAR: "TARGET_TOO_FAR"}
+                configuration_t.MOVING: "MOVING", configuration_t.TARGET_TOO_FAR: "TARGET_TOO_FAR",
+                configuration_t.NO_SOLUTION_IN_LIMITS: "NO_SOLUTION_IN_LIMITS"}

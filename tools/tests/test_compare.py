@@ -30,7 +30,7 @@ def test_a_planted_status_change_is_caught(settings, tmp_path):
     write_recording(tmp_path / "base.lcm", settings)
     write_recording(tmp_path / "cand.lcm", settings, status_at=6)
     p = run_compare(tmp_path / "base.lcm", tmp_path / "cand.lcm")
-    assert p.returncode == 1 and "6: OK -> UNREACHABLE" in p.stderr, p.stderr
+    assert p.returncode == 1 and "6: OK -> NO_SOLUTION_IN_LIMITS" in p.stderr, p.stderr
 
 
 def test_a_deadline_change_is_counted_apart_and_gated(settings, tmp_path):

@@ -25,7 +25,7 @@ def write_recording(path, settings, n=10, answered=9, bad_answer=None, status=co
             c = configuration_t()
             c.utime, c.tick, c.target_seq, c.target_utime = sent + 130, k + 1, k, sent
             c.target_receive_utime, c.solve_start_utime, c.solve_ns = sent + 50, sent + 100, 20000
-            c.status = status if k != status_at else (configuration_t.UNREACHABLE if status_value is None else status_value)
+            c.status = status if k != status_at else (configuration_t.NO_SOLUTION_IN_LIMITS if status_value is None else status_value)
             segs = SEGS if k != bad_answer else [(0.5, 0.3, 0.12), (0.4, 2.0, 0.125), (0.2, -1.0, 0.09)]
             c.theta, c.phi, c.length = [s[0] for s in segs], [s[1] for s in segs], [s[2] for s in segs]
             noise = 0 if jitter_seed is None else int(np.random.default_rng(jitter_seed * 100003 + k).integers(0, 40))

@@ -25,16 +25,18 @@ class configuration_t(object):
     """ configuration reaches the latest target """
     STALE_TARGET = 2
     """ no target received yet: holding robot.initial """
-    UNREACHABLE = 3
+    OUT_OF_REACH = 3
     """ latest target older than target_timeout_s: holding """
     INVALID_TARGET = 4
-    """ latest target not reachable within limits: holding """
+    """ latest target provably outside the workspace (beyond the sum of length_max): holding """
     BUDGET_EXCEEDED = 5
     """ latest target malformed (non-finite, bad quaternion): holding """
     MOVING = 6
     """ the solve ran out of its time budget (daemon.solve_budget_fraction): holding """
     TARGET_TOO_FAR = 7
     """ slewing towards the latest target's solution within daemon.motion's caps """
+    NO_SOLUTION_IN_LIMITS = 8
+    """ the solution is beyond daemon.motion.max_goal_distance: refused, holding """
 
     def __init__(self):
         self.utime = 0
@@ -77,7 +79,8 @@ class configuration_t(object):
 
         self.theta = [ 0.0 for dim0 in range(3) ]
         """
-        the solution is beyond daemon.motion.max_goal_distance: refused, holding
+        exact solutions exist, none within the limits (status_t.last_error
+        names the limit that blocks, e.g. an actuator's displacement_min): holding
         LCM Type: double[3]
         """
 

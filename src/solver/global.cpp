@@ -1,0 +1,214 @@
+// global_family_search and enumerate_inextensible: the global stage, built on
+// the paper's exact solution family.
+//
+// Extensible robots. Every exact solution for a 6-DoF target is a member of
+// the three-parameter family of Sec. V: (theta_1, phi_1) fix R_1 by Eq. (43),
+// the chord c_1 by Eq. (46) and tip 1 by Eq. (44) (the second intersection of
+// the chord line with the tip sphere, Eq. (48)); tau places tip 2 on the tip
+// circle of frame 1 and the target (Eq. (42), chord-scaled, see
+// two_segment_middle_tip). Each member is exact by construction, so a
+// low-discrepancy sample of (theta_1, phi_1, tau) over the box the limits
+// allow is a global view of J on the solution set; its best members within
+// limits are polished by the SQP (which keeps exactness and the limits).
+//
+// All-inextensible robots. With three lengths fixed the solutions are isolated
+// points. The family members whose lengths come closest to the fixed ones
+// seed Newton (the SQP with every length held, a square 6 x 6 system); the
+// distinct roots found are the solutions.
+#include <pcc/three_segment.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "global.hpp"
+
+namespace pcc::detail {
+
+Vec3 halton3(int i) noexcept {
+  auto radical_inverse = [](int n, int base) {
+    double inv = 1.0 / base, f = inv, r = 0.0;
+    while (n > 0) {
+      r += f * (n % base);
+      n /= base;
+      f *= inv;
+    }
+    return r;
+  };
+  return Vec3(radical_inverse(i, 2), radical_inverse(i, 3), radical_inverse(i, 5));
+}
+
+namespace {
+
+// How tip 1 is sampled for one target, chosen once per solve from the tip
+// sphere (Eq. (48)) and its degenerate cases (Sec. VI-B).
+struct FamilyChart {
+  enum class Kind { kDirections, kCap, kPlane, kThetaPhi } kind = Kind::kThetaPhi;
+  Vec3 center = Vec3::Zero();  // sphere centre o (d_a = 0 lies on the sphere)
+  double radius = 0.0;
+  Vec3 u1 = Vec3::UnitX(), u2 = Vec3::UnitY();  // basis of the plane (kPlane) or tangent plane at 0 (kCap)
+  double chord_max = 0.0;  // tip 1 lies within length_max of segment 1 of the base [m]
+};
+
+FamilyChart make_chart(const Problem& p, const Frame& goal) {
+  FamilyChart c;
+  c.chord_max = p.seg[0].length_max;
+  const TipSphere sphere = tip_sphere(Frame{}, goal);
+  auto basis = [&](const Vec3& n) {
+    c.u1 = n.unitOrthogonal();
+    c.u2 = n.cross(c.u1).normalized();
+  };
+  if (sphere.status == GeometryStatus::kOk && sphere.radius > 0.0) {
+    c.center = sphere.center;
+    c.radius = sphere.radius;
+    if (sphere.radius < c.chord_max) {
+      c.kind = FamilyChart::Kind::kDirections;  // a small sphere: every chord direction meets it near the base
+    } else {
+      c.kind = FamilyChart::Kind::kCap;  // a large one (near-coplanar targets): only its cap near the base matters
+      basis(sphere.center.normalized());
+    }
+  } else if (sphere.status == GeometryStatus::kCoplanar) {
+    c.kind = FamilyChart::Kind::kPlane;
+    basis(sphere.plane_normal);
+  }
+  return c;
+}
+
+// The s-th family member of the sample set, or false when it is not an exact
+// closed-form solution (a singular construction, a degenerate circle).
+bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal, int s, Vec9* x) {
+  const Vec3 h = halton3(s + 1);
+  const double tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * h(2);
+  ThreeSegmentSolution cf;
+  switch (chart.kind) {
+    case FamilyChart::Kind::kThetaPhi:  // Eqs. (43)-(46) directly
+      cf = three_segment_from_theta_phi_tau(Frame{}, goal, h(0) * p.seg[0].theta_max, -M_PI + 2.0 * M_PI * h(1), tau);
+      break;
+    case FamilyChart::Kind::kDirections: {
+      // The chord of segment 1 leaves the base at theta_1 / 2 from z (Eq. (11));
+      // it meets the sphere again at c = 2 o . e (Eqs. (44), (46)).
+      const double half = 0.5 * h(0) * p.seg[0].theta_max, phi = -M_PI + 2.0 * M_PI * h(1);
+      const Vec3 e(std::sin(half) * std::cos(phi), std::sin(half) * std::sin(phi), std::cos(half));
+      const double c = 2.0 * chart.center.dot(e);
+      if (!(c > 0.0)) return false;
+      cf = three_segment_from_sphere_point(Frame{}, goal, c * e, tau);
+      break;
+    }
+    case FamilyChart::Kind::kCap: {
+      // A disc of the tangent plane at the base, projected onto the sphere.
+      const double rho = chart.chord_max * std::sqrt(h(0)), a = 2.0 * M_PI * h(1);
+      const Vec3 q = rho * (std::cos(a) * chart.u1 + std::sin(a) * chart.u2);
+      const Vec3 tip1 = chart.center + chart.radius * (q - chart.center).normalized();
+      cf = three_segment_from_sphere_point(Frame{}, goal, tip1, tau);
+      break;
+    }
+    case FamilyChart::Kind::kPlane: {
+      // Coplanar targets (Eq. (56)): tip 1 anywhere in the degenerate plane.
+      const double rho = chart.chord_max * std::sqrt(h(0)), a = 2.0 * M_PI * h(1);
+      cf = three_segment_from_sphere_point(Frame{}, goal, rho * (std::cos(a) * chart.u1 + std::sin(a) * chart.u2),
+                                           tau);
+      break;
+    }
+  }
+  if (cf.status != GeometryStatus::kOk || !(cf.position_residual <= tuning::kSeedResidual) ||
+      !(cf.orientation_residual <= tuning::kSeedResidual))
+    return false;
+  *x = to_bending_vector(cf.segments);
+  return x->allFinite();
+}
+
+}  // namespace
+
+void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples,
+                          std::int64_t deadline_ns, FamilyCandidates* out) noexcept {
+  Vec9 x;
+  const FamilyChart chart = make_chart(p, goal);
+  for (int s = 0; s < n_samples; ++s) {
+    if ((s & 15) == 15 && deadline_ns != 0 && now_ns() > deadline_ns) {
+      out->complete = false;
+      return;
+    }
+    if (!family_member(p, chart, goal, s, &x)) continue;
+    ++out->seen;
+    LimitRef worst;
+    const double v = violation(p, x, &worst);
+    if (v == 0.0) {
+      out->in_limits.offer(x, cost_x(p, x, x_prev));
+    } else {
+      // Outside: nearest to the limits first, J as a tie-break.
+      if (out->outside.count == 0 || v < out->outside.score[0]) out->blocking = worst;
+      out->outside.offer(x, v + 1e-6 * cost_x(p, x, x_prev));
+    }
+  }
+  out->complete = true;
+}
+
+void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples, int n_seeds,
+                            std::int64_t deadline_ns, Roots* roots, int* iterations) noexcept {
+  // Root finding ignores theta_max (a root beyond it is a solution outside
+  // the limits, and Newton may pass there on its way to one inside).
+  Problem relaxed = p;
+  for (auto& l : relaxed.seg) l.theta_max = 2.0 * M_PI - 1e-6;
+  relaxed.n_linear = 0;
+  // The walker: the same robot with free lengths (0.3x to 3x nominal), a
+  // metric that weighs lengths far above bending, and no limits but those.
+  Problem walker = relaxed;
+  for (int i = 0; i < kNumSegments; ++i) {
+    SegmentLimits& l = walker.seg[i];
+    l.length_min = 0.3 * l.length_nominal;
+    l.length_max = 3.0 * l.length_nominal;
+    walker.fixed_length[i] = false;
+    walker.w(3 * i) = walker.w(3 * i + 1) = 1e-3;
+    walker.w(3 * i + 2) = 1e3 / (l.length_nominal * l.length_nominal);
+  }
+  walker.all_fixed = false;
+  walker.w_inv = walker.w.cwiseInverse();
+  // Seeds: the members whose lengths are nearest the fixed ones.
+  const FamilyChart chart = make_chart(relaxed, goal);
+  SeedSet seeds;
+  seeds.cap = std::clamp(n_seeds, 1, SeedSet::kSize);
+  Vec9 x;
+  for (int s = 0; s < n_samples; ++s) {
+    if ((s & 15) == 15 && deadline_ns != 0 && now_ns() > deadline_ns) {
+      roots->complete = false;
+      break;
+    }
+    if (!family_member(relaxed, chart, goal, s, &x)) continue;
+    ++roots->seen;
+    double miss = 0.0;
+    for (int i = 0; i < kNumSegments; ++i)
+      miss += std::abs(x(3 * i + 2) - p.seg[i].length_min) / p.seg[i].length_nominal;
+    seeds.offer(x, miss);
+  }
+  const int n = std::min(seeds.count, n_seeds);
+  for (int k = -1; k < n; ++k) {
+    if (deadline_ns != 0 && now_ns() > deadline_ns) {
+      roots->complete = false;
+      break;
+    }
+    Vec9 x0 = k < 0 ? x_prev : seeds.x[k];  // the previous configuration first: the nearest root
+    if (k >= 0) {
+      // A member's lengths miss the fixed ones. Walk along the exact family
+      // (lengths free, within a wide box) to its point nearest the fixed
+      // lengths, then Newton with the lengths fixed from there: a far larger
+      // basin than clamping the lengths at once.
+      Vec9 x_fixed = x0;
+      for (int i = 0; i < kNumSegments; ++i) x_fixed(3 * i + 2) = p.seg[i].length_min;
+      const Attempt walk = sqp_solve(walker, x_fixed, x0, goal, Pull::kFromStart, p.max_iterations, deadline_ns);
+      *iterations += walk.iterations;
+      if (walk.ev.position_error <= tuning::kSeedResidual) x0 = walk.x;
+    }
+    const Attempt a = sqp_solve(relaxed, x_prev, x0, goal, Pull::kOnceFeasible, 2 * p.max_iterations, deadline_ns);
+    *iterations += a.iterations;
+    if (!(a.ev.position_error <= tuning::kAcceptPosition_m && a.ev.orientation_error <= tuning::kAcceptOrientation_rad))
+      continue;
+    bool known = false;
+    for (int m = 0; m < roots->count && !known; ++m)
+      known = (roots->x[m] - a.x).cwiseAbs().maxCoeff() < tuning::kSameSolution;
+    if (known || roots->count >= kMaxInextensibleSolutions) continue;
+    roots->x[roots->count] = a.x;
+    roots->within_limits[roots->count] = violation(p, a.x) <= 1e-12;
+    ++roots->count;
+  }
+}
+
+}  // namespace pcc::detail

@@ -1,0 +1,37 @@
+// The solver's global stage (internal).
+#pragma once
+
+#include "solver_internal.hpp"
+
+namespace pcc::detail {
+
+/// What a family search saw: the best exact members within limits (by J),
+/// the nearest ones outside (by violation), and the limit the nearest
+/// outside member violates most.
+struct FamilyCandidates {
+  Best<tuning::kPolishCandidates> in_limits;
+  Best<tuning::kPolishInfeasible> outside;
+  LimitRef blocking{};
+  int seen = 0;          // exact members evaluated
+  bool complete = true;  // false: the deadline cut the sample set short
+};
+
+/// Samples n_samples members of the exact family (see global.cpp).
+void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples,
+                          std::int64_t deadline_ns, FamilyCandidates* out) noexcept;
+
+using SeedSet = Best<tuning::kInextensibleSeedsAll>;
+
+/// The distinct exact roots of an all-inextensible robot found from the
+/// previous configuration and the n_seeds nearest family members.
+struct Roots {
+  int count = 0;
+  std::array<Vec9, kMaxInextensibleSolutions> x{};
+  std::array<bool, kMaxInextensibleSolutions> within_limits{};
+  int seen = 0;
+  bool complete = true;
+};
+void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples, int n_seeds,
+                            std::int64_t deadline_ns, Roots* roots, int* iterations) noexcept;
+
+}  // namespace pcc::detail

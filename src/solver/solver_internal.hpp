@@ -1,0 +1,150 @@
+// Internals of the solver shared by its phases (not installed).
+#pragma once
+
+#include <pcc/jacobian.hpp>
+#include <pcc/solver.hpp>
+
+#include <array>
+#include <cstdint>
+
+namespace pcc::detail {
+
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+using Vec9 = BendingVector9;
+using Mat69 = Jacobian69;
+using Row9 = Eigen::Matrix<double, 1, 9>;
+
+// ---- tuning: every number the solver's behaviour depends on ----------------
+namespace tuning {
+constexpr double kAcceptPosition_m = 1e-9;      // the project's exactness bar
+constexpr double kAcceptOrientation_rad = 1e-9;
+constexpr double kMaxStepBending_rad = 0.4;     // trust region per SQP iteration
+constexpr double kMaxStepLengthRel = 0.4;       // of length_nominal
+constexpr double kConvergedStep = 1e-7;         // a feasible iterate whose next step is below this (trust-region
+                                                // units) is taken as the KKT point: the step is O(distance)
+constexpr int kActiveSetPasses = 8;             // add/release rounds per iteration
+constexpr int kMaxRows = 9;                     // 6 pose rows + at most 3 active general limits
+constexpr int kPullTrials = 6;                  // alpha = 1, 1/2, ... 1/32 on the pull
+constexpr int kDampedTrials = 3;                // then feasibility-only steps, damping x100 each
+constexpr double kRestoreFrom = 1e-2;           // a polish trial this close (scaled residual) is restored ...
+constexpr int kRestoreSteps = 4;                // ... by at most this many Newton steps
+constexpr double kRegularisation = 1e-14;       // relative to trace: keeps the straight pose's rank-5 A solvable
+constexpr double kRegularisationFallback = 1e-8;
+constexpr double kMultiplierTolerance = 1e-9;   // a multiplier above -this counts as signed right [J units]
+constexpr double kActiveTolerance = 1e-10;      // a limit within this is active [m, rad]
+constexpr double kStationarityTolerance = 1e-6; // relative, for the KKT certificate
+// The global stage runs when the warm start fails, or when its answer costs
+// more than this (a jump, not a tracking step: a 1 kHz step costs ~1e-4).
+constexpr double kFarJumpCost = 0.02;
+constexpr int kFamilySamplesAll = 4096;         // solve_all's denser set
+constexpr double kTauLow = -0.25, kTauHigh = 1.25;  // tip-2 position on its circle (chord-scaled)
+constexpr int kPolishCandidates = 4;            // best exact in-limit members polished by the SQP
+constexpr int kPolishInfeasible = 2;            // least-violation members polished when none is in limits
+constexpr int kInextensibleSeeds = 24;          // roots tried per solve (all-inextensible robots)
+constexpr int kInextensibleSeedsAll = 160;
+constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
+constexpr double kSeedResidual = 1e-6;          // a closed-form member is usable as a seed below this [m, rad]
+}  // namespace tuning
+
+/// A limit in the solver's coordinates x = (b_1, L_1, b_2, L_2, b_3, L_3):
+/// g . x <= upper (linear: length bounds as rows are not used here, they are
+/// simple bounds; actuator limits are, since actuator lengths are linear in x).
+struct LinearLimit {
+  Row9 g = Row9::Zero();
+  double upper = 0.0;
+  LimitRef ref{};
+};
+
+/// The read-only problem data of a Solver, derived once.
+struct Problem {
+  std::array<SegmentLimits, kNumSegments> seg{};
+  Vec9 w = Vec9::Ones();      // the metric W of J (diagonal)
+  Vec9 w_inv = Vec9::Ones();
+  Vec9 step_scale = Vec9::Ones();  // 1 / trust-region size per coordinate
+  double row_scale = 1.0;     // position rows of A are scaled by 1 / reach to balance them with rotation
+  double reach_max = 0.0;     // sum of length_max [m]
+  bool fixed_length[kNumSegments] = {false, false, false};
+  bool all_fixed = false;
+  int n_linear = 0;
+  std::array<LinearLimit, 2 * kMaxActuators> linear{};
+  double tol_position = 1e-12, tol_orientation = 1e-12;
+  int max_iterations = 30;
+  int family_samples = 64;
+};
+Problem make_problem(const RobotModel& m, const SolverOptions& o, const ActuatorModel& a);
+
+/// FK of x, the residual r = (p - p*, log(R R*^T)) and (when asked) its
+/// Jacobian A (spatial).
+struct Evaluation {
+  Frame end;
+  Vec6 r = Vec6::Zero();
+  Mat69 A = Mat69::Zero();
+  double position_error = INFINITY;
+  double orientation_error = INFINITY;
+  bool has_jacobian = false;
+};
+void evaluate(const Vec9& x, const Frame& target, Evaluation* ev, bool with_jacobian);
+Vec3 rotation_error(const Mat3& R, const Mat3& R_target);
+
+/// How an SQP run treats the pull towards x' while the pose is not yet met.
+enum class Pull : std::uint8_t {
+  kFromStart,       // warm start and polish of exact seeds: the full SQP step from the first iteration
+  kOnceFeasible,    // restarts from far away: walk to the solution set first, then descend J on it
+};
+
+/// The result of one SQP run.
+struct Attempt {
+  Vec9 x = Vec9::Zero();
+  Evaluation ev{};
+  double cost = INFINITY;
+  int iterations = 0;
+  bool feasible = false;       // exact to the acceptance bar, within limits
+  bool converged = false;      // stopped by the KKT test, not by a cap or the deadline
+  LimitRef blocking{};         // the limit most recently hit (for the reason when infeasible)
+};
+
+/// Active-set SQP from x0 towards min J(x; x_prev) s.t. FK(x) = target within
+/// every limit. deadline_ns: CLOCK_MONOTONIC [ns] past which it stops (0: none).
+Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
+                  int max_iterations, std::int64_t deadline_ns) noexcept;
+
+double cost_x(const Problem& p, const Vec9& x, const Vec9& x_prev) noexcept;
+
+/// Sum of limit violations of x, each scaled to its limit's size, and the
+/// worst one. 0 when within every limit.
+double violation(const Problem& p, const Vec9& x, LimitRef* worst = nullptr) noexcept;
+
+/// Clamp lengths and |b| into their limits (actuator limits are not projected).
+void clamp_to_box(const Problem& p, Vec9* x) noexcept;
+
+/// The KKT certificate of x (feasible or not) against x_prev.
+void certify(const Problem& p, const Vec9& x, const Vec9& x_prev, const Frame& target, Certificate* c,
+             LimitRef* binding) noexcept;
+
+/// The best few candidates by score (lowest first), fixed-size.
+template <int Size>
+struct Best {
+  static constexpr int kSize = Size;
+  int count = 0;
+  int cap = Size;  // keep at most this many (<= Size)
+  std::array<Vec9, Size> x{};
+  std::array<double, Size> score{};
+  void offer(const Vec9& xc, double s) noexcept {
+    if (count == cap && !(s < score[cap - 1])) return;
+    int k = count < cap ? count++ : cap - 1;
+    while (k > 0 && score[k - 1] > s) {
+      x[k] = x[k - 1];
+      score[k] = score[k - 1];
+      --k;
+    }
+    x[k] = xc;
+    score[k] = s;
+  }
+};
+
+std::int64_t now_ns() noexcept;
+
+/// The i-th point of the Halton sequence in bases 2, 3, 5, in [0, 1)^3.
+Vec3 halton3(int i) noexcept;
+
+}  // namespace pcc::detail
