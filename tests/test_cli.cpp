@@ -315,3 +315,42 @@ TEST(CliHostileInput, AYamlKeyThatIsNotAScalarIsAnError) {
 
 }  // namespace
 }  // namespace pcc::test
+
+namespace pcc::test {
+namespace {
+
+// solve --all: every exact solution of an all-inextensible robot, each
+// checked by FK here; an extensible robot is told why there is no list.
+TEST(CliSolve, AllListsEveryInextensibleSolution) {
+  const std::string config = ::testing::TempDir() + "pcc_inextensible.yaml";
+  std::ofstream(config) << "robot:\n  segments:\n"
+                           "    - {length_min: 0.12, length_max: 0.12, length_nominal: 0.12, theta_max: 3.14159}\n"
+                           "    - {length_min: 0.12, length_max: 0.12, length_nominal: 0.12, theta_max: 3.14159}\n"
+                           "    - {length_min: 0.09, length_max: 0.09, length_nominal: 0.09, theta_max: 3.14159}\n";
+  const std::array<SegmentParams, 3> q{{{0.9, 0.3, 0.12}, {1.1, 2.0, 0.12}, {0.7, -1.5, 0.09}}};
+  const Frame target = forward_kinematics(q)[3];
+  const CliRun r = run_cli("solve --all --config " + config, pose_line(target).dump() + "\n");
+  ASSERT_EQ(r.exit_code, 0);
+  ASSERT_EQ(r.lines.size(), 1u);
+  const nlohmann::json a = nlohmann::json::parse(r.lines[0]);
+  ASSERT_EQ(a["status"], "ok") << r.lines[0];
+  ASSERT_GE(a["count"].get<int>(), 1);
+  ASSERT_EQ(a["solutions"].size(), a["count"].get<std::size_t>());
+  for (const auto& s : a["solutions"]) {
+    std::array<SegmentParams, 3> c;
+    for (int i = 0; i < 3; ++i)
+      c[i] = SegmentParams{s["segments"][i]["theta"], s["segments"][i]["phi"], s["segments"][i]["length"]};
+    const Frame f = forward_kinematics(c)[3];
+    EXPECT_LE((f.p - target.p).norm(), 1e-9);
+    EXPECT_LE(orientation_distance(f.R, target.R), 1e-9);
+    EXPECT_GE(s["cost"].get<double>(), 0.0);
+  }
+  EXPECT_TRUE(a["best"].is_number());
+  const CliRun e = run_cli("solve --all --config " + std::string(PCC_SOURCE_DIR) + "/config/default.yaml",
+                           pose_line(target).dump() + "\n");
+  ASSERT_EQ(e.lines.size(), 1u);
+  EXPECT_NE(e.lines[0].find("continuum"), std::string::npos) << e.lines[0];
+}
+
+}  // namespace
+}  // namespace pcc::test

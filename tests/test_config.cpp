@@ -117,6 +117,8 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
       {kValid + "daemon: {lcm_url: 'udpm://239.255.76.67:7667?mode=w'}\n", {"daemon.lcm_url", "'mode=w'", "not accepted"}},
       {kValid + "solver:\n  weights: {bend: 1}\n", {"solver.weights.bend", "not a known key"}},
       {kValid + "solver:\n  max_iterations: 2.5\n", {"solver.max_iterations", "integer"}},
+      {kValid + "solver:\n  budget_us: -5\n", {"solver.budget_us", "outside"}},
+      {kValid + "solver:\n  budget_ms: 1\n", {"solver.budget_ms", "not a known key"}},
       {"robot: [1, 2]\n", {"'robot'", "mapping"}},
       {"", {"empty"}},
       {"robot: {segments: [\n", {"not valid YAML"}},

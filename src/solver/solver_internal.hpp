@@ -40,7 +40,7 @@ constexpr int kFamilySamplesAll = 4096;         // solve_all's denser set
 constexpr double kTauLow = -0.25, kTauHigh = 1.25;  // tip-2 position on its circle (chord-scaled)
 constexpr int kPolishCandidates = 4;            // best exact in-limit members polished by the SQP
 constexpr int kPolishInfeasible = 2;            // least-violation members polished when none is in limits
-constexpr int kInextensibleSeeds = 24;          // roots tried per solve (all-inextensible robots)
+constexpr int kInextensibleSeeds = 6;           // roots tried per solve (all-inextensible robots)
 constexpr int kInextensibleSeedsAll = 160;
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
 constexpr double kSeedResidual = 1e-6;          // a closed-form member is usable as a seed below this [m, rad]
@@ -101,6 +101,9 @@ struct Attempt {
   bool feasible = false;       // exact to the acceptance bar, within limits
   bool converged = false;      // stopped by the KKT test, not by a cap or the deadline
   LimitRef blocking{};         // the limit most recently hit (for the reason when infeasible)
+  bool has_certificate = false;  // stopped by the KKT test: certificate and binding are of the answer
+  Certificate certificate{};
+  LimitRef binding{};
 };
 
 /// Active-set SQP from x0 towards min J(x; x_prev) s.t. FK(x) = target within

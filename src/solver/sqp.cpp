@@ -460,6 +460,28 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
 #endif
     if (exact_now && with_pull && !released_any && step_size < tuning::kConvergedStep) {
       a.converged = true;
+      // The certificate of this very linearisation (what certify() would
+      // recompute): no active multiplier was released in this pass, so all
+      // are signed right; the optimality step is the projected gradient.
+      Certificate& c = a.certificate;
+      a.has_certificate = true;
+      const double y_norm = std::sqrt((a.x - x_prev).cwiseProduct(a.x - x_prev).dot(p.w));
+      c.stationarity = std::sqrt(qp.d_opt.cwiseProduct(qp.d_opt).dot(p.w)) / (y_norm + 1e-12);
+      c.active_limits = as.n_rows;
+      c.worst_multiplier = 0.0;
+      for (int i = 0; i < kNumSegments; ++i) {
+        const int side = as.length_side[i];
+        if (side != 1 && side != -1) continue;
+        ++c.active_limits;
+        if (a.binding.kind == LimitRef::Kind::kNone)
+          a.binding = LimitRef{side > 0 ? LimitRef::Kind::kLengthMax : LimitRef::Kind::kLengthMin, i};
+        c.worst_multiplier = std::min(c.worst_multiplier, side * (qp.CtLambda(3 * i + 2) -
+                                                                  p.w(3 * i + 2) * (as.length_bound[i] - x_prev(3 * i + 2))));
+      }
+      for (int k = 0; k < as.n_rows; ++k) {
+        if (a.binding.kind == LimitRef::Kind::kNone) a.binding = as.rows[k].ref;
+        c.worst_multiplier = std::min(c.worst_multiplier, -qp.lambda(6 + k));
+      }
       break;
     }
 
