@@ -253,19 +253,17 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     res.position_error = res.orientation_error = 0.0;
     return finish(SolveStatus::kInvalid);
   }
+  const Certificate search = res.certificate;  // what the global stage recorded
   if (best.has_certificate) {  // the KKT test of its last linearisation: no second evaluation needed
-    const bool global = res.certificate.global_stage;
-    const int candidates = res.certificate.candidates, solutions = res.certificate.solutions;
     res.certificate = best.certificate;
-    res.certificate.global_stage = global, res.certificate.candidates = candidates, res.certificate.solutions = solutions;
     res.certificate.kkt = best.feasible && res.certificate.stationarity <= tuning::kStationarityTolerance;
     res.binding = best.binding;
   } else {
-    const bool global = res.certificate.global_stage;
-    const int candidates = res.certificate.candidates, solutions = res.certificate.solutions;
     detail::certify(p, best.x, x_prev, goal, &res.certificate, &res.binding);
-    res.certificate.global_stage = global, res.certificate.candidates = candidates, res.certificate.solutions = solutions;
   }
+  res.certificate.global_stage = search.global_stage;
+  res.certificate.candidates = search.candidates;
+  res.certificate.solutions = search.solutions;
   res.certificate.minimal = res.certificate.kkt && searched_everything;
   res.configuration = q;
   res.cost = best.cost;  // J in the solver's coordinates, the same as cost(q, previous) up to rounding
