@@ -116,18 +116,25 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
   return x->allFinite();
 }
 
+// Calls visit(x) for each exact member of the first n_samples of the sample
+// set, checking the deadline every 16. Returns false when the deadline cut
+// the set short.
+template <typename Visit>
+bool for_each_member(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns, Visit visit) {
+  const FamilyChart chart = make_chart(p, goal);
+  Vec9 x;
+  for (int s = 0; s < n_samples; ++s) {
+    if ((s & 15) == 15 && deadline_ns != 0 && now_ns() > deadline_ns) return false;
+    if (family_member(p, chart, goal, s, &x)) visit(x);
+  }
+  return true;
+}
+
 }  // namespace
 
 void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples,
                           std::int64_t deadline_ns, FamilyCandidates* out) noexcept {
-  Vec9 x;
-  const FamilyChart chart = make_chart(p, goal);
-  for (int s = 0; s < n_samples; ++s) {
-    if ((s & 15) == 15 && deadline_ns != 0 && now_ns() > deadline_ns) {
-      out->complete = false;
-      return;
-    }
-    if (!family_member(p, chart, goal, s, &x)) continue;
+  out->complete = for_each_member(p, goal, n_samples, deadline_ns, [&](const Vec9& x) {
     ++out->seen;
     LimitRef worst;
     const double v = violation(p, x, &worst);
@@ -138,8 +145,7 @@ void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goa
       if (out->outside.count == 0 || v < out->outside.score[0]) out->blocking = worst;
       out->outside.offer(x, v + 1e-6 * cost_x(p, x, x_prev));
     }
-  }
-  out->complete = true;
+  });
 }
 
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples, int n_seeds,
@@ -163,22 +169,15 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   walker.all_fixed = false;
   walker.w_inv = walker.w.cwiseInverse();
   // Seeds: the members whose lengths are nearest the fixed ones.
-  const FamilyChart chart = make_chart(relaxed, goal);
   SeedSet seeds;
   seeds.cap = std::clamp(n_seeds, 1, SeedSet::kSize);
-  Vec9 x;
-  for (int s = 0; s < n_samples; ++s) {
-    if ((s & 15) == 15 && deadline_ns != 0 && now_ns() > deadline_ns) {
-      roots->complete = false;
-      break;
-    }
-    if (!family_member(relaxed, chart, goal, s, &x)) continue;
+  roots->complete = for_each_member(relaxed, goal, n_samples, deadline_ns, [&](const Vec9& x) {
     ++roots->seen;
     double miss = 0.0;
     for (int i = 0; i < kNumSegments; ++i)
       miss += std::abs(x(3 * i + 2) - p.seg[i].length_min) / p.seg[i].length_nominal;
     seeds.offer(x, miss);
-  }
+  });
   const int n = std::min(seeds.count, n_seeds);
   for (int k = -1; k < n; ++k) {
     if (deadline_ns != 0 && now_ns() > deadline_ns) {
@@ -199,6 +198,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
     }
     const Attempt a = sqp_solve(relaxed, x_prev, x0, goal, Pull::kOnceFeasible, 2 * p.max_iterations, deadline_ns);
     *iterations += a.iterations;
+    ++roots->tried;
     if (!(a.ev.position_error <= tuning::kAcceptPosition_m && a.ev.orientation_error <= tuning::kAcceptOrientation_rad))
       continue;
     bool known = false;

@@ -28,7 +28,8 @@ struct Roots {
   int count = 0;
   std::array<Vec9, kMaxInextensibleSolutions> x{};
   std::array<bool, kMaxInextensibleSolutions> within_limits{};
-  int seen = 0;
+  int seen = 0;   // exact family members evaluated
+  int tried = 0;  // Newton runs (the previous configuration and the seeds)
   bool complete = true;
 };
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples, int n_seeds,

@@ -158,6 +158,14 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
 
   // ---- the global stage: when the warm start fails, or its answer is a
   // jump (J beyond kFarJumpCost) that a nearby branch may have answered ----
+  // An SQP run from a candidate of the global stage (max_iterations times
+  // `runs` iterations), kept when it is better.
+  auto polish = [&](const Vec9& x0, Pull pull, int runs) {
+    const Attempt a = detail::sqp_solve(p, x_prev, x0, goal, pull, runs * p.max_iterations, deadline);
+    res.iterations += a.iterations;
+    ++res.seeds_tried;
+    keep_better(a, &best);
+  };
   bool searched_everything = true;
   const bool need_global = !best.feasible || !best.converged || best.cost > tuning::kFarJumpCost;
   if (need_global && !out_of_time()) {
@@ -167,7 +175,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       detail::Roots roots;
       detail::enumerate_inextensible(p, x_prev, goal, p.family_samples, tuning::kInextensibleSeeds, deadline,
                                      &roots, &res.iterations);
-      res.seeds_tried += std::min(roots.seen, tuning::kInextensibleSeeds) + 1;
+      res.seeds_tried += roots.tried;
       res.certificate.candidates = roots.seen;
       res.certificate.solutions = roots.count;
       searched_everything = roots.complete;
@@ -175,9 +183,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         if (!roots.within_limits[k]) continue;
         // Polish within the limits (actuator limits included): a root is
         // isolated, so this only confirms it under the real problem.
-        const Attempt a = detail::sqp_solve(p, x_prev, roots.x[k], goal, Pull::kFromStart, p.max_iterations, deadline);
-        res.iterations += a.iterations;
-        keep_better(a, &best);
+        polish(roots.x[k], Pull::kFromStart, 1);
       }
       if (!best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &blocking);
     } else {
@@ -186,24 +192,12 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       detail::global_family_search(p, x_prev, goal, p.family_samples, deadline, &fc);
       res.certificate.candidates = fc.seen;
       searched_everything = fc.complete;
-      for (int k = 0; k < fc.in_limits.count && !out_of_time(); ++k) {
-        const Attempt a =
-            detail::sqp_solve(p, x_prev, fc.in_limits.x[k], goal, Pull::kFromStart, 2 * p.max_iterations, deadline);
-        res.iterations += a.iterations;
-        ++res.seeds_tried;
-        keep_better(a, &best);
-      }
-      if (!best.feasible) {
-        // No member within limits at this resolution: the nearest ones
-        // outside are walked into the limits and onto the solution set.
-        for (int k = 0; k < fc.outside.count && !out_of_time(); ++k) {
-          const Attempt a =
-              detail::sqp_solve(p, x_prev, fc.outside.x[k], goal, Pull::kOnceFeasible, 2 * p.max_iterations, deadline);
-          res.iterations += a.iterations;
-          ++res.seeds_tried;
-          keep_better(a, &best);
-        }
-      }
+      for (int k = 0; k < fc.in_limits.count && !out_of_time(); ++k) polish(fc.in_limits.x[k], Pull::kFromStart, 2);
+      // No member within limits at this resolution: the nearest ones outside
+      // are walked into the limits and onto the solution set (all of them:
+      // the first that arrives need not be the cheapest).
+      if (!best.feasible)
+        for (int k = 0; k < fc.outside.count && !out_of_time(); ++k) polish(fc.outside.x[k], Pull::kOnceFeasible, 2);
       if (fc.outside.count > 0) blocking = fc.blocking;
     }
     if (out_of_time()) searched_everything = false;
@@ -236,13 +230,6 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   res.position_error = (tips[kNumSegments].p - goal.p).norm();
   res.orientation_error = detail::rotation_error(tips[kNumSegments].R, goal.R).norm();
   if (!(res.position_error <= tuning::kAcceptPosition_m && res.orientation_error <= tuning::kAcceptOrientation_rad)) {
-#ifdef PCC_SOLVER_TRACE
-    detail::Evaluation ev;
-    detail::evaluate(best.x, goal, &ev, false);
-    std::fprintf(stderr, "conversion: x = %s; bending FK error %.3e, feasible %d\n", "", ev.position_error, best.feasible);
-    for (int k = 0; k < 9; ++k) std::fprintf(stderr, " %.17g", best.x(k));
-    std::fprintf(stderr, "\n");
-#endif
     std::snprintf(res.reason, sizeof res.reason, "solution lost accuracy in conversion (%.3g m, %.3g rad)",
                   res.position_error, res.orientation_error);
     res.position_error = res.orientation_error = 0.0;

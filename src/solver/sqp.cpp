@@ -154,9 +154,9 @@ struct ActiveSet {
   int n_rows = 0;
   std::array<Row, tuning::kMaxRows - 6> rows{};
   int held() const { return (length_side[0] != 0) + (length_side[1] != 0) + (length_side[2] != 0); }
-  bool has_theta(int i) const {
+  bool has(const LimitRef& ref) const {
     for (int k = 0; k < n_rows; ++k)
-      if (rows[k].theta_segment == i) return true;
+      if (rows[k].ref.kind == ref.kind && rows[k].ref.index == ref.index) return true;
     return false;
   }
   void remove_row(int k) {
@@ -237,9 +237,19 @@ QpStep solve_qp_n(const Eigen::Matrix<double, N, 9>& C, const Eigen::Matrix<doub
   return s;
 }
 
-// Builds C, e for the active set and dispatches on the row count.
-QpStep solve_qp(const Mat69& A_scaled, const Vec6& r_scaled, const ActiveSet& as, const Vec9& x, const Vec9& D,
+// W^-1 restricted to the free coordinates (zero on held lengths).
+Vec9 free_metric(const Problem& p, const ActiveSet& as) {
+  Vec9 D = p.w_inv;
+  for (int i = 0; i < kNumSegments; ++i)
+    if (as.length_side[i] != 0) D(3 * i + 2) = 0.0;
+  return D;
+}
+
+// Builds C, e for the active set and dispatches on the row count (the
+// metric is W^-1 on the free coordinates).
+QpStep solve_qp(const Problem& p, const Mat69& A_scaled, const Vec6& r_scaled, const ActiveSet& as, const Vec9& x,
                 const Vec9& y, double damping_rel, bool pull) {
+  const Vec9 D = free_metric(p, as);
   // Held lengths move to their bound within this step: d_k = delta_k, and
   // the free part of the step sees the rest, e - C delta.
   Vec9 delta = Vec9::Zero();
@@ -291,6 +301,59 @@ double scaled_residual(const Problem& p, const Evaluation& ev) {
   return ev.r.head<3>().norm() * p.row_scale + ev.r.tail<3>().norm();
 }
 
+// The linearisation at ev with the position rows scaled by 1 / reach, so that
+// C W^-1 C^T is balanced.
+void scaled_rows(const Problem& p, const Evaluation& ev, Mat69* A, Vec6* r) {
+  *A = ev.A;
+  *r = ev.r;
+  A->topRows<3>() *= p.row_scale;
+  r->head<3>() *= p.row_scale;
+}
+
+// The pull y = x - x' restricted to the free coordinates (zero on held lengths).
+Vec9 free_pull(const ActiveSet& as, const Vec9& x, const Vec9& x_prev) {
+  Vec9 y = x - x_prev;
+  for (int i = 0; i < kNumSegments; ++i)
+    if (as.length_side[i] != 0) y(3 * i + 2) = 0.0;
+  return y;
+}
+
+
+// The multiplier mu >= 0 (at a KKT point) of the bound segment i's length is
+// held at (side +1 or -1), from the QP's C^T lambda and the pull term W y_k.
+double held_length_multiplier(const Problem& p, const ActiveSet& as, const QpStep& qp, int i, const Vec9& x_prev,
+                              bool with_pull) {
+  const double pull_term = with_pull ? p.w(3 * i + 2) * (as.length_bound[i] - x_prev(3 * i + 2)) : 0.0;
+  return as.length_side[i] * (qp.CtLambda(3 * i + 2) - pull_term);
+}
+
+// What a QP solved at the answer x says about it: the stationarity (the
+// optimality step is the projected gradient of J in the metric W), the most
+// negative active multiplier, how many limits are active, and the first of
+// them (binding). The KKT verdict is the caller's.
+void fill_certificate(const Problem& p, const ActiveSet& as, const QpStep& qp, const Vec9& x, const Vec9& x_prev,
+                      Certificate* c, LimitRef* binding) {
+  const Vec9 y = x - x_prev;
+  const double y_norm = std::sqrt(y.cwiseProduct(y).dot(p.w));  // |y|_W
+  c->stationarity = qp.ok ? std::sqrt(qp.d_opt.cwiseProduct(qp.d_opt).dot(p.w)) / (y_norm + 1e-12) : INFINITY;
+  c->active_limits = as.n_rows;
+  double worst = INFINITY;
+  *binding = LimitRef{};
+  for (int i = 0; i < kNumSegments; ++i) {
+    const int side = as.length_side[i];
+    if (side != 1 && side != -1) continue;
+    ++c->active_limits;
+    if (binding->kind == LimitRef::Kind::kNone)
+      *binding = LimitRef{side > 0 ? LimitRef::Kind::kLengthMax : LimitRef::Kind::kLengthMin, i};
+    worst = std::min(worst, held_length_multiplier(p, as, qp, i, x_prev, true));
+  }
+  for (int k = 0; k < as.n_rows; ++k) {
+    if (binding->kind == LimitRef::Kind::kNone) *binding = as.rows[k].ref;
+    worst = std::min(worst, -qp.lambda(6 + k));
+  }
+  c->worst_multiplier = std::isfinite(worst) ? worst : 0.0;  // 0 with no active limit
+}
+
 }  // namespace
 
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
@@ -319,10 +382,9 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     }
     const bool with_pull = feasible_now || pull == Pull::kFromStart;
 
-    Mat69 A = a.ev.A;
-    Vec6 r = a.ev.r;
-    A.topRows<3>() *= p.row_scale;
-    r.head<3>() *= p.row_scale;
+    Mat69 A;
+    Vec6 r;
+    scaled_rows(p, a.ev, &A, &r);
 
     // ---- sqp_step: the QP of the current active set, adding limits a step
     // crosses and releasing limits whose multiplier has the wrong sign ----
@@ -338,19 +400,14 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
         const Vec2 b = a.x.segment<2>(3 * i);
         if (b.norm() > 0.5 * p.seg[i].theta_max) as.rows[k].g.segment<2>(3 * i) = b.normalized().transpose();
       }
-      Vec9 D = p.w_inv, y = a.x - x_prev;
-      for (int i = 0; i < kNumSegments; ++i)
-        if (as.length_side[i] != 0) D(3 * i + 2) = 0.0, y(3 * i + 2) = 0.0;
-      qp = solve_qp(A, r, as, a.x, D, y, 0.0, with_pull);
+      qp = solve_qp(p, A, r, as, a.x, free_pull(as, a.x, x_prev), 0.0, with_pull);
       if (!qp.ok) break;
       // Multipliers of the active inequalities: mu >= 0 at a KKT point.
       double worst_mu = -tuning::kMultiplierTolerance;
       int worst_kind = -1, worst_index = -1;  // 0: held length (segment), 1: row (index)
       for (int i = 0; i < kNumSegments; ++i) {
-        const int side = as.length_side[i];
-        if (side != 1 && side != -1) continue;
-        const double pull_term = with_pull ? p.w(3 * i + 2) * (as.length_bound[i] - x_prev(3 * i + 2)) : 0.0;
-        const double mu = side * (qp.CtLambda(3 * i + 2) - pull_term);
+        if (as.length_side[i] != 1 && as.length_side[i] != -1) continue;
+        const double mu = held_length_multiplier(p, as, qp, i, x_prev, with_pull);
         if (mu < worst_mu && !released[i]) worst_mu = mu, worst_kind = 0, worst_index = i;
       }
       for (int k = 0; k < as.n_rows; ++k) {
@@ -387,18 +444,13 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
           const double v = std::max(l.length_min - Ln, Ln - l.length_max) / l.length_nominal;
           if (v > worst_v) worst_v = v, add_kind = 0, add_index = i, add_bound = Ln < l.length_min ? -1 : 1;
         }
-        if (!as.has_theta(i)) {
+        if (!as.has(LimitRef{LimitRef::Kind::kThetaMax, i})) {
           const double v = (a.x.segment<2>(3 * i) + delta.segment<2>(3 * i)).norm() - l.theta_max;
           if (v > worst_v) worst_v = v, add_kind = 1, add_index = i;
         }
       }
       for (int j = 0; j < p.n_linear; ++j) {
-        bool active = false;
-        for (int k = 0; k < as.n_rows; ++k)
-          if (as.rows[k].theta_segment < 0 && as.rows[k].ref.kind == p.linear[j].ref.kind &&
-              as.rows[k].ref.index == p.linear[j].ref.index)
-            active = true;
-        if (active) continue;
+        if (as.has(p.linear[j].ref)) continue;
         const double v = (p.linear[j].g.dot(a.x + delta) - p.linear[j].upper) * p.row_scale;
         if (v > worst_v) worst_v = v, add_kind = 2, add_index = j;
       }
@@ -462,36 +514,19 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       a.converged = true;
       // The certificate of this very linearisation (what certify() would
       // recompute): no active multiplier was released in this pass, so all
-      // are signed right; the optimality step is the projected gradient.
-      Certificate& c = a.certificate;
+      // are signed right.
+      fill_certificate(p, as, qp, a.x, x_prev, &a.certificate, &a.binding);
       a.has_certificate = true;
-      const double y_norm = std::sqrt((a.x - x_prev).cwiseProduct(a.x - x_prev).dot(p.w));
-      c.stationarity = std::sqrt(qp.d_opt.cwiseProduct(qp.d_opt).dot(p.w)) / (y_norm + 1e-12);
-      c.active_limits = as.n_rows;
-      c.worst_multiplier = 0.0;
-      for (int i = 0; i < kNumSegments; ++i) {
-        const int side = as.length_side[i];
-        if (side != 1 && side != -1) continue;
-        ++c.active_limits;
-        if (a.binding.kind == LimitRef::Kind::kNone)
-          a.binding = LimitRef{side > 0 ? LimitRef::Kind::kLengthMax : LimitRef::Kind::kLengthMin, i};
-        c.worst_multiplier = std::min(c.worst_multiplier, side * (qp.CtLambda(3 * i + 2) -
-                                                                  p.w(3 * i + 2) * (as.length_bound[i] - x_prev(3 * i + 2))));
-      }
-      for (int k = 0; k < as.n_rows; ++k) {
-        if (a.binding.kind == LimitRef::Kind::kNone) a.binding = as.rows[k].ref;
-        c.worst_multiplier = std::min(c.worst_multiplier, -qp.lambda(6 + k));
-      }
       break;
     }
 
     // ---- globalise: the full step (alpha = 1) on ordinary tracking steps.
-    // Otherwise the pull is halved until a trial either meets the residual
-    // bar or lowers the l1 merit J + rho * residual (so a polish may trade a
-    // little feasibility for a decrease of J, restored by the next step); if
-    // no pull helps, the pure feasibility step is damped Levenberg-Marquardt
-    // style (near the straight pose, where A loses rank). Trials after the
-    // first skip the Jacobian; it is computed once for the trial kept. ----
+    // Otherwise the pull is halved until a trial meets the residual bar or,
+    // from a feasible point, restores to the solution set with lower J (see
+    // below); if no pull helps, the pure feasibility step is damped
+    // Levenberg-Marquardt style (near the straight pose, where A loses rank).
+    // Trials after the first skip the Jacobian; it is computed once for the
+    // trial kept. ----
     const double accept = feasible_now ? feasible_bar : 0.9 * res0;
     const double J0 = cost_x(p, a.x, x_prev);
     Vec9 x_best = a.x;
@@ -517,14 +552,10 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       if (feasible_now && res <= tuning::kRestoreFrom) {
         for (int k = 0; k < tuning::kRestoreSteps && res > feasible_bar; ++k) {
           if (!trial.has_jacobian) evaluate(x_try, target, &trial, true);
-          Mat69 At = trial.A;
-          Vec6 rt = trial.r;
-          At.topRows<3>() *= p.row_scale;
-          rt.head<3>() *= p.row_scale;
-          Vec9 D = p.w_inv;
-          for (int i = 0; i < kNumSegments; ++i)
-            if (as.length_side[i] != 0) D(3 * i + 2) = 0.0;
-          const QpStep fix = solve_qp(At, rt, as, x_try, D, Vec9::Zero(), 0.0, false);
+          Mat69 At;
+          Vec6 rt;
+          scaled_rows(p, trial, &At, &rt);
+          const QpStep fix = solve_qp(p, At, rt, as, x_try, Vec9::Zero(), 0.0, false);
           if (!fix.ok) break;
           x_try += fix.d_feas;
           clamp_to_box(p, &x_try);
@@ -539,10 +570,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     }
     double damping = tuning::kRegularisationFallback;
     for (int ls = 0; !moved && ls < tuning::kDampedTrials; ++ls, damping *= 100.0) {
-      Vec9 D = p.w_inv;
-      for (int i = 0; i < kNumSegments; ++i)
-        if (as.length_side[i] != 0) D(3 * i + 2) = 0.0;
-      const QpStep damped = ls == 0 && !with_pull ? qp : solve_qp(A, r, as, a.x, D, Vec9::Zero(), damping, false);
+      const QpStep damped = ls == 0 && !with_pull ? qp : solve_qp(p, A, r, as, a.x, Vec9::Zero(), damping, false);
       if (!damped.ok) continue;
       Vec9 d = damped.d_feas;
       const double tr = d.cwiseProduct(p.step_scale).cwiseAbs().maxCoeff();
@@ -583,18 +611,11 @@ void certify(const Problem& p, const Vec9& x, const Vec9& x_prev, const Frame& t
              LimitRef* binding) noexcept {
   Evaluation ev;
   evaluate(x, target, &ev, true);
-  Mat69 A = ev.A;
-  Vec6 r = ev.r;
-  A.topRows<3>() *= p.row_scale;
-  r.head<3>() *= p.row_scale;
+  Mat69 A;
+  Vec6 r;
+  scaled_rows(p, ev, &A, &r);
   // The limits x sits on.
   ActiveSet as;
-  c->active_limits = 0;
-  *binding = LimitRef{};
-  auto note = [&](LimitRef ref) {
-    ++c->active_limits;
-    if (binding->kind == LimitRef::Kind::kNone) *binding = ref;
-  };
   for (int i = 0; i < kNumSegments; ++i) {
     const SegmentLimits& l = p.seg[i];
     const double L = x(3 * i + 2);
@@ -603,10 +624,8 @@ void certify(const Problem& p, const Vec9& x, const Vec9& x_prev, const Frame& t
       as.length_side[i] = 2;
     } else if (L >= l.length_max - tuning::kActiveTolerance) {
       as.length_side[i] = 1;
-      note(LimitRef{LimitRef::Kind::kLengthMax, i});
     } else if (L <= l.length_min + tuning::kActiveTolerance) {
       as.length_side[i] = -1;
-      note(LimitRef{LimitRef::Kind::kLengthMin, i});
     }
   }
   for (int i = 0; i < kNumSegments; ++i) {
@@ -618,33 +637,17 @@ void certify(const Problem& p, const Vec9& x, const Vec9& x_prev, const Frame& t
       row.ref = LimitRef{LimitRef::Kind::kThetaMax, i};
       row.theta_segment = i;
       as.rows[as.n_rows++] = row;
-      note(row.ref);
     }
   }
   for (int j = 0; j < p.n_linear; ++j) {
     const LinearLimit& l = p.linear[j];
     if (l.g.dot(x) >= l.upper - tuning::kActiveTolerance && as.n_rows < tuning::kMaxRows - 6) {
       as.rows[as.n_rows++] = ActiveSet::Row{l.g, l.upper, l.ref, -1};
-      note(l.ref);
     }
   }
-  Vec9 D = p.w_inv, y = x - x_prev;
-  for (int i = 0; i < kNumSegments; ++i)
-    if (as.length_side[i] != 0) D(3 * i + 2) = 0.0, y(3 * i + 2) = 0.0;
-  const QpStep qp = solve_qp(A, r, as, x, D, y, 0.0, true);
+  const QpStep qp = solve_qp(p, A, r, as, x, free_pull(as, x, x_prev), 0.0, true);
+  fill_certificate(p, as, qp, x, x_prev, c, binding);
   const Vec9 grad = p.w.cwiseProduct(x - x_prev);  // half the gradient of J
-  const double g_norm = std::sqrt((x - x_prev).cwiseProduct(grad).sum());  // |y|_W
-  // At a KKT point the optimality step -y + D C^T lambda vanishes: it is the
-  // projected gradient in the metric W.
-  c->stationarity = qp.ok ? std::sqrt(qp.d_opt.cwiseProduct(qp.d_opt).dot(p.w)) / (g_norm + 1e-12) : INFINITY;
-  double worst = INFINITY;
-  for (int i = 0; i < kNumSegments; ++i) {
-    const int side = as.length_side[i];
-    if (side != 1 && side != -1) continue;
-    worst = std::min(worst, side * (qp.CtLambda(3 * i + 2) - grad(3 * i + 2)));
-  }
-  for (int k = 0; k < as.n_rows; ++k) worst = std::min(worst, -qp.lambda(6 + k));
-  c->worst_multiplier = std::isfinite(worst) ? worst : 0.0;
   const double mu_tol = 1e-6 * (grad.cwiseAbs().maxCoeff() + 1e-9);
   const bool exact = ev.position_error <= tuning::kAcceptPosition_m && ev.orientation_error <= tuning::kAcceptOrientation_rad;
   c->kkt = qp.ok && exact && violation(p, x) <= 1e-12 && c->stationarity <= tuning::kStationarityTolerance &&
