@@ -132,5 +132,22 @@ TEST(Actuators, DegenerateSetsAreReported) {
   EXPECT_EQ(actuator_inverse(chambers, std::vector<double>(10, 0.1)).status, ActuatorInverseStatus::kDegenerate);
 }
 
+// One definition of "within the actuator limits" (daemon guard, CLI): a
+// displacement may pass a limit by the rounding slack, not by more.
+TEST(Actuators, TheFirstActuatorBeyondItsLimitsIsNamedPastTheSlackOnly) {
+  ActuatorModel m = tendons();
+  for (int j = 0; j < m.count; ++j) m.actuators[j].displacement_min = -0.01, m.actuators[j].displacement_max = 0.01;
+  ActuatorValues v;
+  v.count = m.count;
+  EXPECT_EQ(first_actuator_beyond_limits(m, v), -1);
+  v.displacement[4] = 0.01 + 0.5 * kActuatorLimitSlack_m;
+  v.displacement[7] = -0.01 - 0.5 * kActuatorLimitSlack_m;
+  EXPECT_EQ(first_actuator_beyond_limits(m, v), -1);
+  v.displacement[7] = -0.01 - 2.0 * kActuatorLimitSlack_m;
+  EXPECT_EQ(first_actuator_beyond_limits(m, v), 7);
+  v.displacement[4] = 0.01 + 2.0 * kActuatorLimitSlack_m;
+  EXPECT_EQ(first_actuator_beyond_limits(m, v), 4);
+}
+
 }  // namespace
 }  // namespace pcc::test

@@ -547,7 +547,9 @@ TEST(Actuators, TheDaemonPublishesTheActuatorsOfWhatItPublishes) {
     actuator_forward(cfg.actuators, cfg.robot, configuration_of(c), &v);
     for (int j = 0; j < 9; ++j) {
       ASSERT_NEAR(a.length[j], v.length[j], 1e-15);
-      if (k > 0) ASSERT_LE(std::abs(a.length[j] - commands[k - 1].length[j]), 0.02e-3 + 1e-12) << "tick " << k;
+      if (k > 0) {
+        ASSERT_LE(std::abs(a.length[j] - commands[k - 1].length[j]), 0.02e-3 + 1e-12) << "tick " << k;
+      }
     }
   }
   h.tick(monotonic_ns() + 1000000000LL);

@@ -293,9 +293,12 @@ TEST_F(DaemonProcess, RestartMidStream) {
   EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0);
 }
 
-// A stream of targets that no configuration within the limits reaches (the
-// base point), at the tick rate: each solve stops at its time budget, and the
-// loop keeps its rate (issue #10: it fell to 400-500 Hz at ~1.2 ms a solve).
+// A stream of targets that no configuration within the limits reaches (0.43 m
+// up, within the 0.44 m reach, turned a quarter about x: no chain of arcs that
+// long can also turn), at the tick rate: each solve runs the whole global
+// stage or stops at its time budget, and the loop keeps its rate (issue #10:
+// it fell to 400-500 Hz at ~1.2 ms a solve). The base point, used here
+// before, is reachable: a closed loop of three arcs.
 TEST_F(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
   const std::string url = url_for(7827), log = ::testing::TempDir() + "pcc_ikd_7827.log";
   Client c(url);
@@ -303,11 +306,12 @@ TEST_F(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
   if (geteuid() == 0) args.insert(args.end(), {"--priority", "20"});
   const pid_t pid = spawn(args, log);
   ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
-  TargetPose base = target_of(path(0.0));
-  base.p_BT = Vec3::Zero();
+  TargetPose unreachable;
+  unreachable.p_BT = Vec3(0.0, 0.0, 0.43);
+  unreachable.q_BT = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitX()));
   const auto start = std::chrono::steady_clock::now();
   for (int ms = 0; ms < 2000; ++ms) {
-    c.send(base, ms);
+    c.send(unreachable, ms);
     std::this_thread::sleep_until(start + std::chrono::milliseconds(ms + 1));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(150));

@@ -58,9 +58,21 @@ struct ActuatorValues {
 /// Length of one actuator in a configuration [m]. Real-time safe.
 double actuator_length(const Actuator& a, const Configuration& q) noexcept;
 
+/// Its length on the straight robot at nominal lengths [m]: displacements are
+/// measured from it.
+double actuator_straight_length(const Actuator& a, const RobotModel& robot) noexcept;
+
 /// All actuators: lengths and displacements. Real-time safe.
 void actuator_forward(const ActuatorModel& model, const RobotModel& robot, const Configuration& q,
                       ActuatorValues* out) noexcept;
+
+/// Rounding allowed beyond an actuator limit [m] (the solver holds an active
+/// limit to about 1e-13 m), as within_limits() allows for the segment limits.
+constexpr double kActuatorLimitSlack_m = 1e-12;
+
+/// The first actuator whose displacement lies beyond its limits by more than
+/// kActuatorLimitSlack_m, or -1 when all are within. Real-time safe.
+int first_actuator_beyond_limits(const ActuatorModel& model, const ActuatorValues& v) noexcept;
 
 /// The actuator's length as a linear function of x = (b_1, L_1, b_2, L_2, b_3,
 /// L_3): length = row . x (no constant). The solver's coordinates.

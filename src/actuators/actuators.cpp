@@ -14,16 +14,30 @@ double actuator_length(const Actuator& a, const Configuration& q) noexcept {
   return l;
 }
 
+double actuator_straight_length(const Actuator& a, const RobotModel& robot) noexcept {
+  double l = 0.0;
+  for (int i = a.first_segment; i <= a.last_segment; ++i) l += robot.segments[i].length_nominal;
+  return l;
+}
+
 void actuator_forward(const ActuatorModel& model, const RobotModel& robot, const Configuration& q,
                       ActuatorValues* out) noexcept {
   out->count = model.count;
   for (int j = 0; j < model.count; ++j) {
     const Actuator& a = model.actuators[j];
-    double nominal = 0.0;
-    for (int i = a.first_segment; i <= a.last_segment; ++i) nominal += robot.segments[i].length_nominal;
     out->length[j] = actuator_length(a, q);
-    out->displacement[j] = out->length[j] - nominal;
+    out->displacement[j] = out->length[j] - actuator_straight_length(a, robot);
   }
+}
+
+int first_actuator_beyond_limits(const ActuatorModel& model, const ActuatorValues& v) noexcept {
+  for (int j = 0; j < v.count; ++j) {
+    const Actuator& a = model.actuators[j];
+    if (v.displacement[j] < a.displacement_min - kActuatorLimitSlack_m ||
+        v.displacement[j] > a.displacement_max + kActuatorLimitSlack_m)
+      return j;
+  }
+  return -1;
 }
 
 Eigen::Matrix<double, 1, 9> actuator_row(const Actuator& a) noexcept {

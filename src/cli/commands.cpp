@@ -56,14 +56,13 @@ nlohmann::json actuators_json(const ActuatorModel& m, const RobotModel& robot, c
   ActuatorValues v;
   actuator_forward(m, robot, q, &v);
   nlohmann::json names = nlohmann::json::array(), lengths = nlohmann::json::array(), disp = nlohmann::json::array();
-  bool within = true;
   for (int j = 0; j < v.count; ++j) {
     names.push_back(m.actuators[j].name.data());
     lengths.push_back(v.length[j]);
     disp.push_back(v.displacement[j]);
-    within = within && v.displacement[j] >= m.actuators[j].displacement_min && v.displacement[j] <= m.actuators[j].displacement_max;
   }
-  return {{"names", names}, {"lengths", lengths}, {"displacements", disp}, {"within_limits", within}};
+  return {{"names", names}, {"lengths", lengths}, {"displacements", disp},
+          {"within_limits", first_actuator_beyond_limits(m, v) < 0}};
 }
 
 // actuate: {"segments": [3 x {theta, phi, length}]} -> the actuators' lengths

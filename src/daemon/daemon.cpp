@@ -355,17 +355,15 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
 bool Daemon::actuator_limit_violated(const Configuration& q, char* text, std::size_t size) const noexcept {
   ActuatorValues v;
   actuator_forward(config_.actuators, config_.robot, q, &v);
-  for (int j = 0; j < v.count; ++j) {
-    const Actuator& a = config_.actuators.actuators[j];
-    const bool low = v.displacement[j] < a.displacement_min - 1e-12, high = v.displacement[j] > a.displacement_max + 1e-12;
-    if (!low && !high) continue;
-    std::snprintf(text, size,
-                  "the least-change solution puts %s at displacement %.4g m, beyond displacement_%s = %.4g m "
-                  "(refused by the command-path guard; the solver should not give this: please report it)",
-                  a.name.data(), v.displacement[j], low ? "min" : "max", low ? a.displacement_min : a.displacement_max);
-    return true;
-  }
-  return false;
+  const int j = first_actuator_beyond_limits(config_.actuators, v);
+  if (j < 0) return false;
+  const Actuator& a = config_.actuators.actuators[j];
+  const bool low = v.displacement[j] < a.displacement_min;
+  std::snprintf(text, size,
+                "the least-change solution puts %s at displacement %.4g m, beyond displacement_%s = %.4g m "
+                "(refused by the command-path guard; the solver should not give this: please report it)",
+                a.name.data(), v.displacement[j], low ? "min" : "max", low ? a.displacement_min : a.displacement_max);
+  return true;
 }
 
 std::int64_t Daemon::phase_shift_ns(std::int64_t deadline_ns) noexcept {

@@ -81,12 +81,10 @@ Problem make_problem(const RobotModel& m, const SolverOptions& o, const Actuator
   p.w_inv = p.w.cwiseInverse();
   p.all_fixed = p.fixed_length[0] && p.fixed_length[1] && p.fixed_length[2];
   p.row_scale = 1.0 / reach_nominal;
-  Vec9 x_straight = Vec9::Zero();
-  for (int i = 0; i < kNumSegments; ++i) x_straight(3 * i + 2) = m.segments[i].length_nominal;
   for (int j = 0; j < act.count; ++j) {
     const Actuator& a = act.actuators[j];
     const Row9 g = actuator_row(a);
-    const double l0 = g.dot(x_straight);  // displacement is measured from the straight nominal robot
+    const double l0 = actuator_straight_length(a, m);  // displacement is measured from it
     if (std::isfinite(a.displacement_max))
       p.linear[p.n_linear++] = LinearLimit{g, l0 + a.displacement_max, LimitRef{LimitRef::Kind::kActuatorMax, j}};
     if (std::isfinite(a.displacement_min))
