@@ -22,6 +22,24 @@ using namespace pcc;
 
 RobotModel default_model() { return load_config_file(PCC_SOURCE_DIR "/config/default.yaml").robot; }
 
+// The target a configuration reaches: FK of its tip.
+TargetPose target_from(const Configuration& q) {
+  const auto f = forward_kinematics(q);
+  TargetPose t;
+  t.p_BT = f[3].p;
+  t.q_BT = Eigen::Quaterniond(f[3].R);
+  return t;
+}
+
+// p50, p99 and max of per-solve times [ns] (sorts them).
+void timing_counters(benchmark::State& state, std::vector<double>& ns) {
+  std::sort(ns.begin(), ns.end());
+  const auto pct = [&](double p) { return ns[std::min(ns.size() - 1, std::size_t(p * ns.size()))]; };
+  state.counters["p50_ns"] = pct(0.50);
+  state.counters["p99_ns"] = pct(0.99);
+  state.counters["max_ns"] = ns.back();
+}
+
 // A 1 kHz tracking stream: 4 s of a smooth configuration-space path (one full
 // cycle), FK gives the targets.
 struct Stream {
@@ -40,13 +58,7 @@ const Stream& stream() {
                             {0.5 + 0.3 * std::cos(w * t), wrap_to_pi(2.0 - w * t), 0.09 + 0.01 * std::cos(w * t)}}};
     };
     st.start = q(0.0);
-    for (int k = 1; k <= n; ++k) {
-      const auto f = forward_kinematics(q(double(k) / n));
-      TargetPose t;
-      t.p_BT = f[3].p;
-      t.q_BT = Eigen::Quaterniond(f[3].R);
-      st.targets.push_back(t);
-    }
+    for (int k = 1; k <= n; ++k) st.targets.push_back(target_from(q(double(k) / n)));
     return st;
   }();
   return s;
@@ -109,11 +121,7 @@ BaselineResult lm_solve(const TargetPose& t, const Configuration& prev, const Ro
 }
 
 void report(benchmark::State& state, std::vector<double>& ns, int exact, double cost_sum, long iterations) {
-  std::sort(ns.begin(), ns.end());
-  const auto pct = [&](double p) { return ns[std::min(ns.size() - 1, std::size_t(p * ns.size()))]; };
-  state.counters["p50_ns"] = pct(0.50);
-  state.counters["p99_ns"] = pct(0.99);
-  state.counters["max_ns"] = ns.back();
+  timing_counters(state, ns);
   state.counters["exact_share"] = double(exact) / ns.size();
   state.counters["mean_J"] = cost_sum / ns.size();
   state.counters["mean_iter"] = double(iterations) / ns.size();
@@ -187,14 +195,6 @@ Configuration random_config(std::mt19937_64& g, const RobotModel& m, double frac
   return q;
 }
 
-TargetPose target_from(const Configuration& q) {
-  const auto f = forward_kinematics(q);
-  TargetPose t;
-  t.p_BT = f[3].p;
-  t.q_BT = Eigen::Quaterniond(f[3].R);
-  return t;
-}
-
 std::vector<Job> jump_jobs(const RobotModel& m, std::uint64_t seed, int n) {
   std::mt19937_64 g(seed);
   std::vector<Job> jobs;
@@ -223,11 +223,7 @@ void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<J
       if (r.status == SolveStatus::kOk) ratio += r.cost / std::max(1e-12, solver.cost(j.generator, j.previous));
     }
   }
-  std::sort(ns.begin(), ns.end());
-  const auto pct = [&](double p) { return ns[std::min(ns.size() - 1, std::size_t(p * ns.size()))]; };
-  state.counters["p50_ns"] = pct(0.5);
-  state.counters["p99_ns"] = pct(0.99);
-  state.counters["max_ns"] = ns.back();
+  timing_counters(state, ns);
   state.counters["exact_share"] = double(exact) / n;
   state.counters["kkt_share"] = double(kkt) / n;
   state.counters["J_over_generator"] = exact ? ratio / exact : 0.0;
