@@ -196,8 +196,10 @@ ActuatorModel parse_actuators(const Reader& rd, const YAML::Node& n, const Robot
     const YAML::Node nn = g["names"];
     if (nn.IsDefined() && (!nn.IsSequence() || nn.size() != an.size()))
       rd.fail(nn, path + ".names", "must list one name per angle (" + std::to_string(an.size()) + ")");
-    double dmin = -INFINITY, dmax = INFINITY, nominal = 0.0;
-    for (int i = first; i <= last; ++i) nominal += robot.segments[i].length_nominal;
+    Actuator span;  // the segments every actuator of the group crosses
+    span.first_segment = first, span.last_segment = last;
+    const double nominal = actuator_straight_length(span, robot);  // a length limit minus this is a displacement
+    double dmin = -INFINITY, dmax = INFINITY;
     const bool has_disp = g["displacement"].IsDefined(), has_len = g["length"].IsDefined();
     if (has_disp && has_len) rd.fail(g, path, "gives both displacement and length limits: give one");
     if (has_disp || has_len) {
