@@ -75,14 +75,6 @@ def test_plots_and_json(settings, tmp_path):
     assert "_series" not in (tmp_path / "r.json").read_text()
 
 
-def test_recording_without_targets(settings, tmp_path):
-    log = lcm.EventLog(str(tmp_path / "e.lcm"), "w", overwrite=True)
-    log.write_event(1, "OTHER", b"x")
-    log.close()
-    with pytest.raises(ReplayError, match="no sent targets"):
-        report.load_recording(str(tmp_path / "e.lcm"), settings)
-
-
 def test_only_ok_answers_count_as_answered_and_gates_fail_without_one(settings, tmp_path):
     write_recording(tmp_path / "r.lcm", settings, status=configuration_t.STALE_TARGET)
     r = report.analyse(*report.load_recording(str(tmp_path / "r.lcm"), settings), settings.segments)
@@ -115,12 +107,13 @@ def test_histogram_and_p9999_rest_on_enough_samples(settings, tmp_path):
     assert all(b2 / b1 == pytest.approx(10 ** 0.25) for b1, b2 in zip(bounds, bounds[1:]) if b2 / b1 < 1.8)
 
 
-def test_not_a_pcc_replay_recording(settings, tmp_path):
+def test_a_log_without_targets_is_not_a_pcc_replay_recording(settings, tmp_path):
     log = lcm.EventLog(str(tmp_path / "other.lcm"), "w", overwrite=True)
     log.write_event(1, "SOMETHING_ELSE", b"x")
     log.close()
-    with pytest.raises(ReplayError, match="not a pcc-replay recording"):
+    with pytest.raises(ReplayError, match="no sent targets") as e:
         report.load_recording(str(tmp_path / "other.lcm"), settings)
+    assert "not a pcc-replay recording" in str(e.value)
 
 
 def test_the_largest_step_per_tick_is_held_against_the_caps(settings, tmp_path):
