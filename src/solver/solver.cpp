@@ -117,6 +117,25 @@ int describe(const LimitRef& ref, const RobotModel& m, const ActuatorModel& act,
   return 0;
 }
 
+// The published form of a solution x: (theta, phi, L), kept within the limits
+// of `clamp_to` (when given) against conversion rounding, and its errors by
+// the library's FK (the independent check every answer passes). True when it
+// is exact.
+bool publishable(const RobotModel* clamp_to, const Vec9& x, const Frame& goal, Configuration* q,
+                 double* position_error, double* orientation_error) {
+  *q = from_bending_vector(x);
+  for (int i = 0; clamp_to && i < kNumSegments; ++i) {
+    const SegmentLimits& l = clamp_to->segments[i];
+    (*q)[i].theta = std::min((*q)[i].theta, l.theta_max);
+    (*q)[i].length = std::clamp((*q)[i].length, l.length_min, l.length_max);
+  }
+  std::array<Frame, kNumSegments + 1> tips;
+  forward_kinematics(q->data(), kNumSegments, tips.data());
+  *position_error = (tips[kNumSegments].p - goal.p).norm();
+  *orientation_error = detail::rotation_error(tips[kNumSegments].R, goal.R).norm();
+  return *position_error <= tuning::kAcceptPosition_m && *orientation_error <= tuning::kAcceptOrientation_rad;
+}
+
 // The better of two attempts: exact within limits first, then lower J.
 void keep_better(const Attempt& a, Attempt* best) {
   if (a.feasible && (!best->feasible || a.cost < best->cost)) *best = a;
@@ -219,17 +238,8 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   }
 
   // ---- certify and publish ----
-  Configuration q = from_bending_vector(best.x);
-  for (int i = 0; i < kNumSegments; ++i) {  // rounding of the conversions must not leave the limits
-    const SegmentLimits& l = model_.segments[i];
-    q[i].theta = std::min(q[i].theta, l.theta_max);
-    q[i].length = std::clamp(q[i].length, l.length_min, l.length_max);
-  }
-  std::array<Frame, kNumSegments + 1> tips;
-  forward_kinematics(q.data(), kNumSegments, tips.data());
-  res.position_error = (tips[kNumSegments].p - goal.p).norm();
-  res.orientation_error = detail::rotation_error(tips[kNumSegments].R, goal.R).norm();
-  if (!(res.position_error <= tuning::kAcceptPosition_m && res.orientation_error <= tuning::kAcceptOrientation_rad)) {
+  Configuration q;
+  if (!publishable(&model_, best.x, goal, &q, &res.position_error, &res.orientation_error)) {
     std::snprintf(res.reason, sizeof res.reason, "solution lost accuracy in conversion (%.3g m, %.3g rad)",
                   res.position_error, res.orientation_error);
     res.position_error = res.orientation_error = 0.0;
@@ -278,16 +288,22 @@ AllSolutions Solver::solve_all(const TargetPose& target, const Configuration& pr
   int iterations = 0;
   detail::enumerate_inextensible(p, x_prev, goal, tuning::kFamilySamplesAll, tuning::kInextensibleSeedsAll, 0, &roots,
                                  &iterations);
-  out.count = roots.count;
   double best = INFINITY;
   for (int k = 0; k < roots.count; ++k) {
-    out.configuration[k] = from_bending_vector(roots.x[k]);
-    out.cost[k] = detail::cost_x(p, roots.x[k], x_prev);
-    out.within_limits[k] = roots.within_limits[k];
-    if (roots.within_limits[k] && out.cost[k] < best) best = out.cost[k], out.best = k;
+    // Roots are found with theta_max relaxed: those within the limits are
+    // kept in them against rounding, the others keep their form; all are
+    // checked by FK.
+    Configuration q;
+    double ep = 0.0, eo = 0.0;
+    if (!publishable(roots.within_limits[k] ? &model_ : nullptr, roots.x[k], goal, &q, &ep, &eo)) continue;
+    const int n = out.count++;
+    out.configuration[n] = q;
+    out.cost[n] = detail::cost_x(p, roots.x[k], x_prev);
+    out.within_limits[n] = roots.within_limits[k];
+    if (roots.within_limits[k] && out.cost[n] < best) best = out.cost[n], out.best = n;
   }
-  out.status = roots.count > 0 ? SolveStatus::kOk : SolveStatus::kNoSolutionInLimits;
-  if (roots.count == 0) std::snprintf(out.reason, sizeof out.reason, "no exact solution found");
+  out.status = out.count > 0 ? SolveStatus::kOk : SolveStatus::kNoSolutionInLimits;
+  if (out.count == 0) std::snprintf(out.reason, sizeof out.reason, "no exact solution found");
   return out;
 }
 
