@@ -572,3 +572,51 @@ TEST(SolverGlobal, InextensibleEnumerationFindsThePlantedSolution) {
 
 }  // namespace
 }  // namespace pcc::test
+
+namespace pcc::test {
+namespace {
+
+// The global stage on the degenerate targets that are the norm: planar
+// configurations (every bend in one plane: the family's degenerate-plane
+// chart, Eq. (56)), tip half-turns (the tip frame turned by pi from the
+// base), and the straight home pose, each reached from a far previous
+// configuration. Exact, within limits, no costlier than the generator.
+TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
+  auto g = rng(92);
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  const int n = std::max(30, cases() / 40);
+  int solved = 0, no_costlier = 0, total = 0;
+  auto check = [&](const Configuration& gen, const Configuration& prev, const char* kind) {
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, prev);
+    ++total;
+    if (r.status != SolveStatus::kOk) {
+      std::cout << "[pcc] " << kind << " far target not solved: " << r.reason << "\n";
+      return;
+    }
+    ++solved;
+    EXPECT_TRUE(reaches(r.configuration, t)) << kind;
+    EXPECT_TRUE(within_limits(m, r.configuration)) << kind;
+    no_costlier += r.cost <= solver.cost(gen, prev) * (1 + 1e-9) + 1e-12;
+  };
+  for (int i = 0; i < n; ++i) {
+    Configuration planar = random_configuration(g, m, 0.8);
+    for (int k = 0; k < 3; ++k) planar[k].phi = uniform(g, 0, 1) < 0.5 ? 0.0 : M_PI;
+    check(planar, random_configuration(g, m, 0.8), "planar");
+    // A half-turn: a planar C-shape whose bends add up to pi.
+    Configuration half = planar;
+    const double a = uniform(g, 0.2, 0.8), b = uniform(g, 0.1, 1.0 - a);
+    half[0].theta = a * M_PI, half[1].theta = b * M_PI, half[2].theta = (1.0 - a - b) * M_PI;
+    for (auto& s : half) s.phi = 0.0;
+    check(half, random_configuration(g, m, 0.8), "half-turn");
+    check(straight_configuration(m), random_configuration(g, m, 0.8), "straight");
+  }
+  std::cout << "[pcc] degenerate far targets: solved " << solved << " / " << total << ", no costlier than the generator "
+            << no_costlier << "\n";
+  EXPECT_GE(solved, total * 95 / 100);
+  EXPECT_GE(no_costlier, total * 85 / 100);
+}
+
+}  // namespace
+}  // namespace pcc::test

@@ -1,10 +1,16 @@
 // The solve path allocates nothing: counted over many solves of every kind
-// (tracking, restarts, unreachable, invalid).
+// (tracking, far jumps through the global stage, unreachable, invalid, the
+// inextensible enumeration, actuator limits, planar targets, a budget).
 #include "alloc_counter.hpp"
 #include "solver_support.hpp"
 
 namespace pcc::test {
 namespace {
+
+const Solver& solver_of(const RobotModel& m) {
+  static const Solver s(m);  // constructed (and allocated) before the counted window
+  return s;
+}
 
 TEST(SolverAllocation, NoHeapAllocationDuringSolves) {
   auto g = rng(70);
@@ -51,6 +57,54 @@ TEST(SolverAllocation, NoHeapAllocationDuringSolves) {
   auto* p = new std::vector<int>(10);
   delete p;
   EXPECT_GE(allocations() - c0, 2);
+}
+
+// The phases the default robot does not reach: all-inextensible robots (root
+// enumeration, and solve_all), actuator limits as rows of the active set,
+// planar targets (the degenerate-plane chart of the family search), and an
+// anytime search cut by its budget.
+TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
+  auto g = rng(71);
+  const RobotModel m = default_model();
+  RobotModel stiff_lengths = m;
+  for (auto& s : stiff_lengths.segments) s.length_min = s.length_max = s.length_nominal;
+  const Solver inextensible(stiff_lengths);
+  const Config tendon = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
+  ActuatorModel tight = tendon.actuators;
+  for (int j = 0; j < tight.count; ++j) tight.actuators[j].displacement_min = -0.004, tight.actuators[j].displacement_max = 0.004;
+  const Solver with_actuators(tendon.robot, tendon.solver, tight);
+  SolverOptions budgeted;
+  budgeted.time_budget_ns = 20000;  // 20 us: cut inside the global stage
+  const Solver anytime(m, budgeted);
+  struct Job {
+    const Solver* solver;
+    TargetPose target;
+    Configuration previous;
+  };
+  std::vector<Job> jobs;
+  for (int i = 0; i < 10; ++i) {
+    jobs.push_back({&inextensible, target_of(random_configuration(g, stiff_lengths, 0.8)),
+                    random_configuration(g, stiff_lengths, 0.8)});
+    jobs.push_back({&with_actuators, target_of(nearby(g, tendon.robot, tendon.robot.initial, 0.4, 0.005)),
+                    tendon.robot.initial});
+    Configuration planar = random_configuration(g, m, 0.6);
+    for (int k = 0; k < 3; ++k) planar[k].phi = k == 1 ? M_PI : 0.0;  // every bend in the x-z plane
+    jobs.push_back({&solver_of(m), target_of(planar), random_configuration(g, m, 0.6)});
+    jobs.push_back({&anytime, target_of(random_configuration(g, m, 0.9)), random_configuration(g, m, 0.9)});
+  }
+  int ok = 0, seen_global = 0;
+  const long before = allocations();
+  for (const Job& j : jobs) {
+    const SolveResult r = j.solver->solve(j.target, j.previous);
+    ok += r.status == SolveStatus::kOk;
+    seen_global += r.certificate.global_stage;
+  }
+  const AllSolutions all = inextensible.solve_all(jobs[0].target, jobs[0].previous);
+  const long after = allocations();
+  EXPECT_EQ(after - before, 0) << "heap allocations during " << jobs.size() << " solves and one solve_all";
+  EXPECT_GT(ok, 0);
+  EXPECT_GT(seen_global, static_cast<int>(jobs.size()) / 2) << "the global stage was meant to run";
+  EXPECT_GT(all.count, 0);
 }
 
 }  // namespace
