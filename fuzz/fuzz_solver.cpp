@@ -64,8 +64,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
 
   const SolveResult r = solver.solve(target, previous);
-  PCC_FUZZ_CHECK(r.iterations <= options.max_total_iterations + 2 * options.max_iterations, "%d iterations",
-                 r.iterations);
+  PCC_FUZZ_CHECK(r.iterations <= options.max_total_iterations, "%d iterations", r.iterations);
   PCC_FUZZ_CHECK(r.solve_ns <= options.time_budget_ns + 500000000LL, "%lld ns", static_cast<long long>(r.solve_ns));
   if (r.status == SolveStatus::kOk) {
     const Frame tip = forward_kinematics(r.configuration).back();

@@ -47,7 +47,8 @@ struct RobotLimits {
 struct SolverOptions {
   SolverWeights weights{};
   int max_iterations = 30;              // per seed (restarts get twice this)
-  int max_total_iterations = 160;       // over all seeds of one solve: bounds the worst case
+  int max_total_iterations = 800;       // over all phases of one solve (solve_all excepted): bounds the work
+                                        // (the inextensible enumeration's seeds need up to ~700)
   double tolerance_position = 1e-12;    // [m] convergence target (the acceptance bar is 1e-9)
   double tolerance_orientation = 1e-12; // [rad]
   std::int64_t time_budget_ns = 0;      // wall time a solve may take [ns], checked every iteration; 0: no limit

@@ -149,7 +149,10 @@ void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goa
 }
 
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples, int n_seeds,
-                            std::int64_t deadline_ns, Roots* roots, int* iterations) noexcept {
+                            std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
+                            int* iterations) noexcept {
+  // An SQP run's cap within what is left of the iteration budget.
+  auto cap = [&](int wanted) { return std::min(wanted, max_iterations_total - *iterations); };
   // Root finding ignores theta_max (a root beyond it is a solution outside
   // the limits, and Newton may pass there on its way to one inside).
   Problem relaxed = p;
@@ -180,7 +183,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   });
   const int n = std::min(seeds.count, n_seeds);
   for (int k = -1; k < n; ++k) {
-    if (deadline_ns != 0 && now_ns() > deadline_ns) {
+    if ((deadline_ns != 0 && now_ns() > deadline_ns) || cap(1) <= 0) {
       roots->complete = false;
       break;
     }
@@ -192,11 +195,15 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
       // basin than clamping the lengths at once.
       Vec9 x_fixed = x0;
       for (int i = 0; i < kNumSegments; ++i) x_fixed(3 * i + 2) = p.seg[i].length_min;
-      const Attempt walk = sqp_solve(walker, x_fixed, x0, goal, Pull::kFromStart, p.max_iterations, deadline_ns);
+      const Attempt walk = sqp_solve(walker, x_fixed, x0, goal, Pull::kFromStart, cap(p.max_iterations), deadline_ns);
       *iterations += walk.iterations;
       if (walk.ev.position_error <= tuning::kSeedResidual) x0 = walk.x;
     }
-    const Attempt a = sqp_solve(relaxed, x_prev, x0, goal, Pull::kOnceFeasible, 2 * p.max_iterations, deadline_ns);
+    if (cap(1) <= 0) {
+      roots->complete = false;
+      break;
+    }
+    const Attempt a = sqp_solve(relaxed, x_prev, x0, goal, Pull::kOnceFeasible, cap(2 * p.max_iterations), deadline_ns);
     *iterations += a.iterations;
     ++roots->tried;
     if (!(a.ev.position_error <= tuning::kAcceptPosition_m && a.ev.orientation_error <= tuning::kAcceptOrientation_rad))

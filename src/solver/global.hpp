@@ -32,7 +32,9 @@ struct Roots {
   int tried = 0;  // Newton runs (the previous configuration and the seeds)
   bool complete = true;
 };
+/// iterations: added to; the runs stop (roots->complete = false) when it
+/// reaches max_iterations_total.
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples, int n_seeds,
-                            std::int64_t deadline_ns, Roots* roots, int* iterations) noexcept;
+                            std::int64_t deadline_ns, int max_iterations_total, Roots* roots, int* iterations) noexcept;
 
 }  // namespace pcc::detail

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "global.hpp"
 #include "solver_internal.hpp"
@@ -170,7 +171,11 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   const Vec9 x_prev = to_bending_vector(previous);
 
   // ---- warm_track: the SQP from the previous configuration ----
-  Attempt best = detail::sqp_solve(p, x_prev, x_prev, goal, Pull::kFromStart, p.max_iterations, deadline);
+  // SolverOptions::max_total_iterations bounds the work of all phases (the
+  // time budget bounds its time): each SQP run gets what is left.
+  bool out_of_iterations = false;
+  auto cap = [&](int wanted) { return std::min(wanted, p.max_total_iterations - res.iterations); };
+  Attempt best = detail::sqp_solve(p, x_prev, x_prev, goal, Pull::kFromStart, cap(p.max_iterations), deadline);
   res.iterations += best.iterations;
   ++res.seeds_tried;
   LimitRef blocking = best.blocking;
@@ -180,7 +185,12 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   // An SQP run from a candidate of the global stage (max_iterations times
   // `runs` iterations), kept when it is better.
   auto polish = [&](const Vec9& x0, Pull pull, int runs) {
-    const Attempt a = detail::sqp_solve(p, x_prev, x0, goal, pull, runs * p.max_iterations, deadline);
+    const int n = cap(runs * p.max_iterations);
+    if (n <= 0) {
+      out_of_iterations = true;
+      return;
+    }
+    const Attempt a = detail::sqp_solve(p, x_prev, x0, goal, pull, n, deadline);
     res.iterations += a.iterations;
     ++res.seeds_tried;
     keep_better(a, &best);
@@ -193,7 +203,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       // ---- enumerate_inextensible ----
       detail::Roots roots;
       detail::enumerate_inextensible(p, x_prev, goal, p.family_samples, tuning::kInextensibleSeeds, deadline,
-                                     &roots, &res.iterations);
+                                     p.max_total_iterations, &roots, &res.iterations);
       res.seeds_tried += roots.tried;
       res.certificate.candidates = roots.seen;
       res.certificate.solutions = roots.count;
@@ -219,7 +229,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         for (int k = 0; k < fc.outside.count && !out_of_time(); ++k) polish(fc.outside.x[k], Pull::kOnceFeasible, 2);
       if (fc.outside.count > 0) blocking = fc.blocking;
     }
-    if (out_of_time()) searched_everything = false;
+    if (out_of_time() || out_of_iterations) searched_everything = false;
   }
 
   if (!best.feasible) {
@@ -230,8 +240,9 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       return finish(SolveStatus::kBudgetExceeded);
     }
     res.blocking = blocking;
-    int n = std::snprintf(res.reason, sizeof res.reason, "no exact solution within the limits (%d exact members seen); blocked by ",
-                          res.certificate.candidates);
+    int n = std::snprintf(res.reason, sizeof res.reason,
+                          "no exact solution within the limits (%d exact members seen%s); blocked by ",
+                          res.certificate.candidates, searched_everything ? "" : ", search cut at max_total_iterations");
     if (n > 0 && n < static_cast<int>(sizeof res.reason))
       describe(blocking, model_, actuators_, res.reason + n, sizeof res.reason - n);
     return finish(SolveStatus::kNoSolutionInLimits);
@@ -286,8 +297,8 @@ AllSolutions Solver::solve_all(const TargetPose& target, const Configuration& pr
   const Vec9 x_prev = to_bending_vector(previous);
   detail::Roots roots;
   int iterations = 0;
-  detail::enumerate_inextensible(p, x_prev, goal, tuning::kFamilySamplesAll, tuning::kInextensibleSeedsAll, 0, &roots,
-                                 &iterations);
+  detail::enumerate_inextensible(p, x_prev, goal, tuning::kFamilySamplesAll, tuning::kInextensibleSeedsAll, 0,
+                                 std::numeric_limits<int>::max(), &roots, &iterations);
   double best = INFINITY;
   for (int k = 0; k < roots.count; ++k) {
     // Roots are found with theta_max relaxed: those within the limits are

@@ -69,6 +69,7 @@ struct Problem {
   std::array<LinearLimit, 2 * kMaxActuators> linear{};
   double tol_position = 1e-12, tol_orientation = 1e-12;
   int max_iterations = 30;
+  int max_total_iterations = 800;  // over all phases of one solve
   int family_samples = 64;
 };
 Problem make_problem(const RobotModel& m, const SolverOptions& o, const ActuatorModel& a);

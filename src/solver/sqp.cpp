@@ -93,6 +93,7 @@ Problem make_problem(const RobotModel& m, const SolverOptions& o, const Actuator
   p.tol_position = o.tolerance_position;
   p.tol_orientation = o.tolerance_orientation;
   p.max_iterations = o.max_iterations;
+  p.max_total_iterations = std::max(o.max_total_iterations, o.max_iterations);  // the warm start runs whole
   p.family_samples = std::max(1, o.family_samples);
   return p;
 }
