@@ -180,8 +180,6 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   ++res.seeds_tried;
   LimitRef blocking = best.blocking;
 
-  // ---- the global stage: when the warm start fails, or its answer is a
-  // jump (J beyond kFarJumpCost) that a nearby branch may have answered ----
   // An SQP run from a candidate of the global stage (max_iterations times
   // `runs` iterations), kept when it is better.
   auto polish = [&](const Vec9& x0, Pull pull, int runs) {
@@ -195,6 +193,8 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     ++res.seeds_tried;
     keep_better(a, &best);
   };
+  // ---- the global stage: when the warm start fails, or its answer is a
+  // jump (J beyond kFarJumpCost) that a nearby branch may have answered ----
   bool searched_everything = true;
   const bool need_global = !best.feasible || !best.converged || best.cost > tuning::kFarJumpCost;
   if (need_global && !out_of_time()) {
