@@ -63,10 +63,12 @@ def test_two_runs_of_the_same_build_pass(tmp_path):
     # 50 targets a second: every target gets its own ticks, so both runs answer
     # each from the same previous answer, and the answers must agree exactly.
     # Without daemon.motion: a slew's intermediate steps depend on timing.
-    # Tracking is path-dependent: a target lost in transport (this VM drops a
-    # datagram now and then) changes every later answer. Such a pair (a target
-    # answered in one run only, "none") is run again, up to three times; the
-    # first pair in which both runs answered every target must pass the gates.
+    # Tracking is path-dependent: a timing event in one run changes every later
+    # answer of that run. This VM drops a datagram now and then (a target
+    # answered in one run only, "none"), and stalls whole processes for tens of
+    # ms, so that a solve caught in a stall runs out of its budget in one run
+    # only (a deadline change, BUDGET_EXCEEDED). Such a pair is run again, up to
+    # three times; the first pair without either must pass every gate.
     config = no_motion_config(tmp_path)
     for attempt in range(3):
         outs = []
@@ -79,15 +81,12 @@ def test_two_runs_of_the_same_build_pass(tmp_path):
                                capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
             assert p.returncode == 0, p.stdout + p.stderr
             outs.append(out / "recording.lcm")
-        # This VM also stalls whole processes for tens of ms now and then: a
-        # solve caught in a stall runs out of its budget in one run only. That
-        # is a deadline change, gated apart; the answers must still agree.
         js = tmp_path / f"attempt{attempt}" / "compare.json"
-        p = run_compare(outs[0], outs[1], "--config", config, "--max-p99-increase-us", 20000,
-                        "--max-deadline-changes", 3, "--json", js)
-        lost = [c for c in json.loads(js.read_text())["status_changes"] if "none" in (c["base"], c["candidate"])]
-        if not lost:
+        p = run_compare(outs[0], outs[1], "--config", config, "--max-p99-increase-us", 20000, "--json", js)
+        r = json.loads(js.read_text())
+        timing = r["deadline_changes"] + [c for c in r["status_changes"] if "none" in (c["base"], c["candidate"])]
+        if not timing:
             break
-    assert not lost, f"a target went unanswered in every attempt: {lost}"
+    assert not timing, f"a timing event (lost target or deadline change) in every attempt: {timing}"
     assert p.returncode == 0, p.stdout + p.stderr
     assert "matched by seq 100" in p.stdout
