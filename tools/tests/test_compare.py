@@ -69,7 +69,15 @@ def test_two_runs_of_the_same_build_pass(tmp_path):
     # ms, so that a solve caught in a stall runs out of its budget in one run
     # only (a deadline change, BUDGET_EXCEEDED). Such a pair is run again, up to
     # three times; the first pair without either must pass every gate.
+    # A budget cut changes an answer too, without a status: under a budget the
+    # solver is an anytime search and returns its best exact answer so far. At
+    # 200 Hz with 0.9 of the period a solve may take 4.5 ms, ten times this
+    # stream's longest, so only a stall of that length can cut one.
     config = no_motion_config(tmp_path)
+    text = config.read_text()
+    assert "rate_hz: 1000" in text and "solve_budget_fraction: 0.5" in text
+    config.write_text(text.replace("rate_hz: 1000", "rate_hz: 200")
+                      .replace("solve_budget_fraction: 0.5", "solve_budget_fraction: 0.9"))
     for attempt in range(3):
         outs = []
         for k in range(2):
