@@ -97,6 +97,14 @@ target_link_libraries(pcc_kinematics PUBLIC Eigen3::Eigen)
 pcc_add_library(pcc_solver solver src/solver/solver.cpp src/solver/sqp.cpp src/solver/global.cpp src/motion/motion.cpp)
 target_link_libraries(pcc_solver PUBLIC pcc_kinematics)
 
+# The tick path (FK, Jacobian, the SQP's small fixed-size matrices): -O3
+# unrolls and vectorises Eigen's 6x9 products that -O2 leaves as loops, and
+# -fno-math-errno lets sqrt inline (errno is never read). Measured in
+# docs/benchmarks.md. Not in Debug, where the sanitizers want plain code.
+foreach(_t pcc_kinematics pcc_solver)
+  target_compile_options(${_t} PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3> -fno-math-errno)
+endforeach()
+
 # ---- YAML configuration (start-up only) --------------------------------------
 pcc_add_library(pcc_config config src/config/config.cpp)
 target_link_libraries(pcc_config PUBLIC pcc_solver PRIVATE yaml-cpp)

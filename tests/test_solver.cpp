@@ -214,6 +214,73 @@ TEST(Solver, TracksSmoothTrajectoriesExactlyWithoutJumps) {
   }
 }
 
+// The first-order predictor (solve with the configuration before previous)
+// changes where the warm iteration starts, not what it converges to: on the
+// same smooth streams the answers agree with the plain solve to well below
+// the exactness bar and take fewer iterations in total. A hint that is
+// non-finite, or that extrapolates a jump, is ignored.
+TEST(Solver, PredictedStartGivesTheSameAnswersInFewerIterations) {
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  auto g = rng(91);
+  const double tw = 2 * M_PI;
+  long plain_iterations = 0, predicted_iterations = 0;
+  double worst_difference = 0.0;
+  for (int path = 0; path < 8; ++path) {
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const Configuration centre = random_configuration(g, m, 0.8);
+    double amp[9], freq[9];
+    for (int j = 0; j < 9; ++j) amp[j] = 0.3 * u(g), freq[j] = 1.0 + std::floor(2.0 * (u(g) + 1.0));
+    auto q = [&](double t) {
+      Configuration c = centre;
+      for (int i = 0; i < kNumSegments; ++i) {
+        // A path in bending coordinates, so it may pass through straight.
+        Vec2 b = c[i].theta * Vec2(std::cos(c[i].phi), std::sin(c[i].phi));
+        b += Vec2(amp[3 * i] * std::sin(tw * freq[3 * i] * t), amp[3 * i + 1] * std::cos(tw * freq[3 * i + 1] * t));
+        const double L = std::clamp(c[i].length * (1.0 + 0.2 * amp[3 * i + 2] * std::sin(tw * freq[3 * i + 2] * t)),
+                                    m.segments[i].length_min, m.segments[i].length_max);
+        c[i] = from_bending(BendingCoords{b, L});
+        c[i].theta = std::min(c[i].theta, m.segments[i].theta_max);
+      }
+      return c;
+    };
+    Configuration prev = q(0.0), before_prev = q(0.0);
+    for (int k = 1; k <= 500; ++k) {
+      const TargetPose target = target_of(q(k / 500.0));
+      const SolveResult plain = solver.solve(target, prev);
+      const SolveResult predicted = solver.solve(target, prev, &before_prev);
+      ASSERT_EQ(plain.status, SolveStatus::kOk) << "path " << path << " step " << k << ": " << plain.reason;
+      ASSERT_EQ(predicted.status, SolveStatus::kOk) << "path " << path << " step " << k << ": " << predicted.reason;
+      ASSERT_TRUE(reaches(predicted.configuration, target)) << "path " << path << " step " << k;
+      const double d = (to_bending_vector(plain.configuration) - to_bending_vector(predicted.configuration)).cwiseAbs().maxCoeff();
+      worst_difference = std::max(worst_difference, d);
+      ASSERT_LE(d, 1e-7) << "path " << path << " step " << k;
+      EXPECT_TRUE(predicted.certificate.kkt || !plain.certificate.kkt) << "path " << path << " step " << k << " stationarity " << predicted.certificate.stationarity << " vs " << plain.certificate.stationarity << " worst mu " << predicted.certificate.worst_multiplier << " active " << predicted.certificate.active_limits;
+      plain_iterations += plain.iterations;
+      predicted_iterations += predicted.iterations;
+      before_prev = prev;
+      prev = predicted.configuration;
+    }
+  }
+  std::cout << "[pcc] predictor: " << predicted_iterations << " iterations against " << plain_iterations
+            << " without it; largest difference of answers " << worst_difference << "\n";
+  EXPECT_LT(predicted_iterations, plain_iterations * 0.85);
+
+  // Hints that are no prediction: the answer is the plain one.
+  const Configuration prev = random_configuration(g, m, 0.8);
+  const TargetPose target = target_of(nearby(g, m, prev, 0.02, 0.002));
+  const SolveResult plain = solver.solve(target, prev);
+  Configuration nan_hint = prev;
+  nan_hint[1].phi = NAN;
+  const Configuration far_hint = random_configuration(g, m, 0.8);
+  for (const Configuration* hint : std::initializer_list<const Configuration*>{&nan_hint, &far_hint, nullptr}) {
+    const SolveResult r = solver.solve(target, prev, hint);
+    ASSERT_EQ(r.status, SolveStatus::kOk) << r.reason;
+    EXPECT_EQ(r.iterations, plain.iterations);
+    EXPECT_LE((to_bending_vector(r.configuration) - to_bending_vector(plain.configuration)).cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+
 TEST(Solver, InextensibleSegments) {
   auto g = rng(63);
   int all_fixed = 0, all_fixed_no_worse = 0;

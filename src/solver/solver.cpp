@@ -145,6 +145,11 @@ void keep_better(const Attempt& a, Attempt* best) {
 }  // namespace
 
 SolveResult Solver::solve(const TargetPose& target, const Configuration& previous) const noexcept {
+  return solve(target, previous, nullptr);
+}
+
+SolveResult Solver::solve(const TargetPose& target, const Configuration& previous,
+                          const Configuration* before_previous) const noexcept {
   const detail::Problem& p = *problem_;
   const std::int64_t t0 = detail::now_ns();
   SolveResult res;
@@ -175,9 +180,29 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   // time budget bounds its time): each SQP run gets what is left.
   bool out_of_iterations = false;
   auto cap = [&](int wanted) { return std::min(wanted, p.max_total_iterations - res.iterations); };
-  Attempt best = detail::sqp_solve(p, x_prev, x_prev, goal, Pull::kFromStart, cap(p.max_iterations), deadline);
-  res.iterations += best.iterations;
-  ++res.seeds_tried;
+  // The first-order predictor 2 x[k-1] - x[k-2] of a smooth stream, when the
+  // caller passes the configuration before previous and the two are near
+  // (a stream step, not a jump). J is still measured from previous, so it
+  // only shortens the walk to the same KKT point; if the run from it fails,
+  // previous is the start as without it.
+  Attempt best;
+  bool warm_done = false;
+  if (before_previous && finite_config(*before_previous)) {
+    const Vec9 x_before = to_bending_vector(*before_previous);
+    if (detail::cost_x(p, x_before, x_prev) <= tuning::kPredictorCost) {
+      const Vec9 x_pred = 2.0 * x_prev - x_before;
+      best = detail::sqp_solve(p, x_prev, x_pred, goal, Pull::kFromStart, cap(p.max_iterations), deadline);
+      res.iterations += best.iterations;
+      ++res.seeds_tried;
+      warm_done = best.feasible && best.converged;
+    }
+  }
+  if (!warm_done) {
+    const Attempt a = detail::sqp_solve(p, x_prev, x_prev, goal, Pull::kFromStart, cap(p.max_iterations), deadline);
+    res.iterations += a.iterations;
+    ++res.seeds_tried;
+    if (!best.feasible || (a.feasible && a.cost < best.cost)) best = a;
+  }
   LimitRef blocking = best.blocking;
 
   // An SQP run from a candidate of the global stage (max_iterations times

@@ -36,6 +36,10 @@ constexpr double kStationarityTolerance = 1e-6; // relative, for the KKT certifi
 // The global stage runs when the warm start fails, or when its answer costs
 // more than this (a jump, not a tracking step: a 1 kHz step costs ~1e-4).
 constexpr double kFarJumpCost = 0.02;
+// The first-order predictor is used when the step before previous cost at
+// most this (a 1 kHz step costs ~1e-5..1e-4; beyond this it was a jump, and
+// extrapolating it would overshoot).
+constexpr double kPredictorCost = 1e-2;
 constexpr int kFamilySamplesAll = 4096;         // solve_all's denser set
 constexpr double kTauLow = -0.25, kTauHigh = 1.25;  // tip-2 position on its circle (chord-scaled)
 constexpr int kPolishCandidates = 4;            // best exact in-limit members polished by the SQP

@@ -208,14 +208,22 @@ struct QpStep {
   bool ok = false;
 };
 
+// Ct = C^T (9 x N): each constraint row is a contiguous column, so every
+// product below is a contiguous dot or axpy of 9.
 template <int N>
-QpStep solve_qp_n(const Eigen::Matrix<double, N, 9>& C, const Eigen::Matrix<double, N, 1>& e, const Vec9& D,
+QpStep solve_qp_n(const Eigen::Matrix<double, 9, N>& Ct, const Eigen::Matrix<double, N, 1>& e, const Vec9& D,
                   const Vec9& y, double damping_rel, bool pull) {
   QpStep s;
-  const Eigen::Matrix<double, N, 9> CD = C * D.asDiagonal();
-  const Eigen::Matrix<double, N, N> M = CD.lazyProduct(C.transpose());  // coefficient-wise at this size
+  Eigen::Matrix<double, 9, N> CDt;  // (C D)^T
+  for (int i = 0; i < N; ++i) CDt.col(i) = Ct.col(i).cwiseProduct(D);
+  // M = C D C^T, lower triangle only (Cholesky reads no more).
+  Eigen::Matrix<double, N, N> M;
+  double tr = 1e-300;
+  for (int j = 0; j < N; ++j) {
+    for (int i = j; i < N; ++i) M(i, j) = CDt.col(i).dot(Ct.col(j));
+    tr += M(j, j);
+  }
   Eigen::Matrix<double, N, N> Lf = M;
-  const double tr = M.trace() + 1e-300;
   Lf.diagonal().array() += std::max(damping_rel, tuning::kRegularisation) * tr;
   if (!cholesky<N>(&Lf)) {
     Lf = M;
@@ -223,15 +231,18 @@ QpStep solve_qp_n(const Eigen::Matrix<double, N, 9>& C, const Eigen::Matrix<doub
     if (!cholesky<N>(&Lf)) return s;
   }
   Eigen::Matrix<double, N, 2> rhs;
-  rhs.col(0) = e;
-  rhs.col(1) = C * y;
+  for (int i = 0; i < N; ++i) rhs(i, 0) = e(i), rhs(i, 1) = Ct.col(i).dot(y);
   const Eigen::Matrix<double, N, 2> sol = cholesky_solve<N, 2>(Lf, rhs);
-  const Eigen::Matrix<double, 9, 2> back = CD.transpose() * sol;
-  s.d_feas = back.col(0);
-  s.d_opt = -y + back.col(1);
-  const Eigen::Matrix<double, N, 1> lam = pull ? Eigen::Matrix<double, N, 1>(sol.col(0) + sol.col(1)) : sol.col(0);
-  s.lambda.template head<N>() = lam;
-  s.CtLambda = C.transpose() * lam;
+  s.d_feas.setZero();
+  s.d_opt = -y;
+  s.CtLambda.setZero();
+  for (int i = 0; i < N; ++i) {
+    const double lam = pull ? sol(i, 0) + sol(i, 1) : sol(i, 0);
+    s.d_feas += sol(i, 0) * CDt.col(i);
+    s.d_opt += sol(i, 1) * CDt.col(i);
+    s.CtLambda += lam * Ct.col(i);
+    s.lambda(i) = lam;
+  }
   s.ok = true;
   return s;
 }
@@ -255,12 +266,12 @@ QpStep solve_qp(const Problem& p, const Mat69& A_scaled, const Vec6& r_scaled, c
   for (int i = 0; i < kNumSegments; ++i)
     if (as.length_side[i] != 0) delta(3 * i + 2) = as.length_bound[i] - x(3 * i + 2);
   const Vec9 x_moved = x + delta;
-  auto build = [&](auto& C, auto& e) {
-    C.template topRows<6>() = A_scaled;
+  auto build = [&](auto& Ct, auto& e) {
+    Ct.template leftCols<6>() = A_scaled.transpose();
     e.template head<6>() = -r_scaled - A_scaled * delta;
-    constexpr int kRows = std::decay_t<decltype(C)>::RowsAtCompileTime;
+    constexpr int kRows = std::decay_t<decltype(Ct)>::ColsAtCompileTime;
     for (int k = 0; k < as.n_rows && 6 + k < kRows; ++k) {
-      C.row(6 + k) = as.rows[k].g;
+      Ct.col(6 + k) = as.rows[k].g.transpose();
       e(6 + k) = as.rows[k].upper - as.rows[k].g.dot(x_moved);
     }
   };
@@ -270,28 +281,28 @@ QpStep solve_qp(const Problem& p, const Mat69& A_scaled, const Vec6& r_scaled, c
   };
   switch (as.n_rows) {
     case 0: {
-      Eigen::Matrix<double, 6, 9> C;
+      Eigen::Matrix<double, 9, 6> Ct;
       Eigen::Matrix<double, 6, 1> e;
-      build(C, e);
-      return with_delta(solve_qp_n<6>(C, e, D, y, damping_rel, pull));
+      build(Ct, e);
+      return with_delta(solve_qp_n<6>(Ct, e, D, y, damping_rel, pull));
     }
     case 1: {
-      Eigen::Matrix<double, 7, 9> C;
+      Eigen::Matrix<double, 9, 7> Ct;
       Eigen::Matrix<double, 7, 1> e;
-      build(C, e);
-      return with_delta(solve_qp_n<7>(C, e, D, y, damping_rel, pull));
+      build(Ct, e);
+      return with_delta(solve_qp_n<7>(Ct, e, D, y, damping_rel, pull));
     }
     case 2: {
-      Eigen::Matrix<double, 8, 9> C;
+      Eigen::Matrix<double, 9, 8> Ct;
       Eigen::Matrix<double, 8, 1> e;
-      build(C, e);
-      return with_delta(solve_qp_n<8>(C, e, D, y, damping_rel, pull));
+      build(Ct, e);
+      return with_delta(solve_qp_n<8>(Ct, e, D, y, damping_rel, pull));
     }
     default: {
-      Eigen::Matrix<double, 9, 9> C;
+      Eigen::Matrix<double, 9, 9> Ct;
       Eigen::Matrix<double, 9, 1> e;
-      build(C, e);
-      return with_delta(solve_qp_n<9>(C, e, D, y, damping_rel, pull));
+      build(Ct, e);
+      return with_delta(solve_qp_n<9>(Ct, e, D, y, damping_rel, pull));
     }
   }
 }
@@ -353,6 +364,30 @@ void fill_certificate(const Problem& p, const ActiveSet& as, const QpStep& qp, c
   c->worst_multiplier = std::isfinite(worst) ? worst : 0.0;  // 0 with no active limit
 }
 
+// The limits x sits on (within kActiveTolerance), counted, and the first.
+int active_limits_at(const Problem& p, const Vec9& x, LimitRef* first) {
+  int n = 0;
+  *first = LimitRef{};
+  auto note = [&](bool active, LimitRef ref) {
+    if (!active) return;
+    if (n++ == 0) *first = ref;
+  };
+  for (int i = 0; i < kNumSegments; ++i) {
+    const SegmentLimits& l = p.seg[i];
+    const double L = x(3 * i + 2);
+    if (!p.fixed_length[i]) {
+      note(L >= l.length_max - tuning::kActiveTolerance, LimitRef{LimitRef::Kind::kLengthMax, i});
+      note(L <= l.length_min + tuning::kActiveTolerance, LimitRef{LimitRef::Kind::kLengthMin, i});
+    }
+  }
+  for (int i = 0; i < kNumSegments; ++i)
+    note(x.segment<2>(3 * i).norm() >= p.seg[i].theta_max - tuning::kActiveTolerance,
+         LimitRef{LimitRef::Kind::kThetaMax, i});
+  for (int j = 0; j < p.n_linear; ++j)
+    note(p.linear[j].g.dot(x) >= p.linear[j].upper - tuning::kActiveTolerance, p.linear[j].ref);
+  return n;
+}
+
 }  // namespace
 
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
@@ -376,7 +411,12 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     const bool feasible_now = res0 <= feasible_bar;
     const bool exact_now = a.ev.position_error <= p.tol_position && a.ev.orientation_error <= p.tol_orientation;
     if (exact_now && it == 0 && a.x == x_prev) {  // holding: x' itself is exact and J = 0
+      // J = 0 is the global minimum: stationary with every multiplier zero.
       a.converged = true;
+      a.certificate.stationarity = 0.0;
+      a.certificate.worst_multiplier = 0.0;
+      a.certificate.active_limits = active_limits_at(p, a.x, &a.binding);
+      a.has_certificate = true;
       break;
     }
     const bool with_pull = feasible_now || pull == Pull::kFromStart;
@@ -509,14 +549,34 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     std::fprintf(stderr, "it %d res %.3e step %.3e rows %d held %d rel %d pull %d J %.6g\n", it, res0, step_size, as.n_rows,
                  as.held(), released_any, with_pull, cost_x(p, a.x, x_prev));
 #endif
-    if (exact_now && with_pull && !released_any && step_size < tuning::kConvergedStep) {
-      a.converged = true;
-      // The certificate of this very linearisation (what certify() would
-      // recompute): no active multiplier was released in this pass, so all
-      // are signed right.
-      fill_certificate(p, as, qp, a.x, x_prev, &a.certificate, &a.binding);
-      a.has_certificate = true;
-      break;
+    if (with_pull && !released_any && step_size < tuning::kConvergedStep) {
+      // The step to the KKT point is below kConvergedStep. Exact already:
+      // stop. Otherwise take it (it is within the active set's limits by
+      // construction) and stop when the result is exact: the next step would
+      // be of its square in the pose and a small multiple of it in J. One FK
+      // without a Jacobian and no further QP. The certificate is this
+      // linearisation's (what certify() would recompute): no active
+      // multiplier was released in this pass, so all are signed right.
+      Certificate c;
+      LimitRef binding;
+      fill_certificate(p, as, qp, a.x, x_prev, &c, &binding);
+      bool done = exact_now;  // exact already: stop here, the step is below the bar
+      if (!done && c.stationarity <= tuning::kStationarityTolerance) {
+        // Only when this linearisation already certifies: the certificate is
+        // then an upper estimate for the point one tiny step on.
+        Vec9 x_last = a.x + delta;
+        clamp_to_box(p, &x_last);
+        evaluate(x_last, target, &trial, false);
+        done = trial.position_error <= p.tol_position && trial.orientation_error <= p.tol_orientation;
+        if (done) a.x = x_last, a.ev = trial;
+      }
+      if (done) {
+        a.converged = true;
+        a.certificate = c;
+        a.binding = binding;
+        a.has_certificate = true;
+        break;
+      }
     }
 
     // ---- globalise: the full step (alpha = 1) on ordinary tracking steps.
