@@ -29,6 +29,12 @@ std::int64_t wall_utime() {
 }
 
 namespace {
+
+bool same_configuration(const Configuration& a, const Configuration& b) {
+  for (int i = 0; i < kNumSegments; ++i)
+    if (a[i].theta != b[i].theta || a[i].phi != b[i].phi || a[i].length != b[i].length) return false;
+  return true;
+}
 constexpr std::size_t kMaxErrorLength = 255;
 constexpr std::size_t kMaxWindow = 1 << 16;  // statistics samples per status period
 
@@ -254,7 +260,10 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
       hold(current_pose_);
     } else {
       out_.solve_start_utime = wall_utime();
-      const SolveResult r = solver_.solve(current_pose_, held_);
+      const bool predict = have_last_solve_ && same_configuration(held_, last_solve_answer_);
+      const SolveResult r = solver_.solve(current_pose_, held_, predict ? &last_solve_from_ : nullptr);
+      have_last_solve_ = r.status == SolveStatus::kOk;
+      if (have_last_solve_) last_solve_from_ = held_, last_solve_answer_ = r.configuration;
       out_.solve_ns = static_cast<std::int32_t>(std::clamp<std::int64_t>(r.solve_ns, 0, INT32_MAX));
       if (n_solve_ < solve_us_.size()) solve_us_[n_solve_++] = static_cast<double>(r.solve_ns) * 1e-3;
       moving_ = false;  // a new target replaces the goal, or stops the slew when it fails

@@ -149,6 +149,12 @@ class Daemon {
   TargetPose current_pose_;
   Configuration held_;   // the last published configuration
   Configuration goal_;   // daemon.motion: the exact solution being slewed to
+  // The solver's first-order predictor: the configuration the last solve
+  // started from, used while held_ is still exactly that solve's answer (no
+  // slew in between, or the slew arrived).
+  Configuration last_solve_from_{};
+  Configuration last_solve_answer_{};
+  bool have_last_solve_ = false;
   bool moving_ = false;
   configuration_t out_;
   actuator_command_t actuators_out_;  // preallocated to the model's count
