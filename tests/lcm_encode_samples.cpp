@@ -79,7 +79,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < 3; ++i) lines.put("theta[" + std::to_string(i) + "]", m.theta[i] = any_double());
     for (int i = 0; i < 3; ++i) lines.put("phi[" + std::to_string(i) + "]", m.phi[i] = any_double());
     for (int i = 0; i < 3; ++i) lines.put("length[" + std::to_string(i) + "]", m.length[i] = any_double());
-    PUT(position_error); PUT(orientation_error); PUT(solve_ns); PUT(instance_id);
+    PUT(position_error); PUT(orientation_error); PUT(solve_ns); PUT(instance_id); PUT(certificate);
     write(dir, "configuration_t", m, lines);
   }
   {

@@ -113,6 +113,7 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
   write_configuration(held_, &out_);
   out_.position_error = out_.orientation_error = 0.0;
   out_.solve_ns = 0;
+  out_.certificate = 0;
   out_.instance_id = instance_.id;
   status_.instance_id = instance_.id;
   status_.instance = instance_.name;
@@ -241,6 +242,7 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
   // Per tick: a solve's fields say what this tick did, not an older tick.
   out_.solve_ns = 0;
   out_.solve_start_utime = -1;
+  out_.certificate = 0;
 
   ReceivedTarget t;
   if (mailbox_.read(&t)) {  // the newest target since the last tick
@@ -265,6 +267,10 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
       have_last_solve_ = r.status == SolveStatus::kOk;
       if (have_last_solve_) last_solve_from_ = held_, last_solve_answer_ = r.configuration;
       out_.solve_ns = static_cast<std::int32_t>(std::clamp<std::int64_t>(r.solve_ns, 0, INT32_MAX));
+      if (r.status == SolveStatus::kOk)
+        out_.certificate = static_cast<std::int8_t>((r.certificate.kkt ? configuration_t::CERTIFIED_KKT : 0) |
+                                                    (r.certificate.minimal ? configuration_t::CERTIFIED_MINIMAL : 0) |
+                                                    (r.certificate.global_stage ? configuration_t::GLOBAL_STAGE : 0));
       if (n_solve_ < solve_us_.size()) solve_us_[n_solve_++] = static_cast<double>(r.solve_ns) * 1e-3;
       moving_ = false;  // a new target replaces the goal, or stops the slew when it fails
       switch (r.status) {

@@ -87,6 +87,15 @@ def compare(base, cand, limits):
             # slower), counted and gated apart from a change of answer.
             (deadlines if "BUDGET_EXCEEDED" in (sa, sb) else changes).append({"seq": seq, "base": sa, "candidate": sb})
         if oka is not None and okb is not None:
+            ma = bool(oka.certificate & configuration_t.CERTIFIED_MINIMAL)
+            mb = bool(okb.certificate & configuration_t.CERTIFIED_MINIMAL)
+            if ma != mb:
+                # One answer is a search cut by the solve budget (exact and
+                # within limits, not certified minimal): timing, like a
+                # BUDGET_EXCEEDED on one side, and its answer may differ.
+                deadlines.append({"seq": seq, "base": "OK" if ma else "OK (not minimal)",
+                                  "candidate": "OK" if mb else "OK (not minimal)"})
+                continue
             db, dl = _config_diff(oka, okb, limits)
             if db > worst_b[0]:
                 worst_b = (db, seq)
@@ -161,7 +170,7 @@ def format_table(r):
              f"status changes: {len(r['status_changes'])}"
              + "".join(f"\n  seq {c['seq']}: {c['base']} -> {c['candidate']}" for c in r["status_changes"][:10])
              + ("\n  ..." if len(r["status_changes"]) > 10 else ""),
-             f"deadline changes (BUDGET_EXCEEDED on one side): {len(r.get('deadline_changes', []))}"
+             f"deadline changes (BUDGET_EXCEEDED, or an answer not certified minimal, on one side): {len(r.get('deadline_changes', []))}"
              + "".join(f"\n  seq {c['seq']}: {c['base']} -> {c['candidate']}" for c in r.get("deadline_changes", [])[:10]),
              f"{'latency change [us]':<22}{'n base/cand':>14}{'p50 base':>11}{'p50 cand':>11}{'change':>10}"
              f"{'95% CI':>22}{'p99 base':>11}{'p99 cand':>11}{'change':>10}{'95% CI':>22}"]

@@ -147,8 +147,16 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
         ticks = max(1, b.tick - a.tick)
         if a.count == b.count and a.count:
             act_step = max(act_step, max(abs(x - y) for x, y in zip(a.length, b.length)) / ticks)
+    # What the solver proved about its successful solves (configuration_t.certificate):
+    # one without CERTIFIED_MINIMAL is exact and in limits but a search cut by its budget.
+    solved = [c for _, c in configs if c.certificate != 0]
+    certified = {"solves": len(solved),
+                 "kkt": sum(1 for c in solved if c.certificate & configuration_t.CERTIFIED_KKT),
+                 "minimal": sum(1 for c in solved if c.certificate & configuration_t.CERTIFIED_MINIMAL),
+                 "global_stage": sum(1 for c in solved if c.certificate & configuration_t.GLOBAL_STAGE)}
     return {
         "targets_sent": len(targets),
+        "certificates": certified,
         "targets_answered": len(first_ok),
         "targets_not_ok": not_ok,
         "targets_unanswered": len(targets) - len(first_any),
@@ -196,6 +204,10 @@ def format_table(r):
              f"configurations received {r['configurations']}; statuses: "
              + ", ".join(f"{k} {v}" for k, v in sorted(r["status_counts"].items())),
              f"missed ticks {r['missed_ticks']}, decode failures {r['decode_failures']}"]
+    cert = r.get("certificates")
+    if cert:
+        lines.append(f"successful solves {cert['solves']}: KKT-certified {cert['kkt']}, certified minimal "
+                     f"{cert['minimal']}, global stage ran {cert['global_stage']}")
     shown = [p for p in PCTS if any(s and f"p{p:g}" in s for s in r["latency_us"].values())]
     lines.append(f"{'latency [us]':<24}{'n':>8}" + "".join(f"{'p' + format(p, 'g'):>10}" for p in shown) + f"{'max':>10}")
     rows = [("end to end (OK answers)", r["latency_us"]["end_to_end"]), ("  transport (to daemon)", r["latency_us"]["transport"]),

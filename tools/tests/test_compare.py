@@ -43,6 +43,17 @@ def test_a_deadline_change_is_counted_apart_and_gated(settings, tmp_path):
     assert run_compare(tmp_path / "base.lcm", tmp_path / "cand.lcm", "--max-deadline-changes", 1).returncode == 0
 
 
+def test_an_answer_cut_by_the_budget_is_a_deadline_change_not_a_difference(settings, tmp_path):
+    # seq 5 is not certified minimal in the candidate and differs by 5 mm:
+    # a search cut by its budget, gated as timing, not as a changed answer.
+    write_recording(tmp_path / "base.lcm", settings)
+    write_recording(tmp_path / "cand.lcm", settings, not_minimal_at=5)
+    p = run_compare(tmp_path / "base.lcm", tmp_path / "cand.lcm", "--json", tmp_path / "c.json")
+    assert p.returncode == 1 and "1 deadline changes (> 0): 5: OK -> OK (not minimal)" in p.stderr, p.stderr
+    assert "length differs" not in p.stderr
+    assert run_compare(tmp_path / "base.lcm", tmp_path / "cand.lcm", "--max-deadline-changes", 1).returncode == 0
+
+
 def test_a_latency_regression_beyond_noise_is_caught_and_noise_is_not(settings, tmp_path):
     write_recording(tmp_path / "base.lcm", settings, n=300, answered=300, jitter_seed=1)
     write_recording(tmp_path / "noise.lcm", settings, n=300, answered=300, jitter_seed=2)  # same, other noise

@@ -11,7 +11,7 @@ SEGS = [(0.5, 0.3, 0.12), (0.4, 2.0, 0.12), (0.2, -1.0, 0.09)]
 
 
 def write_recording(path, settings, n=10, answered=9, bad_answer=None, status=configuration_t.OK, scale=1,
-                    extra_latency_us=0, status_at=None, jitter_seed=None, status_value=None):
+                    extra_latency_us=0, status_at=None, jitter_seed=None, status_value=None, not_minimal_at=None):
     R, p, _ = forward_kinematics(SEGS)
     q = quaternion_from_matrix(R)
     log = lcm.EventLog(str(path), "w", overwrite=True)
@@ -26,7 +26,8 @@ def write_recording(path, settings, n=10, answered=9, bad_answer=None, status=co
             c.utime, c.tick, c.target_seq, c.target_utime = sent + 130, k + 1, k, sent
             c.target_receive_utime, c.solve_start_utime, c.solve_ns = sent + 50, sent + 100, 20000
             c.status = status if k != status_at else (configuration_t.NO_SOLUTION_IN_LIMITS if status_value is None else status_value)
-            segs = SEGS if k != bad_answer else [(0.5, 0.3, 0.12), (0.4, 2.0, 0.125), (0.2, -1.0, 0.09)]
+            c.certificate = configuration_t.CERTIFIED_KKT | (0 if k == not_minimal_at else configuration_t.CERTIFIED_MINIMAL)
+            segs = SEGS if k != bad_answer and k != not_minimal_at else [(0.5, 0.3, 0.12), (0.4, 2.0, 0.125), (0.2, -1.0, 0.09)]
             c.theta, c.phi, c.length = [s[0] for s in segs], [s[1] for s in segs], [s[2] for s in segs]
             noise = 0 if jitter_seed is None else int(np.random.default_rng(jitter_seed * 100003 + k).integers(0, 40))
             log.write_event(sent + 300 * scale + extra_latency_us + noise, settings.channel_configuration, c.encode())
@@ -54,8 +55,16 @@ def test_known_answers(settings, tmp_path):
     assert r["missed_ticks"] == 3 and r["decode_failures"] == 2
     assert report.check_thresholds(r, max_p99_latency_us=400, max_pose_error=1e-9) == []
     assert len(report.check_thresholds(r, max_p99_latency_us=250)) == 1
+    assert r["certificates"] == {"solves": 9, "kkt": 9, "minimal": 9, "global_stage": 0}
     text = report.format_table(r)
     assert "never answered 1" in text and "end to end" in text
+    assert "successful solves 9: KKT-certified 9, certified minimal 9" in text
+
+
+def test_answers_not_certified_minimal_are_counted(settings, tmp_path):
+    write_recording(tmp_path / "r.lcm", settings, not_minimal_at=3)
+    r = report.analyse(*report.load_recording(str(tmp_path / "r.lcm"), settings), settings.segments)
+    assert r["certificates"] == {"solves": 9, "kkt": 9, "minimal": 8, "global_stage": 0}
 
 
 def test_a_wrong_answer_and_a_jump_are_reported(settings, tmp_path):

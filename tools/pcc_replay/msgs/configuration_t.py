@@ -13,11 +13,11 @@ class configuration_t(object):
     Fields are never reordered: recorded logs depend on the fingerprint.
     """
 
-    __slots__ = ["utime", "tick", "target_seq", "target_utime", "target_receive_utime", "solve_start_utime", "status", "theta", "phi", "length", "position_error", "orientation_error", "solve_ns", "instance_id"]
+    __slots__ = ["utime", "tick", "target_seq", "target_utime", "target_receive_utime", "solve_start_utime", "status", "theta", "phi", "length", "position_error", "orientation_error", "solve_ns", "instance_id", "certificate"]
 
-    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int8_t", "double", "double", "double", "double", "double", "int32_t", "int64_t"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int8_t", "double", "double", "double", "double", "double", "int32_t", "int64_t", "int8_t"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, [3], [3], [3], None, None, None, None]
+    __dimensions__ = [None, None, None, None, None, None, None, [3], [3], [3], None, None, None, None, None]
 
     OK = 0
     """ one of the constants below """
@@ -37,6 +37,11 @@ class configuration_t(object):
     """ slewing towards the latest target's solution within daemon.motion's caps """
     NO_SOLUTION_IN_LIMITS = 8
     """ the solution is beyond daemon.motion.max_goal_distance: refused, holding """
+    CERTIFIED_KKT = 1
+    CERTIFIED_MINIMAL = 2
+    """ a verified KKT point of min J within the limits """
+    GLOBAL_STAGE = 4
+    """ KKT and least J of everything the (completed) search saw """
 
     def __init__(self):
         self.utime = 0
@@ -123,6 +128,16 @@ class configuration_t(object):
         LCM Type: int64_t
         """
 
+        self.certificate = 0
+        """
+        this daemon's id (status_t.instance names it): pin a consumer to one daemon
+        What the solver proved about this tick's solve (bit flags; of the goal
+        while MOVING); 0 when no solve ran on this tick or it failed. An answer without
+        CERTIFIED_MINIMAL is exact and within limits but may be a search cut by
+        solver.budget_us or max_total_iterations: it can differ between runs.
+        LCM Type: int8_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -135,7 +150,7 @@ class configuration_t(object):
         buf.write(struct.pack('>3d', *self.theta[:3]))
         buf.write(struct.pack('>3d', *self.phi[:3]))
         buf.write(struct.pack('>3d', *self.length[:3]))
-        buf.write(struct.pack(">ddiq", self.position_error, self.orientation_error, self.solve_ns, self.instance_id))
+        buf.write(struct.pack(">ddiqb", self.position_error, self.orientation_error, self.solve_ns, self.instance_id, self.certificate))
 
     @staticmethod
     def decode(data: bytes):
@@ -154,13 +169,13 @@ class configuration_t(object):
         self.theta = struct.unpack('>3d', buf.read(24))
         self.phi = struct.unpack('>3d', buf.read(24))
         self.length = struct.unpack('>3d', buf.read(24))
-        self.position_error, self.orientation_error, self.solve_ns, self.instance_id = struct.unpack(">ddiq", buf.read(28))
+        self.position_error, self.orientation_error, self.solve_ns, self.instance_id, self.certificate = struct.unpack(">ddiqb", buf.read(29))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if configuration_t in parents: return 0
-        tmphash = (0xd1a96094331d093b) & 0xffffffffffffffff
+        tmphash = (0xdeaf8433cfdccecf) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None
