@@ -225,7 +225,7 @@ std::vector<Job> jump_jobs(const RobotModel& m, std::uint64_t seed, int n) {
 
 void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<Job>& jobs) {
   std::vector<double> ns;
-  int exact = 0, kkt = 0, n = 0;
+  int exact = 0, kkt = 0, minimal = 0, n = 0;
   double ratio = 0.0;
   for (auto _ : state) {
     for (const Job& j : jobs) {
@@ -235,12 +235,14 @@ void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<J
       ++n;
       exact += r.status == SolveStatus::kOk;
       kkt += r.certificate.kkt;
+      minimal += r.certificate.minimal;
       if (r.status == SolveStatus::kOk) ratio += r.cost / std::max(1e-12, solver.cost(j.generator, j.previous));
     }
   }
   timing_counters(state, ns);
   state.counters["exact_share"] = double(exact) / n;
   state.counters["kkt_share"] = double(kkt) / n;
+  state.counters["minimal_share"] = double(minimal) / n;  // certified minimal: KKT, and the search completed
   state.counters["J_over_generator"] = exact ? ratio / exact : 0.0;
 }
 
@@ -272,6 +274,27 @@ void BM_FarJumpExtensibleBudget500us(benchmark::State& state) {
   run_jobs(state, Solver(m, o), jobs);
 }
 BENCHMARK(BM_FarJumpExtensibleBudget500us)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// The same under a quarter of a 1 kHz period.
+void BM_FarJumpExtensibleBudget250us(benchmark::State& state) {
+  const RobotModel m = default_model();
+  static const std::vector<Job> jobs = jump_jobs(m, 1201, 200);
+  SolverOptions o;
+  o.time_budget_ns = 250000;
+  run_jobs(state, Solver(m, o), jobs);
+}
+BENCHMARK(BM_FarJumpExtensibleBudget250us)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// Inextensible far jumps under the daemon's bundled budget.
+void BM_FarJumpInextensibleBudget500us(benchmark::State& state) {
+  RobotModel m = default_model();
+  for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
+  static const std::vector<Job> jobs = jump_jobs(m, 1202, 200);
+  SolverOptions o;
+  o.time_budget_ns = 500000;
+  run_jobs(state, Solver(m, o), jobs);
+}
+BENCHMARK(BM_FarJumpInextensibleBudget500us)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // Unreachable within the limits: a target inside the reach that no
 // configuration within theta_max = 0.2 reaches; every phase runs to its end.

@@ -117,14 +117,14 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
 }
 
 // Calls visit(x) for each exact member of the first n_samples of the sample
-// set, checking the deadline every 16. Returns false when the deadline cut
+// set, checking the deadline every 4 (about 5 us). Returns false when the deadline cut
 // the set short.
 template <typename Visit>
 bool for_each_member(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns, Visit visit) {
   const FamilyChart chart = make_chart(p, goal);
   Vec9 x;
   for (int s = 0; s < n_samples; ++s) {
-    if ((s & 15) == 15 && deadline_ns != 0 && now_ns() > deadline_ns) return false;
+    if ((s & 3) == 3 && deadline_ns != 0 && now_ns() > deadline_ns) return false;
     if (family_member(p, chart, goal, s, &x)) visit(x);
   }
   return true;

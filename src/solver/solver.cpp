@@ -171,7 +171,12 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
                   p.reach_max);
     return finish(SolveStatus::kOutOfReach);
   }
-  const std::int64_t deadline = options_.time_budget_ns > 0 ? t0 + options_.time_budget_ns : 0;
+  // The search stops kBudgetReserve before the budget ends: what runs after
+  // it (one SQP iteration or sample block in flight, the certificate, the
+  // published form and its FK check) fits in the rest, so the whole solve
+  // fits its budget.
+  const std::int64_t reserve = std::min<std::int64_t>(tuning::kBudgetReserve_ns, options_.time_budget_ns / 10);
+  const std::int64_t deadline = options_.time_budget_ns > 0 ? t0 + options_.time_budget_ns - reserve : 0;
   auto out_of_time = [&] { return deadline != 0 && detail::now_ns() > deadline; };
   const Vec9 x_prev = to_bending_vector(previous);
 

@@ -40,6 +40,11 @@ constexpr double kFarJumpCost = 0.02;
 // most this (a 1 kHz step costs ~1e-5..1e-4; beyond this it was a jump, and
 // extrapolating it would overshoot).
 constexpr double kPredictorCost = 1e-2;
+// The anytime search under SolverOptions::time_budget_ns stops this long (at
+// most a tenth of the budget) before the budget ends [ns]: the work in flight
+// and the final certificate and FK check fit in it (measured overrun without
+// it: up to 14 us at a 500 us budget).
+constexpr std::int64_t kBudgetReserve_ns = 20000;
 constexpr int kFamilySamplesAll = 4096;         // solve_all's denser set
 constexpr double kTauLow = -0.25, kTauHigh = 1.25;  // tip-2 position on its circle (chord-scaled)
 constexpr int kPolishCandidates = 4;            // best exact in-limit members polished by the SQP

@@ -594,6 +594,9 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     bool taken_full = false, moved = false;
     double alpha = 1.0;
     for (int ls = 0; with_pull && ls < tuning::kPullTrials; ++ls, alpha *= 0.5) {
+      // A trial with restoration costs up to kRestoreSteps evaluations and
+      // QPs: the budget is checked between trials, not only per iteration.
+      if (ls > 0 && deadline_ns != 0 && now_ns() > deadline_ns) break;
       Vec9 x_try = a.x + qp.d_feas + alpha * qp.d_opt;
       clamp_to_box(p, &x_try);
       evaluate(x_try, target, &trial, ls == 0);
