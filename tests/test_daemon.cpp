@@ -574,10 +574,11 @@ TEST(Actuators, TheDaemonPublishesTheActuatorsOfWhatItPublishes) {
     EXPECT_LE(std::abs(v.displacement[0]), 1e-6 + 1e-12);
     EXPECT_LE(c.position_error, 1e-9);
   }
-  // All three tendons of segment 1 pinned: segment 1 is held straight at its
-  // nominal length, and two segments cannot reach the pose: refused, with the
-  // actuator that blocks named.
-  for (int j = 0; j < 3; ++j)
+  // Every tendon pinned: the robot is held straight at its nominal lengths
+  // and cannot bend to the pose: refused, with the actuator that blocks
+  // named. (Pinning only segment 1's is not enough: segments 2 and 3 reach
+  // this pose in a planar S; test_solver's Actuators tests check that.)
+  for (int j = 0; j < tight.actuators.count; ++j)
     tight.actuators.actuators[j].displacement_max = 1e-9, tight.actuators.actuators[j].displacement_min = -1e-9;
   Harness t(kUrl, tight, false);
   t.send(target_of(bent), 1);
@@ -586,7 +587,7 @@ TEST(Actuators, TheDaemonPublishesTheActuatorsOfWhatItPublishes) {
   EXPECT_EQ(int(c.status), int(configuration_t::NO_SOLUTION_IN_LIMITS));
   t.tick(monotonic_ns() + 1000000000LL);
   ASSERT_FALSE(t.rec.statuses.empty());
-  EXPECT_NE(t.rec.statuses.back().last_error.find("actuator t1."), std::string::npos)
+  EXPECT_NE(t.rec.statuses.back().last_error.find("actuator t"), std::string::npos)
       << t.rec.statuses.back().last_error;
 }
 

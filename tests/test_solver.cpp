@@ -511,16 +511,17 @@ TEST(SolverGlobal, FarJumpsAreSolvedExactlyAndLeastChange) {
               << ", worst J / reference " << s.worst_ratio << "\n";
     // Issue #12 asks for every case solved and 99 % least-change; what this
     // solver reaches today is gated here so that it cannot regress (the
-    // far-jump figures in docs/benchmarks.md): half-way jumps meet the goal,
-    // full far jumps do not yet.
+    // far-jump figures in docs/benchmarks.md): half-way jumps meet the goal;
+    // full far jumps are all solved at the default seed (99 % gated, for
+    // other seeds), 93 % least-change.
     if (half) {
       EXPECT_EQ(s.solved, s.n);
       EXPECT_GE(s.minimal, s.n * 99 / 100);
       EXPECT_GE(s.kkt, s.n * 99 / 100);
     } else {
-      EXPECT_GE(s.solved, s.n * 95 / 100);
-      EXPECT_GE(s.minimal, s.n * 85 / 100);
-      EXPECT_GE(s.kkt, s.n * 85 / 100);
+      EXPECT_GE(s.solved, s.n * 99 / 100);
+      EXPECT_GE(s.minimal, s.n * 90 / 100);
+      EXPECT_GE(s.kkt, s.n * 87 / 100);
     }
   }
 }
@@ -573,28 +574,47 @@ TEST(Actuators, LimitsBindExactlyAndTheAnswerIsLeastChangeWithinThem) {
             << no_costlier << ", an actuator limit binds in " << bound << ", KKT " << kkt
             << ", least-change against the fine search " << minimal << "\n";
   // Thin in-limit sets are where the family search samples worst: gated at
-  // today's level (issue #12 is open).
+  // today's level (50 / 50 solved, no costlier and least-change, 45 KKT at
+  // the default seed), with a margin for other seeds.
   EXPECT_GE(bound, n / 4) << "the limits were meant to bind";
-  EXPECT_GE(solved, n * 9 / 10);
-  EXPECT_GE(no_costlier, n * 7 / 10);
-  EXPECT_GE(kkt, n * 7 / 10);
-  EXPECT_GE(minimal, n * 7 / 10);
+  EXPECT_GE(solved, n * 95 / 100);
+  EXPECT_GE(no_costlier, n * 9 / 10);
+  EXPECT_GE(kkt, n * 8 / 10);
+  EXPECT_GE(minimal, n * 9 / 10);
 }
 
 // Pinning all three tendons of segment 1 holds it straight at nominal length;
 // a bent target is then out of every in-limit solution, and the tendon that
 // blocks is named.
 TEST(Actuators, AnImpossibleLimitIsReportedWithTheActuatorThatBlocks) {
-  Config cfg = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
-  for (int j = 0; j < 3; ++j) cfg.actuators.actuators[j].displacement_min = -1e-9, cfg.actuators.actuators[j].displacement_max = 1e-9;
-  const Solver solver(cfg.robot, cfg.solver, cfg.actuators);
-  Configuration bent = cfg.robot.initial;
+  const Config base = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
+  Configuration bent = base.robot.initial;
   bent[0].theta = 0.5;
+  // Pinning segment 1's three tendons (straight at its nominal length) is not
+  // impossible for this target: segments 2 and 3 reach it in a planar S
+  // (found since the denser family pass; it was reported blocked before).
+  {
+    Config cfg = base;
+    for (int j = 0; j < 3; ++j) cfg.actuators.actuators[j].displacement_min = -1e-9, cfg.actuators.actuators[j].displacement_max = 1e-9;
+    const Solver solver(cfg.robot, cfg.solver, cfg.actuators);
+    const SolveResult r = solver.solve(target_of(bent), cfg.robot.initial);
+    ASSERT_EQ(r.status, SolveStatus::kOk) << r.reason;
+    EXPECT_TRUE(reaches(r.configuration, target_of(bent)));
+    ActuatorValues v;
+    actuator_forward(cfg.actuators, cfg.robot, r.configuration, &v);
+    EXPECT_EQ(first_actuator_beyond_limits(cfg.actuators, v), -1);
+  }
+  // Pinning every tendon leaves only the straight pose: a bent target is
+  // impossible, and the reason names an actuator.
+  Config cfg = base;
+  for (int j = 0; j < cfg.actuators.count; ++j)
+    cfg.actuators.actuators[j].displacement_min = -1e-9, cfg.actuators.actuators[j].displacement_max = 1e-9;
+  const Solver solver(cfg.robot, cfg.solver, cfg.actuators);
   const SolveResult r = solver.solve(target_of(bent), cfg.robot.initial);
   ASSERT_EQ(r.status, SolveStatus::kNoSolutionInLimits) << r.reason;
   EXPECT_TRUE(r.blocking.kind == LimitRef::Kind::kActuatorMin || r.blocking.kind == LimitRef::Kind::kActuatorMax);
-  EXPECT_LT(r.blocking.index, 3);
-  EXPECT_NE(std::string(r.reason).find("actuator t1."), std::string::npos) << r.reason;
+  EXPECT_LT(r.blocking.index, cfg.actuators.count);
+  EXPECT_NE(std::string(r.reason).find("actuator t"), std::string::npos) << r.reason;
 }
 
 // All-inextensible robots: every root found is exact and distinct, the
@@ -681,8 +701,8 @@ TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
   }
   std::cout << "[pcc] degenerate far targets: solved " << solved << " / " << total << ", no costlier than the generator "
             << no_costlier << "\n";
-  EXPECT_GE(solved, total * 95 / 100);
-  EXPECT_GE(no_costlier, total * 85 / 100);
+  EXPECT_GE(solved, total * 99 / 100);
+  EXPECT_GE(no_costlier, total * 95 / 100);
 }
 
 }  // namespace

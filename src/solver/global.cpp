@@ -116,14 +116,15 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
   return x->allFinite();
 }
 
-// Calls visit(x) for each exact member of the first n_samples of the sample
-// set, checking the deadline every 4 (about 5 us). Returns false when the deadline cut
+// Calls visit(x) for each exact member of samples [first, first + n_samples)
+// of the sample set, checking the deadline every 4 (about 5 us). Returns false when the deadline cut
 // the set short.
 template <typename Visit>
-bool for_each_member(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns, Visit visit) {
+bool for_each_member(const Problem& p, const Frame& goal, int first, int n_samples, std::int64_t deadline_ns,
+                     Visit visit) {
   const FamilyChart chart = make_chart(p, goal);
   Vec9 x;
-  for (int s = 0; s < n_samples; ++s) {
+  for (int s = first; s < first + n_samples; ++s) {
     if ((s & 3) == 3 && deadline_ns != 0 && now_ns() > deadline_ns) return false;
     if (family_member(p, chart, goal, s, &x)) visit(x);
   }
@@ -132,9 +133,9 @@ bool for_each_member(const Problem& p, const Frame& goal, int n_samples, std::in
 
 }  // namespace
 
-void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples,
+void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                           std::int64_t deadline_ns, FamilyCandidates* out) noexcept {
-  out->complete = for_each_member(p, goal, n_samples, deadline_ns, [&](const Vec9& x) {
+  out->complete = for_each_member(p, goal, first, n_samples, deadline_ns, [&](const Vec9& x) {
     ++out->seen;
     LimitRef worst;
     const double v = violation(p, x, &worst);
@@ -174,7 +175,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   // Seeds: the members whose lengths are nearest the fixed ones.
   SeedSet seeds;
   seeds.cap = std::clamp(n_seeds, 1, SeedSet::kSize);
-  roots->complete = for_each_member(relaxed, goal, n_samples, deadline_ns, [&](const Vec9& x) {
+  roots->complete = for_each_member(relaxed, goal, 0, n_samples, deadline_ns, [&](const Vec9& x) {
     ++roots->seen;
     double miss = 0.0;
     for (int i = 0; i < kNumSegments; ++i)

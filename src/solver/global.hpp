@@ -16,8 +16,9 @@ struct FamilyCandidates {
   bool complete = true;  // false: the deadline cut the sample set short
 };
 
-/// Samples n_samples members of the exact family (see global.cpp).
-void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples,
+/// Samples members [first, first + n_samples) of the exact family's
+/// low-discrepancy set (see global.cpp).
+void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                           std::int64_t deadline_ns, FamilyCandidates* out) noexcept;
 
 using SeedSet = Best<tuning::kInextensibleSeedsAll>;

@@ -247,17 +247,26 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       if (!best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &blocking);
     } else {
       // ---- global_family_search, then polish ----
-      detail::FamilyCandidates fc;
-      detail::global_family_search(p, x_prev, goal, p.family_samples, deadline, &fc);
-      res.certificate.candidates = fc.seen;
-      searched_everything = fc.complete;
-      for (int k = 0; k < fc.in_limits.count && !out_of_time(); ++k) polish(fc.in_limits.x[k], Pull::kFromStart, 2);
-      // No member within limits at this resolution: the nearest ones outside
-      // are walked into the limits and onto the solution set (all of them:
-      // the first that arrives need not be the cheapest).
-      if (!best.feasible)
-        for (int k = 0; k < fc.outside.count && !out_of_time(); ++k) polish(fc.outside.x[k], Pull::kOnceFeasible, 2);
-      if (fc.outside.count > 0) blocking = fc.blocking;
+      // A second, denser pass (the sample set continued to
+      // kDenserPass x family_samples) only when the first found nothing
+      // within the limits that polishes: a thin in-limit set.
+      int first = 0;
+      for (int pass = 0; pass < 2 && !out_of_time(); ++pass) {
+        if (pass == 1 && best.feasible && best.converged) break;
+        const int n = pass == 0 ? p.family_samples : (tuning::kDenserPass - 1) * p.family_samples;
+        detail::FamilyCandidates fc;
+        detail::global_family_search(p, x_prev, goal, first, n, deadline, &fc);
+        first += n;
+        res.certificate.candidates += fc.seen;
+        searched_everything = fc.complete;
+        for (int k = 0; k < fc.in_limits.count && !out_of_time(); ++k) polish(fc.in_limits.x[k], Pull::kFromStart, 2);
+        // No member within limits at this resolution: the nearest ones
+        // outside are walked into the limits and onto the solution set (all
+        // of them: the first that arrives need not be the cheapest).
+        if (!best.feasible)
+          for (int k = 0; k < fc.outside.count && !out_of_time(); ++k) polish(fc.outside.x[k], Pull::kOnceFeasible, 2);
+        if (fc.outside.count > 0) blocking = fc.blocking;
+      }
     }
     if (out_of_time() || out_of_iterations) searched_everything = false;
   }

@@ -47,6 +47,7 @@ constexpr double kPredictorCost = 1e-2;
 constexpr std::int64_t kBudgetReserve_ns = 20000;
 constexpr int kFamilySamplesAll = 4096;         // solve_all's denser set
 constexpr double kTauLow = -0.25, kTauHigh = 1.25;  // tip-2 position on its circle (chord-scaled)
+constexpr int kDenserPass = 4;                  // no in-limit answer after family_samples: continue to 4x as many
 constexpr int kPolishCandidates = 4;            // best exact in-limit members polished by the SQP
 constexpr int kPolishInfeasible = 2;            // least-violation members polished when none is in limits
 constexpr int kInextensibleSeeds = 6;           // roots tried per solve (all-inextensible robots)

@@ -404,9 +404,22 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
 
   evaluate(a.x, target, &a.ev, true);
   Evaluation trial;
+  // The least-J iterate that was exact within the limits: an SQP run that
+  // stalls or is cut after leaving the solution set (a polish from an exact
+  // member, a restart) answers with it rather than with nothing.
+  Vec9 x_kept = a.x;
+  Evaluation ev_kept;
+  double J_kept = INFINITY;
+  auto keep_if_feasible = [&] {
+    if (!(a.ev.position_error <= tuning::kAcceptPosition_m && a.ev.orientation_error <= tuning::kAcceptOrientation_rad))
+      return;
+    const double J = cost_x(p, a.x, x_prev);
+    if (J < J_kept && violation(p, a.x) <= 1e-12) x_kept = a.x, ev_kept = a.ev, J_kept = J;
+  };
   for (int it = 0; it < max_iterations; ++it) {
     if (deadline_ns != 0 && now_ns() > deadline_ns) break;  // the solve's time budget is spent
     a.iterations = it + 1;
+    keep_if_feasible();
     const double res0 = scaled_residual(p, a.ev);
     const bool feasible_now = res0 <= feasible_bar;
     const bool exact_now = a.ev.position_error <= p.tol_position && a.ev.orientation_error <= p.tol_orientation;
@@ -660,6 +673,14 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
   a.feasible = a.ev.position_error <= tuning::kAcceptPosition_m &&
                a.ev.orientation_error <= tuning::kAcceptOrientation_rad && violation(p, a.x) <= 1e-12;
   a.cost = cost_x(p, a.x, x_prev);
+  if (!a.feasible && J_kept < INFINITY) {
+    // Ended outside: the best exact in-limit iterate seen (no certificate).
+    a.x = x_kept;
+    a.ev = ev_kept;
+    a.cost = J_kept;
+    a.feasible = true;
+    a.has_certificate = false;
+  }
 #ifdef PCC_SOLVER_TRACE
   LimitRef w;
   const double v = violation(p, a.x, &w);
