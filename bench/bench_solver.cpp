@@ -129,7 +129,7 @@ void report(benchmark::State& state, std::vector<double>& ns, int exact, double 
 
 // Runs the tracking stream through solve(target, previous) -> {configuration,
 // exact, iterations}, timing each call.
-// solve(target, previous, before_previous) for solvers that predict.
+// solve(target, previous, before_previous, before_that) for solvers that predict.
 template <typename SolveFn>
 void run_stream(benchmark::State& state, SolveFn solve) {
   const Solver solver(default_model());  // for J only
@@ -140,16 +140,17 @@ void run_stream(benchmark::State& state, SolveFn solve) {
   double cost_sum = 0.0;
   long iterations = 0;
   for (auto _ : state) {
-    Configuration prev = s.start, prev2 = s.start;
+    Configuration prev = s.start, prev2 = s.start, prev3 = s.start;
     for (const TargetPose& t : s.targets) {
       const auto t0 = std::chrono::steady_clock::now();
-      const BaselineResult r = solve(t, prev, prev2);
+      const BaselineResult r = solve(t, prev, prev2, prev3);
       const auto t1 = std::chrono::steady_clock::now();
       benchmark::DoNotOptimize(r);
       ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count());
       exact += r.exact;
       cost_sum += solver.cost(r.q, prev);
       iterations += r.iterations;
+      prev3 = prev2;
       prev2 = prev;
       prev = r.q;
     }
@@ -160,19 +161,20 @@ void run_stream(benchmark::State& state, SolveFn solve) {
 
 void BM_MinimalChangeSolve(benchmark::State& state) {
   const Solver solver(default_model());
-  run_stream(state, [&](const TargetPose& t, const Configuration& prev, const Configuration&) {
+  run_stream(state, [&](const TargetPose& t, const Configuration& prev, const Configuration&, const Configuration&) {
     const SolveResult r = solver.solve(t, prev);
     return BaselineResult{r.configuration, r.status == SolveStatus::kOk, r.iterations};
   });
 }
 BENCHMARK(BM_MinimalChangeSolve)->Unit(benchmark::kMillisecond);
 
-// The same with the first-order predictor from the two previous answers (what
-// the daemon passes on a stream of fresh targets).
+// The same with the second-order predictor from the three previous answers
+// (what the daemon passes on a stream of fresh targets).
 void BM_MinimalChangeSolvePredicted(benchmark::State& state) {
   const Solver solver(default_model());
-  run_stream(state, [&](const TargetPose& t, const Configuration& prev, const Configuration& prev2) {
-    const SolveResult r = solver.solve(t, prev, &prev2);
+  run_stream(state, [&](const TargetPose& t, const Configuration& prev, const Configuration& prev2,
+                        const Configuration& prev3) {
+    const SolveResult r = solver.solve(t, prev, &prev2, &prev3);
     return BaselineResult{r.configuration, r.status == SolveStatus::kOk, r.iterations};
   });
 }
@@ -180,7 +182,7 @@ BENCHMARK(BM_MinimalChangeSolvePredicted)->Unit(benchmark::kMillisecond);
 
 void BM_LevenbergMarquardtBaseline(benchmark::State& state) {
   const RobotModel m = default_model();
-  run_stream(state, [&](const TargetPose& t, const Configuration& prev, const Configuration&) {
+  run_stream(state, [&](const TargetPose& t, const Configuration& prev, const Configuration&, const Configuration&) {
     return lm_solve(t, prev, m);
   });
 }

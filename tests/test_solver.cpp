@@ -214,17 +214,18 @@ TEST(Solver, TracksSmoothTrajectoriesExactlyWithoutJumps) {
   }
 }
 
-// The first-order predictor (solve with the configuration before previous)
-// changes where the warm iteration starts, not what it converges to: on the
-// same smooth streams the answers agree with the plain solve to well below
-// the exactness bar and take fewer iterations in total. A hint that is
-// non-finite, or that extrapolates a jump, is ignored.
+// The predictor (solve with the configurations before previous) changes where
+// the warm iteration starts, not what it converges to: on the same smooth
+// streams the answers of the first- and second-order predictors agree with
+// the plain solve to well below the exactness bar and take fewer iterations
+// in total. A hint that is non-finite, or that extrapolates a jump, is
+// ignored.
 TEST(Solver, PredictedStartGivesTheSameAnswersInFewerIterations) {
   const RobotModel m = default_model();
   const Solver solver(m);
   auto g = rng(91);
   const double tw = 2 * M_PI;
-  long plain_iterations = 0, predicted_iterations = 0;
+  long plain_iterations = 0, first_order_iterations = 0, predicted_iterations = 0;
   double worst_difference = 0.0;
   for (int path = 0; path < 8; ++path) {
     std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -244,11 +245,16 @@ TEST(Solver, PredictedStartGivesTheSameAnswersInFewerIterations) {
       }
       return c;
     };
-    Configuration prev = q(0.0), before_prev = q(0.0);
-    for (int k = 1; k <= 500; ++k) {
-      const TargetPose target = target_of(q(k / 500.0));
+    Configuration prev = q(0.0), before_prev = q(0.0), before_that = q(0.0);
+    for (int k = 1; k <= 2000; ++k) {  // 2 s of a 1 kHz stream
+      const TargetPose target = target_of(q(k / 2000.0));
       const SolveResult plain = solver.solve(target, prev);
-      const SolveResult predicted = solver.solve(target, prev, &before_prev);
+      const SolveResult first_order = solver.solve(target, prev, &before_prev);
+      const SolveResult predicted = solver.solve(target, prev, &before_prev, &before_that);
+      ASSERT_EQ(first_order.status, SolveStatus::kOk) << "path " << path << " step " << k << ": " << first_order.reason;
+      worst_difference = std::max(worst_difference, (to_bending_vector(plain.configuration) -
+                                                     to_bending_vector(first_order.configuration)).cwiseAbs().maxCoeff());
+      first_order_iterations += first_order.iterations;
       ASSERT_EQ(plain.status, SolveStatus::kOk) << "path " << path << " step " << k << ": " << plain.reason;
       ASSERT_EQ(predicted.status, SolveStatus::kOk) << "path " << path << " step " << k << ": " << predicted.reason;
       ASSERT_TRUE(reaches(predicted.configuration, target)) << "path " << path << " step " << k;
@@ -258,13 +264,17 @@ TEST(Solver, PredictedStartGivesTheSameAnswersInFewerIterations) {
       EXPECT_TRUE(predicted.certificate.kkt || !plain.certificate.kkt) << "path " << path << " step " << k << " stationarity " << predicted.certificate.stationarity << " vs " << plain.certificate.stationarity << " worst mu " << predicted.certificate.worst_multiplier << " active " << predicted.certificate.active_limits;
       plain_iterations += plain.iterations;
       predicted_iterations += predicted.iterations;
+      before_that = before_prev;
       before_prev = prev;
       prev = predicted.configuration;
     }
   }
-  std::cout << "[pcc] predictor: " << predicted_iterations << " iterations against " << plain_iterations
-            << " without it; largest difference of answers " << worst_difference << "\n";
-  EXPECT_LT(predicted_iterations, plain_iterations * 0.85);
+  std::cout << "[pcc] predictor: " << plain_iterations << " iterations without it, " << first_order_iterations
+            << " first order, " << predicted_iterations << " second order; largest difference of answers "
+            << worst_difference << "\n";
+  EXPECT_LE(worst_difference, 1e-7);
+  EXPECT_LT(first_order_iterations, plain_iterations);
+  EXPECT_LT(predicted_iterations, plain_iterations * 0.8);
 
   // Hints that are no prediction: the answer is the plain one.
   const Configuration prev = random_configuration(g, m, 0.8);
@@ -274,7 +284,7 @@ TEST(Solver, PredictedStartGivesTheSameAnswersInFewerIterations) {
   nan_hint[1].phi = NAN;
   const Configuration far_hint = random_configuration(g, m, 0.8);
   for (const Configuration* hint : std::initializer_list<const Configuration*>{&nan_hint, &far_hint, nullptr}) {
-    const SolveResult r = solver.solve(target, prev, hint);
+    const SolveResult r = solver.solve(target, prev, hint, hint);
     ASSERT_EQ(r.status, SolveStatus::kOk) << r.reason;
     EXPECT_EQ(r.iterations, plain.iterations);
     EXPECT_LE((to_bending_vector(r.configuration) - to_bending_vector(plain.configuration)).cwiseAbs().maxCoeff(), 0.0);

@@ -45,7 +45,7 @@ TEST(SolverAllocation, NoHeapAllocationDuringSolves) {
   for (const auto& [t, prev] : jobs) {
     const SolveResult r = solver.solve(t, prev);
     (r.status == SolveStatus::kOk ? ok : not_ok)++;
-    const SolveResult rp = solver.solve(t, prev, &prev);  // the predicted start (here: no motion before)
+    const SolveResult rp = solver.solve(t, prev, &prev, &prev);  // the predicted start (here: no motion before)
     (rp.status == SolveStatus::kOk ? ok : not_ok)++;
   }
   const SolveResult r = stiff_solver.solve(bent, straight_configuration(stiff));  // unreachable after all seeds

@@ -101,15 +101,17 @@ class Solver {
   /// allocates.
   SolveResult solve(const TargetPose& target, const Configuration& previous) const noexcept;
   /// The same on a stream, given the configuration before `previous` (the
-  /// answer two solves ago): the warm iteration starts from the first-order
-  /// predictor 2 x[k-1] - x[k-2] in bending coordinates (b, L), which are
-  /// smooth through the straight pose where (theta, phi) are not. J is still
-  /// measured from `previous`, so the answer is the same least-change
-  /// solution; the prediction only saves iterations. Ignored when null,
-  /// non-finite, or when the step between the two was a jump; if the
-  /// iteration from the prediction fails, `previous` is the start.
+  /// answer two solves ago) and optionally the one before that: the warm
+  /// iteration starts from the predictor 2 x[k-1] - x[k-2] (first order) or
+  /// 3 x[k-1] - 3 x[k-2] + x[k-3] (second order) in bending coordinates
+  /// (b, L), which are smooth through the straight pose where (theta, phi)
+  /// are not. J is still measured from `previous`, so the answer is the same
+  /// least-change solution; the prediction only saves iterations. A hint is
+  /// ignored when null, non-finite, or when its step was a jump (J above
+  /// 1e-2); if the iteration from the prediction fails, `previous` is the
+  /// start.
   SolveResult solve(const TargetPose& target, const Configuration& previous,
-                    const Configuration* before_previous) const noexcept;
+                    const Configuration* before_previous, const Configuration* before_that = nullptr) const noexcept;
   /// Robots whose three lengths are all fixed: every isolated exact solution
   /// (deduplicated), from a denser seed set than solve(). Offline use (no time
   /// budget). status kInvalid for other robots or bad input.

@@ -263,9 +263,15 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
     } else {
       out_.solve_start_utime = wall_utime();
       const bool predict = have_last_solve_ && same_configuration(held_, last_solve_answer_);
-      const SolveResult r = solver_.solve(current_pose_, held_, predict ? &last_solve_from_ : nullptr);
+      const SolveResult r = solver_.solve(current_pose_, held_, predict ? &last_solve_from_ : nullptr,
+                                          predict && have_second_solve_ ? &second_solve_from_ : nullptr);
       have_last_solve_ = r.status == SolveStatus::kOk;
-      if (have_last_solve_) last_solve_from_ = held_, last_solve_answer_ = r.configuration;
+      have_second_solve_ = have_last_solve_ && predict;  // this solve started from the last one's answer
+      if (have_last_solve_) {
+        second_solve_from_ = last_solve_from_;
+        last_solve_from_ = held_;
+        last_solve_answer_ = r.configuration;
+      }
       out_.solve_ns = static_cast<std::int32_t>(std::clamp<std::int64_t>(r.solve_ns, 0, INT32_MAX));
       if (r.status == SolveStatus::kOk)
         out_.certificate = static_cast<std::int8_t>((r.certificate.kkt ? configuration_t::CERTIFIED_KKT : 0) |

@@ -149,12 +149,15 @@ class Daemon {
   TargetPose current_pose_;
   Configuration held_;   // the last published configuration
   Configuration goal_;   // daemon.motion: the exact solution being slewed to
-  // The solver's first-order predictor: the configuration the last solve
-  // started from, used while held_ is still exactly that solve's answer (no
-  // slew in between, or the slew arrived).
+  // The solver's predictor: the configuration the last solve started from,
+  // used while held_ is still exactly that solve's answer (no slew in
+  // between, or the slew arrived), and the one the solve before started
+  // from, when the last solve started from its answer (second order).
   Configuration last_solve_from_{};
   Configuration last_solve_answer_{};
+  Configuration second_solve_from_{};
   bool have_last_solve_ = false;
+  bool have_second_solve_ = false;
   bool moving_ = false;
   configuration_t out_;
   actuator_command_t actuators_out_;  // preallocated to the model's count

@@ -145,11 +145,11 @@ void keep_better(const Attempt& a, Attempt* best) {
 }  // namespace
 
 SolveResult Solver::solve(const TargetPose& target, const Configuration& previous) const noexcept {
-  return solve(target, previous, nullptr);
+  return solve(target, previous, nullptr, nullptr);
 }
 
 SolveResult Solver::solve(const TargetPose& target, const Configuration& previous,
-                          const Configuration* before_previous) const noexcept {
+                          const Configuration* before_previous, const Configuration* before_that) const noexcept {
   const detail::Problem& p = *problem_;
   const std::int64_t t0 = detail::now_ns();
   SolveResult res;
@@ -185,9 +185,10 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   // time budget bounds its time): each SQP run gets what is left.
   bool out_of_iterations = false;
   auto cap = [&](int wanted) { return std::min(wanted, p.max_total_iterations - res.iterations); };
-  // The first-order predictor 2 x[k-1] - x[k-2] of a smooth stream, when the
-  // caller passes the configuration before previous and the two are near
-  // (a stream step, not a jump). J is still measured from previous, so it
+  // The predictor of a smooth stream, 2 x[k-1] - x[k-2] (first order) or
+  // 3 x[k-1] - 3 x[k-2] + x[k-3] (second order), when the caller passes the
+  // configurations before previous and their steps are near (stream steps,
+  // not jumps). J is still measured from previous, so it
   // only shortens the walk to the same KKT point; if the run from it fails,
   // previous is the start as without it.
   Attempt best;
@@ -195,7 +196,12 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   if (before_previous && finite_config(*before_previous)) {
     const Vec9 x_before = to_bending_vector(*before_previous);
     if (detail::cost_x(p, x_before, x_prev) <= tuning::kPredictorCost) {
-      const Vec9 x_pred = 2.0 * x_prev - x_before;
+      Vec9 x_pred = 2.0 * x_prev - x_before;
+      if (before_that && finite_config(*before_that)) {
+        const Vec9 x_third = to_bending_vector(*before_that);
+        if (detail::cost_x(p, x_third, x_before) <= tuning::kPredictorCost)
+          x_pred = 3.0 * (x_prev - x_before) + x_third;  // second order
+      }
       best = detail::sqp_solve(p, x_prev, x_pred, goal, Pull::kFromStart, cap(p.max_iterations), deadline);
       res.iterations += best.iterations;
       ++res.seeds_tried;

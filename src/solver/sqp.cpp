@@ -573,10 +573,13 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       Certificate c;
       LimitRef binding;
       fill_certificate(p, as, qp, a.x, x_prev, &c, &binding);
-      bool done = exact_now;  // exact already: stop here, the step is below the bar
-      if (!done && c.stationarity <= tuning::kStationarityTolerance) {
-        // Only when this linearisation already certifies: the certificate is
-        // then an upper estimate for the point one tiny step on.
+      // Only when this linearisation certifies (a step below the bar can
+      // still be large against a small |x - x'|: then iterate on).
+      const bool stationary = c.stationarity <= tuning::kStationarityTolerance;
+      bool done = exact_now && stationary;  // exact already: stop here
+      if (!done && stationary) {
+        // The certificate is then an upper estimate for the point one tiny
+        // step on.
         Vec9 x_last = a.x + delta;
         clamp_to_box(p, &x_last);
         evaluate(x_last, target, &trial, false);
