@@ -181,6 +181,10 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   const Vec9 x_prev = to_bending_vector(previous);
 
   // ---- warm_track: the SQP from the previous configuration ----
+  // It is not cut by the time budget: bounded by max_iterations (30, about
+  // 30-60 us here), it is the tracking path, and a budget below it (a slow
+  // host, a sanitizer build) must not turn every tracking step into a hold.
+  // The budget bounds the global stage.
   // SolverOptions::max_total_iterations bounds the work of all phases (the
   // time budget bounds its time): each SQP run gets what is left.
   bool out_of_iterations = false;
@@ -202,14 +206,14 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         if (detail::cost_x(p, x_third, x_before) <= tuning::kPredictorCost)
           x_pred = 3.0 * (x_prev - x_before) + x_third;  // second order
       }
-      best = detail::sqp_solve(p, x_prev, x_pred, goal, Pull::kFromStart, cap(p.max_iterations), deadline);
+      best = detail::sqp_solve(p, x_prev, x_pred, goal, Pull::kFromStart, cap(p.max_iterations), 0);
       res.iterations += best.iterations;
       ++res.seeds_tried;
       warm_done = best.feasible && best.converged;
     }
   }
   if (!warm_done) {
-    const Attempt a = detail::sqp_solve(p, x_prev, x_prev, goal, Pull::kFromStart, cap(p.max_iterations), deadline);
+    const Attempt a = detail::sqp_solve(p, x_prev, x_prev, goal, Pull::kFromStart, cap(p.max_iterations), 0);
     res.iterations += a.iterations;
     ++res.seeds_tried;
     if (!best.feasible || (a.feasible && a.cost < best.cost)) best = a;
@@ -233,6 +237,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   // jump (J beyond kFarJumpCost) that a nearby branch may have answered ----
   bool searched_everything = true;
   const bool need_global = !best.feasible || !best.converged || best.cost > tuning::kFarJumpCost;
+  if (need_global && out_of_time()) searched_everything = false;  // the global stage was due and did not run
   if (need_global && !out_of_time()) {
     res.certificate.global_stage = true;
     if (p.all_fixed) {
