@@ -42,9 +42,10 @@ constexpr double kFarJumpCost = 0.02;
 constexpr double kPredictorCost = 1e-2;
 // The anytime search under SolverOptions::time_budget_ns stops this long (at
 // most a tenth of the budget) before the budget ends [ns]: the work in flight
-// and the final certificate and FK check fit in it (measured overrun without
-// it: up to 14 us at a 500 us budget).
-constexpr std::int64_t kBudgetReserve_ns = 20000;
+// (one SQP iteration's line search) and the final certificate and FK check
+// fit in it (measured overruns without it: 14 us extensible, up to 70 us
+// inextensible at a 500 us budget).
+constexpr std::int64_t kBudgetReserve_ns = 50000;
 constexpr int kFamilySamplesAll = 4096;         // solve_all's denser set
 constexpr double kTauLow = -0.25, kTauHigh = 1.25;  // tip-2 position on its circle (chord-scaled)
 constexpr int kDenserPass = 4;                  // no in-limit answer after family_samples: continue to 4x as many

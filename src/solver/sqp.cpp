@@ -629,6 +629,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       // Gauss-Newton projection overshoots).
       if (feasible_now && res <= tuning::kRestoreFrom) {
         for (int k = 0; k < tuning::kRestoreSteps && res > feasible_bar; ++k) {
+          if (deadline_ns != 0 && now_ns() > deadline_ns) break;
           if (!trial.has_jacobian) evaluate(x_try, target, &trial, true);
           Mat69 At;
           Vec6 rt;
@@ -648,6 +649,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     }
     double damping = tuning::kRegularisationFallback;
     for (int ls = 0; !moved && ls < tuning::kDampedTrials; ++ls, damping *= 100.0) {
+      if (ls > 0 && deadline_ns != 0 && now_ns() > deadline_ns) break;
       const QpStep damped = ls == 0 && !with_pull ? qp : solve_qp(p, A, r, as, a.x, Vec9::Zero(), damping, false);
       if (!damped.ok) continue;
       Vec9 d = damped.d_feas;
