@@ -248,55 +248,24 @@ void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<J
   state.counters["J_over_generator"] = exact ? ratio / exact : 0.0;
 }
 
-// Far jumps, extensible (the default robot), no time budget: the whole
-// global stage runs.
-void BM_FarJumpExtensible(benchmark::State& state) {
-  const RobotModel m = default_model();
-  static const std::vector<Job> jobs = jump_jobs(m, 1201, 200);
-  run_jobs(state, Solver(m), jobs);
-}
-BENCHMARK(BM_FarJumpExtensible)->Unit(benchmark::kMillisecond)->Iterations(1);
-
-// Far jumps, all three lengths fixed: the inextensible enumeration.
-void BM_FarJumpInextensible(benchmark::State& state) {
+// Far jumps: extensible (the family search) or all three lengths fixed (the
+// inextensible enumeration), without a budget or under one [ns]: 500 us is
+// the daemon's bundled budget (half a 1 kHz period), 250 us a quarter; the
+// anytime search returns its best exact in-limit answer by then.
+void BM_FarJump(benchmark::State& state, bool inextensible, std::int64_t budget_ns) {
   RobotModel m = default_model();
-  for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
-  static const std::vector<Job> jobs = jump_jobs(m, 1202, 200);
-  run_jobs(state, Solver(m), jobs);
-}
-BENCHMARK(BM_FarJumpInextensible)->Unit(benchmark::kMillisecond)->Iterations(1);
-
-// The same far jumps under the daemon's bundled budget (half a 1 kHz
-// period): the anytime search returns its best exact in-limit answer by then.
-void BM_FarJumpExtensibleBudget500us(benchmark::State& state) {
-  const RobotModel m = default_model();
-  static const std::vector<Job> jobs = jump_jobs(m, 1201, 200);
+  if (inextensible)
+    for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
+  const std::vector<Job> jobs = jump_jobs(m, inextensible ? 1202 : 1201, 200);
   SolverOptions o;
-  o.time_budget_ns = 500000;
+  o.time_budget_ns = budget_ns;
   run_jobs(state, Solver(m, o), jobs);
 }
-BENCHMARK(BM_FarJumpExtensibleBudget500us)->Unit(benchmark::kMillisecond)->Iterations(1);
-
-// The same under a quarter of a 1 kHz period.
-void BM_FarJumpExtensibleBudget250us(benchmark::State& state) {
-  const RobotModel m = default_model();
-  static const std::vector<Job> jobs = jump_jobs(m, 1201, 200);
-  SolverOptions o;
-  o.time_budget_ns = 250000;
-  run_jobs(state, Solver(m, o), jobs);
-}
-BENCHMARK(BM_FarJumpExtensibleBudget250us)->Unit(benchmark::kMillisecond)->Iterations(1);
-
-// Inextensible far jumps under the daemon's bundled budget.
-void BM_FarJumpInextensibleBudget500us(benchmark::State& state) {
-  RobotModel m = default_model();
-  for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
-  static const std::vector<Job> jobs = jump_jobs(m, 1202, 200);
-  SolverOptions o;
-  o.time_budget_ns = 500000;
-  run_jobs(state, Solver(m, o), jobs);
-}
-BENCHMARK(BM_FarJumpInextensibleBudget500us)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_FarJump, Extensible, false, 0)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_FarJump, Inextensible, true, 0)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_FarJump, ExtensibleBudget500us, false, 500000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_FarJump, ExtensibleBudget250us, false, 250000)->Unit(benchmark::kMillisecond)->Iterations(1);
+BENCHMARK_CAPTURE(BM_FarJump, InextensibleBudget500us, true, 500000)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // Unreachable within the limits: a target inside the reach that no
 // configuration within theta_max = 0.2 reaches; every phase runs to its end.
