@@ -192,9 +192,9 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   // The predictor of a smooth stream, 2 x[k-1] - x[k-2] (first order) or
   // 3 x[k-1] - 3 x[k-2] + x[k-3] (second order), when the caller passes the
   // configurations before previous and their steps are near (stream steps,
-  // not jumps). J is still measured from previous, so it
-  // only shortens the walk to the same KKT point; if the run from it fails,
-  // previous is the start as without it.
+  // not jumps). J is still measured from previous, so it only shortens the
+  // walk to the same KKT point; if the run from it fails, previous is the
+  // start as without it.
   Attempt best;
   bool warm_done = false;
   if (before_previous && finite_config(*before_previous)) {
@@ -259,8 +259,9 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     } else {
       // ---- global_family_search, then polish ----
       // A second, denser pass (the sample set continued to
-      // kDenserPass x family_samples) only when the first found nothing
-      // within the limits that polishes: a thin in-limit set.
+      // kDenserPass x family_samples) only when the first leaves no
+      // converged answer within the limits: a thin in-limit set, or polishes
+      // that stalled.
       int first = 0;
       for (int pass = 0; pass < 2 && !out_of_time(); ++pass) {
         if (pass == 1 && best.feasible && best.converged) break;
