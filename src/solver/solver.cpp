@@ -237,8 +237,9 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   // jump (J beyond kFarJumpCost) that a nearby branch may have answered ----
   bool searched_everything = true;
   const bool need_global = !best.feasible || !best.converged || best.cost > tuning::kFarJumpCost;
-  if (need_global && out_of_time()) searched_everything = false;  // the global stage was due and did not run
-  if (need_global && !out_of_time()) {
+  if (need_global && out_of_time()) {
+    searched_everything = false;  // the global stage was due and the budget left it no time
+  } else if (need_global) {
     res.certificate.global_stage = true;
     if (p.all_fixed) {
       // ---- enumerate_inextensible ----

@@ -337,6 +337,56 @@ double held_length_multiplier(const Problem& p, const ActiveSet& as, const QpSte
   return as.length_side[i] * (qp.CtLambda(3 * i + 2) - pull_term);
 }
 
+// How many limits an active set holds (held lengths at a bound, then its
+// rows), and the first of them (kNone when there is none).
+int count_active(const ActiveSet& as, LimitRef* first) {
+  *first = LimitRef{};
+  int held = 0;
+  for (int i = 0; i < kNumSegments; ++i) {
+    const int side = as.length_side[i];
+    if (side != 1 && side != -1) continue;
+    if (held++ == 0) *first = LimitRef{side > 0 ? LimitRef::Kind::kLengthMax : LimitRef::Kind::kLengthMin, i};
+  }
+  if (held == 0 && as.n_rows > 0) *first = as.rows[0].ref;
+  return held + as.n_rows;
+}
+
+// The limits x sits on (within kActiveTolerance) as an active set: lengths
+// held where they are, theta_max tangent rows, actuator rows.
+ActiveSet active_set_at(const Problem& p, const Vec9& x) {
+  ActiveSet as;
+  for (int i = 0; i < kNumSegments; ++i) {
+    const SegmentLimits& l = p.seg[i];
+    const double L = x(3 * i + 2);
+    as.length_bound[i] = L;
+    if (p.fixed_length[i]) {
+      as.length_side[i] = 2;
+    } else if (L >= l.length_max - tuning::kActiveTolerance) {
+      as.length_side[i] = 1;
+    } else if (L <= l.length_min + tuning::kActiveTolerance) {
+      as.length_side[i] = -1;
+    }
+  }
+  for (int i = 0; i < kNumSegments; ++i) {
+    const Vec2 b = x.segment<2>(3 * i);
+    if (b.norm() >= p.seg[i].theta_max - tuning::kActiveTolerance && as.n_rows < tuning::kMaxRows - 6) {
+      ActiveSet::Row row;
+      row.g.segment<2>(3 * i) = b.normalized().transpose();
+      row.upper = p.seg[i].theta_max;
+      row.ref = LimitRef{LimitRef::Kind::kThetaMax, i};
+      row.theta_segment = i;
+      as.rows[as.n_rows++] = row;
+    }
+  }
+  for (int j = 0; j < p.n_linear; ++j) {
+    const LinearLimit& l = p.linear[j];
+    if (l.g.dot(x) >= l.upper - tuning::kActiveTolerance && as.n_rows < tuning::kMaxRows - 6) {
+      as.rows[as.n_rows++] = ActiveSet::Row{l.g, l.upper, l.ref, -1};
+    }
+  }
+  return as;
+}
+
 // What a QP solved at the answer x says about it: the stationarity (the
 // optimality step is the projected gradient of J in the metric W), the most
 // negative active multiplier, how many limits are active, and the first of
@@ -346,46 +396,13 @@ void fill_certificate(const Problem& p, const ActiveSet& as, const QpStep& qp, c
   const Vec9 y = x - x_prev;
   const double y_norm = std::sqrt(y.cwiseProduct(y).dot(p.w));  // |y|_W
   c->stationarity = qp.ok ? std::sqrt(qp.d_opt.cwiseProduct(qp.d_opt).dot(p.w)) / (y_norm + 1e-12) : INFINITY;
-  c->active_limits = as.n_rows;
+  c->active_limits = count_active(as, binding);
   double worst = INFINITY;
-  *binding = LimitRef{};
-  for (int i = 0; i < kNumSegments; ++i) {
-    const int side = as.length_side[i];
-    if (side != 1 && side != -1) continue;
-    ++c->active_limits;
-    if (binding->kind == LimitRef::Kind::kNone)
-      *binding = LimitRef{side > 0 ? LimitRef::Kind::kLengthMax : LimitRef::Kind::kLengthMin, i};
-    worst = std::min(worst, held_length_multiplier(p, as, qp, i, x_prev, true));
-  }
-  for (int k = 0; k < as.n_rows; ++k) {
-    if (binding->kind == LimitRef::Kind::kNone) *binding = as.rows[k].ref;
-    worst = std::min(worst, -qp.lambda(6 + k));
-  }
-  c->worst_multiplier = std::isfinite(worst) ? worst : 0.0;  // 0 with no active limit
-}
-
-// The limits x sits on (within kActiveTolerance), counted, and the first.
-int active_limits_at(const Problem& p, const Vec9& x, LimitRef* first) {
-  int n = 0;
-  *first = LimitRef{};
-  auto note = [&](bool active, LimitRef ref) {
-    if (!active) return;
-    if (n++ == 0) *first = ref;
-  };
-  for (int i = 0; i < kNumSegments; ++i) {
-    const SegmentLimits& l = p.seg[i];
-    const double L = x(3 * i + 2);
-    if (!p.fixed_length[i]) {
-      note(L >= l.length_max - tuning::kActiveTolerance, LimitRef{LimitRef::Kind::kLengthMax, i});
-      note(L <= l.length_min + tuning::kActiveTolerance, LimitRef{LimitRef::Kind::kLengthMin, i});
-    }
-  }
   for (int i = 0; i < kNumSegments; ++i)
-    note(x.segment<2>(3 * i).norm() >= p.seg[i].theta_max - tuning::kActiveTolerance,
-         LimitRef{LimitRef::Kind::kThetaMax, i});
-  for (int j = 0; j < p.n_linear; ++j)
-    note(p.linear[j].g.dot(x) >= p.linear[j].upper - tuning::kActiveTolerance, p.linear[j].ref);
-  return n;
+    if (as.length_side[i] == 1 || as.length_side[i] == -1)
+      worst = std::min(worst, held_length_multiplier(p, as, qp, i, x_prev, true));
+  for (int k = 0; k < as.n_rows; ++k) worst = std::min(worst, -qp.lambda(6 + k));
+  c->worst_multiplier = std::isfinite(worst) ? worst : 0.0;  // 0 with no active limit
 }
 
 }  // namespace
@@ -428,7 +445,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       a.converged = true;
       a.certificate.stationarity = 0.0;
       a.certificate.worst_multiplier = 0.0;
-      a.certificate.active_limits = active_limits_at(p, a.x, &a.binding);
+      a.certificate.active_limits = count_active(active_set_at(p, a.x), &a.binding);
       a.has_certificate = true;
       break;
     }
@@ -702,37 +719,7 @@ void certify(const Problem& p, const Vec9& x, const Vec9& x_prev, const Frame& t
   Mat69 A;
   Vec6 r;
   scaled_rows(p, ev, &A, &r);
-  // The limits x sits on.
-  ActiveSet as;
-  for (int i = 0; i < kNumSegments; ++i) {
-    const SegmentLimits& l = p.seg[i];
-    const double L = x(3 * i + 2);
-    as.length_bound[i] = L;
-    if (p.fixed_length[i]) {
-      as.length_side[i] = 2;
-    } else if (L >= l.length_max - tuning::kActiveTolerance) {
-      as.length_side[i] = 1;
-    } else if (L <= l.length_min + tuning::kActiveTolerance) {
-      as.length_side[i] = -1;
-    }
-  }
-  for (int i = 0; i < kNumSegments; ++i) {
-    const Vec2 b = x.segment<2>(3 * i);
-    if (b.norm() >= p.seg[i].theta_max - tuning::kActiveTolerance && as.n_rows < tuning::kMaxRows - 6) {
-      ActiveSet::Row row;
-      row.g.segment<2>(3 * i) = b.normalized().transpose();
-      row.upper = p.seg[i].theta_max;
-      row.ref = LimitRef{LimitRef::Kind::kThetaMax, i};
-      row.theta_segment = i;
-      as.rows[as.n_rows++] = row;
-    }
-  }
-  for (int j = 0; j < p.n_linear; ++j) {
-    const LinearLimit& l = p.linear[j];
-    if (l.g.dot(x) >= l.upper - tuning::kActiveTolerance && as.n_rows < tuning::kMaxRows - 6) {
-      as.rows[as.n_rows++] = ActiveSet::Row{l.g, l.upper, l.ref, -1};
-    }
-  }
+  const ActiveSet as = active_set_at(p, x);
   const QpStep qp = solve_qp(p, A, r, as, x, free_pull(as, x, x_prev), 0.0, true);
   fill_certificate(p, as, qp, x, x_prev, c, binding);
   const Vec9 grad = p.w.cwiseProduct(x - x_prev);  // half the gradient of J
