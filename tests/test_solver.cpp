@@ -245,28 +245,29 @@ TEST(Solver, PredictedStartGivesTheSameAnswersInFewerIterations) {
       }
       return c;
     };
-    Configuration prev = q(0.0), before_prev = q(0.0), before_that = q(0.0);
+    Configuration prev = q(0.0), before_prev = q(0.0), before_that = q(0.0), prev_answer;
     for (int k = 1; k <= 2000; ++k) {  // 2 s of a 1 kHz stream
       const TargetPose target = target_of(q(k / 2000.0));
       const SolveResult plain = solver.solve(target, prev);
-      const SolveResult first_order = solver.solve(target, prev, &before_prev);
-      const SolveResult predicted = solver.solve(target, prev, &before_prev, &before_that);
-      ASSERT_EQ(first_order.status, SolveStatus::kOk) << "path " << path << " step " << k << ": " << first_order.reason;
-      worst_difference = std::max(worst_difference, (to_bending_vector(plain.configuration) -
-                                                     to_bending_vector(first_order.configuration)).cwiseAbs().maxCoeff());
-      first_order_iterations += first_order.iterations;
       ASSERT_EQ(plain.status, SolveStatus::kOk) << "path " << path << " step " << k << ": " << plain.reason;
-      ASSERT_EQ(predicted.status, SolveStatus::kOk) << "path " << path << " step " << k << ": " << predicted.reason;
-      ASSERT_TRUE(reaches(predicted.configuration, target)) << "path " << path << " step " << k;
-      const double d = (to_bending_vector(plain.configuration) - to_bending_vector(predicted.configuration)).cwiseAbs().maxCoeff();
-      worst_difference = std::max(worst_difference, d);
-      ASSERT_LE(d, 1e-7) << "path " << path << " step " << k;
-      EXPECT_TRUE(predicted.certificate.kkt || !plain.certificate.kkt) << "path " << path << " step " << k << " stationarity " << predicted.certificate.stationarity << " vs " << plain.certificate.stationarity << " worst mu " << predicted.certificate.worst_multiplier << " active " << predicted.certificate.active_limits;
       plain_iterations += plain.iterations;
-      predicted_iterations += predicted.iterations;
+      for (const bool second_order : {false, true}) {
+        const SolveResult r = solver.solve(target, prev, &before_prev, second_order ? &before_that : nullptr);
+        const std::string where = "path " + std::to_string(path) + " step " + std::to_string(k) +
+                                  (second_order ? " (second order)" : " (first order)");
+        ASSERT_EQ(r.status, SolveStatus::kOk) << where << ": " << r.reason;
+        ASSERT_TRUE(reaches(r.configuration, target)) << where;
+        const double d = (to_bending_vector(plain.configuration) - to_bending_vector(r.configuration)).cwiseAbs().maxCoeff();
+        worst_difference = std::max(worst_difference, d);
+        ASSERT_LE(d, 1e-7) << where;
+        EXPECT_TRUE(r.certificate.kkt || !plain.certificate.kkt)
+            << where << ": stationarity " << r.certificate.stationarity << " vs " << plain.certificate.stationarity;
+        (second_order ? predicted_iterations : first_order_iterations) += r.iterations;
+        if (second_order) prev_answer = r.configuration;
+      }
       before_that = before_prev;
       before_prev = prev;
-      prev = predicted.configuration;
+      prev = prev_answer;
     }
   }
   std::cout << "[pcc] predictor: " << plain_iterations << " iterations without it, " << first_order_iterations
