@@ -89,10 +89,12 @@ def compare(base, cand, limits):
         if oka is not None and okb is not None:
             ma = bool(oka.certificate & configuration_t.CERTIFIED_MINIMAL)
             mb = bool(okb.certificate & configuration_t.CERTIFIED_MINIMAL)
-            if ma != mb:
+            if oka.certificate and okb.certificate and ma != mb:
                 # One answer is a search cut by the solve budget (exact and
                 # within limits, not certified minimal): timing, like a
                 # BUDGET_EXCEEDED on one side, and its answer may differ.
+                # (0 means no solve ran on that answer's tick, e.g. a slew
+                # that arrived: nothing to compare.)
                 deadlines.append({"seq": seq, "base": "OK" if ma else "OK (not minimal)",
                                   "candidate": "OK" if mb else "OK (not minimal)"})
                 continue
