@@ -69,6 +69,18 @@ inline Mat3 reflection(const Vec3& e_unit) { return Mat3::Identity() - 2.0 * e_u
 /// diag(1, 1, -1), the z-flip of Eq. (31).
 inline Mat3 z_flip() { return Vec3(1.0, 1.0, -1.0).asDiagonal(); }
 
+/// reflection(e) * z_flip() written out (Eq. (31) with R_{i-1} = I): the
+/// rotation of one segment from its unit chord e, without the 3 x 3 product
+/// (the FK evaluates it for every segment of every solve).
+inline Mat3 reflection_z_flip(const Vec3& e_unit) {
+  const double x = e_unit.x(), y = e_unit.y(), z = e_unit.z();
+  Mat3 R;
+  R << 1.0 - 2.0 * x * x, -2.0 * x * y, 2.0 * x * z,  //
+      -2.0 * x * y, 1.0 - 2.0 * y * y, 2.0 * y * z,   //
+      -2.0 * x * z, -2.0 * y * z, 2.0 * z * z - 1.0;
+  return R;
+}
+
 /// Rotation by angle |w| about w/|w| (Rodrigues, exact series near 0).
 Mat3 rotation_from_vector(const Vec3& w_rad);
 

@@ -32,8 +32,7 @@ void segment_jet(double bx, double by, double L, bool with_derivatives, SegmentJ
     m = (xh * c - s) / (8.0 * xh2 * xh);
   }
   const Vec3 e(bx * k, by * k, c);  // Eq. (11)
-  const Mat3 Dz = z_flip();
-  out->R = reflection(e) * Dz;  // Eq. (31) with R_{i-1} = I
+  out->R = reflection_z_flip(e);  // Eq. (31) with R_{i-1} = I
   out->d = 2.0 * k * L * e;     // Eqs. (7), (10): c = L sinc(theta/2) = 2 k L
   if (!with_derivatives) return;
   const Vec3 de_x(k + bx * bx * m, bx * by * m, -0.5 * k * bx);
@@ -74,8 +73,13 @@ Frame forward_kinematics_bending(const BendingVector9& x, Jacobian69* J) {
   p_W[0].setZero();
   for (int i = 0; i < n; ++i) {
     segment_jet(x(3 * i), x(3 * i + 1), x(3 * i + 2), J != nullptr, &jet[i]);
-    p_W[i + 1] = p_W[i] + R_W[i] * jet[i].d;  // Eq. (8)
-    R_W[i + 1] = R_W[i] * jet[i].R;           // Eq. (6)
+    if (i == 0) {  // the base frame is the identity: no products
+      p_W[1] = jet[0].d;
+      R_W[1] = jet[0].R;
+      continue;
+    }
+    p_W[i + 1].noalias() = p_W[i] + R_W[i] * jet[i].d;  // Eq. (8)
+    R_W[i + 1].noalias() = R_W[i] * jet[i].R;           // Eq. (6)
   }
   if (J) {
     // A change of segment i moves tip i by R_W[i] dd and turns everything

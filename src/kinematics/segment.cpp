@@ -38,7 +38,9 @@ BendingCoords to_bending(const SegmentParams& q) {
 
 SegmentParams from_bending(const BendingCoords& c) {
   const double theta = c.b.norm();
-  const double phi = theta > 0.0 ? wrap_to_pi(std::atan2(c.b.y(), c.b.x())) : 0.0;
+  // atan2 is in [-pi, pi]; the convention is (-pi, pi] (atan2(-0, x < 0) = -pi).
+  double phi = theta > 0.0 ? std::atan2(c.b.y(), c.b.x()) : 0.0;
+  if (phi <= -M_PI) phi = M_PI;
   return SegmentParams{theta, phi, c.length};
 }
 
@@ -81,13 +83,20 @@ double chord_length(const SegmentParams& q) { return q.length * sinc(0.5 * q.the
 namespace {
 Frame transform_from_chord(const Vec3& e, double c) {
   Frame T;
-  T.R = reflection(e) * z_flip();  // Eqs. (2)-(5) as Eq. (31) with R_{i-1} = I
-  T.p = c * e;                      // Eqs. (7), (9)
+  T.R = reflection_z_flip(e);  // Eqs. (2)-(5) as Eq. (31) with R_{i-1} = I
+  T.p = c * e;                 // Eqs. (7), (9)
   return T;
 }
 }  // namespace
 
-Frame segment_transform(const SegmentParams& q) { return transform_from_chord(unit_chord_local(q), chord_length(q)); }
+// unit_chord_local and chord_length with sin(theta/2) taken once.
+Frame segment_transform(const SegmentParams& q) {
+  const double half = 0.5 * q.theta;
+  const double s = std::sin(half), ch = std::cos(half);
+  // sinc(half), with its series below 1e-3 (see sinc()).
+  const double k = std::abs(half) < 1e-3 ? sinc(half) : s / half;
+  return transform_from_chord(Vec3(s * std::cos(q.phi), s * std::sin(q.phi), ch), q.length * k);
+}
 
 Frame segment_transform(const BendingCoords& c) {
   return transform_from_chord(unit_chord_local(c.b), c.length * sinc(0.5 * c.b.norm()));
@@ -97,8 +106,8 @@ void forward_kinematics(const SegmentParams* q, int n, Frame* tips, const Frame&
   tips[0] = base;
   for (int i = 0; i < n; ++i) {
     const Frame T = segment_transform(q[i]);
-    tips[i + 1].p = tips[i].p + tips[i].R * T.p;  // Eq. (8)
-    tips[i + 1].R = tips[i].R * T.R;              // Eq. (6)
+    tips[i + 1].p.noalias() = tips[i].p + tips[i].R * T.p;  // Eq. (8)
+    tips[i + 1].R.noalias() = tips[i].R * T.R;              // Eq. (6)
   }
 }
 

@@ -197,6 +197,29 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   // start as without it.
   Attempt best;
   bool warm_done = false;
+  // The warm start leaves the FK after its last, tiny step to the check of
+  // the published form (Run::kWarmStart), which every answer passes
+  // anyway: done here once, and kept for the publish when this stays the
+  // answer. If it is not exact, the SQP goes on from it with its own checks.
+  Configuration q_checked{};
+  Vec9 x_checked = Vec9::Constant(NAN);
+  double position_checked = 0.0, orientation_checked = 0.0;
+  auto warm_start = [&](const Vec9& x0) {
+    Attempt a = detail::sqp_solve(p, x_prev, x0, goal, Pull::kFromStart, cap(p.max_iterations), 0,
+                                  detail::Run::kWarmStart);
+    res.iterations += a.iterations;
+    ++res.seeds_tried;
+    if (a.pose_unchecked) {
+      if (publishable(&model_, a.x, goal, &q_checked, &position_checked, &orientation_checked)) {
+        x_checked = a.x;
+        a.pose_unchecked = false;
+      } else {
+        a = detail::sqp_solve(p, x_prev, a.x, goal, Pull::kFromStart, cap(p.max_iterations), 0);
+        res.iterations += a.iterations;
+      }
+    }
+    return a;
+  };
   if (before_previous && finite_config(*before_previous)) {
     const Vec9 x_before = to_bending_vector(*before_previous);
     if (detail::cost_x(p, x_before, x_prev) <= tuning::kPredictorCost) {
@@ -206,16 +229,12 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         if (detail::cost_x(p, x_third, x_before) <= tuning::kPredictorCost)
           x_pred = 3.0 * (x_prev - x_before) + x_third;  // second order
       }
-      best = detail::sqp_solve(p, x_prev, x_pred, goal, Pull::kFromStart, cap(p.max_iterations), 0);
-      res.iterations += best.iterations;
-      ++res.seeds_tried;
+      best = warm_start(x_pred);
       warm_done = best.feasible && best.converged;
     }
   }
   if (!warm_done) {
-    const Attempt a = detail::sqp_solve(p, x_prev, x_prev, goal, Pull::kFromStart, cap(p.max_iterations), 0);
-    res.iterations += a.iterations;
-    ++res.seeds_tried;
+    const Attempt a = warm_start(x_prev);
     if (!best.feasible || (a.feasible && a.cost < best.cost)) best = a;
   }
   LimitRef blocking = best.blocking;
@@ -302,7 +321,11 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
 
   // ---- certify and publish ----
   Configuration q;
-  if (!publishable(&model_, best.x, goal, &q, &res.position_error, &res.orientation_error)) {
+  if (best.x == x_checked) {  // the warm start's answer, checked above
+    q = q_checked;
+    res.position_error = position_checked;
+    res.orientation_error = orientation_checked;
+  } else if (!publishable(&model_, best.x, goal, &q, &res.position_error, &res.orientation_error)) {
     std::snprintf(res.reason, sizeof res.reason, "solution lost accuracy in conversion (%.3g m, %.3g rad)",
                   res.position_error, res.orientation_error);
     res.position_error = res.orientation_error = 0.0;

@@ -114,14 +114,33 @@ struct Attempt {
   bool converged = false;      // stopped by the KKT test, not by a cap or the deadline
   LimitRef blocking{};         // the limit most recently hit (for the reason when infeasible)
   bool has_certificate = false;  // stopped by the KKT test: certificate and binding are of the answer
+  // Run::kWarmStart: the last, tiny step was taken without an FK; ev
+  // is of the point before it. The caller's FK of the published form checks
+  // x (feasible then means within limits only).
+  bool pose_unchecked = false;
   Certificate certificate{};
   LimitRef binding{};
+};
+
+/// What an SQP run is for.
+enum class Run : std::uint8_t {
+  // Tracking from the previous answer (or its prediction): the active set
+  // starts with the limits x0 sits on; a step that ends exact is certified by
+  // its QP's multipliers (certify_by_multipliers) with no further QP; and the
+  // FK after the last, tiny step is left to Solver::solve's check of the
+  // published form, which every answer passes anyway (pose_unchecked).
+  kWarmStart,
+  // The global stage's polishes and restarts: none of these. Their
+  // `converged` flags steer the stage (a converged answer skips the denser
+  // pass), and stopping them at the first certifiable point measurably
+  // skipped better minima on far jumps.
+  kSearch,
 };
 
 /// Active-set SQP from x0 towards min J(x; x_prev) s.t. FK(x) = target within
 /// every limit. deadline_ns: CLOCK_MONOTONIC [ns] past which it stops (0: none).
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
-                  int max_iterations, std::int64_t deadline_ns) noexcept;
+                  int max_iterations, std::int64_t deadline_ns, Run run = Run::kSearch) noexcept;
 
 double cost_x(const Problem& p, const Vec9& x, const Vec9& x_prev) noexcept;
 

@@ -164,40 +164,6 @@ struct ActiveSet {
   }
 };
 
-// Cholesky of an N x N symmetric positive definite matrix in place (lower
-// triangle), unrolled for the fixed N: Eigen's LLT goes through dynamic
-// blocks and costs several times more at these sizes.
-template <int N>
-bool cholesky(Eigen::Matrix<double, N, N>* M) {
-  auto& A = *M;
-  for (int j = 0; j < N; ++j) {
-    double d = A(j, j);
-    for (int k = 0; k < j; ++k) d -= A(j, k) * A(j, k);
-    if (!(d > 0.0)) return false;
-    d = std::sqrt(d);
-    A(j, j) = d;
-    for (int i = j + 1; i < N; ++i) {
-      double v = A(i, j);
-      for (int k = 0; k < j; ++k) v -= A(i, k) * A(j, k);
-      A(i, j) = v / d;
-    }
-  }
-  return true;
-}
-
-template <int N, int K>
-Eigen::Matrix<double, N, K> cholesky_solve(const Eigen::Matrix<double, N, N>& L, Eigen::Matrix<double, N, K> y) {
-  for (int i = 0; i < N; ++i) {
-    for (int k = 0; k < i; ++k) y.row(i) -= L(i, k) * y.row(k);
-    y.row(i) /= L(i, i);
-  }
-  for (int i = N - 1; i >= 0; --i) {
-    for (int k = i + 1; k < N; ++k) y.row(i) -= L(k, i) * y.row(k);
-    y.row(i) /= L(i, i);
-  }
-  return y;
-}
-
 // The equality-constrained QP of one active set: the two step parts and the
 // multipliers of the rows (lambda_e + pull * lambda_y), in C's row order.
 struct QpStep {
@@ -208,41 +174,72 @@ struct QpStep {
   bool ok = false;
 };
 
+// Cholesky factor L (lower, with the inverse of its diagonal) of the N x N
+// symmetric positive definite M + reg I, from M's lower triangle; unrolled
+// for the fixed N (Eigen's LLT goes through dynamic blocks and costs several
+// times more at these sizes). False when M + reg I is not positive definite.
+template <int N>
+bool cholesky(const double (&M)[N][N], double reg, double (&L)[N][N], double (&inv_diag)[N]) {
+  for (int j = 0; j < N; ++j) {
+    double d = M[j][j] + reg;
+    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+    if (!(d > 0.0)) return false;
+    const double inv = 1.0 / std::sqrt(d);
+    inv_diag[j] = inv;
+    for (int i = j + 1; i < N; ++i) {
+      double v = M[i][j];
+      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
+      L[i][j] = v * inv;
+    }
+  }
+  return true;
+}
+
+// Solves (L L^T) z = b in place for two right-hand sides at once (their
+// dependency chains interleave).
+template <int N>
+void cholesky_solve2(const double (&L)[N][N], const double (&inv_diag)[N], double (&z)[N], double (&w)[N]) {
+  for (int i = 0; i < N; ++i) {
+    double v = z[i], u = w[i];
+    for (int k = 0; k < i; ++k) v -= L[i][k] * z[k], u -= L[i][k] * w[k];
+    z[i] = v * inv_diag[i], w[i] = u * inv_diag[i];
+  }
+  for (int i = N - 1; i >= 0; --i) {
+    double v = z[i], u = w[i];
+    for (int k = i + 1; k < N; ++k) v -= L[k][i] * z[k], u -= L[k][i] * w[k];
+    z[i] = v * inv_diag[i], w[i] = u * inv_diag[i];
+  }
+}
+
 // Ct = C^T (9 x N): each constraint row is a contiguous column, so every
 // product below is a contiguous dot or axpy of 9.
 template <int N>
 QpStep solve_qp_n(const Eigen::Matrix<double, 9, N>& Ct, const Eigen::Matrix<double, N, 1>& e, const Vec9& D,
                   const Vec9& y, double damping_rel, bool pull) {
   QpStep s;
-  Eigen::Matrix<double, 9, N> CDt;  // (C D)^T
-  for (int i = 0; i < N; ++i) CDt.col(i) = Ct.col(i).cwiseProduct(D);
+  const Eigen::Matrix<double, 9, N> CDt = D.asDiagonal() * Ct;  // (C D)^T
   // M = C D C^T, lower triangle only (Cholesky reads no more).
-  Eigen::Matrix<double, N, N> M;
+  double M[N][N];
   double tr = 1e-300;
   for (int j = 0; j < N; ++j) {
-    for (int i = j; i < N; ++i) M(i, j) = CDt.col(i).dot(Ct.col(j));
-    tr += M(j, j);
+    for (int i = j; i < N; ++i) M[i][j] = CDt.col(i).dot(Ct.col(j));
+    tr += M[j][j];
   }
-  Eigen::Matrix<double, N, N> Lf = M;
-  Lf.diagonal().array() += std::max(damping_rel, tuning::kRegularisation) * tr;
-  if (!cholesky<N>(&Lf)) {
-    Lf = M;
-    Lf.diagonal().array() += std::max(damping_rel, tuning::kRegularisationFallback) * tr;
-    if (!cholesky<N>(&Lf)) return s;
-  }
-  Eigen::Matrix<double, N, 2> rhs;
-  for (int i = 0; i < N; ++i) rhs(i, 0) = e(i), rhs(i, 1) = Ct.col(i).dot(y);
-  const Eigen::Matrix<double, N, 2> sol = cholesky_solve<N, 2>(Lf, rhs);
-  s.d_feas.setZero();
-  s.d_opt = -y;
-  s.CtLambda.setZero();
-  for (int i = 0; i < N; ++i) {
-    const double lam = pull ? sol(i, 0) + sol(i, 1) : sol(i, 0);
-    s.d_feas += sol(i, 0) * CDt.col(i);
-    s.d_opt += sol(i, 1) * CDt.col(i);
-    s.CtLambda += lam * Ct.col(i);
-    s.lambda(i) = lam;
-  }
+  double L[N][N], inv_diag[N];
+  if (!cholesky<N>(M, std::max(damping_rel, tuning::kRegularisation) * tr, L, inv_diag) &&
+      !cholesky<N>(M, std::max(damping_rel, tuning::kRegularisationFallback) * tr, L, inv_diag))
+    return s;
+  double z_feas[N], z_opt[N];
+  for (int i = 0; i < N; ++i) z_feas[i] = e(i), z_opt[i] = Ct.col(i).dot(y);
+  cholesky_solve2<N>(L, inv_diag, z_feas, z_opt);
+  const Eigen::Map<const Eigen::Matrix<double, N, 1>> lambda_feas(z_feas), lambda_opt(z_opt);
+  const Eigen::Matrix<double, N, 1> lambda = pull ? Eigen::Matrix<double, N, 1>(lambda_feas + lambda_opt)
+                                                  : Eigen::Matrix<double, N, 1>(lambda_feas);
+  s.d_feas.noalias() = CDt * lambda_feas;
+  s.d_opt.noalias() = CDt * lambda_opt;
+  s.d_opt -= y;
+  s.CtLambda.noalias() = Ct * lambda;
+  s.lambda.template head<N>() = lambda;
   s.ok = true;
   return s;
 }
@@ -263,12 +260,17 @@ QpStep solve_qp(const Problem& p, const Mat69& A_scaled, const Vec6& r_scaled, c
   // Held lengths move to their bound within this step: d_k = delta_k, and
   // the free part of the step sees the rest, e - C delta.
   Vec9 delta = Vec9::Zero();
+  bool moved = false;
   for (int i = 0; i < kNumSegments; ++i)
-    if (as.length_side[i] != 0) delta(3 * i + 2) = as.length_bound[i] - x(3 * i + 2);
+    if (as.length_side[i] != 0) {
+      delta(3 * i + 2) = as.length_bound[i] - x(3 * i + 2);
+      moved = moved || delta(3 * i + 2) != 0.0;
+    }
   const Vec9 x_moved = x + delta;
   auto build = [&](auto& Ct, auto& e) {
     Ct.template leftCols<6>() = A_scaled.transpose();
-    e.template head<6>() = -r_scaled - A_scaled * delta;
+    e.template head<6>() = -r_scaled;
+    if (moved) e.template head<6>().noalias() -= A_scaled * delta;
     constexpr int kRows = std::decay_t<decltype(Ct)>::ColsAtCompileTime;
     for (int k = 0; k < as.n_rows && 6 + k < kRows; ++k) {
       Ct.col(6 + k) = as.rows[k].g.transpose();
@@ -405,19 +407,80 @@ void fill_certificate(const Problem& p, const ActiveSet& as, const QpStep& qp, c
   c->worst_multiplier = std::isfinite(worst) ? worst : 0.0;  // 0 with no active limit
 }
 
+// The certificate of x (reached by a step of the QP `qp`, and evaluated
+// with its Jacobian in ev) from that QP's multipliers, without a QP at x.
+// The optimality step d = -y + D C^T lambda is the W-least residual over all
+// lambda, so the residual of any lambda bounds the stationarity at x from
+// above: this certifies x whenever the old multipliers still do (they do
+// after a full Newton step, to the order of the step times the change of C).
+// False when the bound or a multiplier's sign fails, or x is not on every
+// limit of the active set (its multipliers would then not belong to x).
+bool certify_by_multipliers(const Problem& p, const ActiveSet& as, const QpStep& qp, const Vec9& x,
+                            const Evaluation& ev, const Vec9& x_prev, Certificate* c, LimitRef* binding) {
+  if (!qp.ok || !ev.has_jacobian) return false;
+  // C(x)^T lambda with the position rows scaled as in the QP.
+  Vec9 CtLambda = ev.A.topRows<3>().transpose() * (p.row_scale * qp.lambda.head<3>()) +
+                  ev.A.bottomRows<3>().transpose() * qp.lambda.segment<3>(3);
+  double worst = INFINITY;
+  for (int k = 0; k < as.n_rows; ++k) {
+    const ActiveSet::Row& row = as.rows[k];
+    Row9 g = row.g;
+    double slack;
+    if (row.theta_segment >= 0) {  // the tangent of the theta_max circle at x
+      const int i = row.theta_segment;
+      const Vec2 b = x.segment<2>(3 * i);
+      const double th = b.norm();
+      if (!(th > 0.0)) return false;
+      g.segment<2>(3 * i) = (b / th).transpose();
+      slack = row.upper - th;
+    } else {
+      slack = row.upper - g.dot(x);
+    }
+    if (!(std::abs(slack) <= tuning::kActiveTolerance)) return false;
+    CtLambda += qp.lambda(6 + k) * g.transpose();
+    worst = std::min(worst, -qp.lambda(6 + k));
+  }
+  for (int i = 0; i < kNumSegments; ++i) {
+    const int side = as.length_side[i];
+    if (side != 1 && side != -1) continue;
+    if (!(std::abs(x(3 * i + 2) - as.length_bound[i]) <= tuning::kActiveTolerance)) return false;
+    worst = std::min(worst, side * (CtLambda(3 * i + 2) - p.w(3 * i + 2) * (as.length_bound[i] - x_prev(3 * i + 2))));
+  }
+  if (std::isfinite(worst) && worst < -tuning::kMultiplierTolerance) return false;
+  const Vec9 d = free_metric(p, as).cwiseProduct(CtLambda) - free_pull(as, x, x_prev);
+  const Vec9 y = x - x_prev;
+  const double stationarity = std::sqrt(d.cwiseProduct(d).dot(p.w)) / (std::sqrt(y.cwiseProduct(y).dot(p.w)) + 1e-12);
+  if (!(stationarity <= tuning::kStationarityTolerance)) return false;
+  c->stationarity = stationarity;
+  c->worst_multiplier = std::isfinite(worst) ? worst : 0.0;
+  c->active_limits = count_active(as, binding);
+  return true;
+}
+
 }  // namespace
 
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
-                  int max_iterations, std::int64_t deadline_ns) noexcept {
+                  int max_iterations, std::int64_t deadline_ns, Run run) noexcept {
   Attempt a;
   a.x = x0;
   clamp_to_box(p, &a.x);  // start inside the box limits
   const double floor = 0.5 * (p.tol_position * p.row_scale + p.tol_orientation);
   const double feasible_bar = 0.1 * (tuning::kAcceptPosition_m * p.row_scale + tuning::kAcceptOrientation_rad);
 
+  // A warm start's active set starts with the limits x0 sits on (a tracking
+  // step along a limit keeps it: no pass to re-add it each solve); one whose
+  // multiplier has the wrong sign is released by the first pass.
   ActiveSet as;
-  for (int i = 0; i < kNumSegments; ++i)
-    if (p.fixed_length[i]) as.length_side[i] = 2, as.length_bound[i] = p.seg[i].length_min;
+  if (run == Run::kWarmStart) {
+    as = active_set_at(p, a.x);
+  } else {
+    for (int i = 0; i < kNumSegments; ++i)
+      if (p.fixed_length[i]) as.length_side[i] = 2;
+  }
+  for (int i = 0; i < kNumSegments; ++i) {  // held exactly at the bound (x0 is within kActiveTolerance)
+    const int side = as.length_side[i];
+    if (side != 0) as.length_bound[i] = side == 1 ? p.seg[i].length_max : p.seg[i].length_min;
+  }
 
   evaluate(a.x, target, &a.ev, true);
   Evaluation trial;
@@ -599,9 +662,15 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
         // step on.
         Vec9 x_last = a.x + delta;
         clamp_to_box(p, &x_last);
-        evaluate(x_last, target, &trial, false);
-        done = trial.position_error <= p.tol_position && trial.orientation_error <= p.tol_orientation;
-        if (done) a.x = x_last, a.ev = trial;
+        if (run == Run::kWarmStart) {
+          a.x = x_last;
+          a.pose_unchecked = true;
+          done = true;
+        } else {
+          evaluate(x_last, target, &trial, false);
+          done = trial.position_error <= p.tol_position && trial.orientation_error <= p.tol_orientation;
+          if (done) a.x = x_last, a.ev = trial;
+        }
       }
       if (done) {
         a.converged = true;
@@ -684,6 +753,22 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     const double taken = (x_best - a.x).cwiseProduct(p.step_scale).cwiseAbs().maxCoeff();
     a.x = x_best;
     a.ev = ev_best;
+    // A warm start exact after the step: certified by this iteration's
+    // multipliers, the next QP is not needed (after a predictor that was a
+    // little off, this saves the second iteration).
+    if (run == Run::kWarmStart && with_pull && a.ev.position_error <= p.tol_position &&
+        a.ev.orientation_error <= p.tol_orientation) {
+      Certificate c;
+      LimitRef binding;
+      if (certify_by_multipliers(p, as, qp, a.x, a.ev, x_prev, &c, &binding)) {
+        a.iterations = it + 1;
+        a.converged = true;
+        a.certificate = c;
+        a.binding = binding;
+        a.has_certificate = true;
+        break;
+      }
+    }
     // The full step, this small, from an exact point: converged (the next
     // one would be of its square).
     if (taken_full && taken < tuning::kConvergedStep * 1e-3 && a.ev.position_error <= p.tol_position &&
@@ -692,10 +777,12 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       break;
     }
   }
-  a.feasible = a.ev.position_error <= tuning::kAcceptPosition_m &&
-               a.ev.orientation_error <= tuning::kAcceptOrientation_rad && violation(p, a.x) <= 1e-12;
+  a.feasible = (a.pose_unchecked || (a.ev.position_error <= tuning::kAcceptPosition_m &&
+                                      a.ev.orientation_error <= tuning::kAcceptOrientation_rad)) &&
+               violation(p, a.x) <= 1e-12;
   a.cost = cost_x(p, a.x, x_prev);
   if (!a.feasible && J_kept < INFINITY) {
+    a.pose_unchecked = false;
     // Ended outside: the best exact in-limit iterate seen (no certificate).
     a.x = x_kept;
     a.ev = ev_kept;
