@@ -164,6 +164,17 @@ struct ActiveSet {
   }
 };
 
+// The QP's loops run over compile-time sizes (6..9): fully unrolled, their
+// small arrays stay in registers (rolled, GCC keeps them in memory and the
+// factorisation stalls on store-to-load forwarding; about 35 % slower).
+#if defined(__clang__)
+#define PCC_UNROLL _Pragma("unroll")
+#elif defined(__GNUC__)
+#define PCC_UNROLL _Pragma("GCC unroll 9")
+#else
+#define PCC_UNROLL
+#endif
+
 // The equality-constrained QP of one active set: the two step parts and the
 // multipliers of the rows (lambda_e + pull * lambda_y), in C's row order.
 struct QpStep {
@@ -174,40 +185,58 @@ struct QpStep {
   bool ok = false;
 };
 
-// Cholesky factor L (lower, with the inverse of its diagonal) of the N x N
-// symmetric positive definite M + reg I, from M's lower triangle; unrolled
-// for the fixed N (Eigen's LLT goes through dynamic blocks and costs several
-// times more at these sizes). False when M + reg I is not positive definite.
+// LDL^T factor (L unit lower, with the inverse of D) of the N x N symmetric
+// positive definite M + reg I, from M's lower triangle; unrolled for the
+// fixed N (Eigen's LLT goes through dynamic blocks and costs several times
+// more at these sizes), and without Cholesky's square roots: one division
+// per column on the dependency chain. False when M + reg I is not positive
+// definite.
 template <int N>
-bool cholesky(const double (&M)[N][N], double reg, double (&L)[N][N], double (&inv_diag)[N]) {
+bool ldlt(const double (&M)[N][N], double reg, double (&L)[N][N], double (&inv_d)[N]) {
+  double D[N];
+  PCC_UNROLL
   for (int j = 0; j < N; ++j) {
+    double v[N];  // L(j, k) d_k
     double d = M[j][j] + reg;
-    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+    PCC_UNROLL
+    for (int k = 0; k < j; ++k) {
+      v[k] = L[j][k] * D[k];
+      d -= L[j][k] * v[k];
+    }
     if (!(d > 0.0)) return false;
-    const double inv = 1.0 / std::sqrt(d);
-    inv_diag[j] = inv;
+    const double inv = 1.0 / d;
+    D[j] = d;
+    inv_d[j] = inv;
+    PCC_UNROLL
     for (int i = j + 1; i < N; ++i) {
-      double v = M[i][j];
-      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
-      L[i][j] = v * inv;
+      double m = M[i][j];
+      PCC_UNROLL
+      for (int k = 0; k < j; ++k) m -= L[i][k] * v[k];
+      L[i][j] = m * inv;
     }
   }
   return true;
 }
 
-// Solves (L L^T) z = b in place for two right-hand sides at once (their
+// Solves (L D L^T) z = b in place for two right-hand sides at once (their
 // dependency chains interleave).
 template <int N>
-void cholesky_solve2(const double (&L)[N][N], const double (&inv_diag)[N], double (&z)[N], double (&w)[N]) {
+void ldlt_solve2(const double (&L)[N][N], const double (&inv_d)[N], double (&z)[N], double (&w)[N]) {
+  PCC_UNROLL
   for (int i = 0; i < N; ++i) {
-    double v = z[i], u = w[i];
-    for (int k = 0; k < i; ++k) v -= L[i][k] * z[k], u -= L[i][k] * w[k];
-    z[i] = v * inv_diag[i], w[i] = u * inv_diag[i];
+    double a = z[i], b = w[i];
+    PCC_UNROLL
+    for (int k = 0; k < i; ++k) a -= L[i][k] * z[k], b -= L[i][k] * w[k];
+    z[i] = a, w[i] = b;
   }
+  PCC_UNROLL
+  for (int i = 0; i < N; ++i) z[i] *= inv_d[i], w[i] *= inv_d[i];
+  PCC_UNROLL
   for (int i = N - 1; i >= 0; --i) {
-    double v = z[i], u = w[i];
-    for (int k = i + 1; k < N; ++k) v -= L[k][i] * z[k], u -= L[k][i] * w[k];
-    z[i] = v * inv_diag[i], w[i] = u * inv_diag[i];
+    double a = z[i], b = w[i];
+    PCC_UNROLL
+    for (int k = i + 1; k < N; ++k) a -= L[k][i] * z[k], b -= L[k][i] * w[k];
+    z[i] = a, w[i] = b;
   }
 }
 
@@ -221,17 +250,20 @@ QpStep solve_qp_n(const Eigen::Matrix<double, 9, N>& Ct, const Eigen::Matrix<dou
   // M = C D C^T, lower triangle only (Cholesky reads no more).
   double M[N][N];
   double tr = 1e-300;
+  PCC_UNROLL
   for (int j = 0; j < N; ++j) {
+    PCC_UNROLL
     for (int i = j; i < N; ++i) M[i][j] = CDt.col(i).dot(Ct.col(j));
     tr += M[j][j];
   }
-  double L[N][N], inv_diag[N];
-  if (!cholesky<N>(M, std::max(damping_rel, tuning::kRegularisation) * tr, L, inv_diag) &&
-      !cholesky<N>(M, std::max(damping_rel, tuning::kRegularisationFallback) * tr, L, inv_diag))
+  double L[N][N], inv_d[N];
+  if (!ldlt<N>(M, std::max(damping_rel, tuning::kRegularisation) * tr, L, inv_d) &&
+      !ldlt<N>(M, std::max(damping_rel, tuning::kRegularisationFallback) * tr, L, inv_d))
     return s;
   double z_feas[N], z_opt[N];
+  PCC_UNROLL
   for (int i = 0; i < N; ++i) z_feas[i] = e(i), z_opt[i] = Ct.col(i).dot(y);
-  cholesky_solve2<N>(L, inv_diag, z_feas, z_opt);
+  ldlt_solve2<N>(L, inv_d, z_feas, z_opt);
   const Eigen::Map<const Eigen::Matrix<double, N, 1>> lambda_feas(z_feas), lambda_opt(z_opt);
   const Eigen::Matrix<double, N, 1> lambda = pull ? Eigen::Matrix<double, N, 1>(lambda_feas + lambda_opt)
                                                   : Eigen::Matrix<double, N, 1>(lambda_feas);
