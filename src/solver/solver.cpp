@@ -137,6 +137,42 @@ bool publishable(const RobotModel* clamp_to, const Vec9& x, const Frame& goal, C
   return *position_error <= tuning::kAcceptPosition_m && *orientation_error <= tuning::kAcceptOrientation_rad;
 }
 
+// to_bending_vector(q), and each segment's (cos phi, sin phi).
+Vec9 bending_and_direction(const Configuration& q, Vec2* dir) {
+  Vec9 x;
+  for (int i = 0; i < kNumSegments; ++i) {
+    dir[i] = Vec2(std::cos(q[i].phi), std::sin(q[i].phi));
+    x.segment<3>(3 * i) << q[i].theta * dir[i], q[i].length;
+  }
+  return x;
+}
+
+// to_bending_vector(q) for q near a configuration q_ref whose directions
+// dir_ref are known (the answers before previous on a stream): a segment's
+// direction is dir_ref turned by the small phi difference, whose cos and sin
+// are series exact in double below kSeriesAngle (the next terms are below
+// 1e-17), instead of a sincos each; sincos beyond it. Also q's directions.
+Vec9 bending_near(const Configuration& q, const Configuration& q_ref, const Vec2* dir_ref, Vec2* dir) {
+  constexpr double kSeriesAngle = 0.05;  // [rad]: d^9 / 9! < 6e-18
+  Vec9 x;
+  for (int i = 0; i < kNumSegments; ++i) {
+    double d = q[i].phi - q_ref[i].phi;  // both in (-pi, pi]
+    if (d > M_PI) d -= 2.0 * M_PI;
+    if (d <= -M_PI) d += 2.0 * M_PI;
+    if (std::abs(d) <= kSeriesAngle) {
+      const double d2 = d * d;
+      const double s = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+      const double c = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+      const Vec2& r = dir_ref[i];
+      dir[i] = Vec2(c * r.x() - s * r.y(), s * r.x() + c * r.y());
+    } else {
+      dir[i] = Vec2(std::cos(q[i].phi), std::sin(q[i].phi));
+    }
+    x.segment<3>(3 * i) << q[i].theta * dir[i], q[i].length;
+  }
+  return x;
+}
+
 // The better of two attempts: exact within limits first, then lower J.
 void keep_better(const Attempt& a, Attempt* best) {
   if (a.feasible && (!best->feasible || a.cost < best->cost)) *best = a;
@@ -178,7 +214,8 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   const std::int64_t reserve = std::min<std::int64_t>(tuning::kBudgetReserve_ns, options_.time_budget_ns / 10);
   const std::int64_t deadline = options_.time_budget_ns > 0 ? t0 + options_.time_budget_ns - reserve : 0;
   auto out_of_time = [&] { return deadline != 0 && detail::now_ns() > deadline; };
-  const Vec9 x_prev = to_bending_vector(previous);
+  Vec2 dir_prev[kNumSegments];  // (cos phi, sin phi) of previous, reused by the predictor
+  const Vec9 x_prev = bending_and_direction(previous, dir_prev);
 
   // ---- warm_track: the SQP from the previous configuration ----
   // It is not cut by the time budget: bounded by max_iterations (30, about
@@ -221,11 +258,13 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     return a;
   };
   if (before_previous && finite_config(*before_previous)) {
-    const Vec9 x_before = to_bending_vector(*before_previous);
+    Vec2 dir_before[kNumSegments];
+    const Vec9 x_before = bending_near(*before_previous, previous, dir_prev, dir_before);
     if (detail::cost_x(p, x_before, x_prev) <= tuning::kPredictorCost) {
       Vec9 x_pred = 2.0 * x_prev - x_before;
       if (before_that && finite_config(*before_that)) {
-        const Vec9 x_third = to_bending_vector(*before_that);
+        Vec2 dir_third[kNumSegments];
+        const Vec9 x_third = bending_near(*before_that, *before_previous, dir_before, dir_third);
         if (detail::cost_x(p, x_third, x_before) <= tuning::kPredictorCost)
           x_pred = 3.0 * (x_prev - x_before) + x_third;  // second order
       }
