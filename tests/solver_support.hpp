@@ -5,6 +5,7 @@
 #include <pcc/config.hpp>
 #include <pcc/solver.hpp>
 #include <pcc/three_segment.hpp>
+#include <pcc/two_segment.hpp>
 
 #include "test_support.hpp"
 
@@ -71,17 +72,29 @@ inline double step_size(const RobotModel& m, const Configuration& a, const Confi
 
 /// An independent, slow global search for the least J over the exact family
 /// (the test's reference, not the solver's code path): a fine grid of
-/// (theta_1, phi_1, tau) through the public closed form of Eqs. (43)-(46),
-/// then a pattern search from the best grid members on the same exact
-/// family. Every point it scores is exact by construction (checked) and
-/// within the limits. Returns INFINITY when it finds no such point.
+/// (theta_1, phi_1, u) through the public closed form of Eqs. (43)-(46), with
+/// tip 2 placed by u either as the chord-scaled tau around the arc between
+/// frame 1 and the goal or as the angle along the whole tip circle (Eq. (42),
+/// tip_circle_point), then a pattern search from the best grid members on
+/// the same exact family. Every point it scores is exact by construction
+/// (checked) and within the limits. Returns INFINITY when it finds no such
+/// point.
 inline double fine_family_search(const Solver& solver, const TargetPose& t, const Configuration& prev,
                                  int n_theta = 24, int n_phi = 48, int n_tau = 24, Configuration* best_q = nullptr) {
   const RobotModel& m = solver.model();
   const Frame goal{t.q_BT.normalized().toRotationMatrix(), t.p_BT};
-  auto J_of = [&](double th, double ph, double tau, Configuration* q) -> double {
+  auto J_of = [&](double th, double ph, double u, bool circle, Configuration* q) -> double {
     if (th < 0.0 || th > m.segments[0].theta_max) return INFINITY;
-    const ThreeSegmentSolution cf = three_segment_from_theta_phi_tau(Frame{}, goal, th, ph, tau);
+    ThreeSegmentSolution cf;
+    if (circle) {
+      Frame f1;
+      if (three_segment_first_frame(Frame{}, goal, th, ph, &f1) != GeometryStatus::kOk) return INFINITY;
+      const TipCircle c = tip_circle(f1, goal);
+      if (c.status != GeometryStatus::kOk) return INFINITY;
+      cf = three_segment_from_tips(Frame{}, goal, f1.p, tip_circle_point(c, f1.p, u));
+    } else {
+      cf = three_segment_from_theta_phi_tau(Frame{}, goal, th, ph, u);
+    }
     if (cf.status != GeometryStatus::kOk || !(cf.position_residual <= 1e-9) || !(cf.orientation_residual <= 1e-9))
       return INFINITY;
     Configuration c{cf.segments[0], cf.segments[1], cf.segments[2]};
@@ -95,28 +108,29 @@ inline double fine_family_search(const Solver& solver, const TargetPose& t, cons
     if (q) *q = c;
     return solver.cost(c, prev);
   };
-  struct P { double J, th, ph, tau; };
+  struct P { double J, th, ph, u; bool circle; };
   std::vector<P> grid;
   for (int a = 0; a < n_theta; ++a)
     for (int b = 0; b < n_phi; ++b)
-      for (int c = 0; c < n_tau; ++c) {
+      for (int c = 0; c < 2 * n_tau; ++c) {
+        const bool circle = c >= n_tau;
         const double th = (a + 0.5) / n_theta * m.segments[0].theta_max, ph = -M_PI + 2 * M_PI * b / n_phi,
-                     tau = -0.25 + 1.5 * (c + 0.5) / n_tau;
-        const double J = J_of(th, ph, tau, nullptr);
-        if (std::isfinite(J)) grid.push_back({J, th, ph, tau});
+                     u = circle ? 2 * M_PI * (c - n_tau + 0.5) / n_tau : -0.25 + 1.5 * (c + 0.5) / n_tau;
+        const double J = J_of(th, ph, u, circle, nullptr);
+        if (std::isfinite(J)) grid.push_back({J, th, ph, u, circle});
       }
   std::sort(grid.begin(), grid.end(), [](const P& x, const P& y) { return x.J < y.J; });
   double best = INFINITY;
   for (std::size_t k = 0; k < std::min<std::size_t>(grid.size(), 6); ++k) {
     P p = grid[k];
-    double h[3] = {0.5 * m.segments[0].theta_max / n_theta, M_PI / n_phi, 0.75 / n_tau};
+    double h[3] = {0.5 * m.segments[0].theta_max / n_theta, M_PI / n_phi, (p.circle ? M_PI : 0.75) / n_tau};
     for (int round = 0; round < 60; ++round) {
       bool improved = false;
       for (int d = 0; d < 3; ++d)
         for (int sgn : {-1, 1}) {
           P q = p;
-          (d == 0 ? q.th : d == 1 ? q.ph : q.tau) += sgn * h[d];
-          q.J = J_of(q.th, q.ph, q.tau, nullptr);
+          (d == 0 ? q.th : d == 1 ? q.ph : q.u) += sgn * h[d];
+          q.J = J_of(q.th, q.ph, q.u, q.circle, nullptr);
           if (q.J < p.J) p = q, improved = true;
         }
       if (!improved)
@@ -124,7 +138,7 @@ inline double fine_family_search(const Solver& solver, const TargetPose& t, cons
     }
     if (p.J < best) {
       best = p.J;
-      if (best_q) J_of(p.th, p.ph, p.tau, best_q);
+      if (best_q) J_of(p.th, p.ph, p.u, p.circle, best_q);
     }
   }
   return best;

@@ -642,7 +642,7 @@ TEST(SolverGlobal, InextensibleEnumerationFindsThePlantedSolution) {
     const Configuration prev = random_configuration(g, m, 0.8);
     const TargetPose t = target_of(gen);
     const AllSolutions all = solver.solve_all(t, prev);
-    ASSERT_EQ(all.status, SolveStatus::kOk) << all.reason;
+    ASSERT_EQ(all.status, SolveStatus::kOk) << all.reason << " (case " << i << ")";
     total_roots += all.count;
     bool has_gen = false;
     for (int k = 0; k < all.count; ++k) {

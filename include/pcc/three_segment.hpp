@@ -48,6 +48,12 @@ ThreeSegmentSolution three_segment_from_sphere_point(const Frame& a, const Frame
 ThreeSegmentSolution three_segment_from_theta_phi_eta(const Frame& a, const Frame& b, double theta1_rad,
                                                       double phi1_rad, double eta_rad);
 
+/// Frame 1 (tip 1 and R_1) from (theta_1, phi_1), Eqs. (43)-(46), as used by
+/// the two functions around it: kEqualOrientations when R_1 = R_b (c_1 is
+/// free, Sec. VI-A), kSingular where Eq. (46)'s denominator vanishes.
+GeometryStatus three_segment_first_frame(const Frame& a, const Frame& b, double theta1_rad, double phi1_rad,
+                                         Frame* frame1);
+
 /// The same with tip 2 chosen by the chord-scaled tau instead of eta.
 ThreeSegmentSolution three_segment_from_theta_phi_tau(const Frame& a, const Frame& b, double theta1_rad,
                                                       double phi1_rad, double tau);

@@ -111,6 +111,11 @@ GeometryStatus first_frame_from_theta_phi(const Frame& a, const Frame& b, double
 }
 }  // namespace
 
+GeometryStatus three_segment_first_frame(const Frame& a, const Frame& b, double theta1_rad, double phi1_rad,
+                                         Frame* frame1) {
+  return first_frame_from_theta_phi(a, b, theta1_rad, phi1_rad, frame1);
+}
+
 ThreeSegmentSolution three_segment_from_theta_phi_eta(const Frame& a, const Frame& b, double theta1_rad,
                                                       double phi1_rad, double eta_rad) {
   ThreeSegmentSolution out;

@@ -16,6 +16,7 @@
 // seed Newton (the SQP with every length held, a square 6 x 6 system); the
 // distinct roots found are the solutions.
 #include <pcc/three_segment.hpp>
+#include <pcc/two_segment.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -73,15 +74,54 @@ FamilyChart make_chart(const Problem& p, const Frame& goal) {
   return c;
 }
 
+// tau (the chord-scaled parameter of two_segment_middle_tip()) of sample h
+// in [0, 1) for tip 2 anywhere on the tip circle of frame 1 and the goal
+// (Eq. (42)), not only on the arc between them. The chord of segment 2 leaves
+// tip 1 at the inscribed angle beta = tau * angle / 2 from Delta, so beta over
+// an interval of length pi covers the circle once. The chords are
+// 2 r sin(angle / 2 - beta) (segment 2) and 2 r sin(beta) (segment 3), with
+// r = |Delta| / (2 sin(angle / 2)) the circle's radius (Eq. (41)), and an arc
+// is never shorter than its chord: beta is sampled uniformly where both are
+// within length_max. Near-equal orientations (the circle becomes the line
+// through both ends, Sec. VI-A) keep the chord-scaled window. False when no
+// point of the circle is within reach.
+bool tau_on_circle(const Problem& p, const Frame& frame1, const Frame& goal, double h, double* tau) {
+  const RotationAxis ax = rotation_axis(frame1.R, goal.R);
+  const double angle = ax.angle;
+  if (!(angle > 1e-9)) {
+    *tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * h;
+    return true;
+  }
+  const double two_r = (goal.p - frame1.p).norm() / std::sin(0.5 * angle);
+  auto half_width = [&](double chord_max) { return chord_max >= two_r ? 0.5 * M_PI : std::asin(chord_max / two_r); };
+  const double a3 = half_width(p.seg[2].length_max), a2 = half_width(p.seg[1].length_max);
+  // |sin beta| <= ..: beta in [-a3, a3] (beta taken in [-pi/2, pi/2]);
+  // |sin(angle/2 - beta)| <= ..: beta in [angle/2 - a2, angle/2 + a2] + m pi.
+  double lo[3], hi[3], total = 0.0;
+  int n = 0;
+  for (int m = -1; m <= 1; ++m) {
+    const double l = std::max(-a3, 0.5 * angle - a2 + m * M_PI), u = std::min(a3, 0.5 * angle + a2 + m * M_PI);
+    if (u > l) lo[n] = l, hi[n] = u, total += u - l, ++n;
+  }
+  if (!(total > 0.0)) return false;
+  double t = h * total;
+  int k = 0;
+  while (k + 1 < n && t > hi[k] - lo[k]) t -= hi[k] - lo[k], ++k;
+  *tau = 2.0 * (lo[k] + std::min(t, hi[k] - lo[k])) / angle;
+  return true;
+}
+
 // The s-th family member of the sample set, or false when it is not an exact
-// closed-form solution (a singular construction, a degenerate circle).
-bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal, int s, Vec9* x) {
+// closed-form solution (a singular construction, a degenerate circle) or
+// tip 2 has no point of its circle within reach.
+bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal, int s, TipTwo tip2, Vec9* x) {
   const Vec3 h = halton3(s + 1);
-  const double tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * h(2);
-  ThreeSegmentSolution cf;
+  Frame frame1;  // tip 1 and R_1 (the base frame is the identity)
   switch (chart.kind) {
     case FamilyChart::Kind::kThetaPhi:  // Eqs. (43)-(46) directly
-      cf = three_segment_from_theta_phi_tau(Frame{}, goal, h(0) * p.seg[0].theta_max, -M_PI + 2.0 * M_PI * h(1), tau);
+      if (three_segment_first_frame(Frame{}, goal, h(0) * p.seg[0].theta_max, -M_PI + 2.0 * M_PI * h(1), &frame1) !=
+          GeometryStatus::kOk)
+        return false;
       break;
     case FamilyChart::Kind::kDirections: {
       // The chord of segment 1 leaves the base at theta_1 / 2 from z (Eq. (11));
@@ -90,25 +130,36 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
       const Vec3 e(std::sin(half) * std::cos(phi), std::sin(half) * std::sin(phi), std::cos(half));
       const double c = 2.0 * chart.center.dot(e);
       if (!(c > 0.0)) return false;
-      cf = three_segment_from_sphere_point(Frame{}, goal, c * e, tau);
+      frame1.p = c * e;
       break;
     }
     case FamilyChart::Kind::kCap: {
       // A disc of the tangent plane at the base, projected onto the sphere.
       const double rho = chart.chord_max * std::sqrt(h(0)), a = 2.0 * M_PI * h(1);
       const Vec3 q = rho * (std::cos(a) * chart.u1 + std::sin(a) * chart.u2);
-      const Vec3 tip1 = chart.center + chart.radius * (q - chart.center).normalized();
-      cf = three_segment_from_sphere_point(Frame{}, goal, tip1, tau);
+      frame1.p = chart.center + chart.radius * (q - chart.center).normalized();
       break;
     }
     case FamilyChart::Kind::kPlane: {
       // Coplanar targets (Eq. (56)): tip 1 anywhere in the degenerate plane.
       const double rho = chart.chord_max * std::sqrt(h(0)), a = 2.0 * M_PI * h(1);
-      cf = three_segment_from_sphere_point(Frame{}, goal, rho * (std::cos(a) * chart.u1 + std::sin(a) * chart.u2),
-                                           tau);
+      frame1.p = rho * (std::cos(a) * chart.u1 + std::sin(a) * chart.u2);
       break;
     }
   }
+  if (chart.kind != FamilyChart::Kind::kThetaPhi) {
+    const double c = frame1.p.norm();
+    if (!(c > 0.0)) return false;
+    frame1.R = reflection_z_flip(frame1.p / c);  // Eq. (31) from the base
+  }
+  double tau;
+  const double window = tip2 == TipTwo::kArc ? 1.0 : tip2 == TipTwo::kArcAndCircle ? 0.5 : 0.0;  // share of h(2)
+  if (h(2) < window) {
+    tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * h(2) / window;
+  } else if (!tau_on_circle(p, frame1, goal, (h(2) - window) / (1.0 - window), &tau)) {
+    return false;
+  }
+  const ThreeSegmentSolution cf = three_segment_from_sphere_point(Frame{}, goal, frame1.p, tau);
   if (cf.status != GeometryStatus::kOk || !(cf.position_residual <= tuning::kSeedResidual) ||
       !(cf.orientation_residual <= tuning::kSeedResidual))
     return false;
@@ -120,13 +171,13 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
 // of the sample set, checking the deadline every 4 (about 5 us). Returns false when the deadline cut
 // the set short.
 template <typename Visit>
-bool for_each_member(const Problem& p, const Frame& goal, int first, int n_samples, std::int64_t deadline_ns,
+bool for_each_member(const Problem& p, const Frame& goal, int first, int n_samples, TipTwo tip2, std::int64_t deadline_ns,
                      Visit visit) {
   const FamilyChart chart = make_chart(p, goal);
   Vec9 x;
   for (int s = first; s < first + n_samples; ++s) {
     if ((s & 3) == 3 && deadline_ns != 0 && now_ns() > deadline_ns) return false;
-    if (family_member(p, chart, goal, s, &x)) visit(x);
+    if (family_member(p, chart, goal, s, tip2, &x)) visit(x);
   }
   return true;
 }
@@ -134,8 +185,8 @@ bool for_each_member(const Problem& p, const Frame& goal, int first, int n_sampl
 }  // namespace
 
 void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
-                          std::int64_t deadline_ns, FamilyCandidates* out) noexcept {
-  out->complete = for_each_member(p, goal, first, n_samples, deadline_ns, [&](const Vec9& x) {
+                          TipTwo tip2, std::int64_t deadline_ns, FamilyCandidates* out) noexcept {
+  out->complete = for_each_member(p, goal, first, n_samples, tip2, deadline_ns, [&](const Vec9& x) {
     ++out->seen;
     LimitRef worst;
     const double v = violation(p, x, &worst);
@@ -175,7 +226,14 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   // Seeds: the members whose lengths are nearest the fixed ones.
   SeedSet seeds;
   seeds.cap = std::clamp(n_seeds, 1, SeedSet::kSize);
-  roots->complete = for_each_member(relaxed, goal, 0, n_samples, deadline_ns, [&](const Vec9& x) {
+  // Isolated roots lie anywhere on the tip circles: tip 2 is sampled on the
+  // whole circle (the arc window alone missed 5 % of reachable far targets),
+  // where segments 2 and 3 are within the walker's lengths (a member's lengths
+  // miss the fixed ones; the walk below brings them there).
+  Problem sampler = relaxed;
+  sampler.seg[1].length_max = walker.seg[1].length_max;
+  sampler.seg[2].length_max = walker.seg[2].length_max;
+  roots->complete = for_each_member(sampler, goal, 0, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
     ++roots->seen;
     double miss = 0.0;
     for (int i = 0; i < kNumSegments; ++i)

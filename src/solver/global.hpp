@@ -16,10 +16,17 @@ struct FamilyCandidates {
   bool complete = true;  // false: the deadline cut the sample set short
 };
 
+/// Where the family samples tip 2 on its tip circle (Eq. (42)).
+enum class TipTwo : std::uint8_t {
+  kArc,            // the chord-scaled window around the arc between frame 1 and the goal
+  kArcAndCircle,   // half the samples there, half on the whole circle within reach
+  kCircle,         // the whole circle within reach
+};
+
 /// Samples members [first, first + n_samples) of the exact family's
 /// low-discrepancy set (see global.cpp).
 void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
-                          std::int64_t deadline_ns, FamilyCandidates* out) noexcept;
+                          TipTwo tip2, std::int64_t deadline_ns, FamilyCandidates* out) noexcept;
 
 using SeedSet = Best<tuning::kInextensibleSeedsAll>;
 

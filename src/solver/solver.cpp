@@ -326,7 +326,10 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         if (pass == 1 && best.feasible && best.converged) break;
         const int n = pass == 0 ? p.family_samples : (tuning::kDenserPass - 1) * p.family_samples;
         detail::FamilyCandidates fc;
-        detail::global_family_search(p, x_prev, goal, first, n, deadline, &fc);
+        // The first pass samples tip 2 around the arc between frame 1 and the
+        // goal; the denser one also on the rest of its circle.
+        detail::global_family_search(p, x_prev, goal, first, n,
+                                     pass == 0 ? detail::TipTwo::kArc : detail::TipTwo::kArcAndCircle, deadline, &fc);
         first += n;
         res.certificate.candidates += fc.seen;
         searched_everything = fc.complete;

@@ -731,7 +731,10 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       // A trial with restoration costs up to kRestoreSteps evaluations and
       // QPs: the budget is checked between trials, not only per iteration.
       if (ls > 0 && deadline_ns != 0 && now_ns() > deadline_ns) break;
-      Vec9 x_try = a.x + qp.d_feas + alpha * qp.d_opt;
+      // From a feasible point d_feas is the move of newly held lengths to
+      // their bounds (the rest of it is ~0): it is scaled with the pull, or a
+      // short trial would still carry the whole move and never restore.
+      Vec9 x_try = feasible_now ? Vec9(a.x + alpha * (qp.d_feas + qp.d_opt)) : Vec9(a.x + qp.d_feas + alpha * qp.d_opt);
       clamp_to_box(p, &x_try);
       evaluate(x_try, target, &trial, ls == 0);
       double res = scaled_residual(p, trial);
@@ -752,7 +755,12 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
           Mat69 At;
           Vec6 rt;
           scaled_rows(p, trial, &At, &rt);
-          const QpStep fix = solve_qp(p, At, rt, as, x_try, Vec9::Zero(), 0.0, false);
+          // Held lengths stay where the trial put them (a short trial stops
+          // them short of their bounds).
+          ActiveSet as_fix = as;
+          for (int i = 0; i < kNumSegments; ++i)
+            if (as_fix.length_side[i] == 1 || as_fix.length_side[i] == -1) as_fix.length_bound[i] = x_try(3 * i + 2);
+          const QpStep fix = solve_qp(p, At, rt, as_fix, x_try, Vec9::Zero(), 0.0, false);
           if (!fix.ok) break;
           x_try += fix.d_feas;
           clamp_to_box(p, &x_try);
