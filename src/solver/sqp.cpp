@@ -756,10 +756,16 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
           Vec6 rt;
           scaled_rows(p, trial, &At, &rt);
           // Held lengths stay where the trial put them (a short trial stops
-          // them short of their bounds).
+          // them short of their bounds); theta_max rows are re-linearised at
+          // the trial (Newton on |b| = theta_max, not on the old tangent).
           ActiveSet as_fix = as;
           for (int i = 0; i < kNumSegments; ++i)
             if (as_fix.length_side[i] == 1 || as_fix.length_side[i] == -1) as_fix.length_bound[i] = x_try(3 * i + 2);
+          for (int r = 0; r < as_fix.n_rows; ++r) {
+            const int i = as_fix.rows[r].theta_segment;
+            const Vec2 b = x_try.segment<2>(3 * i);
+            if (i >= 0 && b.norm() > 0.5 * p.seg[i].theta_max) as_fix.rows[r].g.segment<2>(3 * i) = b.normalized().transpose();
+          }
           const QpStep fix = solve_qp(p, At, rt, as_fix, x_try, Vec9::Zero(), 0.0, false);
           if (!fix.ok) break;
           x_try += fix.d_feas;
