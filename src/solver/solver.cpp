@@ -336,8 +336,10 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         for (int k = 0; k < fc.in_limits.count && !out_of_time(); ++k) polish(fc.in_limits.x[k], Pull::kFromStart, 2);
         // No member within limits at this resolution: the nearest ones
         // outside are walked into the limits and onto the solution set (all
-        // of them: the first that arrives need not be the cheapest).
-        if (!best.feasible)
+        // of them: the first that arrives need not be the cheapest), also
+        // when the warm start answered (its answer is only the nearest
+        // branch's, and may not even be a KKT point).
+        if (!best.feasible || fc.in_limits.count == 0)
           for (int k = 0; k < fc.outside.count && !out_of_time(); ++k) polish(fc.outside.x[k], Pull::kOnceFeasible, 2);
         if (fc.outside.count > 0) blocking = fc.blocking;
       }
