@@ -320,7 +320,10 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       // A second, denser pass (the sample set continued to
       // kDenserPass x family_samples) only when the first leaves no
       // converged answer within the limits: a thin in-limit set, or polishes
-      // that stalled.
+      // that stalled. (Running it also when the first pass saw fewer than two
+      // members within the limits found 1-2 % more least-change answers on
+      // far jumps but doubled their median time and, under a 250 us budget,
+      // left 46 of 200 certified minimal instead of 187.)
       int first = 0;
       for (int pass = 0; pass < 2 && !out_of_time(); ++pass) {
         if (pass == 1 && best.feasible && best.converged) break;

@@ -694,7 +694,10 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
         // step on.
         Vec9 x_last = a.x + delta;
         clamp_to_box(p, &x_last);
-        if (run == Run::kWarmStart) {
+        // Deferred only where the linearisation is consistent: a step this
+        // small can only close a residual of its order (a larger one with a
+        // vanishing step is a limit blocking the pose, not convergence).
+        if (run == Run::kWarmStart && res0 <= 10.0 * tuning::kConvergedStep) {
           a.x = x_last;
           a.pose_unchecked = true;
           done = true;
