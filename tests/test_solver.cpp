@@ -520,19 +520,19 @@ TEST(SolverGlobal, FarJumpsAreSolvedExactlyAndLeastChange) {
     std::cout << "[pcc] far jumps" << (half ? " (half as far)" : "") << ": solved " << s.solved << " / " << s.n
               << ", least-change (fine search, 1e-4) " << s.minimal << ", KKT-certified " << s.kkt
               << ", worst J / reference " << s.worst_ratio << "\n";
-    // Issue #12 asks for every case solved and 99 % least-change; what this
-    // solver reaches today is gated here so that it cannot regress (the
-    // far-jump figures in docs/benchmarks.md): half-way jumps meet the goal;
-    // full far jumps are all solved at the default seed (99 % gated, for
-    // other seeds), 93 % least-change.
+    // Issue #12 asks for every case solved and 99 % least-change against a
+    // fine search of the whole family (tip 2 anywhere on its circle). Half-way
+    // jumps meet it; full far jumps reach 98-99 % least-change and 99-100 %
+    // KKT at the seeds tried (20240301, 1, 2; docs/benchmarks.md), gated a
+    // little below so that other seeds pass and a regression does not.
     if (half) {
       EXPECT_EQ(s.solved, s.n);
       EXPECT_GE(s.minimal, s.n * 99 / 100);
       EXPECT_GE(s.kkt, s.n * 99 / 100);
     } else {
       EXPECT_GE(s.solved, s.n * 99 / 100);
-      EXPECT_GE(s.minimal, s.n * 90 / 100);
-      EXPECT_GE(s.kkt, s.n * 87 / 100);
+      EXPECT_GE(s.minimal, s.n * 96 / 100);
+      EXPECT_GE(s.kkt, s.n * 97 / 100);
     }
   }
 }
@@ -662,10 +662,12 @@ TEST(SolverGlobal, InextensibleEnumerationFindsThePlantedSolution) {
   std::cout << "[pcc] inextensible enumeration: planted solution found in " << found << " / " << n << ", "
             << double(total_roots) / n << " roots per target; solve() answered " << solved
             << ", as cheap as the cheapest root found by solve_all in " << cheapest << "\n";
-  // Issue #12 asks for all roots; seeded Newton finds the planted one in
-  // most cases, not all (gated at today's level so that it cannot regress).
-  EXPECT_GE(found, n * 8 / 10);
-  EXPECT_GE(solved, n * 8 / 10);
+  // Issue #12 asks for all roots. Seeded Newton from members with tip 2
+  // anywhere on its circle finds the planted one in 20 / 20 at the seeds
+  // tried (16-19 / 20 when tip 2 was sampled only near the arc); gated a
+  // little below.
+  EXPECT_GE(found, n * 95 / 100);
+  EXPECT_GE(solved, n * 95 / 100);
 }
 
 }  // namespace

@@ -766,8 +766,9 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
             if (as_fix.length_side[i] == 1 || as_fix.length_side[i] == -1) as_fix.length_bound[i] = x_try(3 * i + 2);
           for (int r = 0; r < as_fix.n_rows; ++r) {
             const int i = as_fix.rows[r].theta_segment;
+            if (i < 0) continue;  // an actuator row: linear, nothing to re-linearise
             const Vec2 b = x_try.segment<2>(3 * i);
-            if (i >= 0 && b.norm() > 0.5 * p.seg[i].theta_max) as_fix.rows[r].g.segment<2>(3 * i) = b.normalized().transpose();
+            if (b.norm() > 0.5 * p.seg[i].theta_max) as_fix.rows[r].g.segment<2>(3 * i) = b.normalized().transpose();
           }
           const QpStep fix = solve_qp(p, At, rt, as_fix, x_try, Vec9::Zero(), 0.0, false);
           if (!fix.ok) break;
