@@ -247,7 +247,7 @@ QpStep solve_qp_n(const Eigen::Matrix<double, 9, N>& Ct, const Eigen::Matrix<dou
                   const Vec9& y, double damping_rel, bool pull) {
   QpStep s;
   const Eigen::Matrix<double, 9, N> CDt = D.asDiagonal() * Ct;  // (C D)^T
-  // M = C D C^T, lower triangle only (Cholesky reads no more).
+  // M = C D C^T, lower triangle only (the factorisation reads no more).
   double M[N][N];
   double tr = 1e-300;
   PCC_UNROLL
