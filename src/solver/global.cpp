@@ -200,8 +200,8 @@ void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goa
   });
 }
 
-void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples, int n_seeds,
-                            std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
+void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
+                            int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
                             int* iterations) noexcept {
   // An SQP run's cap within what is left of the iteration budget.
   auto cap = [&](int wanted) { return std::min(wanted, max_iterations_total - *iterations); };
@@ -233,7 +233,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   Problem sampler = relaxed;
   sampler.seg[1].length_max = walker.seg[1].length_max;
   sampler.seg[2].length_max = walker.seg[2].length_max;
-  roots->complete = for_each_member(sampler, goal, 0, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
+  roots->complete = for_each_member(sampler, goal, first, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
     ++roots->seen;
     double miss = 0.0;
     for (int i = 0; i < kNumSegments; ++i)
@@ -241,7 +241,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
     seeds.offer(x, miss);
   });
   const int n = std::min(seeds.count, n_seeds);
-  for (int k = -1; k < n; ++k) {
+  for (int k = first == 0 ? -1 : 0; k < n; ++k) {  // a later pass: the previous configuration ran already
     if ((deadline_ns != 0 && now_ns() > deadline_ns) || cap(1) <= 0) {
       roots->complete = false;
       break;

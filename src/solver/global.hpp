@@ -40,9 +40,12 @@ struct Roots {
   int tried = 0;  // Newton runs (the previous configuration and the seeds)
   bool complete = true;
 };
-/// iterations: added to; the runs stop (roots->complete = false) when it
-/// reaches max_iterations_total.
-void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int n_samples, int n_seeds,
-                            std::int64_t deadline_ns, int max_iterations_total, Roots* roots, int* iterations) noexcept;
+/// Samples members [first, first + n_samples); roots are added to those
+/// already in `roots` (first > 0: a later pass, which skips the Newton run
+/// from the previous configuration). iterations: added to; the runs stop
+/// (roots->complete = false) when it reaches max_iterations_total.
+void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
+                            int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
+                            int* iterations) noexcept;
 
 }  // namespace pcc::detail

@@ -301,9 +301,19 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     res.certificate.global_stage = true;
     if (p.all_fixed) {
       // ---- enumerate_inextensible ----
+      // A second, denser pass (the sample set continued to kDenserPass x
+      // family_samples, twice the seeds) when the first finds no root within
+      // the limits.
       detail::Roots roots;
-      detail::enumerate_inextensible(p, x_prev, goal, p.family_samples, tuning::kInextensibleSeeds, deadline,
-                                     p.max_total_iterations, &roots, &res.iterations);
+      for (int pass = 0; pass < 2 && !out_of_time(); ++pass) {
+        bool in_limits = false;
+        for (int k = 0; k < roots.count; ++k) in_limits = in_limits || roots.within_limits[k];
+        if (pass == 1 && in_limits) break;
+        detail::enumerate_inextensible(p, x_prev, goal, pass == 0 ? 0 : p.family_samples,
+                                       pass == 0 ? p.family_samples : (tuning::kDenserPass - 1) * p.family_samples,
+                                       pass == 0 ? tuning::kInextensibleSeeds : 2 * tuning::kInextensibleSeeds,
+                                       deadline, p.max_total_iterations, &roots, &res.iterations);
+      }
       res.seeds_tried += roots.tried;
       res.certificate.candidates = roots.seen;
       res.certificate.solutions = roots.count;
@@ -419,7 +429,7 @@ AllSolutions Solver::solve_all(const TargetPose& target, const Configuration& pr
   const Vec9 x_prev = to_bending_vector(previous);
   detail::Roots roots;
   int iterations = 0;
-  detail::enumerate_inextensible(p, x_prev, goal, tuning::kFamilySamplesAll, tuning::kInextensibleSeedsAll, 0,
+  detail::enumerate_inextensible(p, x_prev, goal, 0, tuning::kFamilySamplesAll, tuning::kInextensibleSeedsAll, 0,
                                  std::numeric_limits<int>::max(), &roots, &iterations);
   double best = INFINITY;
   for (int k = 0; k < roots.count; ++k) {

@@ -35,5 +35,8 @@ def test_run_with_the_floor_and_both_tick_phases(tmp_path):
         assert r["pose_error"]["position_m"]["max"] <= 1e-9
         waits[mode] = r["latency_us"]["wait_for_tick"]["p50"]
         assert "tick phase " + mode in (out / mode / "pcc-ikd.log").read_text()
-    # Ticks that follow the targets wait about the margin (100 us), not half a period.
-    assert waits["follow_targets"] < waits["free"], waits
+    # Ticks that follow the targets wait about the margin (100 us), not half a
+    # period. (Free ticks wait for whatever phase the two 1 kHz clocks happen
+    # to have in this one-second run, anywhere in [0, 1000) us: comparing
+    # against it failed whenever they happened to be nearly aligned.)
+    assert waits["follow_targets"] < 400, waits
