@@ -321,8 +321,19 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       for (int k = 0; k < roots.count; ++k) {
         if (!roots.within_limits[k]) continue;
         // Polish within the limits (actuator limits included): a root is
-        // isolated, so this only confirms it under the real problem.
-        polish(roots.x[k], Pull::kFromStart, 1);
+        // isolated, so this only confirms it under the real problem. Past
+        // the budget the root is taken as it is (exact and within every
+        // limit, checked by the enumeration; certify() gives its
+        // certificate), not polished.
+        if (!out_of_time()) {
+          polish(roots.x[k], Pull::kFromStart, 1);
+          continue;
+        }
+        Attempt a;
+        a.x = roots.x[k];
+        a.cost = detail::cost_x(p, a.x, x_prev);
+        a.feasible = true;
+        keep_better(a, &best);
       }
       if (!best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &blocking);
     } else {
