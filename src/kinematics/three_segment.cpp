@@ -91,14 +91,14 @@ ThreeSegmentSolution three_segment_from_sphere_point(const Frame& a, const Frame
   return three_segment_from_tips(a, b, p_tip1, p_tip2);
 }
 
-namespace {
 // Eqs. (43), (44), (46): frame 1 from (theta_1, phi_1) with the chord length
 // that makes frames 1 and b two-segment reachable (Eq. (45)).
-GeometryStatus first_frame_from_theta_phi(const Frame& a, const Frame& b, double theta1, double phi1, Frame* f1) {
-  const SegmentParams unit{theta1, phi1, 1.0};
-  f1->R = a.R * segment_transform(unit).R;          // Eq. (43)
-  const Vec3 e1 = a.R * unit_chord_local(unit);      // R_{i-1} e_i^{i-1}
-  const RotationAxis ax = rotation_axis(f1->R, b.R);  // s_{i+1}
+GeometryStatus three_segment_first_frame(const Frame& a, const Frame& b, double theta1_rad, double phi1_rad,
+                                         Frame* frame1) {
+  const SegmentParams unit{theta1_rad, phi1_rad, 1.0};
+  frame1->R = a.R * segment_transform(unit).R;            // Eq. (43)
+  const Vec3 e1 = a.R * unit_chord_local(unit);          // R_{i-1} e_i^{i-1}
+  const RotationAxis ax = rotation_axis(frame1->R, b.R);  // s_{i+1}
   if (!(ax.angle > 0.0)) return GeometryStatus::kEqualOrientations;  // c_1 is free (Sec. VI-A, case 2)
   // Eq. (46) with s_{i+1} scaled by the rotation angle (omega = angle s): the
   // same ratio, but its rounding error stays proportional to the angle, so the
@@ -106,21 +106,15 @@ GeometryStatus first_frame_from_theta_phi(const Frame& a, const Frame& b, double
   const double den = e1.dot(ax.omega);
   if (!(std::abs(den) > 1e-12 * ax.angle)) return GeometryStatus::kSingular;
   const double c1 = (b.p - a.p).dot(ax.omega) / den;  // Eq. (46)
-  f1->p = a.p + c1 * e1;                               // Eq. (44)
+  frame1->p = a.p + c1 * e1;                          // Eq. (44)
   return GeometryStatus::kOk;
-}
-}  // namespace
-
-GeometryStatus three_segment_first_frame(const Frame& a, const Frame& b, double theta1_rad, double phi1_rad,
-                                         Frame* frame1) {
-  return first_frame_from_theta_phi(a, b, theta1_rad, phi1_rad, frame1);
 }
 
 ThreeSegmentSolution three_segment_from_theta_phi_eta(const Frame& a, const Frame& b, double theta1_rad,
                                                       double phi1_rad, double eta_rad) {
   ThreeSegmentSolution out;
   Frame f1;
-  out.status = first_frame_from_theta_phi(a, b, theta1_rad, phi1_rad, &f1);
+  out.status = three_segment_first_frame(a, b, theta1_rad, phi1_rad, &f1);
   if (out.status != GeometryStatus::kOk) return out;
   const TwoSegmentSolution two = two_segment_from_eta(f1, b, eta_rad);  // Eqs. (36)-(38)
   if (two.status != GeometryStatus::kOk) {
@@ -134,7 +128,7 @@ ThreeSegmentSolution three_segment_from_theta_phi_tau(const Frame& a, const Fram
                                                       double phi1_rad, double tau) {
   ThreeSegmentSolution out;
   Frame f1;
-  out.status = first_frame_from_theta_phi(a, b, theta1_rad, phi1_rad, &f1);
+  out.status = three_segment_first_frame(a, b, theta1_rad, phi1_rad, &f1);
   if (out.status != GeometryStatus::kOk) return out;
   return three_segment_from_sphere_point(a, b, f1.p, tau);
 }
