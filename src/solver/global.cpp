@@ -15,6 +15,7 @@
 // points. The family members whose lengths come closest to the fixed ones
 // seed Newton (the SQP with every length held, a square 6 x 6 system); the
 // distinct roots found are the solutions.
+#include <pcc/one_segment.hpp>
 #include <pcc/three_segment.hpp>
 #include <pcc/two_segment.hpp>
 
@@ -148,9 +149,9 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
     }
   }
   if (chart.kind != FamilyChart::Kind::kThetaPhi) {
-    const double c = frame1.p.norm();
-    if (!(c > 0.0)) return false;
-    frame1.R = reflection_z_flip(frame1.p / c);  // Eq. (31) from the base
+    const NeighbouringOrientation n1 = neighbouring_orientation(Mat3::Identity(), Vec3::Zero(), frame1.p);  // Eq. (31)
+    if (n1.status != GeometryStatus::kOk) return false;
+    frame1.R = n1.R;
   }
   double tau;
   const double window = tip2 == TipTwo::kArc ? 1.0 : tip2 == TipTwo::kArcAndCircle ? 0.5 : 0.0;  // share of h(2)

@@ -363,6 +363,18 @@ Vec9 free_pull(const ActiveSet& as, const Vec9& x, const Vec9& x_prev) {
 }
 
 
+// theta_max rows re-linearised at x: u = b / |b| (kept where |b| is below
+// half of theta_max, where the direction is poorly defined); actuator rows
+// are linear and stay.
+void relinearise_theta_rows(const Problem& p, const Vec9& x, ActiveSet* as) {
+  for (int k = 0; k < as->n_rows; ++k) {
+    const int i = as->rows[k].theta_segment;
+    if (i < 0) continue;
+    const Vec2 b = x.segment<2>(3 * i);
+    if (b.norm() > 0.5 * p.seg[i].theta_max) as->rows[k].g.segment<2>(3 * i) = b.normalized().transpose();
+  }
+}
+
 // The multiplier mu >= 0 (at a KKT point) of the bound segment i's length is
 // held at (side +1 or -1), from the QP's C^T lambda and the pull term W y_k.
 double held_length_multiplier(const Problem& p, const ActiveSet& as, const QpStep& qp, int i, const Vec9& x_prev,
@@ -557,13 +569,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     bool released[kNumSegments + tuning::kMaxRows] = {false};  // per-iteration anti-cycling
     bool released_any = false;
     for (int pass = 0; pass < tuning::kActiveSetPasses; ++pass) {
-      // theta rows are re-linearised at the current b: u = b / |b|.
-      for (int k = 0; k < as.n_rows; ++k) {
-        const int i = as.rows[k].theta_segment;
-        if (i < 0) continue;
-        const Vec2 b = a.x.segment<2>(3 * i);
-        if (b.norm() > 0.5 * p.seg[i].theta_max) as.rows[k].g.segment<2>(3 * i) = b.normalized().transpose();
-      }
+      relinearise_theta_rows(p, a.x, &as);
       qp = solve_qp(p, A, r, as, a.x, free_pull(as, a.x, x_prev), 0.0, with_pull);
       if (!qp.ok) break;
       // Multipliers of the active inequalities: mu >= 0 at a KKT point.
@@ -764,12 +770,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
           ActiveSet as_fix = as;
           for (int i = 0; i < kNumSegments; ++i)
             if (as_fix.length_side[i] == 1 || as_fix.length_side[i] == -1) as_fix.length_bound[i] = x_try(3 * i + 2);
-          for (int r = 0; r < as_fix.n_rows; ++r) {
-            const int i = as_fix.rows[r].theta_segment;
-            if (i < 0) continue;  // an actuator row: linear, nothing to re-linearise
-            const Vec2 b = x_try.segment<2>(3 * i);
-            if (b.norm() > 0.5 * p.seg[i].theta_max) as_fix.rows[r].g.segment<2>(3 * i) = b.normalized().transpose();
-          }
+          relinearise_theta_rows(p, x_try, &as_fix);
           const QpStep fix = solve_qp(p, At, rt, as_fix, x_try, Vec9::Zero(), 0.0, false);
           if (!fix.ok) break;
           x_try += fix.d_feas;
