@@ -63,8 +63,8 @@ TEST(SolverAllocation, NoHeapAllocationDuringSolves) {
 
 // The phases the default robot does not reach: all-inextensible robots (root
 // enumeration, and solve_all), actuator limits as rows of the active set,
-// planar targets (the degenerate-plane chart of the family search), and an
-// anytime search cut by its budget.
+// planar targets (the degenerate-plane chart of the family search), and
+// anytime searches cut by their budget (extensible, and inextensible).
 TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
   auto g = rng(71);
   const RobotModel m = default_model();
@@ -78,6 +78,9 @@ TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
   SolverOptions budgeted;
   budgeted.time_budget_ns = 20000;  // 20 us: cut inside the global stage
   const Solver anytime(m, budgeted);
+  SolverOptions inextensible_budget;
+  inextensible_budget.time_budget_ns = 200000;  // 200 us: cut inside the enumeration (a root may be taken unpolished)
+  const Solver inextensible_anytime(stiff_lengths, inextensible_budget);
   struct Job {
     const Solver* solver;
     TargetPose target;
@@ -93,6 +96,8 @@ TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
     for (int k = 0; k < 3; ++k) planar[k].phi = k == 1 ? M_PI : 0.0;  // every bend in the x-z plane
     jobs.push_back({&solver_of(m), target_of(planar), random_configuration(g, m, 0.6)});
     jobs.push_back({&anytime, target_of(random_configuration(g, m, 0.9)), random_configuration(g, m, 0.9)});
+    jobs.push_back({&inextensible_anytime, target_of(random_configuration(g, stiff_lengths, 0.9)),
+                    random_configuration(g, stiff_lengths, 0.9)});
   }
   int ok = 0, seen_global = 0;
   const long before = allocations();
