@@ -520,20 +520,15 @@ TEST(SolverGlobal, FarJumpsAreSolvedExactlyAndLeastChange) {
     std::cout << "[pcc] far jumps" << (half ? " (half as far)" : "") << ": solved " << s.solved << " / " << s.n
               << ", least-change (fine search, 1e-4) " << s.minimal << ", KKT-certified " << s.kkt
               << ", worst J / reference " << s.worst_ratio << "\n";
-    // Issue #12 asks for every case solved and 99 % least-change against a
-    // fine search of the whole family (tip 2 anywhere on its circle). Half-way
-    // jumps meet it; full far jumps reach 98-99 % least-change and 99-100 %
-    // KKT at the seeds tried (20240301, 1, 2; docs/benchmarks.md), gated a
-    // little below so that other seeds pass and a regression does not.
-    if (half) {
-      EXPECT_EQ(s.solved, s.n);
-      EXPECT_GE(s.minimal, s.n * 99 / 100);
-      EXPECT_GE(s.kkt, s.n * 99 / 100);
-    } else {
-      EXPECT_GE(s.solved, s.n * 99 / 100);
-      EXPECT_GE(s.minimal, s.n * 96 / 100);
-      EXPECT_GE(s.kkt, s.n * 97 / 100);
-    }
+    // Issue #12: every case solved, and 99 % least-change against a fine
+    // search of the whole family (tip 2 anywhere on its circle). Measured:
+    // 100 / 100 least-change, full and half-far, at seeds 20240301, 1, 2
+    // and 3; 198-200 / 200 at --cases=4000 (seeds 20240301, 1, 5). KKT:
+    // 99-100 % (at the default seed one answer's stationarity is 6e-6, above
+    // the 1e-6 bar).
+    EXPECT_EQ(s.solved, s.n);
+    EXPECT_GE(s.minimal, s.n * 99 / 100);
+    EXPECT_GE(s.kkt, s.n * (half ? 99 : 98) / 100);
   }
 }
 

@@ -10,7 +10,7 @@ namespace pcc::detail {
 /// outside member violates most.
 struct FamilyCandidates {
   Best<tuning::kPolishCandidates> in_limits;
-  Best<tuning::kPolishInfeasible> outside;
+  Best<tuning::kPolishInfeasible + tuning::kPolishInfeasibleMore> outside;
   LimitRef blocking{};
   int seen = 0;          // exact members evaluated
   bool complete = true;  // false: the deadline cut the sample set short

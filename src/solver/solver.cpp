@@ -336,6 +336,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         keep_better(a, &best);
       }
       if (!best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &blocking);
+      if (out_of_time() || out_of_iterations) searched_everything = false;
     } else {
       // ---- global_family_search, then polish ----
       // A second, denser pass (the sample set continued to
@@ -346,6 +347,8 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       // far jumps but doubled their median time and, under a 250 us budget,
       // left 46 of 200 certified minimal instead of 187.)
       int first = 0;
+      decltype(detail::FamilyCandidates::outside) outside_more;  // a thin pass's nearest members outside
+      int more_from = 0;                                           // the first of them not yet polished
       for (int pass = 0; pass < 2 && !out_of_time(); ++pass) {
         if (pass == 1 && best.feasible && best.converged) break;
         const int n = pass == 0 ? p.family_samples : (tuning::kDenserPass - 1) * p.family_samples;
@@ -363,12 +366,28 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         // of them: the first that arrives need not be the cheapest), also
         // when the warm start answered (its answer is only the nearest
         // branch's, and may not even be a KKT point).
-        if (!best.feasible || fc.in_limits.count == 0)
-          for (int k = 0; k < fc.outside.count && !out_of_time(); ++k) polish(fc.outside.x[k], Pull::kOnceFeasible, 2);
+        const bool walk_in = !best.feasible || fc.in_limits.count == 0;
+        if (walk_in) {
+          const int n_base = std::min(fc.outside.count, tuning::kPolishInfeasible);
+          for (int k = 0; k < n_base && !out_of_time(); ++k) polish(fc.outside.x[k], Pull::kOnceFeasible, 2);
+        }
+        // A thin in-limit set (fewer members than polish slots): the nearest
+        // members outside get further polishes after the search.
+        if (fc.in_limits.count < fc.in_limits.kSize) {
+          outside_more = fc.outside;
+          more_from = walk_in ? tuning::kPolishInfeasible : 0;
+        }
         if (fc.outside.count > 0) blocking = fc.blocking;
       }
+      if (out_of_time() || out_of_iterations) searched_everything = false;
+      // Then the last thin pass's members outside not yet polished (up to
+      // kPolishInfeasible + kPolishInfeasibleMore), nearest first, while the
+      // budget lasts. They can only lower J, so the certificate of the search
+      // above (its resolution, its polishes) stands when the budget cuts
+      // them short.
+      for (int k = more_from; k < outside_more.count && !out_of_time() && !out_of_iterations; ++k)
+        polish(outside_more.x[k], Pull::kOnceFeasible, 2);
     }
-    if (out_of_time() || out_of_iterations) searched_everything = false;
   }
 
   if (!best.feasible) {

@@ -51,6 +51,14 @@ constexpr double kTauLow = -0.25, kTauHigh = 1.25;  // tip-2 position on its cir
 constexpr int kDenserPass = 4;                  // no in-limit answer after family_samples: continue to 4x as many
 constexpr int kPolishCandidates = 4;            // best exact in-limit members polished by the SQP
 constexpr int kPolishInfeasible = 2;            // least-violation members polished when none is in limits
+// ... and, after the search and while the budget lasts, this many more
+// whenever the in-limit members do not fill their kPolishCandidates slots:
+// where under 1 % of the family is within the limits (far jumps of the
+// default robot) the least-change branch is often reached only from outside.
+// Far-jump tests (full and half-far, seeds 20240301/1/2/3, 800 cases),
+// least-change within 1e-4 of the fine search: 791 without them, 800 with
+// them; far-jump p50 without a budget 2.3x (docs/benchmarks.md).
+constexpr int kPolishInfeasibleMore = 6;
 constexpr int kInextensibleSeeds = 6;           // roots tried per solve (all-inextensible robots)
 constexpr int kInextensibleSeedsAll = 160;
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
