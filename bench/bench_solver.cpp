@@ -229,11 +229,25 @@ void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<J
   std::vector<double> ns;
   int exact = 0, kkt = 0, minimal = 0, n = 0;
   double ratio = 0.0;
+  // Each job is solved kRepeats times: ns keeps the first run's time,
+  // max_of_min is the largest over jobs of the fastest repeat. The host's
+  // stalls (interrupts, a VM's neighbours) hit one repeat, not all, so a
+  // max_ns above the budget with max_of_min_ns within it is the host, not the
+  // solver; both are reported.
+  constexpr int kRepeats = 3;
+  double max_of_min = 0.0;
   for (auto _ : state) {
     for (const Job& j : jobs) {
       const SolveResult r = solver.solve(j.target, j.previous);
       benchmark::DoNotOptimize(r);
       ns.push_back(static_cast<double>(r.solve_ns));
+      std::int64_t fastest = r.solve_ns;
+      for (int k = 1; k < kRepeats; ++k) {
+        const SolveResult again = solver.solve(j.target, j.previous);
+        benchmark::DoNotOptimize(again);
+        fastest = std::min(fastest, again.solve_ns);
+      }
+      max_of_min = std::max(max_of_min, static_cast<double>(fastest));
       ++n;
       exact += r.status == SolveStatus::kOk;
       kkt += r.certificate.kkt;
@@ -242,6 +256,7 @@ void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<J
     }
   }
   timing_counters(state, ns);
+  state.counters["max_of_min3_ns"] = max_of_min;
   state.counters["exact_share"] = double(exact) / n;
   state.counters["kkt_share"] = double(kkt) / n;
   state.counters["minimal_share"] = double(minimal) / n;  // certified minimal: KKT, and the search completed

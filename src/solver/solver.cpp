@@ -380,12 +380,14 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         if (fc.outside.count > 0) blocking = fc.blocking;
       }
       if (out_of_time() || out_of_iterations) searched_everything = false;
-      // Then the last thin pass's members outside not yet polished (up to
-      // kPolishInfeasible + kPolishInfeasibleMore), nearest first, while the
-      // budget lasts. They can only lower J, so the certificate of the search
-      // above (its resolution, its polishes) stands when the budget cuts
-      // them short.
-      for (int k = more_from; k < outside_more.count && !out_of_time() && !out_of_iterations; ++k)
+      // Then, when there is an answer to improve, the last thin pass's
+      // members outside not yet polished (up to kPolishInfeasible +
+      // kPolishInfeasibleMore), nearest first, while the budget lasts. They
+      // can only lower J, so the certificate of the search above (its
+      // resolution, its polishes) stands when the budget cuts them short.
+      // (Without an answer, the denser pass has run and found none; more
+      // walks in from outside would only slow the no-solution verdict.)
+      for (int k = more_from; best.feasible && k < outside_more.count && !out_of_time() && !out_of_iterations; ++k)
         polish(outside_more.x[k], Pull::kOnceFeasible, 2);
     }
   }
