@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -225,9 +226,20 @@ std::vector<Job> jump_jobs(const RobotModel& m, std::uint64_t seed, int n) {
   return jobs;
 }
 
-void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<Job>& jobs) {
+// unbudgeted: the same solver without a time budget, for a budgeted class.
+// Its answers (99.5-100 % certified minimal) are the reference of
+// least_change_share: the share of answers no costlier than it (1e-4
+// relative), which a search cut by the budget may still reach.
+void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<Job>& jobs,
+              const Solver* unbudgeted = nullptr) {
+  std::vector<double> reference(jobs.size(), INFINITY);
+  if (unbudgeted)
+    for (std::size_t i = 0; i < jobs.size(); ++i) {
+      const SolveResult r = unbudgeted->solve(jobs[i].target, jobs[i].previous);
+      if (r.status == SolveStatus::kOk) reference[i] = r.cost;
+    }
   std::vector<double> ns;
-  int exact = 0, kkt = 0, minimal = 0, n = 0;
+  int exact = 0, kkt = 0, minimal = 0, n = 0, least_change = 0;
   double ratio = 0.0;
   // Each job is solved kRepeats times: ns keeps the first run's time,
   // max_of_min is the largest over jobs of the fastest repeat. The host's
@@ -237,8 +249,10 @@ void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<J
   constexpr int kRepeats = 3;
   double max_of_min = 0.0;
   for (auto _ : state) {
-    for (const Job& j : jobs) {
+    for (std::size_t i = 0; i < jobs.size(); ++i) {
+      const Job& j = jobs[i];
       const SolveResult r = solver.solve(j.target, j.previous);
+      least_change += r.status == SolveStatus::kOk && r.cost <= reference[i] * (1 + 1e-4) + 1e-12;
       benchmark::DoNotOptimize(r);
       ns.push_back(static_cast<double>(r.solve_ns));
       std::int64_t fastest = r.solve_ns;
@@ -260,6 +274,7 @@ void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<J
   state.counters["exact_share"] = double(exact) / n;
   state.counters["kkt_share"] = double(kkt) / n;
   state.counters["minimal_share"] = double(minimal) / n;  // certified minimal: KKT, and the search completed
+  if (unbudgeted) state.counters["least_change_share"] = double(least_change) / n;
   state.counters["J_over_generator"] = exact ? ratio / exact : 0.0;
 }
 
@@ -274,7 +289,8 @@ void BM_FarJump(benchmark::State& state, bool inextensible, std::int64_t budget_
   const std::vector<Job> jobs = jump_jobs(m, inextensible ? 1202 : 1201, 200);
   SolverOptions o;
   o.time_budget_ns = budget_ns;
-  run_jobs(state, Solver(m, o), jobs);
+  const Solver unbudgeted(m);
+  run_jobs(state, Solver(m, o), jobs, budget_ns > 0 ? &unbudgeted : nullptr);
 }
 BENCHMARK_CAPTURE(BM_FarJump, Extensible, false, 0)->Unit(benchmark::kMillisecond)->Iterations(1);
 BENCHMARK_CAPTURE(BM_FarJump, Inextensible, true, 0)->Unit(benchmark::kMillisecond)->Iterations(1);
