@@ -250,12 +250,13 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
     Vec9 x0 = k < 0 ? x_prev : seeds.x[k];  // the previous configuration first: the nearest root
     if (k >= 0) {
       // A member's lengths miss the fixed ones. Walk along the exact family
-      // (lengths free, within a wide box) to its point nearest the fixed
+      // (lengths free, within a wide box) towards its point nearest the fixed
       // lengths, then Newton with the lengths fixed from there: a far larger
-      // basin than clamping the lengths at once.
+      // basin than clamping the lengths at once. The walk need not arrive,
+      // only come near enough for Newton (tuning::kWalkIterations).
       Vec9 x_fixed = x0;
       for (int i = 0; i < kNumSegments; ++i) x_fixed(3 * i + 2) = p.seg[i].length_min;
-      const Attempt walk = sqp_solve(walker, x_fixed, x0, goal, Pull::kFromStart, cap(p.max_iterations), deadline_ns);
+      const Attempt walk = sqp_solve(walker, x_fixed, x0, goal, Pull::kFromStart, cap(tuning::kWalkIterations), deadline_ns);
       *iterations += walk.iterations;
       if (walk.ev.position_error <= tuning::kSeedResidual) x0 = walk.x;
     }

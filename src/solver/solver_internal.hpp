@@ -66,6 +66,12 @@ constexpr int kPolishInfeasible = 2;            // least-violation members polis
 // them; far-jump p50 without a budget 2.3x (docs/benchmarks.md).
 constexpr int kPolishInfeasibleMore = 6;
 constexpr int kInextensibleSeeds = 6;           // roots tried per solve (all-inextensible robots)
+// Iterations of the walk along the family that brings a seed's lengths near
+// the fixed ones before Newton. 200 inextensible far jumps: with 30 the walks
+// were half of all iterations (19 per walk) and p50 0.92 ms; with 10 p50
+// 0.52 ms, every jump still solved and certified minimal, and solve_all
+// found 267 of the 269 roots of 100 targets (every one within the limits).
+constexpr int kWalkIterations = 10;
 constexpr int kInextensibleSeedsAll = 160;
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
 constexpr double kSeedResidual = 1e-6;          // a closed-form member is usable as a seed below this [m, rad]
