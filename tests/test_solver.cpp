@@ -670,6 +670,42 @@ TEST(SolverGlobal, InextensibleEnumerationFindsThePlantedSolution) {
 
 namespace pcc::test {
 namespace {
+// The anytime search cut before any polish: with an iteration budget of two
+// (max_iterations = max_total_iterations = 2), a far jump's warm start spends
+// it, and the best family member seen within the limits is the answer,
+// unpolished (exact by construction, and checked). It must be exact, within
+// limits, and never claimed minimal.
+TEST(SolverGlobal, ASearchCutBeforeAnyPolishAnswersWithAnExactMember) {
+  const RobotModel m = default_model();
+  SolverOptions o;
+  o.max_iterations = o.max_total_iterations = 2;
+  const Solver solver(m, o);
+  auto g = rng(72);
+  const int n = std::max(40, cases() / 50);
+  int members = 0, refused = 0;
+  for (int i = 0; i < n; ++i) {
+    const Configuration gen = random_configuration(g, m, 0.9);
+    const Configuration prev = random_configuration(g, m, 0.9);
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, prev);
+    if (r.status != SolveStatus::kOk) {
+      EXPECT_EQ(r.status, SolveStatus::kNoSolutionInLimits) << "case " << i << ": " << r.reason;
+      EXPECT_NE(std::strstr(r.reason, "max_total_iterations"), nullptr) << r.reason;
+      ++refused;
+      continue;
+    }
+    EXPECT_TRUE(reaches(r.configuration, t)) << "case " << i;
+    EXPECT_TRUE(within_limits(m, r.configuration)) << "case " << i;
+    if (r.seeds_tried == 1 && r.certificate.global_stage) {  // no polish ran: the warm start's or a member
+      EXPECT_FALSE(r.certificate.minimal) << "case " << i;
+      ++members;
+    }
+  }
+  std::cout << "[pcc] search cut before any polish: " << members << " / " << n << " answered without a polish, "
+            << refused << " refused\n";
+  EXPECT_GE(members, n / 4);
+}
+
 
 // The global stage on the degenerate targets that are the norm: planar
 // configurations (every bend in one plane: the family's degenerate-plane

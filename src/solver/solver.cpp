@@ -350,6 +350,8 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       int first = 0;
       decltype(detail::FamilyCandidates::outside) outside_more;  // a thin pass's nearest members outside
       int more_from = 0;                                           // the first of them not yet polished
+      Vec9 member_x = x_prev;  // the least-J member within the limits seen by any pass
+      double member_J = INFINITY;
       for (int pass = 0; pass < 2 && !out_of_time(); ++pass) {
         if (pass == 1 && best.feasible && best.converged) break;
         const int n = pass == 0 ? p.family_samples : (tuning::kDenserPass - 1) * p.family_samples;
@@ -359,6 +361,10 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         detail::global_family_search(p, x_prev, goal, first, n,
                                      pass == 0 ? detail::TipTwo::kArc : detail::TipTwo::kArcAndCircle, deadline, &fc);
         first += n;
+        if (fc.in_limits.count > 0 && fc.in_limits.score[0] < member_J) {
+          member_x = fc.in_limits.x[0];
+          member_J = fc.in_limits.score[0];
+        }
         res.certificate.candidates += fc.seen;
         searched_everything = fc.complete;
         for (int k = 0; k < fc.in_limits.count && !out_of_time(); ++k) polish(fc.in_limits.x[k], Pull::kFromStart, 2);
@@ -381,6 +387,21 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         if (fc.outside.count > 0) blocking = fc.blocking;
       }
       if (out_of_time() || out_of_iterations) searched_everything = false;
+      // The budget spent before any polish answered: the best member seen
+      // within the limits is an exact solution itself (the family is exact
+      // by construction; the FK of its published form checks it here), taken
+      // unpolished, as the inextensible search takes its roots.
+      if (!best.feasible && std::isfinite(member_J)) {
+        Configuration q_member;
+        double position_error, orientation_error;
+        if (publishable(&model_, member_x, goal, &q_member, &position_error, &orientation_error)) {
+          Attempt a;
+          a.x = member_x;
+          a.cost = member_J;
+          a.feasible = true;
+          keep_better(a, &best);
+        }
+      }
       // Then, when there is an answer to improve, the last thin pass's
       // members outside not yet polished (up to kPolishInfeasible +
       // kPolishInfeasibleMore), nearest first, while the budget lasts. They
