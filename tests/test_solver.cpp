@@ -670,6 +670,131 @@ TEST(SolverGlobal, InextensibleEnumerationFindsThePlantedSolution) {
 
 namespace pcc::test {
 namespace {
+// Tracking along limit corners (issue #12): trajectories generated within the
+// limits that ride theta_max and the length bounds (each segment's bend and
+// length clamped at their limits for part of the path), and inextensible
+// planar trajectories whose bends pass through zero (the bifurcations where
+// two root branches meet). Each step is solved from the solver's own previous
+// answer, as the daemon does (with its second-order predictor). No step may be
+// refused, and no step may cost more (1e-4 relative) than the least-change
+// step available from the same previous configuration: the generator's
+// configuration at that step always, and on every 40th step also the
+// independent fine search of the family (extensible) or every root solve_all
+// finds (inextensible).
+struct CornerStats {
+  int steps = 0, refused = 0, costlier = 0, checked = 0, worse_than_reference = 0;
+  double largest_step = 0.0;  // bending [rad] or length / nominal
+};
+
+template <typename Path>
+void track_corner_path(const Solver& solver, int steps, Path q_at, bool inextensible, CornerStats* st) {
+  const RobotModel& m = solver.model();
+  Configuration prev = q_at(0.0), before = prev, before_that = prev;
+  for (int k = 1; k <= steps; ++k) {
+    const Configuration gen = q_at(double(k) / steps);
+    ASSERT_TRUE(within_limits(m, gen, 0.0)) << "the generator leaves the limits at step " << k;
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, prev, &before, &before_that);
+    ++st->steps;
+    if (r.status != SolveStatus::kOk) {
+      ++st->refused;
+      ADD_FAILURE() << "step " << k << " refused: " << r.reason;
+      continue;
+    }
+    EXPECT_TRUE(reaches(r.configuration, t)) << "step " << k;
+    EXPECT_TRUE(within_limits(m, r.configuration)) << "step " << k;
+    const double J_gen = solver.cost(gen, prev);
+    if (r.cost > J_gen * (1 + 1e-4) + 1e-12) {
+      ++st->costlier;
+      ADD_FAILURE() << "step " << k << ": J " << r.cost << " above the generator's step " << J_gen;
+    }
+    if (k % 40 == 0) {
+      double ref = J_gen;
+      if (inextensible) {
+        const AllSolutions all = solver.solve_all(t, prev);
+        for (int i = 0; i < all.count; ++i)
+          if (all.within_limits[i]) ref = std::min(ref, all.cost[i]);
+      } else {
+        ref = std::min(ref, fine_family_search(solver, t, prev, 12, 24, 12));
+      }
+      ++st->checked;
+      if (r.cost > ref * (1 + 1e-4) + 1e-12) {
+        ++st->worse_than_reference;
+        ADD_FAILURE() << "step " << k << ": J " << r.cost << " above the least-change step found, " << ref;
+      }
+    }
+    st->largest_step = std::max(st->largest_step, step_size(m, r.configuration, prev));
+    before_that = before;
+    before = prev;
+    prev = r.configuration;
+  }
+}
+
+TEST(Solver, TracksTrajectoriesAlongLimitCornersWithLeastChangeSteps) {
+  auto g = rng(73);
+  // Extensible: theta_max lowered to 2 rad so that bends ride it.
+  RobotModel m = default_model();
+  for (auto& l : m.segments) l.theta_max = 2.0;
+  const Solver solver(m);
+  CornerStats ext;
+  const int steps = 400;
+  for (int trajectory = 0; trajectory < 6; ++trajectory) {
+    double f[3][3], ph[3][3], phi0[3];
+    for (int i = 0; i < 3; ++i) {
+      phi0[i] = uniform(g, -M_PI, M_PI);
+      for (int j = 0; j < 3; ++j) f[i][j] = uniform(g, 0.5, 1.5), ph[i][j] = uniform(g, 0, 2 * M_PI);
+    }
+    auto q_at = [&](double s) {
+      Configuration q;
+      for (int i = 0; i < 3; ++i) {
+        const SegmentLimits& l = m.segments[i];
+        const double theta = l.theta_max * (0.85 + 0.3 * std::sin(2 * M_PI * f[i][0] * s + ph[i][0]));
+        const double mid = 0.5 * (l.length_min + l.length_max), half = 0.5 * (l.length_max - l.length_min);
+        q[i].theta = std::min(theta, l.theta_max);  // rides theta_max
+        q[i].phi = wrap_to_pi(phi0[i] + 1.2 * std::sin(2 * M_PI * f[i][1] * s + ph[i][1]));
+        q[i].length = std::clamp(mid + 1.4 * half * std::sin(2 * M_PI * f[i][2] * s + ph[i][2]), l.length_min,
+                                 l.length_max);  // rides both length bounds
+      }
+      return q;
+    };
+    track_corner_path(solver, steps, q_at, false, &ext);
+  }
+  std::cout << "[pcc] limit corners: " << ext.steps << " steps, refused " << ext.refused << ", costlier than the "
+            << "generator's step " << ext.costlier << ", above the fine search " << ext.worse_than_reference << " of "
+            << ext.checked << ", largest step " << ext.largest_step << "\n";
+  EXPECT_EQ(ext.refused, 0);
+  EXPECT_EQ(ext.costlier, 0);
+  EXPECT_EQ(ext.worse_than_reference, 0);
+
+  // All inextensible, planar: every segment bends in one plane, its signed
+  // bend passing through zero (phi flips by pi there).
+  RobotModel fixed = default_model();
+  for (auto& l : fixed.segments) l.theta_max = 2.0, l.length_min = l.length_max = l.length_nominal;
+  const Solver stiff(fixed);
+  CornerStats inx;
+  for (int trajectory = 0; trajectory < 4; ++trajectory) {
+    const double plane = uniform(g, -M_PI, M_PI);
+    double a[3], f[3], ph[3];
+    for (int i = 0; i < 3; ++i) a[i] = uniform(g, 0.6, 0.95) * 2.0, f[i] = uniform(g, 0.5, 1.5), ph[i] = uniform(g, 0, 2 * M_PI);
+    auto q_at = [&](double s) {
+      Configuration q;
+      for (int i = 0; i < 3; ++i) {
+        const double signed_bend = a[i] * std::sin(2 * M_PI * f[i] * s + ph[i]);
+        q[i] = SegmentParams{std::abs(signed_bend), wrap_to_pi(signed_bend >= 0 ? plane : plane + M_PI),
+                             fixed.segments[i].length_nominal};
+      }
+      return q;
+    };
+    track_corner_path(stiff, steps, q_at, true, &inx);
+  }
+  std::cout << "[pcc] inextensible planar through zero bend: " << inx.steps << " steps, refused " << inx.refused
+            << ", costlier than the generator's step " << inx.costlier << ", above the least root "
+            << inx.worse_than_reference << " of " << inx.checked << ", largest step " << inx.largest_step << "\n";
+  EXPECT_EQ(inx.refused, 0);
+  EXPECT_EQ(inx.costlier, 0);
+  EXPECT_EQ(inx.worse_than_reference, 0);
+}
+
 // The anytime search cut before any polish: with an iteration budget of two
 // (max_iterations = max_total_iterations = 2), a far jump's warm start spends
 // it, and the best family member seen within the limits is the answer,
