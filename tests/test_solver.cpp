@@ -2,6 +2,7 @@
 // bad input. Random cases are seeded; --cases=N scales them.
 #include <pcc/jacobian.hpp>
 
+#include <Eigen/LU>
 #include <Eigen/SVD>
 #include <cstring>
 #include <functional>
@@ -663,6 +664,88 @@ TEST(SolverGlobal, InextensibleEnumerationFindsThePlantedSolution) {
   // little below.
   EXPECT_GE(found, n * 95 / 100);
   EXPECT_GE(solved, n * 95 / 100);
+}
+
+// All-inextensible robots, every root: an independent root finder in the
+// test (Newton on the six bending coordinates with a central-difference
+// Jacobian of the library FK, from 400 random starts with bends up to 1.2 pi,
+// nothing of the solver's code) finds the known solutions of each target; the
+// generator is among them, and solve_all must find every one.
+TEST(SolverGlobal, SolveAllFindsEveryRootAnIndependentNewtonSearchFinds) {
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  RobotModel m = default_model();
+  for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
+  const Solver solver(m);
+  auto config_of = [&](const Vec6& b) {
+    Configuration q;
+    for (int i = 0; i < 3; ++i)
+      q[i] = from_bending(BendingCoords{Vec2(b(2 * i), b(2 * i + 1)), m.segments[i].length_nominal});
+    return q;
+  };
+  auto residual = [&](const Vec6& b, const TargetPose& t) {  // position over 0.3 m, orientation [rad]
+    const auto f = forward_kinematics(config_of(b));
+    Vec6 r;
+    r.head<3>() = (f[3].p - t.p_BT) / 0.3;
+    const Eigen::AngleAxisd e(t.q_BT.normalized().toRotationMatrix().transpose() * f[3].R);
+    r.tail<3>() = e.angle() * e.axis();
+    return r;
+  };
+  auto g = rng(92);
+  const int n = std::max(10, cases() / 200);
+  int known = 0, found = 0, with_generator = 0;
+  for (int c = 0; c < n; ++c) {
+    const Configuration gen = random_configuration(g, m, 0.8), prev = random_configuration(g, m, 0.8);
+    const TargetPose t = target_of(gen);
+    std::vector<Vec6> roots;
+    for (int start = 0; start < 400; ++start) {
+      Vec6 b;
+      for (int i = 0; i < 3; ++i) {
+        const double th = uniform(g, 0, 1.2 * M_PI), ph = uniform(g, -M_PI, M_PI);
+        b.segment<2>(2 * i) = th * Vec2(std::cos(ph), std::sin(ph));
+      }
+      for (int it = 0; it < 60; ++it) {
+        const Vec6 r = residual(b, t);
+        if (r.norm() < 1e-13) break;
+        Eigen::Matrix<double, 6, 6> J;
+        for (int k = 0; k < 6; ++k) {
+          const Vec6 h = Vec6::Unit(k) * 1e-7;
+          J.col(k) = (residual(b + h, t) - residual(b - h, t)) / 2e-7;
+        }
+        Vec6 d = J.fullPivLu().solve(-r);
+        if (!d.allFinite()) break;
+        if (d.norm() > 0.5) d *= 0.5 / d.norm();  // a trust region keeps Newton in one basin
+        b += d;
+      }
+      bool in_domain = true;  // bends below 2 pi: one bending vector per configuration
+      for (int i = 0; i < 3; ++i) in_domain = in_domain && b.segment<2>(2 * i).norm() < 2 * M_PI - 1e-3;
+      if (!in_domain || !reaches(config_of(b), t)) continue;
+      bool seen = false;
+      for (const Vec6& x : roots) seen = seen || (x - b).cwiseAbs().maxCoeff() < 1e-6;
+      if (!seen) roots.push_back(b);
+    }
+    const AllSolutions all = solver.solve_all(t, prev);
+    ASSERT_EQ(all.status, SolveStatus::kOk) << all.reason;
+    for (const Vec6& x : roots) {
+      bool match = false;
+      for (int k = 0; k < all.count && !match; ++k) {
+        const BendingVector9 v = to_bending_vector(all.configuration[k]);
+        const Vec6 y = (Vec6() << v(0), v(1), v(3), v(4), v(6), v(7)).finished();
+        match = (y - x).cwiseAbs().maxCoeff() < 1e-6;
+      }
+      EXPECT_TRUE(match) << "case " << c << ": a root the independent search found is missing from solve_all";
+      found += match;
+    }
+    bool has_gen = false;
+    const BendingVector9 vg = to_bending_vector(gen);
+    const Vec6 xg = (Vec6() << vg(0), vg(1), vg(3), vg(4), vg(6), vg(7)).finished();
+    for (const Vec6& x : roots) has_gen = has_gen || (x - xg).cwiseAbs().maxCoeff() < 1e-6;
+    with_generator += has_gen;
+    known += static_cast<int>(roots.size());
+  }
+  std::cout << "[pcc] independent Newton search: " << known << " roots of " << n << " targets, solve_all found "
+            << found << "; generator among them in " << with_generator << "\n";
+  EXPECT_EQ(with_generator, n);  // the independent search itself is trustworthy
+  EXPECT_EQ(found, known);
 }
 
 }  // namespace
