@@ -515,7 +515,11 @@ FarJumpStats far_jumps(const RobotModel& m, std::uint64_t seed, int n, double th
 
 TEST(SolverGlobal, FarJumpsAreSolvedExactlyAndLeastChange) {
   const RobotModel m = default_model();
+#if defined(PCC_SANITIZE)  // the fine search is 20x slower there (7 min for 200 cases): memory checks need fewer
+  const int n = std::max(40, cases() / 50);
+#else
   const int n = std::max(40, cases() / 20);
+#endif
   for (bool half : {false, true}) {
     const FarJumpStats s = far_jumps(m, half ? 71 : 70, n, 0.9, half);
     std::cout << "[pcc] far jumps" << (half ? " (half as far)" : "") << ": solved " << s.solved << " / " << s.n
