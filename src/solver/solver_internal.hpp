@@ -48,7 +48,7 @@ constexpr double kPredictorCost = 1e-2;
 constexpr std::int64_t kBudgetReserve_ns = 50000;
 // The warm start (the tracking path) may use half of what the budget leaves
 // the search, and is cut only after this many iterations: tracking steps take
-// 1-3. Uncut, a warm start from a far previous configuration (30 iterations)
+// 1.1 on average with the daemon's predictor, 2.9 without. Uncut, a warm start from a far previous configuration (30 iterations)
 // took 227 us of a 250 us budget in a slow hour, leaving the global stage
 // nothing.
 constexpr int kWarmStartUncut = 5;
