@@ -273,7 +273,7 @@ TEST(Daemon, ASolveThatRunsOutOfItsBudgetHolds) {
   h.pump();
   const configuration_t c = h.tick();
   EXPECT_EQ(int(c.status), int(configuration_t::BUDGET_EXCEEDED));
-#if !defined(PCC_SANITIZE)  // sanitizer builds run 20-50x slower, and the warm start's first 5 iterations are not cut
+#if !defined(PCC_SANITIZE)  // sanitizer builds run 20-50x slower, and the warm start (30 iterations) is not cut
   EXPECT_LT(c.solve_ns, 1000000);  // far below the unbudgeted worst case (~1 ms)
 #endif
   EXPECT_EQ(h.daemon->counters().solves_over_budget, 1);

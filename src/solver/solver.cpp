@@ -218,10 +218,12 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   const Vec9 x_prev = bending_and_direction(previous, dir_prev);
 
   // ---- warm_track: the SQP from the previous configuration ----
-  // It gets half of the search's time (warm_deadline), and is cut only after
-  // its first tuning::kWarmStartUncut iterations: it is the tracking path,
-  // and a budget below a tracking step's cost (a slow host, a sanitizer
-  // build) must not turn every tracking step into a hold.
+  // It is not cut by the time budget: bounded by max_iterations (30, about
+  // 30-60 us here), it is the tracking path, and a budget below it (a slow
+  // host, a sanitizer build) must not turn every step into a hold. (Cutting
+  // it at half the budget after 5 iterations did: in the sanitizer build the
+  // daemon's first far target, and every tick after it, ended
+  // budget_exceeded.) The budget bounds the global stage.
   // SolverOptions::max_total_iterations bounds the work of all phases (the
   // time budget bounds its time): each SQP run gets what is left.
   bool out_of_iterations = false;
@@ -241,9 +243,8 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   Configuration q_checked{};
   Vec9 x_checked = Vec9::Constant(NAN);
   double position_checked = 0.0, orientation_checked = 0.0;
-  const std::int64_t warm_deadline = deadline != 0 ? t0 + (deadline - t0) / 2 : 0;
   auto warm_start = [&](const Vec9& x0) {
-    Attempt a = detail::sqp_solve(p, x_prev, x0, goal, Pull::kFromStart, cap(p.max_iterations), warm_deadline,
+    Attempt a = detail::sqp_solve(p, x_prev, x0, goal, Pull::kFromStart, cap(p.max_iterations), 0,
                                   detail::Run::kWarmStart);
     res.iterations += a.iterations;
     ++res.seeds_tried;
@@ -252,7 +253,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         x_checked = a.x;
         a.pose_unchecked = false;
       } else {
-        a = detail::sqp_solve(p, x_prev, a.x, goal, Pull::kFromStart, cap(p.max_iterations), warm_deadline);
+        a = detail::sqp_solve(p, x_prev, a.x, goal, Pull::kFromStart, cap(p.max_iterations), 0);
         res.iterations += a.iterations;
       }
     }

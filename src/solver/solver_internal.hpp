@@ -46,12 +46,6 @@ constexpr double kPredictorCost = 1e-2;
 // fit in it (measured overruns without it: 14 us extensible, up to 70 us
 // inextensible at a 500 us budget).
 constexpr std::int64_t kBudgetReserve_ns = 50000;
-// The warm start (the tracking path) may use half of what the budget leaves
-// the search, and is cut only after this many iterations: tracking steps take
-// 1.1 on average with the daemon's predictor, 2.9 without. Uncut, a warm start from a far previous configuration (30 iterations)
-// took 227 us of a 250 us budget in a slow hour, leaving the global stage
-// nothing.
-constexpr int kWarmStartUncut = 5;
 constexpr int kFamilySamplesAll = 4096;         // solve_all's denser set
 constexpr double kTauLow = -0.25, kTauHigh = 1.25;  // tip-2 position on its circle (chord-scaled)
 constexpr int kDenserPass = 4;                  // no in-limit answer after family_samples: continue to 4x as many

@@ -541,13 +541,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     if (J < J_kept && violation(p, a.x) <= 1e-12) x_kept = a.x, ev_kept = a.ev, J_kept = J;
   };
   for (int it = 0; it < max_iterations; ++it) {
-    // A warm start is cut by the deadline only after kWarmStartUncut
-    // iterations: tracking steps (1.1 on average with the predictor, 2.9
-    // without) end within them on a slow host or a sanitizer build with a
-    // small budget, and one that wanders from a far previous
-    // configuration leaves the rest of the budget to the global stage.
-    const std::int64_t cut_ns = run == Run::kWarmStart && it < tuning::kWarmStartUncut ? 0 : deadline_ns;
-    if (cut_ns != 0 && now_ns() > cut_ns) break;  // the solve's time budget is spent
+    if (deadline_ns != 0 && now_ns() > deadline_ns) break;  // the solve's time budget is spent
     a.iterations = it + 1;
     keep_if_feasible();
     const double res0 = scaled_residual(p, a.ev);
@@ -745,7 +739,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     for (int ls = 0; with_pull && ls < tuning::kPullTrials; ++ls, alpha *= 0.5) {
       // A trial with restoration costs up to kRestoreSteps evaluations and
       // QPs: the budget is checked between trials, not only per iteration.
-      if (ls > 0 && cut_ns != 0 && now_ns() > cut_ns) break;
+      if (ls > 0 && deadline_ns != 0 && now_ns() > deadline_ns) break;
       // From a feasible point d_feas is the move of newly held lengths to
       // their bounds (the rest of it is ~0): it is scaled with the pull, or a
       // short trial would still carry the whole move and never restore.
@@ -765,7 +759,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       // Gauss-Newton projection overshoots).
       if (feasible_now && res <= tuning::kRestoreFrom) {
         for (int k = 0; k < tuning::kRestoreSteps && res > feasible_bar; ++k) {
-          if (cut_ns != 0 && now_ns() > cut_ns) break;
+          if (deadline_ns != 0 && now_ns() > deadline_ns) break;
           if (!trial.has_jacobian) evaluate(x_try, target, &trial, true);
           Mat69 At;
           Vec6 rt;
@@ -792,7 +786,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     }
     double damping = tuning::kRegularisationFallback;
     for (int ls = 0; !moved && ls < tuning::kDampedTrials; ++ls, damping *= 100.0) {
-      if (ls > 0 && cut_ns != 0 && now_ns() > cut_ns) break;
+      if (ls > 0 && deadline_ns != 0 && now_ns() > deadline_ns) break;
       const QpStep damped = ls == 0 && !with_pull ? qp : solve_qp(p, A, r, as, a.x, Vec9::Zero(), damping, false);
       if (!damped.ok) continue;
       Vec9 d = damped.d_feas;
