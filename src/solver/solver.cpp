@@ -293,6 +293,15 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     ++res.seeds_tried;
     keep_better(a, &best);
   };
+  // An exact, in-limit point of the global stage taken as it is, without a
+  // polish (the budget is spent): certify() gives its certificate.
+  auto take_unpolished = [&](const Vec9& x, double J) {
+    Attempt a;
+    a.x = x;
+    a.cost = J;
+    a.feasible = true;
+    keep_better(a, &best);
+  };
   // ---- the global stage: when the warm start fails, or its answer is a
   // jump (J beyond kFarJumpCost) that a nearby branch may have answered ----
   bool searched_everything = true;
@@ -327,15 +336,10 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         // the budget the root is taken as it is (exact and within every
         // limit, checked by the enumeration; certify() gives its
         // certificate), not polished.
-        if (!out_of_time()) {
+        if (!out_of_time())
           polish(roots.x[k], Pull::kFromStart, 1);
-          continue;
-        }
-        Attempt a;
-        a.x = roots.x[k];
-        a.cost = detail::cost_x(p, a.x, x_prev);
-        a.feasible = true;
-        keep_better(a, &best);
+        else
+          take_unpolished(roots.x[k], detail::cost_x(p, roots.x[k], x_prev));
       }
       if (!best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &blocking);
       if (out_of_time() || out_of_iterations) searched_everything = false;
@@ -395,13 +399,8 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       if (!best.feasible && std::isfinite(member_J)) {
         Configuration q_member;
         double position_error, orientation_error;
-        if (publishable(&model_, member_x, goal, &q_member, &position_error, &orientation_error)) {
-          Attempt a;
-          a.x = member_x;
-          a.cost = member_J;
-          a.feasible = true;
-          keep_better(a, &best);
-        }
+        if (publishable(&model_, member_x, goal, &q_member, &position_error, &orientation_error))
+          take_unpolished(member_x, member_J);
       }
       // Then, when there is an answer to improve, the last thin pass's
       // members outside not yet polished (up to kPolishInfeasible +
