@@ -686,6 +686,10 @@ TEST(SolverGlobal, SolveAllFindsEveryRootAnIndependentNewtonSearchFinds) {
       q[i] = from_bending(BendingCoords{Vec2(b(2 * i), b(2 * i + 1)), m.segments[i].length_nominal});
     return q;
   };
+  auto bends_of = [](const Configuration& q) {  // the six bending coordinates of q
+    const BendingVector9 v = to_bending_vector(q);
+    return (Vec6() << v(0), v(1), v(3), v(4), v(6), v(7)).finished();
+  };
   auto residual = [&](const Vec6& b, const TargetPose& t) {  // position over 0.3 m, orientation [rad]
     const auto f = forward_kinematics(config_of(b));
     Vec6 r;
@@ -731,17 +735,13 @@ TEST(SolverGlobal, SolveAllFindsEveryRootAnIndependentNewtonSearchFinds) {
     ASSERT_EQ(all.status, SolveStatus::kOk) << all.reason;
     for (const Vec6& x : roots) {
       bool match = false;
-      for (int k = 0; k < all.count && !match; ++k) {
-        const BendingVector9 v = to_bending_vector(all.configuration[k]);
-        const Vec6 y = (Vec6() << v(0), v(1), v(3), v(4), v(6), v(7)).finished();
-        match = (y - x).cwiseAbs().maxCoeff() < 1e-6;
-      }
+      for (int k = 0; k < all.count && !match; ++k)
+        match = (bends_of(all.configuration[k]) - x).cwiseAbs().maxCoeff() < 1e-6;
       EXPECT_TRUE(match) << "case " << c << ": a root the independent search found is missing from solve_all";
       found += match;
     }
     bool has_gen = false;
-    const BendingVector9 vg = to_bending_vector(gen);
-    const Vec6 xg = (Vec6() << vg(0), vg(1), vg(3), vg(4), vg(6), vg(7)).finished();
+    const Vec6 xg = bends_of(gen);
     for (const Vec6& x : roots) has_gen = has_gen || (x - xg).cwiseAbs().maxCoeff() < 1e-6;
     with_generator += has_gen;
     known += static_cast<int>(roots.size());
