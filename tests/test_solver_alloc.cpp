@@ -64,7 +64,9 @@ TEST(SolverAllocation, NoHeapAllocationDuringSolves) {
 // The phases the default robot does not reach: all-inextensible robots (root
 // enumeration, and solve_all), actuator limits as rows of the active set,
 // planar targets (the degenerate-plane chart of the family search), and
-// anytime searches cut by their budget (extensible, and inextensible).
+// anytime searches cut by their budget (extensible, and inextensible), and a
+// search whose iteration budget is spent before any polish (it answers with
+// an unpolished family member).
 TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
   auto g = rng(71);
   const RobotModel m = default_model();
@@ -81,6 +83,9 @@ TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
   SolverOptions inextensible_budget;
   inextensible_budget.time_budget_ns = 200000;  // 200 us: cut inside the enumeration (a root may be taken unpolished)
   const Solver inextensible_anytime(stiff_lengths, inextensible_budget);
+  SolverOptions two_iterations;
+  two_iterations.max_iterations = two_iterations.max_total_iterations = 2;
+  const Solver unpolished(m, two_iterations);
   struct Job {
     const Solver* solver;
     TargetPose target;
@@ -98,6 +103,7 @@ TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
     jobs.push_back({&anytime, target_of(random_configuration(g, m, 0.9)), random_configuration(g, m, 0.9)});
     jobs.push_back({&inextensible_anytime, target_of(random_configuration(g, stiff_lengths, 0.9)),
                     random_configuration(g, stiff_lengths, 0.9)});
+    jobs.push_back({&unpolished, target_of(random_configuration(g, m, 0.9)), random_configuration(g, m, 0.9)});
   }
   int ok = 0, seen_global = 0;
   const long before = allocations();
