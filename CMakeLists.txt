@@ -15,6 +15,10 @@ option(PCC_BUILD_BENCHMARKS "Build the Google Benchmark executables" ${PROJECT_I
 option(PCC_BUILD_JAVA "Build the Java LCM types jar (for lcm-spy) when a JDK is found" ON)
 option(PCC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PCC_FUZZ "Build the libFuzzer targets in fuzz/ (clang; ASan+UBSan)" OFF)
+# The libraries alone (kinematics, solver, config) need only Eigen and yaml-cpp;
+# the tools (LCM types, pcc-ik, pcc-ikd) and the install rules need LCM and
+# nlohmann_json. The Python module (python/) builds the libraries alone.
+option(PCC_BUILD_TOOLS "Build the LCM types, pcc-ik and pcc-ikd, with their install rules" ON)
 # Install layout. Relative paths follow --prefix; the Debian package sets them
 # absolute (packaging/ and the `package` preset), so /etc and /lib are used there.
 set(PCC_INSTALL_SYSCONFDIR "${CMAKE_INSTALL_SYSCONFDIR}/pcc-ik" CACHE STRING "Where pcc-ik.yaml is installed")
@@ -53,24 +57,26 @@ endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp 0.7 REQUIRED)
-find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Threads REQUIRED)
+if(PCC_BUILD_TOOLS)
+  find_package(nlohmann_json 3.10 REQUIRED)
 
-# LCM 1.5.3 comes from the project's .venv (the PyPI wheel ships the CMake
-# package); a parent project may have found it already, or pass lcm_DIR.
-if(NOT TARGET lcm)
-  file(GLOB _pcc_lcm_hints "${PROJECT_SOURCE_DIR}/.venv/lib/python3*/site-packages/lib/lcm/cmake")
-  find_package(lcm 1.5.3 CONFIG REQUIRED HINTS ${_pcc_lcm_hints})
-endif()
-include(${LCM_USE_FILE})
-# Visible to a parent project that links our targets (add_subdirectory).
-foreach(_t lcm Eigen3::Eigen yaml-cpp)
-  get_target_property(_imported ${_t} IMPORTED)
-  get_target_property(_global ${_t} IMPORTED_GLOBAL)
-  if(_imported AND NOT _global)
-    set_target_properties(${_t} PROPERTIES IMPORTED_GLOBAL TRUE)
+  # LCM 1.5.3 comes from the project's .venv (the PyPI wheel ships the CMake
+  # package); a parent project may have found it already, or pass lcm_DIR.
+  if(NOT TARGET lcm)
+    file(GLOB _pcc_lcm_hints "${PROJECT_SOURCE_DIR}/.venv/lib/python3*/site-packages/lib/lcm/cmake")
+    find_package(lcm 1.5.3 CONFIG REQUIRED HINTS ${_pcc_lcm_hints})
   endif()
-endforeach()
+  include(${LCM_USE_FILE})
+  # Visible to a parent project that links our targets (add_subdirectory).
+  foreach(_t lcm Eigen3::Eigen yaml-cpp)
+    get_target_property(_imported ${_t} IMPORTED)
+    get_target_property(_global ${_t} IMPORTED_GLOBAL)
+    if(_imported AND NOT _global)
+      set_target_properties(${_t} PROPERTIES IMPORTED_GLOBAL TRUE)
+    endif()
+  endforeach()
+endif()
 
 set(PCC_INCLUDE_DIRS $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 
@@ -94,8 +100,9 @@ target_compile_features(pcc_kinematics PUBLIC cxx_std_17)
 target_link_libraries(pcc_kinematics PUBLIC Eigen3::Eigen)
 
 # ---- minimal-change solver: Eigen only ---------------------------------------
-pcc_add_library(pcc_solver solver src/solver/solver.cpp src/solver/sqp.cpp src/solver/global.cpp src/motion/motion.cpp)
-target_link_libraries(pcc_solver PUBLIC pcc_kinematics)
+pcc_add_library(pcc_solver solver src/solver/solver.cpp src/solver/sqp.cpp src/solver/global.cpp src/solver/batch.cpp
+                src/motion/motion.cpp)
+target_link_libraries(pcc_solver PUBLIC pcc_kinematics Threads::Threads)
 
 # The tick path (FK, Jacobian, the SQP's small fixed-size matrices): -O3
 # unrolls and vectorises Eigen's 6x9 products that -O2 leaves as loops, and
@@ -109,6 +116,7 @@ endforeach()
 pcc_add_library(pcc_config config src/config/config.cpp)
 target_link_libraries(pcc_config PUBLIC pcc_solver PRIVATE yaml-cpp)
 
+if(PCC_BUILD_TOOLS)  # down to the install rules
 # ---- LCM message types (generated; none hand-written) -------------------------
 set(PCC_LCMTYPES lcmtypes/pcc_target_pose_t.lcm lcmtypes/pcc_configuration_t.lcm lcmtypes/pcc_status_t.lcm
                  lcmtypes/pcc_actuator_command_t.lcm)
@@ -167,14 +175,15 @@ target_link_libraries(pcc-timer-floor PRIVATE pcc_daemon)
 
 # ---- install and the CMake package --------------------------------------------
 include(packaging/install.cmake)
+endif()  # PCC_BUILD_TOOLS
 
 # ---- tests and benchmarks ------------------------------------------------------
-if(PCC_BUILD_TESTS)
+if(PCC_BUILD_TESTS AND PCC_BUILD_TOOLS)  # the suites run the tools
   find_package(GTest REQUIRED)
   enable_testing()
   add_subdirectory(tests)
 endif()
-if(PCC_BUILD_BENCHMARKS)
+if(PCC_BUILD_BENCHMARKS AND PCC_BUILD_TOOLS)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
@@ -183,4 +192,6 @@ if(PCC_FUZZ)
   add_subdirectory(fuzz)
 endif()
 
-include(packaging/cpack.cmake)
+if(PCC_BUILD_TOOLS)
+  include(packaging/cpack.cmake)
+endif()
