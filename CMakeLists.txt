@@ -155,7 +155,7 @@ if(PCC_BUILD_JAVA)
 endif()
 
 # ---- command-line tool --------------------------------------------------------
-add_library(pcc_cli STATIC src/cli/commands.cpp src/cli/json_io.cpp)
+add_library(pcc_cli STATIC src/cli/commands.cpp src/cli/json_io.cpp src/cli/workspace.cpp)
 target_include_directories(pcc_cli PUBLIC ${PROJECT_SOURCE_DIR}/src/cli)
 target_link_libraries(pcc_cli PUBLIC pcc_solver pcc_config nlohmann_json::nlohmann_json)
 add_executable(pcc-ik src/cli/pcc_ik_main.cpp)

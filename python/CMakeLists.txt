@@ -21,8 +21,9 @@ nanobind_add_module(_core STABLE_ABI NB_STATIC src/core.cpp)
 target_link_libraries(_core PRIVATE pcc_solver pcc_config)
 target_compile_options(_core PRIVATE -O3 -fno-math-errno)
 
-# Type stubs generated from the built module (nanobind's stubgen).
-nanobind_add_stub(_core_stub MODULE _core OUTPUT _core.pyi PYTHON_PATH $<TARGET_FILE_DIR:_core> DEPENDS _core)
+# Type stubs generated from the built module (nanobind's stubgen), the
+# private entry points too: the pcc_ik package calls them, and mypy checks it.
+nanobind_add_stub(_core_stub MODULE _core INCLUDE_PRIVATE OUTPUT _core.pyi PYTHON_PATH $<TARGET_FILE_DIR:_core> DEPENDS _core)
 
 install(TARGETS _core LIBRARY DESTINATION pcc_ik)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_core.pyi DESTINATION pcc_ik)

@@ -49,6 +49,11 @@ void solve_batch(const Solver& solver, const BatchInput& in, const BatchOutput& 
 /// numbers on every machine and for every chunking of a workspace map.
 void random_orientations(std::uint64_t seed, int count, double* orientation_wxyz) noexcept;
 
+/// The points of a box grid, counts[0] x counts[1] x counts[2], x slowest:
+/// point (i, j, k) is row (i * counts[1] + j) * counts[2] + k of `position_m`,
+/// coordinate lower + (upper - lower) * (i / (n - 1)) (lower alone when n = 1).
+void box_grid(const double lower_m[3], const double upper_m[3], const int counts[3], double* position_m) noexcept;
+
 /// A workspace map: for each of `position_count` positions, how many of the
 /// `orientation_count` orientations the robot reaches exactly within every
 /// limit (status kOk, solved from `start`, no time budget), and the least J

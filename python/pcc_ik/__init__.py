@@ -18,7 +18,7 @@ quaternions are (w, x, y, z); a configuration is a (3, 3) array with one row
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Optional, Union
+from typing import Any, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -29,7 +29,7 @@ from ._core import Actuators, Config, Robot, SegmentLimits, SolverOptions, Solve
 __all__ = [
     "Actuators", "AllSolutions", "BatchResult", "Config", "FkResult", "Robot", "SegmentLimits", "SolveResult",
     "Solver", "SolverOptions", "TipCircle", "TipSphere", "WorkspaceMap", "actuator_inverse", "actuator_lengths",
-    "fk", "load_config", "parse_config", "random_orientations", "status_name", "tip_circle", "tip_sphere",
+    "box_grid", "fk", "load_config", "parse_config", "random_orientations", "status_name", "tip_circle", "tip_sphere",
     "workspace", "STATUS_OK",
 ]
 __version__ = "0.2.0"
@@ -52,7 +52,8 @@ def _array(value: ArrayLike, name: str, shape: tuple[int, ...]) -> np.ndarray:
     except (TypeError, ValueError) as e:
         raise ValueError(f"{name} must be an array of numbers: {e}") from None
     if a.ndim != len(shape) or any(want not in (-1, got) for want, got in zip(shape, a.shape)):
-        want = "(" + ", ".join("N" if s == -1 else str(s) for s in shape) + ")"
+        dims = ["N" if s == -1 else str(s) for s in shape]
+        want = "(" + ", ".join(dims) + ("," if len(dims) == 1 else "") + ")"
         raise ValueError(f"{name} must have shape {want}, got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"{name} holds a non-finite number")
@@ -90,8 +91,7 @@ def fk(config: Config, theta: ArrayLike, phi: ArrayLike, length: ArrayLike) -> F
     the robot (its limits are not applied: FK is defined for any lengths > 0
     and theta in [0, 2 pi))."""
     _config(config)
-    t = np.asarray(theta, dtype=np.float64)
-    single = t.ndim == 1
+    single = np.ndim(theta) == 1
     shape = (3,) if single else (-1, 3)
     t = _array(theta, "theta", shape).reshape(-1, 3)
     p = _array(phi, "phi", shape).reshape(-1, 3)
@@ -303,6 +303,21 @@ def random_orientations(count: int, seed: int) -> np.ndarray:
     if not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
         raise ValueError(f"seed must be an integer in [0, 2**64), got {seed!r}")
     return _core._random_orientations(int(count), int(seed))
+
+
+def box_grid(lower: ArrayLike, upper: ArrayLike, counts: Sequence[int]) -> np.ndarray:
+    """The points of a box grid [m], counts = (nx, ny, nz), as (nx * ny * nz, 3)
+    with x slowest (reshape a map's arrays to (nx, ny, nz)); coordinate
+    lower + (upper - lower) * i / (n - 1), the same doubles as `pcc-ik
+    workspace --lower --upper --counts`."""
+    lo = _array(lower, "lower", (3,))
+    hi = _array(upper, "upper", (3,))
+    if np.any(hi < lo):
+        raise ValueError("upper must not be below lower on any axis")
+    c = [int(n) for n in counts]
+    if len(c) != 3 or any(n < 1 or n > 4096 for n in c):
+        raise ValueError(f"counts must be three integers in [1, 4096], got {counts!r}")
+    return _core._box_grid(lo, hi, c[0], c[1], c[2])
 
 
 @dataclass(frozen=True)

@@ -396,6 +396,14 @@ NB_MODULE(_core, m) {
                           t.radius);
   });
 
+  m.def("_box_grid", [](In lower, In upper, int nx, int ny, int nz) {
+    double* p;
+    auto a = new_array<double>({std::size_t(nx) * std::size_t(ny) * std::size_t(nz), 3}, &p);
+    const int counts[3] = {nx, ny, nz};
+    pcc::box_grid(lower.data(), upper.data(), counts, p);
+    return a;
+  });
+
   m.def("_random_orientations", [](int count, std::uint64_t seed) {
     double* q;
     auto a = new_array<double>({static_cast<std::size_t>(count), 4}, &q);

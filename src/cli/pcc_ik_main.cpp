@@ -3,6 +3,7 @@
 //
 //   pcc-ik fk [--config FILE] [--input FILE] [--output FILE]
 //   pcc-ik solve --config FILE [--input FILE] [--output FILE]
+//   pcc-ik workspace --config FILE --lower .. --upper .. --counts .. --output DIR.zarr
 //   pcc-ik --version | <command> --help
 //
 // Bad lines get {"status": "invalid", "error": "..."} and processing goes on.
@@ -21,6 +22,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "workspace.hpp"
 
 namespace {
 
@@ -31,6 +33,7 @@ const char* kUsage =
     "  fk      forward kinematics of JSON lines\n"
     "  solve   minimal-change IK of JSON lines\n"
     "  actuate actuator lengths from a configuration, or a configuration from lengths\n"
+    "  workspace  a workspace map over a box grid, written as a Zarr store\n"
     "\n"
     "  pcc-ik <command> --help   the command's input, output and options\n"
     "  pcc-ik --version          the version\n";
@@ -106,6 +109,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   const std::string command = args[0];
+  if (command == "workspace") return pcc::cli::run_workspace(args);
   if (command != "fk" && command != "solve" && command != "actuate") {
     std::cerr << "pcc-ik: unknown command '" << command << "'\n" << kUsage;
     return 2;

@@ -110,6 +110,21 @@ void random_orientations(std::uint64_t seed, int count, double* q) noexcept {
   }
 }
 
+void box_grid(const double lower_m[3], const double upper_m[3], const int counts[3], double* position_m) noexcept {
+  auto coordinate = [&](int axis, int i) {
+    if (counts[axis] <= 1) return lower_m[axis];
+    return lower_m[axis] + (upper_m[axis] - lower_m[axis]) * (double(i) / double(counts[axis] - 1));
+  };
+  std::ptrdiff_t row = 0;
+  for (int i = 0; i < counts[0]; ++i)
+    for (int j = 0; j < counts[1]; ++j)
+      for (int k = 0; k < counts[2]; ++k, ++row) {
+        position_m[3 * row] = coordinate(0, i);
+        position_m[3 * row + 1] = coordinate(1, j);
+        position_m[3 * row + 2] = coordinate(2, k);
+      }
+}
+
 void workspace_map(const Solver& solver, int position_count, const double* position_m, int orientation_count,
                    const double* orientation_wxyz, const Configuration& start, int threads, std::int32_t* reached,
                    double* least_cost) noexcept {
