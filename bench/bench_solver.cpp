@@ -14,7 +14,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace {
@@ -32,6 +35,31 @@ TargetPose target_from(const Configuration& q) {
   return t;
 }
 
+// With PCC_BENCH_CASES_DIR set, a class writes its cases there as JSON lines
+// {"position", "orientation", "previous"} (%.17g: the same doubles), so that
+// bench/bench_python.py times pcc_ik.Solver.solve_batch on the same solves.
+void dump_cases(const char* name, const std::vector<TargetPose>& targets, const std::vector<Configuration>& previous) {
+  const char* dir = std::getenv("PCC_BENCH_CASES_DIR");
+  if (!dir) return;
+  const std::string path = std::string(dir) + "/" + name + ".jsonl";
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) return;
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    const TargetPose& t = targets[i];
+    std::fprintf(f, "{\"position\": [%.17g, %.17g, %.17g], \"orientation\": [%.17g, %.17g, %.17g, %.17g]",
+                 t.p_BT.x(), t.p_BT.y(), t.p_BT.z(), t.q_BT.w(), t.q_BT.x(), t.q_BT.y(), t.q_BT.z());
+    if (i < previous.size()) {
+      std::fprintf(f, ", \"previous\": [");
+      for (int k = 0; k < 3; ++k)
+        std::fprintf(f, "%s[%.17g, %.17g, %.17g]", k ? ", " : "", previous[i][k].theta, previous[i][k].phi,
+                     previous[i][k].length);
+      std::fprintf(f, "]");
+    }
+    std::fprintf(f, "}\n");
+  }
+  std::fclose(f);
+}
+
 // p50, p99 and max of per-solve times [ns] (sorts them).
 void timing_counters(benchmark::State& state, std::vector<double>& ns) {
   std::sort(ns.begin(), ns.end());
@@ -39,6 +67,9 @@ void timing_counters(benchmark::State& state, std::vector<double>& ns) {
   state.counters["p50_ns"] = pct(0.50);
   state.counters["p99_ns"] = pct(0.99);
   state.counters["max_ns"] = ns.back();
+  double sum = 0.0;
+  for (double x : ns) sum += x;
+  state.counters["mean_ns"] = sum / double(ns.size());
 }
 
 // A 1 kHz tracking stream: 4 s of a smooth configuration-space path (one full
@@ -162,6 +193,7 @@ void run_stream(benchmark::State& state, SolveFn solve) {
 
 void BM_MinimalChangeSolve(benchmark::State& state) {
   const Solver solver(default_model());
+  dump_cases("tracking", stream().targets, {stream().start});  // each from the answer before: a chain
   run_stream(state, [&](const TargetPose& t, const Configuration& prev, const Configuration&, const Configuration&) {
     const SolveResult r = solver.solve(t, prev);
     return BaselineResult{r.configuration, r.status == SolveStatus::kOk, r.iterations};
@@ -287,6 +319,12 @@ void BM_FarJump(benchmark::State& state, bool inextensible, std::int64_t budget_
   if (inextensible)
     for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
   const std::vector<Job> jobs = jump_jobs(m, inextensible ? 1202 : 1201, 200);
+  if (budget_ns == 0) {
+    std::vector<TargetPose> targets;
+    std::vector<Configuration> previous;
+    for (const Job& j : jobs) targets.push_back(j.target), previous.push_back(j.previous);
+    dump_cases(inextensible ? "far_inextensible" : "far_extensible", targets, previous);
+  }
   SolverOptions o;
   o.time_budget_ns = budget_ns;
   const Solver unbudgeted(m);

@@ -4,6 +4,8 @@
 #include "alloc_counter.hpp"
 #include "solver_support.hpp"
 
+#include <pcc/batch.hpp>
+
 namespace pcc::test {
 namespace {
 
@@ -118,6 +120,46 @@ TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
   EXPECT_GT(ok, 0);
   EXPECT_GT(seen_global, static_cast<int>(jobs.size()) / 2) << "the global stage was meant to run";
   EXPECT_GT(all.count, 0);
+}
+
+// solve_batch and workspace_map (the Python bindings' batch calls): on one
+// thread nothing is allocated at all; on two, the calling thread (which
+// solves its share of the poses) allocates only to start the other thread,
+// the same for 40 poses as for 160. (The counter is per thread; the worker
+// runs the same solve as the calling thread.)
+TEST(SolverAllocation, BatchesAllocateNothingPerPose) {
+  auto g = rng(71);
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  const int n = 160;
+  std::vector<double> p(3 * n), q(4 * n), prev(9 * n), cfg(9 * n), cost(n), least(n);
+  std::vector<std::uint8_t> status(n);
+  std::vector<std::int64_t> ns(n);
+  std::vector<std::int32_t> reached(n);
+  for (int i = 0; i < n; ++i) {
+    const Configuration c = random_configuration(g, m, 0.6);
+    const TargetPose t = target_of(i % 2 ? c : random_configuration(g, m, 0.6));
+    for (int k = 0; k < 3; ++k) p[3 * i + k] = t.p_BT[k];
+    q[4 * i] = t.q_BT.w(), q[4 * i + 1] = t.q_BT.x(), q[4 * i + 2] = t.q_BT.y(), q[4 * i + 3] = t.q_BT.z();
+    for (int s = 0; s < 3; ++s) prev[9 * i + 3 * s] = c[s].theta, prev[9 * i + 3 * s + 1] = c[s].phi,
+                                prev[9 * i + 3 * s + 2] = c[s].length;
+  }
+  const BatchOutput out{status.data(), cfg.data(), cost.data(), ns.data()};
+  auto counted = [&](int count, BatchStart start, int threads) {
+    const long before = allocations();
+    solve_batch(solver, BatchInput{count, p.data(), q.data(), prev.data(), start}, out, threads);
+    return allocations() - before;
+  };
+  EXPECT_EQ(counted(n, BatchStart::kEach, 1), 0);
+  EXPECT_EQ(counted(n, BatchStart::kChain, 1), 0);
+  EXPECT_EQ(counted(n, BatchStart::kShared, 1), 0);
+  EXPECT_EQ(counted(40, BatchStart::kEach, 2), counted(n, BatchStart::kEach, 2));
+  const long before = allocations();
+  workspace_map(solver, n / 4, p.data(), 4, q.data(), m.initial, 1, reached.data(), least.data());
+  EXPECT_EQ(allocations() - before, 0);
+  int ok = 0;
+  for (int i = 0; i < n; ++i) ok += status[i] == static_cast<std::uint8_t>(SolveStatus::kOk);
+  EXPECT_GT(ok, n / 2);
 }
 
 }  // namespace
