@@ -7,7 +7,8 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
-bash scripts/setup.sh release
+# Only what the job runs (the tests and benchmarks are the test command's).
+bash scripts/setup.sh release pcc-ik pcc-ikd pcc-timer-floor
 B=build/release
 echo "== pcc-ik fk --input examples/fk_example.jsonl =="
 $B/pcc-ik fk --input examples/fk_example.jsonl

@@ -2,18 +2,24 @@
 # Idempotent set-up shared by scripts/main.sh and scripts/test.sh:
 # installs missing Debian packages, creates .venv with pinned Python packages,
 # then configures and builds the requested CMake preset.
-# Usage: scripts/setup.sh [preset]   (default preset: release)
+# Usage: scripts/setup.sh [preset [target...]]   (default preset: release;
+#   targets: build only these, e.g. the main job's pcc-ik and pcc-ikd)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PRESET="${1:-release}"
+TARGETS=("${@:2}")
 
 # dpkg-dev: cpack's dpkg-shlibdeps; systemd: systemd-analyze for the unit checks;
 # default-jdk-headless: the Java types jar for lcm-spy and its decode test.
 APT_PACKAGES=(build-essential cmake ninja-build pkg-config python3-venv
               libeigen3-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev nlohmann-json3-dev
               dpkg-dev systemd default-jdk-headless iproute2)
-# The fuzz preset builds with clang and links libFuzzer (clang's runtime).
-if [ "$PRESET" = fuzz ]; then APT_PACKAGES+=(clang libclang-rt-14-dev); fi
+# python3-dev: the headers that the pcc_ik module (python/) builds against.
+# libclang-rt-14-dev: LLVM's FuzzedDataProvider.h, for the fuzz corpus replay
+# tests of the release and sanitizer builds. The fuzz preset builds with clang
+# and links libFuzzer (clang's runtime).
+APT_PACKAGES+=(python3-dev libclang-rt-14-dev)
+if [ "$PRESET" = fuzz ]; then APT_PACKAGES+=(clang); fi
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
@@ -57,4 +63,8 @@ fi
 
 cd "$ROOT"
 cmake --preset "$PRESET" >/dev/null
-cmake --build --preset "$PRESET" -j"$(nproc)"
+if ((${#TARGETS[@]})); then
+  cmake --build --preset "$PRESET" -j"$(nproc)" --target "${TARGETS[@]}"
+else
+  cmake --build --preset "$PRESET" -j"$(nproc)"
+fi

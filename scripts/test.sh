@@ -1,24 +1,33 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, and runs every test suite:
-# ctest on the release build, pytest for tools/ (against the release build), the
-# install checks (cmake --install, the consumer project, the .deb, the systemd
-# unit: tests/install/check_install.sh), the fuzzers (scripts/fuzz.sh, 30 s
-# each), then ctest on the ASan+UBSan build.
-# Every suite runs even when one before it fails; one summary line per suite.
+# ctest on the release build (with the fuzz corpora replayed), pytest for
+# tools/ (against the release build), pytest for the pcc_ik Python package (a
+# fresh virtualenv, pip install ./python), the install checks (cmake
+# --install, the consumer project, the .deb, the systemd unit:
+# tests/install/check_install.sh), then ctest on the ASan+UBSan build (a tenth
+# of the cases, the corpora replayed there too). A timed libFuzzer run
+# (scripts/fuzz.sh) only when --fuzz-seconds is given.
+# Every suite runs even when one before it fails; one summary line per suite,
+# with its time. docs/testing.md says what each covers and how long it takes.
 # Safe to run again.
-# Usage: scripts/test.sh [--no-sanitize] [--cases N] [--fuzz-seconds S]
-#   (N random cases per property, default 2000; S seconds per fuzz target, default 30)
+# Usage: scripts/test.sh [--quick] [--no-sanitize] [--cases N] [--fuzz-seconds S]
+#   --quick   ctest (release, 200 cases), pytest (tools) and the Python package
+#             (its virtualenv kept when there is one): the inner loop
+#   N random cases per property (default 2000; the sanitizer build gets N/10,
+#   at least 100); S seconds per libFuzzer target (default: no timed run)
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SANITIZE=1
+QUICK=0
 CASES=2000
-FUZZ_SECONDS=30
+FUZZ_SECONDS=0
 while (($#)); do
   case "$1" in
+    --quick) QUICK=1 SANITIZE=0 CASES=200 ;;
     --no-sanitize) SANITIZE=0 ;;
     --cases) CASES="${2:?--cases needs a number}"; shift ;;
     --fuzz-seconds) FUZZ_SECONDS="${2:?--fuzz-seconds needs a number}"; shift ;;
-    -h|--help) sed -n 2,11p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,19p "$0"; exit 0 ;;
     *) echo "scripts/test.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
   shift
@@ -63,16 +72,22 @@ suite() {
 # Builds a preset with the case count set every time (a cache variable: an
 # earlier --cases must not stick), then runs its ctest.
 ctest_preset() {
-  bash scripts/setup.sh "$1" && cmake --preset "$1" -DPCC_TEST_CASES="$CASES" >/dev/null &&
+  bash scripts/setup.sh "$1" && cmake --preset "$1" -DPCC_TEST_CASES="$2" >/dev/null &&
     cmake --build --preset "$1" -j"$(nproc)" && ctest --preset "$1" -j"$(nproc)"
 }
+SANITIZE_CASES=$(( CASES / 10 > 100 ? CASES / 10 : 100 ))
 
-suite ctest-release ctest ctest_preset release
+suite ctest-release ctest ctest_preset release "$CASES"
 suite pytest pytest env PCC_BUILD_DIR="$ROOT/build/release" .venv/bin/python -m pytest -q tools/tests
-suite install plain bash tests/install/check_install.sh "$ROOT/build/release"
-suite fuzz plain bash scripts/fuzz.sh "$FUZZ_SECONDS"
+suite python pytest env PCC_KEEP_VENV="$QUICK" bash scripts/python_suite.sh "$ROOT/build/release"
+if [ "$QUICK" = 0 ]; then
+  suite install plain bash tests/install/check_install.sh "$ROOT/build/release"
+fi
 if [ "$SANITIZE" = 1 ]; then
-  suite ctest-sanitize ctest ctest_preset sanitize
+  suite ctest-sanitize ctest ctest_preset sanitize "$SANITIZE_CASES"
+fi
+if [ "$FUZZ_SECONDS" != 0 ]; then
+  suite fuzz plain bash scripts/fuzz.sh "$FUZZ_SECONDS"
 fi
 
 echo "== summary (logs in $LOGS)"

@@ -58,3 +58,29 @@ add_test(NAME test_local_only_netns
                  ${PROJECT_SOURCE_DIR}/config/default.yaml)
 set_tests_properties(test_local_only_netns PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 pcc_add_test(test_actuators test_actuators.cpp)
+
+# The fuzz targets' seed corpora, replayed once per input by a plain driver
+# (fuzz/replay_main.cpp), so every build (the sanitizer one above all) checks
+# them; the timed libFuzzer run is `scripts/test.sh --fuzz-seconds S`. The
+# targets use LLVM's FuzzedDataProvider.h (header-only, from clang's resource
+# directory: Debian's libclang-rt-14-dev).
+find_path(PCC_FUZZED_DATA_PROVIDER_DIR fuzzer/FuzzedDataProvider.h
+          HINTS /usr/lib/llvm-14/lib/clang/14.0.6/include /usr/lib/llvm-14/lib/clang/14/include)
+if(PCC_FUZZED_DATA_PROVIDER_DIR)
+  # That header alone (clang's resource directory also holds its own stddef.h,
+  # which gcc must not see): copied into the build tree.
+  set(_fdp_dir ${CMAKE_CURRENT_BINARY_DIR}/fuzzed_data_provider)
+  configure_file(${PCC_FUZZED_DATA_PROVIDER_DIR}/fuzzer/FuzzedDataProvider.h ${_fdp_dir}/fuzzer/FuzzedDataProvider.h
+                 COPYONLY)
+  foreach(_f fuzz_solver fuzz_daemon fuzz_cli_config)
+    add_executable(${_f}_replay ${PROJECT_SOURCE_DIR}/fuzz/${_f}.cpp ${PROJECT_SOURCE_DIR}/fuzz/replay_main.cpp)
+    target_include_directories(${_f}_replay SYSTEM PRIVATE ${_fdp_dir})
+    target_compile_definitions(${_f}_replay PRIVATE PCC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    add_test(NAME ${_f}_corpus COMMAND ${_f}_replay ${PROJECT_SOURCE_DIR}/fuzz/corpus/${_f})
+  endforeach()
+  target_link_libraries(fuzz_solver_replay PRIVATE pcc_solver pcc_config)
+  target_link_libraries(fuzz_daemon_replay PRIVATE pcc_daemon)
+  target_link_libraries(fuzz_cli_config_replay PRIVATE pcc_cli)
+else()
+  message(STATUS "pcc-ik: no fuzzer/FuzzedDataProvider.h (libclang-rt-14-dev): the corpus replay tests are not built")
+endif()

@@ -219,10 +219,19 @@ TEST_F(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
     for (int j = 0; j < 20; ++j, ++seq) c.send(target_of(path(seq * 5e-5)), seq);
     std::this_thread::sleep_until(start + std::chrono::milliseconds(ms + 1));
   }
-  const std::int64_t last = seq - 1;
-  // Latest wins: soon after the flood the answer is for the final target.
-  EXPECT_TRUE(c.wait_for([&](const configuration_t& m) { return m.target_seq == last; }, std::chrono::milliseconds(1000)))
-      << "last answered seq " << c.configs().back().target_seq << " of " << last;
+  // Latest wins: a target sent after the flood is answered at once, not after
+  // the thousands queued before it (first in, first out would take 40 s at
+  // 1 kHz). It is sent again every 100 ms until answered: on a busy machine
+  // the kernel drops the flood's tail, and any one datagram, from a full
+  // receive buffer before the daemon reads it (the last 40 of 40 000 once).
+  const std::int64_t last = seq;
+  bool answered = false;
+  for (int attempt = 0; attempt < 10 && !answered; ++attempt) {
+    c.send(target_of(path(last * 5e-5)), last);
+    answered = c.wait_for([&](const configuration_t& m) { return m.target_seq == last; },
+                          std::chrono::milliseconds(100));
+  }
+  EXPECT_TRUE(answered) << "last answered seq " << c.configs().back().target_seq << " of " << last;
   const auto configs = c.configs();
   EXPECT_EQ(int(configs.back().status), int(configuration_t::OK));
   EXPECT_TRUE(reaches(configuration_of(configs.back()), target_of(path(last * 5e-5))));

@@ -515,11 +515,8 @@ FarJumpStats far_jumps(const RobotModel& m, std::uint64_t seed, int n, double th
 
 TEST(SolverGlobal, FarJumpsAreSolvedExactlyAndLeastChange) {
   const RobotModel m = default_model();
-#if defined(PCC_SANITIZE)  // the fine search is 20x slower there (7 min for 200 cases): memory checks need fewer
-  const int n = std::max(40, cases() / 50);
-#else
-  const int n = std::max(40, cases() / 20);
-#endif
+  // The fine search is 20x slower under the sanitizers (7 min for 200 cases).
+  const int n = kSanitized ? 10 : std::max(40, cases() / 20);
   for (bool half : {false, true}) {
     const FarJumpStats s = far_jumps(m, half ? 71 : 70, n, 0.9, half);
     std::cout << "[pcc] far jumps" << (half ? " (half as far)" : "") << ": solved " << s.solved << " / " << s.n
@@ -825,7 +822,7 @@ TEST(Solver, TracksTrajectoriesAlongLimitCornersWithLeastChangeSteps) {
   const Solver solver(m);
   CornerStats ext;
   const int steps = 400;
-  for (int trajectory = 0; trajectory < 6; ++trajectory) {
+  for (int trajectory = 0; trajectory < (kSanitized ? 2 : 6); ++trajectory) {  // sanitizers: the first two
     double f[3][3], ph[3][3], phi0[3];
     for (int i = 0; i < 3; ++i) {
       phi0[i] = uniform(g, -M_PI, M_PI);
@@ -859,7 +856,7 @@ TEST(Solver, TracksTrajectoriesAlongLimitCornersWithLeastChangeSteps) {
   for (auto& l : fixed.segments) l.theta_max = 2.0, l.length_min = l.length_max = l.length_nominal;
   const Solver stiff(fixed);
   CornerStats inx;
-  for (int trajectory = 0; trajectory < 4; ++trajectory) {
+  for (int trajectory = 0; trajectory < (kSanitized ? 2 : 4); ++trajectory) {
     const double plane = uniform(g, -M_PI, M_PI);
     double a[3], f[3], ph[3];
     for (int i = 0; i < 3; ++i) a[i] = uniform(g, 0.6, 0.95) * 2.0, f[i] = uniform(g, 0.5, 1.5), ph[i] = uniform(g, 0, 2 * M_PI);

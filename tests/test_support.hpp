@@ -21,6 +21,16 @@ std::uint64_t seed();
 /// Length of the process soak test [s] (--soak=SECONDS; 0, the default: skipped).
 double soak_seconds();
 
+/// The sanitizer build runs the solver 20-50x slower. It is there to check
+/// memory and undefined behaviour on every path, not statistics: its
+/// statistical tests run fewer cases (scripts/test.sh also gives it a tenth of
+/// --cases), and the release build holds them to their full counts and gates.
+#if defined(PCC_SANITIZE)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
 /// A generator seeded from the base seed and a per-test salt, so that tests are
 /// independent of each other's order and count.
 inline std::mt19937_64 rng(std::uint64_t salt) { return std::mt19937_64(seed() * 0x9E3779B97F4A7C15ull + salt); }
