@@ -97,7 +97,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (const configuration_t& m : rec.configs) {
     if (m.instance_id != daemon.instance().id) continue;  // the foreign messages, decoded by chance
     PCC_FUZZ_CHECK(finite(m), "a non-finite configuration_t was published (tick %lld)", static_cast<long long>(m.tick));
-    PCC_FUZZ_CHECK(m.status >= configuration_t::OK && m.status <= configuration_t::BUDGET_EXCEEDED, "status %d",
+    // No commands or driver states are sent: never a mode's status (a FAULT
+    // here would be an internal failure on some target).
+    PCC_FUZZ_CHECK(m.status >= configuration_t::OK && m.status <= configuration_t::NO_SOLUTION_IN_LIMITS, "status %d",
                    int(m.status));
   }
   return 0;

@@ -4,6 +4,8 @@
 // the Java decode check (tests/java/check_types.sh).
 //   lcm_encode_samples DIR SEED
 #include <pcc/actuator_command_t.hpp>
+#include <pcc/actuator_state_t.hpp>
+#include <pcc/command_t.hpp>
 #include <pcc/configuration_t.hpp>
 #include <pcc/status_t.hpp>
 #include <pcc/target_pose_t.hpp>
@@ -97,6 +99,10 @@ int main(int argc, char** argv) {
     PUT(targets_too_far);
     m.actuator_names = "t1.1,t1.2";
     lines.put("actuator_names", m.actuator_names);
+    PUT(mode);
+    m.fault = "seed " + std::string(argv[2]) + ": ESTOP received";
+    lines.put("fault", m.fault);
+    PUT(mode_transitions); PUT(commands_received); PUT(actuator_states_received);
     write(dir, "status_t", m, lines);
   }
   {
@@ -109,6 +115,21 @@ int main(int argc, char** argv) {
     for (int i = 0; i < m.count; ++i)
       m.displacement.push_back(any_double()), lines.put("displacement[" + std::to_string(i) + "]", m.displacement.back());
     write(dir, "actuator_command_t", m, lines);
+  }
+  {
+    pcc::actuator_state_t m{};
+    Lines lines;
+    PUT(utime); PUT(seq);
+    m.count = 1 + static_cast<int>(rng() % 24);
+    lines.put("count", m.count);
+    for (int i = 0; i < m.count; ++i) m.length.push_back(any_double()), lines.put("length[" + std::to_string(i) + "]", m.length.back());
+    write(dir, "actuator_state_t", m, lines);
+  }
+  {
+    pcc::command_t m{};
+    Lines lines;
+    PUT(utime); PUT(seq); PUT(command);
+    write(dir, "command_t", m, lines);
   }
   return 0;
 }

@@ -97,4 +97,26 @@ struct ActuatorInverse {
 /// (allocates).
 ActuatorInverse actuator_inverse(const ActuatorModel& model, const std::vector<double>& lengths_m);
 
+/// Whether measured lengths determine a configuration: kOk, kTooFew (fewer
+/// than 9 actuators) or kDegenerate (collinear angles, an uncrossed segment).
+ActuatorInverseStatus actuator_inverse_status(const ActuatorModel& model);
+
+/// actuator_inverse() for the tick path (pcc-ikd's measured state): the
+/// least-squares solution matrix is computed once here (allocates), then
+/// apply() maps lengths to a configuration without allocating.
+class ActuatorInverseMap {
+ public:
+  ActuatorInverseMap() = default;
+  explicit ActuatorInverseMap(const ActuatorModel& model);
+  ActuatorInverseStatus status() const { return status_; }
+  /// `lengths_m`: one per actuator of the model, in order. Real-time safe.
+  ActuatorInverse apply(const double* lengths_m) const noexcept;
+
+ private:
+  ActuatorInverseStatus status_ = ActuatorInverseStatus::kTooFew;
+  int count_ = 0;
+  Eigen::Matrix<double, kMaxActuators, 9> rows_ = Eigen::Matrix<double, kMaxActuators, 9>::Zero();
+  Eigen::Matrix<double, 9, kMaxActuators> solve_ = Eigen::Matrix<double, 9, kMaxActuators>::Zero();  // x = solve_ l
+};
+
 }  // namespace pcc

@@ -21,6 +21,14 @@ struct ConfigError : std::runtime_error {
 /// per tick) to fall tick_phase_margin_us after the targets' arrival.
 enum class TickPhase { kFree, kFollowTargets };
 
+/// daemon.measured: the drivers' measured actuator lengths (actuator_state_t)
+/// at start (robot.initial: measured) and while running.
+struct MeasuredConfig {
+  double timeout_s = 0.1;            // state older than this is stale: FAULT [s]; also the window a tracking error must last
+  double max_residual = 5e-4;        // RMS misfit of the measured lengths to the actuator map at start or RESET [m]
+  double max_tracking_error = 0.01;  // |measured - commanded| of any actuator, for longer than timeout_s: FAULT [m]
+};
+
 /// The daemon section; every key may be omitted and takes these defaults.
 struct DaemonConfig {
   double rate_hz = 1000.0;             // tick rate [Hz]
@@ -29,6 +37,10 @@ struct DaemonConfig {
   std::string channel_configuration = "PCC_CONFIGURATION";
   std::string channel_status = "PCC_STATUS";
   std::string channel_actuators = "PCC_ACTUATORS";  // actuator_command_t, when the config has actuators
+  std::string channel_actuator_state = "PCC_ACTUATOR_STATE";  // actuator_state_t from the drivers
+  std::string channel_command = "PCC_COMMAND";                // command_t: ENABLE, DISABLE, ESTOP, RESET
+  bool require_enable = false;         // nothing moves until ENABLE (the .deb's /etc config turns it on)
+  MeasuredConfig measured;
   double status_rate_hz = 10.0;        // heartbeat rate [Hz], at most rate_hz
   double target_timeout_s = 0.25;      // older targets are stale [s]
   int realtime_priority = 0;           // SCHED_FIFO priority 1..99; 0 = not requested
@@ -69,6 +81,8 @@ std::string resolve_lcm_url(const std::string& configured, const char** source);
 
 struct Config {
   RobotModel robot;
+  bool initial_measured = false;  // robot.initial: measured (robot.initial then holds the straight robot,
+                                  // published only while WAITING_FOR_STATE)
   SolverOptions solver;
   DaemonConfig daemon;
   ActuatorModel actuators;  // the optional `actuators:` section; count 0 when absent

@@ -59,39 +59,87 @@ const char* to_string(ActuatorInverseStatus s) {
   return "unknown";
 }
 
-ActuatorInverse actuator_inverse(const ActuatorModel& model, const std::vector<double>& lengths_m) {
-  ActuatorInverse out;
-  if (static_cast<int>(lengths_m.size()) != model.count || model.count < 9) return out;  // kTooFew
-  Eigen::MatrixXd A(model.count, 9);
-  Eigen::VectorXd l(model.count);
-  for (int j = 0; j < model.count; ++j) {
-    A.row(j) = actuator_row(model.actuators[j]);
-    l(j) = lengths_m[j];
-  }
-  // Each row is scaled like a length; the columns b (rad, times a radius) and
-  // L differ by the radius, so rank is judged on column-normalised A.
-  Eigen::VectorXd scale = A.colwise().norm().transpose();
+namespace {
+
+// The least-squares map of the offset-line model: rows A (length = A x) and
+// the matrix M with x = M l, or why there is none. Each row is scaled like a
+// length; the columns b (rad, times a radius) and L differ by the radius, so
+// rank is judged on column-normalised A.
+struct InverseSolve {
+  ActuatorInverseStatus status = ActuatorInverseStatus::kTooFew;
+  Eigen::MatrixXd A, M;
+};
+
+InverseSolve inverse_solve(const ActuatorModel& model) {
+  InverseSolve out;
+  if (model.count < 9) return out;  // kTooFew
+  out.A.resize(model.count, 9);
+  for (int j = 0; j < model.count; ++j) out.A.row(j) = actuator_row(model.actuators[j]);
+  const Eigen::VectorXd scale = out.A.colwise().norm().transpose();
   for (int c = 0; c < 9; ++c)
     if (scale(c) == 0.0) {
       out.status = ActuatorInverseStatus::kDegenerate;  // a segment no actuator crosses
       return out;
     }
-  const Eigen::MatrixXd An = A * scale.cwiseInverse().asDiagonal();
+  const Eigen::MatrixXd An = out.A * scale.cwiseInverse().asDiagonal();
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(An, Eigen::ComputeThinU | Eigen::ComputeThinV);
   const Eigen::VectorXd sv = svd.singularValues();
   if (!(sv(8) > 1e-9 * sv(0))) {
     out.status = ActuatorInverseStatus::kDegenerate;  // collinear angles: a bending direction is not seen
     return out;
   }
-  const Eigen::Matrix<double, 9, 1> x = scale.cwiseInverse().asDiagonal() * svd.solve(l);
+  // M = diag(1/scale) V S^-1 U^T: the SVD's least-squares solve as a matrix.
+  out.M = scale.cwiseInverse().asDiagonal() * svd.matrixV() * sv.cwiseInverse().asDiagonal() *
+          svd.matrixU().transpose();
+  out.status = ActuatorInverseStatus::kOk;
+  return out;
+}
+
+Configuration configuration_from(const Eigen::Matrix<double, 9, 1>& x) {
+  Configuration q;
   for (int i = 0; i < kNumSegments; ++i) {
     BendingCoords c;
     c.b = x.segment<2>(3 * i);
     c.length = x(3 * i + 2);
-    out.configuration[i] = from_bending(c);
+    q[i] = from_bending(c);
   }
-  out.residual_m = std::sqrt((A * x - l).squaredNorm() / model.count);
-  out.status = ActuatorInverseStatus::kOk;
+  return q;
+}
+
+}  // namespace
+
+ActuatorInverse actuator_inverse(const ActuatorModel& model, const std::vector<double>& lengths_m) {
+  ActuatorInverse out;
+  if (static_cast<int>(lengths_m.size()) != model.count) return out;  // kTooFew
+  const InverseSolve s = inverse_solve(model);
+  out.status = s.status;
+  if (s.status != ActuatorInverseStatus::kOk) return out;
+  const Eigen::Map<const Eigen::VectorXd> l(lengths_m.data(), model.count);
+  const Eigen::Matrix<double, 9, 1> x = s.M * l;
+  out.configuration = configuration_from(x);
+  out.residual_m = std::sqrt((s.A * x - l).squaredNorm() / model.count);
+  return out;
+}
+
+ActuatorInverseStatus actuator_inverse_status(const ActuatorModel& model) { return inverse_solve(model).status; }
+
+ActuatorInverseMap::ActuatorInverseMap(const ActuatorModel& model) : count_(model.count) {
+  const InverseSolve s = inverse_solve(model);
+  status_ = s.status;
+  if (status_ != ActuatorInverseStatus::kOk) return;
+  rows_.topRows(count_) = s.A;
+  solve_.leftCols(count_) = s.M;
+}
+
+ActuatorInverse ActuatorInverseMap::apply(const double* lengths_m) const noexcept {
+  ActuatorInverse out;
+  out.status = status_;
+  if (status_ != ActuatorInverseStatus::kOk) return out;
+  Eigen::Matrix<double, kMaxActuators, 1> l = Eigen::Matrix<double, kMaxActuators, 1>::Zero();
+  for (int j = 0; j < count_; ++j) l(j) = lengths_m[j];
+  const Eigen::Matrix<double, 9, 1> x = solve_ * l;
+  out.configuration = configuration_from(x);
+  out.residual_m = std::sqrt((rows_ * x - l).squaredNorm() / count_);
   return out;
 }
 

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <tuple>
 #include <fstream>
 #include <sstream>
 #include <vector>
@@ -283,13 +284,17 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
   const YAML::Node init = robot["initial"];
   if (init.IsDefined() && !init.IsNull()) {
     if (init.IsScalar()) {
-      if (init.Scalar() != "straight")
-        rd.fail(init, "robot.initial", "must be 'straight' or a list of 3 {theta, phi, length}, got '" + init.Scalar() + "'");
+      if (init.Scalar() == "measured")
+        cfg.initial_measured = true;
+      else if (init.Scalar() != "straight")
+        rd.fail(init, "robot.initial",
+                "must be 'straight', 'measured' or a list of 3 {theta, phi, length}, got '" + bounded_text(init.Scalar()) +
+                    "'");
     } else if (init.IsSequence() && init.size() == kNumSegments) {
       for (std::size_t i = 0; i < kNumSegments; ++i)
         cfg.robot.initial[i] = parse_segment(rd, init[i], Reader::index("robot.initial", i), cfg.robot.segments[i]);
     } else {
-      rd.fail(init, "robot.initial", "must be 'straight' or a list of 3 {theta, phi, length}");
+      rd.fail(init, "robot.initial", "must be 'straight', 'measured' or a list of 3 {theta, phi, length}");
     }
   }
 
@@ -333,7 +338,8 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     rd.expect_map(daemon, "daemon");
     rd.only_keys(daemon, "daemon",
                  {"rate_hz", "lcm_url", "channels", "status_rate_hz", "target_timeout_s", "realtime", "local_only",
-                  "solve_budget_fraction", "tick_phase", "tick_phase_margin_us", "motion"});
+                  "solve_budget_fraction", "tick_phase", "tick_phase_margin_us", "motion", "require_enable",
+                  "measured"});
     DaemonConfig& d = cfg.daemon;
     auto text = [&](const YAML::Node& n, const std::string& path) {
       if (!n.IsScalar()) rd.fail(n, path, "must be a string");
@@ -346,6 +352,25 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     if (daemon["target_timeout_s"].IsDefined())
       d.target_timeout_s = rd.number(daemon["target_timeout_s"], "daemon.target_timeout_s");
     if (daemon["local_only"].IsDefined()) d.local_only = rd.boolean(daemon["local_only"], "daemon.local_only");
+    if (daemon["require_enable"].IsDefined())
+      d.require_enable = rd.boolean(daemon["require_enable"], "daemon.require_enable");
+    const YAML::Node me = daemon["measured"];
+    if (me.IsDefined() && !me.IsNull()) {
+      rd.expect_map(me, "daemon.measured");
+      rd.only_keys(me, "daemon.measured", {"timeout_s", "max_residual", "max_tracking_error"});
+      // key, field, lower bound (exclusive), upper bound, unit
+      const std::tuple<const char*, double*, double, double, const char*> keys[] = {
+          {"timeout_s", &d.measured.timeout_s, 0.0, 60.0, "s"},
+          {"max_residual", &d.measured.max_residual, 0.0, 0.1, "m"},
+          {"max_tracking_error", &d.measured.max_tracking_error, 0.0, 1.0, "m"}};
+      for (const auto& [key, field, lo, hi, unit] : keys) {
+        if (!me[key].IsDefined()) continue;
+        const std::string path = std::string("daemon.measured.") + key;
+        *field = rd.number(me[key], path);
+        if (!(*field > lo && *field <= hi))
+          rd.fail(me[key], path, "= " + num(*field) + " " + unit + " is outside (" + num(lo) + ", " + num(hi) + "]");
+      }
+    }
     if (daemon["solve_budget_fraction"].IsDefined())
       d.solve_budget_fraction = rd.number(daemon["solve_budget_fraction"], "daemon.solve_budget_fraction");
     if (daemon["tick_phase"].IsDefined()) {
@@ -359,12 +384,16 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     const YAML::Node ch = daemon["channels"];
     if (ch.IsDefined() && !ch.IsNull()) {
       rd.expect_map(ch, "daemon.channels");
-      rd.only_keys(ch, "daemon.channels", {"target", "configuration", "status", "actuators"});
+      rd.only_keys(ch, "daemon.channels",
+                   {"target", "configuration", "status", "actuators", "actuator_state", "command"});
       if (ch["target"].IsDefined()) d.channel_target = text(ch["target"], "daemon.channels.target");
       if (ch["configuration"].IsDefined())
         d.channel_configuration = text(ch["configuration"], "daemon.channels.configuration");
       if (ch["status"].IsDefined()) d.channel_status = text(ch["status"], "daemon.channels.status");
       if (ch["actuators"].IsDefined()) d.channel_actuators = text(ch["actuators"], "daemon.channels.actuators");
+      if (ch["actuator_state"].IsDefined())
+        d.channel_actuator_state = text(ch["actuator_state"], "daemon.channels.actuator_state");
+      if (ch["command"].IsDefined()) d.channel_command = text(ch["command"], "daemon.channels.command");
     }
     const YAML::Node mo = daemon["motion"];
     if (mo.IsDefined() && !mo.IsNull()) {
@@ -396,6 +425,13 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
       throw ConfigError(source + ": " + e.what());
     }
   }
+  if (cfg.initial_measured && cfg.actuators.count == 0)
+    rd.fail(robot["initial"], "robot.initial",
+            "= measured needs an `actuators:` section (the drivers' lengths are mapped to a configuration)");
+  if (cfg.initial_measured && actuator_inverse_status(cfg.actuators) != ActuatorInverseStatus::kOk)
+    rd.fail(robot["initial"], "robot.initial",
+            std::string("= measured needs actuators that determine every segment (3 or more at non-collinear "
+                        "angles per segment): ") + to_string(actuator_inverse_status(cfg.actuators)));
   if (cfg.daemon.motion.max_actuator_rate > 0.0 && cfg.actuators.count == 0)
     rd.fail(root["daemon"]["motion"]["max_actuator_rate"], "daemon.motion.max_actuator_rate",
             "needs an `actuators:` section (there are no actuators to cap)");
@@ -428,7 +464,8 @@ void validate_daemon_config(const DaemonConfig& d) {
     bad("'daemon.realtime.cpu' = " + std::to_string(d.realtime_cpu) + " must be -1 or a CPU index below 4096");
   const std::pair<const char*, const std::string*> channels[] = {
       {"target", &d.channel_target}, {"configuration", &d.channel_configuration}, {"status", &d.channel_status},
-      {"actuators", &d.channel_actuators}};
+      {"actuators", &d.channel_actuators}, {"actuator_state", &d.channel_actuator_state},
+      {"command", &d.channel_command}};
   for (const auto& [key, c] : channels) {
     // LCM subscribes by regular expression: literal names only, so that a
     // channel means exactly that channel ('.' is escaped when subscribing).
@@ -439,10 +476,12 @@ void validate_daemon_config(const DaemonConfig& d) {
       bad(std::string("'daemon.channels.") + key + "' = '" + bounded_text(*c) +
           "' must be 1 to 63 characters of A-Z, a-z, 0-9, '_', '-', '.', '/' (a channel name, not a pattern)");
   }
-  const std::string* names[] = {&d.channel_target, &d.channel_configuration, &d.channel_status, &d.channel_actuators};
-  for (int i = 0; i < 4; ++i)
-    for (int j = i + 1; j < 4; ++j)
-      if (*names[i] == *names[j]) bad("'daemon.channels' must be four different channels ('" + *names[i] + "' twice)");
+  constexpr int kChannels = sizeof channels / sizeof channels[0];
+  for (int i = 0; i < kChannels; ++i)
+    for (int j = i + 1; j < kChannels; ++j)
+      if (*channels[i].second == *channels[j].second)
+        bad("'daemon.channels' must be six different channels ('" + *channels[i].second + "' is both " +
+            channels[i].first + " and " + channels[j].first + ")");
   if (!d.lcm_url.empty()) {
     LcmUrl u;
     try {

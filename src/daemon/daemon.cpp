@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <limits>
 #include <stdexcept>
 #include <thread>
 
@@ -80,6 +81,28 @@ double percentile(std::vector<double>& scratch, const std::vector<double>& data,
 }
 }  // namespace
 
+const char* to_string(Mode m) {
+  switch (m) {
+    case Mode::kRunning: return "RUNNING";
+    case Mode::kDisabled: return "DISABLED";
+    case Mode::kEstop: return "ESTOP";
+    case Mode::kFault: return "FAULT";
+    case Mode::kWaitingForState: return "WAITING_FOR_STATE";
+  }
+  return "unknown";
+}
+
+std::int8_t mode_status(Mode m) {
+  switch (m) {
+    case Mode::kRunning: return configuration_t::OK;
+    case Mode::kDisabled: return configuration_t::DISABLED;
+    case Mode::kEstop: return configuration_t::ESTOP;
+    case Mode::kFault: return configuration_t::FAULT;
+    case Mode::kWaitingForState: return configuration_t::WAITING_FOR_STATE;
+  }
+  return configuration_t::FAULT;
+}
+
 Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
     : config_(config),
       lcm_(lcm),
@@ -100,6 +123,12 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
   // full, which would leave the loop on an old target until the next one: make
   // it deep enough for a 20 000 /s flood through a 2 s stall.
   targets->setQueueCapacity(50000);
+  if (!lcm_.subscribe(literal_channel(config_.daemon.channel_command), &Daemon::on_command, this))
+    throw std::runtime_error("cannot subscribe to '" + config_.daemon.channel_command + "'");
+  if (!lcm_.subscribe(literal_channel(config_.daemon.channel_actuator_state), &Daemon::on_actuator_state, this))
+    throw std::runtime_error("cannot subscribe to '" + config_.daemon.channel_actuator_state + "'");
+  if (config_.actuators.count > 0) inverse_ = ActuatorInverseMap(config_.actuators);
+  decoded_state_.length.reserve(kMaxActuators);  // decode() resizes within it: no allocation
   // Our own channels, to see whoever else publishes on them.
   for (const std::string* ch : {&config_.daemon.channel_configuration, &config_.daemon.channel_status})
     if (!lcm_.subscribe(literal_channel(*ch), &Daemon::on_own_channel, this))
@@ -127,6 +156,17 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
   buffer_.resize(4096 + 16 * static_cast<std::size_t>(config_.actuators.count));
   status_.last_error.reserve(kMaxErrorLength + 1);
   status_.last_error.clear();
+  status_.fault.reserve(kMaxErrorLength + 1);
+  status_.fault.clear();
+  status_.mode_transitions = status_.commands_received = status_.actuator_states_received = 0;
+  // The mode at start: waiting for the drivers' state, disabled until ENABLE, or running.
+  mode_ = config_.initial_measured ? Mode::kWaitingForState
+          : config_.daemon.require_enable ? Mode::kDisabled
+                                          : Mode::kRunning;
+  commanded_ = !config_.initial_measured;
+  status_.mode = mode_status(mode_);
+  if (mode_ != Mode::kRunning) out_.status = mode_status(mode_);
+  published_ = held_;
   // Decoding a peer's status assigns its strings: into reserved capacity.
   peer_status_.last_error.reserve(4096);
   peer_status_.instance.reserve(4096);
@@ -144,8 +184,9 @@ void Daemon::on_target(const lcm::ReceiveBuffer* rbuf, const std::string&) {
   ReceivedTarget t;
   t.receive_mono_ns = monotonic_ns();
   t.receive_utime = wall_utime();
-  // decode() checks the type fingerprint and the length.
-  if (decoded_.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
+  // decode() checks the type fingerprint and that the message fits; a payload
+  // with bytes after the message is not a target either.
+  if (decoded_.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) != static_cast<int>(rbuf->data_size)) {
     decode_failures_.fetch_add(1, std::memory_order_relaxed);
     return;
   }
@@ -169,6 +210,61 @@ void Daemon::on_target(const lcm::ReceiveBuffer* rbuf, const std::string&) {
   std::memcpy(t.position, decoded_.position, sizeof t.position);
   std::memcpy(t.orientation, decoded_.orientation, sizeof t.orientation);
   mailbox_.write(t);
+}
+
+void Daemon::on_command(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+  const int n = static_cast<int>(rbuf->data_size);
+  if (decoded_command_.decode(rbuf->data, 0, n) != n) {
+    decode_failures_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  commands_received_.fetch_add(1, std::memory_order_relaxed);
+  const std::int8_t c = decoded_command_.command;  // an unknown one is refused, with a message, by the tick
+  if (!commands_.push(c)) {
+    commands_dropped_.fetch_add(1, std::memory_order_relaxed);
+    if (c == command_t::ESTOP) estop_pending_.store(true, std::memory_order_release);  // never lost
+  }
+}
+
+void Daemon::on_actuator_state(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+  const int n = static_cast<int>(rbuf->data_size);
+  // The count is checked on the bytes before decode() sizes a vector by it:
+  // fingerprint (8), utime (8), seq (8), count (4, big-endian), lengths.
+  constexpr int kHeader = 28;
+  const auto* b = static_cast<const std::uint8_t*>(rbuf->data);
+  const std::int32_t count = n >= kHeader ? static_cast<std::int32_t>((std::uint32_t(b[24]) << 24) | (std::uint32_t(b[25]) << 16) |
+                                                                      (std::uint32_t(b[26]) << 8) | std::uint32_t(b[27]))
+                                          : -1;
+  if (count != config_.actuators.count || n != kHeader + 8 * count || decoded_state_.decode(rbuf->data, 0, n) != n) {
+    decode_failures_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  ReceivedState st;
+  st.receive_mono_ns = monotonic_ns();
+  st.utime = decoded_state_.utime;
+  st.seq = decoded_state_.seq;
+  for (int j = 0; j < count; ++j) {
+    if (!std::isfinite(decoded_state_.length[j])) {
+      decode_failures_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    st.length[j] = decoded_state_.length[j];
+  }
+  states_received_.fetch_add(1, std::memory_order_relaxed);
+  state_mailbox_.write(st);
+}
+
+void Daemon::log_transitions() noexcept {
+  const std::uint32_t written = transitions_written_.load(std::memory_order_acquire);
+  if (written - transitions_logged_ > kTransitionLog) {
+    std::fprintf(stderr, "pcc-ikd: %u mode transitions not logged (too many at once)\n",
+                 written - transitions_logged_ - kTransitionLog);
+    transitions_logged_ = written - kTransitionLog;
+  }
+  for (; transitions_logged_ != written; ++transitions_logged_) {
+    const Transition& t = transitions_[transitions_logged_ % kTransitionLog];
+    std::fprintf(stderr, "pcc-ikd: mode %s -> %s: %s\n", to_string(t.from), to_string(t.to), t.why);
+  }
 }
 
 void Daemon::on_own_channel(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
@@ -228,10 +324,174 @@ void Daemon::hold(const TargetPose& target) noexcept {
                           : tips[kNumSegments].R;
   out_.position_error = (tips[kNumSegments].p - target.p_BT).norm();
   out_.orientation_error = orientation_distance(tips[kNumSegments].R, R_goal);
+  // A finite target can be so far away that its distance overflows: say "the
+  // largest number", never inf (nothing non-finite is published).
+  if (!std::isfinite(out_.position_error)) out_.position_error = std::numeric_limits<double>::max();
+  if (!std::isfinite(out_.orientation_error)) out_.orientation_error = M_PI;
+}
+
+void Daemon::enter(Mode m, const char* why) noexcept {
+  if (m == mode_) return;
+  Transition& t = transitions_[transitions_written_.load(std::memory_order_relaxed) % kTransitionLog];
+  t.from = mode_;
+  t.to = m;
+  std::snprintf(t.why, sizeof t.why, "%s", why);
+  transitions_written_.fetch_add(1, std::memory_order_release);  // the receive thread logs it
+  ++mode_transitions_;
+  mode_ = m;
+  status_.mode = mode_status(m);
+  if (m != Mode::kRunning) moving_ = false;  // every other mode holds where it is, at once
+  if (m == Mode::kRunning && !have_target_) out_.status = configuration_t::NO_TARGET;
+}
+
+void Daemon::fault(const char* why) noexcept {
+  set_error(why);
+  status_.fault.assign(why, std::min(std::strlen(why), kMaxErrorLength));  // within the reserved capacity
+  enter(Mode::kFault, why);
+}
+
+void Daemon::apply_commands(std::int64_t) noexcept {
+  std::int8_t c;
+  while (commands_.pop(&c)) {
+    switch (c) {
+      case command_t::ESTOP:
+        status_.fault.assign("ESTOP received");
+        set_error("ESTOP received: holding, latched until RESET");
+        enter(Mode::kEstop, "ESTOP received");
+        break;
+      case command_t::DISABLE:
+        if (mode_ == Mode::kRunning) enter(Mode::kDisabled, "DISABLE received");
+        break;
+      case command_t::ENABLE:
+        if (mode_ == Mode::kDisabled) {
+          have_target_ = false;  // only targets that arrive from now on are acted on
+          enter(Mode::kRunning, "ENABLE received");
+        } else if (mode_ != Mode::kRunning) {
+          char text[kMaxErrorLength + 1];
+          std::snprintf(text, sizeof text, "ENABLE ignored in %s%s", to_string(mode_),
+                        mode_ == Mode::kEstop   ? ": the ESTOP is latched until RESET"
+                        : mode_ == Mode::kFault ? ": RESET first, once the cause is gone"
+                                                : ": no measured actuator state yet");
+          set_error(text);
+        }
+        break;
+      case command_t::RESET:
+        if (mode_ == Mode::kEstop || mode_ == Mode::kFault) {
+          if (config_.initial_measured && !have_state_) {
+            enter(Mode::kWaitingForState, "RESET received; no measured state yet");
+          } else if (config_.initial_measured) {
+            // The arm may not be where the last command put it: start again
+            // from what the drivers measure (a FAULT again if that is unusable).
+            if (start_from_measured()) enter(Mode::kDisabled, "RESET received: restarted from the measured state");
+          } else {
+            enter(Mode::kDisabled, "RESET received");
+          }
+        }
+        break;
+      default: {
+        char text[kMaxErrorLength + 1];
+        std::snprintf(text, sizeof text, "unknown command %d ignored (ENABLE = 1, DISABLE = 2, ESTOP = 3, RESET = 4)",
+                      static_cast<int>(c));
+        set_error(text);
+      }
+    }
+  }
+  if (estop_pending_.exchange(false, std::memory_order_acq_rel)) {  // an ESTOP the full queue could not take
+    status_.fault.assign("ESTOP received");
+    enter(Mode::kEstop, "ESTOP received (the command queue was full)");
+  }
+}
+
+bool Daemon::start_from_measured() noexcept {
+  char text[kMaxErrorLength + 1];
+  const ActuatorInverse inv = inverse_.apply(state_.length);
+  if (inv.status != ActuatorInverseStatus::kOk) {
+    fault("the measured actuator lengths determine no configuration (degenerate actuators)");
+    return false;
+  }
+  if (!(inv.residual_m <= config_.daemon.measured.max_residual)) {
+    std::snprintf(text, sizeof text,
+                  "the measured actuator lengths fit no configuration: RMS residual %.3g m > "
+                  "daemon.measured.max_residual = %.3g m (miscalibrated or mis-ordered actuators?)",
+                  inv.residual_m, config_.daemon.measured.max_residual);
+    fault(text);
+    return false;
+  }
+  const Configuration& q = inv.configuration;
+  for (int i = 0; i < kNumSegments; ++i) {
+    const SegmentLimits& l = config_.robot.segments[i];
+    if (q[i].theta > l.theta_max + 1e-12 || q[i].length < l.length_min - 1e-12 || q[i].length > l.length_max + 1e-12) {
+      std::snprintf(text, sizeof text,
+                    "the measured configuration is outside the limits: segment %d has theta %.4g rad (theta_max "
+                    "%.4g), length %.4g m (limits [%.4g, %.4g]); home it by hand, then RESET",
+                    i + 1, q[i].theta, l.theta_max, q[i].length, l.length_min, l.length_max);
+      fault(text);
+      return false;
+    }
+  }
+  if (actuator_limit_violated(q, text, sizeof text)) {
+    fault(text);
+    return false;
+  }
+  held_ = published_ = q;
+  commanded_ = true;
+  moving_ = false;
+  have_last_solve_ = have_second_solve_ = false;
+  tracking_bad_since_ns_ = -1;
+  return true;
+}
+
+void Daemon::watch_drivers(std::int64_t now_ns) noexcept {
+  if (!config_.initial_measured) return;
+  ReceivedState st;
+  if (state_mailbox_.read(&st)) {
+    state_ = st;
+    have_state_ = true;
+  }
+  if (mode_ == Mode::kWaitingForState) {
+    if (have_state_ && start_from_measured())
+      enter(config_.daemon.require_enable ? Mode::kDisabled : Mode::kRunning, "started from the measured state");
+    return;
+  }
+  if (mode_ != Mode::kRunning && mode_ != Mode::kDisabled) return;  // latched: RESET decides
+  const MeasuredConfig& m = config_.daemon.measured;
+  const auto timeout_ns = static_cast<std::int64_t>(m.timeout_s * 1e9);
+  char text[kMaxErrorLength + 1];
+  const std::int64_t age_ns = saturating_sub(now_ns, state_.receive_mono_ns);
+  if (age_ns > timeout_ns) {
+    std::snprintf(text, sizeof text,
+                  "the actuator state is %.3f s old, beyond daemon.measured.timeout_s = %.3g s: the drivers stopped "
+                  "publishing on %s",
+                  static_cast<double>(age_ns) * 1e-9, m.timeout_s, config_.daemon.channel_actuator_state.c_str());
+    fault(text);
+    return;
+  }
+  // How far each actuator is from the command being held (the drivers follow
+  // it with their own lag, hence a window rather than one sample).
+  ActuatorValues cmd;
+  actuator_forward(config_.actuators, config_.robot, held_, &cmd);
+  int worst = 0;
+  double worst_error = 0.0;
+  for (int j = 0; j < cmd.count; ++j) {
+    const double e = std::abs(state_.length[j] - cmd.length[j]);
+    if (e > worst_error) worst_error = e, worst = j;
+  }
+  if (worst_error <= m.max_tracking_error) {
+    tracking_bad_since_ns_ = -1;
+    return;
+  }
+  if (tracking_bad_since_ns_ < 0) tracking_bad_since_ns_ = now_ns;
+  if (now_ns - tracking_bad_since_ns_ > timeout_ns) {
+    std::snprintf(text, sizeof text,
+                  "actuator %s is %.2f mm from its command (daemon.measured.max_tracking_error = %.2f mm) for more "
+                  "than %.3g s: the driver does not follow",
+                  config_.actuators.actuators[worst].name.data(), worst_error * 1e3, m.max_tracking_error * 1e3,
+                  m.timeout_s);
+    fault(text);
+  }
 }
 
 void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
-  const MotionLimits& motion = config_.daemon.motion;
   if (counters_.ticks == 0) {
     start_ns_ = window_start_ns_ = now_ns;
     next_status_ns_ = now_ns + status_period_ns_;
@@ -244,6 +504,32 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
   out_.solve_start_utime = -1;
   out_.certificate = 0;
 
+
+  apply_commands(now_ns);  // ENABLE, DISABLE, ESTOP, RESET, in the order they arrived
+  watch_drivers(now_ns);   // the measured state: the start, its age, how well the drivers follow
+  if (mode_ == Mode::kRunning) {
+    handle_target(now_ns);
+  } else {
+    ReceivedTarget ignored;  // targets are not acted on in this mode, nor later
+    while (mailbox_.read(&ignored)) {
+    }
+    have_target_ = false;
+    moving_ = false;
+    out_.status = mode_status(mode_);
+  }
+  if (moving_) {  // one capped step along the straight line in (b, L) towards the goal
+    const SlewStep step = slew_step(held_, goal_, config_.daemon.motion, static_cast<double>(period_ns_) * 1e-9, &config_.actuators);
+    held_ = step.q;
+    moving_ = !step.arrived;
+    out_.status = step.arrived ? configuration_t::OK : configuration_t::MOVING;
+    hold(current_pose_);  // the errors of what is published
+  }
+
+  publish_tick(now_ns);
+}
+
+void Daemon::handle_target(std::int64_t now_ns) noexcept {
+  const MotionLimits& motion = config_.daemon.motion;
   ReceivedTarget t;
   if (mailbox_.read(&t)) {  // the newest target since the last tick
     have_target_ = true;
@@ -336,26 +622,23 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
     out_.status = configuration_t::STALE_TARGET;  // the stream stopped: keep holding, say so
     moving_ = false;
   }
-  if (moving_) {  // one capped step along the straight line in (b, L) towards the goal
-    const SlewStep step = slew_step(held_, goal_, motion, static_cast<double>(period_ns_) * 1e-9, &config_.actuators);
-    held_ = step.q;
-    moving_ = !step.arrived;
-    out_.status = step.arrived ? configuration_t::OK : configuration_t::MOVING;
-    hold(current_pose_);  // the errors of what is published
-  }
+}
 
+void Daemon::publish_tick(std::int64_t now_ns) noexcept {
   out_.utime = wall_utime();
   out_.tick = counters_.ticks;
   write_configuration(held_, &out_);
-  if (!all_finite(out_)) {  // never publish a non-finite number
-    held_ = config_.robot.initial;
+  if (!all_finite(out_)) {  // never publish a non-finite number, and never jump: hold the last command
+    held_ = published_;
+    moving_ = false;
+    fault("internal: a non-finite configuration was computed; holding the last published one");
+    out_.status = configuration_t::FAULT;
     out_.position_error = out_.orientation_error = 0.0;
-    out_.status = configuration_t::INVALID_TARGET;
-    set_error("internal: non-finite configuration replaced by robot.initial");
     write_configuration(held_, &out_);
   }
+  published_ = held_;
   publish_encoded(config_.daemon.channel_configuration, out_);
-  if (config_.actuators.count > 0) {
+  if (config_.actuators.count > 0 && commanded_) {  // nothing a driver could act on before the measured start
     ActuatorValues v;
     actuator_forward(config_.actuators, config_.robot, held_, &v);
     std::copy(v.length.begin(), v.length.begin() + v.count, actuators_out_.length.begin());
@@ -405,6 +688,10 @@ void Daemon::publish_status(std::int64_t now_ns) noexcept {
   status_.targets_out_of_order = targets_out_of_order();
   status_.solves_over_budget = counters_.solves_over_budget;
   status_.targets_too_far = counters_.targets_too_far;
+  status_.mode = mode_status(mode_);
+  status_.mode_transitions = mode_transitions_;
+  status_.commands_received = commands_received();
+  status_.actuator_states_received = actuator_states_received();
   const std::int64_t foreign = foreign_messages();
   if (foreign > status_.foreign_messages) {
     char text[kMaxErrorLength + 1];
@@ -457,7 +744,11 @@ void Daemon::run(const std::atomic<bool>& stop) {
       p.sched_priority -= 1;
       pthread_setschedparam(pthread_self(), SCHED_FIFO, &p);
     }
-    while (!stop.load(std::memory_order_relaxed)) receive(20);
+    while (!stop.load(std::memory_order_relaxed)) {
+      receive(20);
+      log_transitions();
+    }
+    log_transitions();
   });
   TickClock clock(period_ns_, monotonic_ns() + period_ns_);
   std::int64_t late = 0, missed = 0;

@@ -10,6 +10,8 @@
 #include <pcc/solver.hpp>
 
 #include <pcc/actuator_command_t.hpp>
+#include <pcc/actuator_state_t.hpp>
+#include <pcc/command_t.hpp>
 #include <pcc/configuration_t.hpp>
 #include <pcc/status_t.hpp>
 #include <pcc/target_pose_t.hpp>
@@ -42,13 +44,14 @@ struct ReceivedTarget {
 
 /// Single-producer single-consumer "latest value" mailbox: wait-free on both
 /// sides, the reader always gets the newest complete value.
-class LatestTarget {
+template <typename T>
+class Latest {
  public:
-  void write(const ReceivedTarget& t) noexcept {
+  void write(const T& t) noexcept {
     slots_[back_] = t;
     back_ = middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh), std::memory_order_acq_rel) & kIndex;
   }
-  bool read(ReceivedTarget* out) noexcept {
+  bool read(T* out) noexcept {
     if (!(middle_.load(std::memory_order_acquire) & kFresh)) return false;
     front_ = middle_.exchange(front_, std::memory_order_acq_rel) & kIndex;
     *out = slots_[front_];
@@ -57,11 +60,53 @@ class LatestTarget {
 
  private:
   static constexpr std::uint8_t kFresh = 4, kIndex = 3;
-  ReceivedTarget slots_[3];
+  T slots_[3];
   std::atomic<std::uint8_t> middle_{1};
   std::uint8_t back_ = 2;   // writer's
   std::uint8_t front_ = 0;  // reader's
 };
+using LatestTarget = Latest<ReceivedTarget>;
+
+/// A measured actuator state (actuator_state_t) with its arrival time.
+struct ReceivedState {
+  std::int64_t utime = 0;
+  std::int64_t seq = 0;
+  double length[kMaxActuators] = {};  // [m], the configured count of them
+  std::int64_t receive_mono_ns = 0;
+};
+
+/// Single-producer single-consumer queue of commands (command_t), in order:
+/// unlike targets, no command may be overwritten by the next. Full: the
+/// command is dropped and counted (an ESTOP is never lost: it also sets a flag).
+class CommandQueue {
+ public:
+  static constexpr std::uint32_t kCapacity = 64;
+  bool push(std::int8_t c) noexcept {
+    const std::uint32_t head = head_.load(std::memory_order_relaxed);
+    if (head - tail_.load(std::memory_order_acquire) >= kCapacity) return false;
+    items_[head % kCapacity] = c;
+    head_.store(head + 1, std::memory_order_release);
+    return true;
+  }
+  bool pop(std::int8_t* c) noexcept {
+    const std::uint32_t tail = tail_.load(std::memory_order_relaxed);
+    if (tail == head_.load(std::memory_order_acquire)) return false;
+    *c = items_[tail % kCapacity];
+    tail_.store(tail + 1, std::memory_order_release);
+    return true;
+  }
+
+ private:
+  std::int8_t items_[kCapacity] = {};
+  std::atomic<std::uint32_t> head_{0}, tail_{0};
+};
+
+/// The daemon's modes (docs/daemon.md has the diagram). Running is the only
+/// one in which targets are acted on.
+enum class Mode : std::uint8_t { kRunning, kDisabled, kEstop, kFault, kWaitingForState };
+const char* to_string(Mode m);
+/// configuration_t's status constant of a mode (OK for running).
+std::int8_t mode_status(Mode m);
 
 class Daemon {
  public:
@@ -104,12 +149,32 @@ class Daemon {
   std::int64_t decode_failures() const { return decode_failures_.load(std::memory_order_relaxed); }
   std::int64_t targets_out_of_order() const { return out_of_order_.load(std::memory_order_relaxed); }
   std::int64_t foreign_messages() const { return foreign_messages_.load(std::memory_order_relaxed); }
+  std::int64_t commands_received() const { return commands_received_.load(std::memory_order_relaxed); }
+  std::int64_t actuator_states_received() const { return states_received_.load(std::memory_order_relaxed); }
+  Mode mode() const { return mode_; }
+  std::int64_t mode_transitions() const { return mode_transitions_; }
+  /// Receive side: logs the mode transitions the tick recorded (the tick does
+  /// not write to stderr itself). Called by the receive thread.
+  void log_transitions() noexcept;
   const configuration_t& last_published() const { return out_; }
   const Instance& instance() const { return instance_; }
 
  private:
   void on_target(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void on_own_channel(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void on_command(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void on_actuator_state(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  // The tick's phases: intake (commands and the drivers' state), decide (the
+  // mode), the target, motion, publish.
+  void apply_commands(std::int64_t now_ns) noexcept;
+  void watch_drivers(std::int64_t now_ns) noexcept;
+  void handle_target(std::int64_t now_ns) noexcept;
+  void publish_tick(std::int64_t now_ns) noexcept;
+  /// Starts (or restarts, after RESET) from the measured state; false, with
+  /// a FAULT, when it maps to no usable configuration.
+  bool start_from_measured() noexcept;
+  void enter(Mode m, const char* why) noexcept;
+  void fault(const char* why) noexcept;
   void publish_status(std::int64_t now_ns) noexcept;
   void hold(const TargetPose& target) noexcept;
   /// The first actuator limit that q violates, written into text; false if none.
@@ -142,12 +207,39 @@ class Daemon {
   std::int64_t stream_seq_ = 0, stream_utime_ = 0;
   std::int64_t last_foreign_log_ns_ = 0;
 
+  // commands and the drivers' state (receive side)
+  CommandQueue commands_;
+  std::atomic<bool> estop_pending_{false};
+  std::atomic<std::int64_t> commands_received_{0};
+  std::atomic<std::int64_t> commands_dropped_{0};
+  std::atomic<std::int64_t> states_received_{0};
+  command_t decoded_command_;
+  actuator_state_t decoded_state_;
+  Latest<ReceivedState> state_mailbox_;
+  ActuatorInverseMap inverse_;
+  // Transitions for the receive thread to log: (mode, reason) records.
+  struct Transition {
+    Mode from = Mode::kRunning, to = Mode::kRunning;
+    char why[160] = {0};
+  };
+  static constexpr std::uint32_t kTransitionLog = 32;
+  Transition transitions_[kTransitionLog];
+  std::atomic<std::uint32_t> transitions_written_{0};
+  std::uint32_t transitions_logged_ = 0;
+
   // tick side
   Counters counters_;
+  Mode mode_ = Mode::kRunning;
+  std::int64_t mode_transitions_ = 0;
+  bool have_state_ = false;           // a measured state was taken
+  bool commanded_ = true;             // held_ is a command a driver may act on (false until the measured start)
+  Configuration published_{};         // the last configuration published (finite)
+  ReceivedState state_;               // the newest measured state
+  std::int64_t tracking_bad_since_ns_ = -1;  // since when a tracking error has exceeded max_tracking_error
   bool have_target_ = false;
   ReceivedTarget current_;
   TargetPose current_pose_;
-  Configuration held_;   // the last published configuration
+  Configuration held_;   // the last published configuration (the last finite one)
   Configuration goal_;   // daemon.motion: the exact solution being slewed to
   // The solver's predictor: the configuration the last solve started from,
   // used while held_ is still exactly that solve's answer (no slew in

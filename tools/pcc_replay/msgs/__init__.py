@@ -7,3 +7,5 @@ from .target_pose_t import target_pose_t
 from .configuration_t import configuration_t
 from .status_t import status_t
 from .actuator_command_t import actuator_command_t
+from .actuator_state_t import actuator_state_t
+from .command_t import command_t

@@ -37,6 +37,22 @@ class configuration_t(object):
     """ slewing towards the latest target's solution within daemon.motion's caps """
     NO_SOLUTION_IN_LIMITS = 8
     """ the solution is beyond daemon.motion.max_goal_distance: refused, holding """
+    DISABLED = 9
+    """
+    exact solutions exist, none within the limits (status_t.last_error
+    names the limit that blocks, e.g. an actuator's displacement_min): holding
+    Modes (docs/daemon.md): while in one, targets are not acted on and the
+    last command is held (none is published while WAITING_FOR_STATE).
+    """
+    ESTOP = 10
+    """ daemon.require_enable before ENABLE, after DISABLE or RESET: holding """
+    FAULT = 11
+    """ ESTOP received: holding, latched until RESET """
+    WAITING_FOR_STATE = 12
+    """
+    the drivers did not follow, their state is stale or unusable, or an
+    internal failure: holding; status_t.fault says why; RESET clears it
+    """
     CERTIFIED_KKT = 1
     CERTIFIED_MINIMAL = 2
     """ a verified KKT point of min J within the limits """
@@ -84,8 +100,7 @@ class configuration_t(object):
 
         self.theta = [ 0.0 for dim0 in range(3) ]
         """
-        exact solutions exist, none within the limits (status_t.last_error
-        names the limit that blocks, e.g. an actuator's displacement_min): holding
+        robot.initial: measured, before the first usable actuator_state_t
         LCM Type: double[3]
         """
 

@@ -13,11 +13,11 @@ class status_t(object):
     Fields are never reordered: recorded logs depend on the fingerprint.
     """
 
-    __slots__ = ["utime", "uptime_us", "ticks", "missed_ticks", "targets_received", "targets_rejected", "targets_unreachable", "decode_failures", "rate_hz", "jitter_p50_us", "jitter_p99_us", "jitter_max_us", "solve_p50_us", "solve_p99_us", "solve_max_us", "last_error", "instance_id", "instance", "targets_out_of_order", "solves_over_budget", "foreign_messages", "foreign_instance_id", "targets_too_far", "actuator_names"]
+    __slots__ = ["utime", "uptime_us", "ticks", "missed_ticks", "targets_received", "targets_rejected", "targets_unreachable", "decode_failures", "rate_hz", "jitter_p50_us", "jitter_p99_us", "jitter_max_us", "solve_p50_us", "solve_p99_us", "solve_max_us", "last_error", "instance_id", "instance", "targets_out_of_order", "solves_over_budget", "foreign_messages", "foreign_instance_id", "targets_too_far", "actuator_names", "mode", "fault", "mode_transitions", "commands_received", "actuator_states_received"]
 
-    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "double", "double", "double", "double", "double", "double", "double", "string", "int64_t", "string", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "string"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "double", "double", "double", "double", "double", "double", "double", "string", "int64_t", "string", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "string", "int8_t", "string", "int64_t", "int64_t", "int64_t"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
+    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
 
     def __init__(self):
         self.utime = 0
@@ -144,6 +144,38 @@ class status_t(object):
         LCM Type: string
         """
 
+        self.mode = 0
+        """
+        the actuators of actuator_command_t, comma-separated, in order ("" without)
+        Modes (added in 0.3.0; the fingerprint changed with them: docs/daemon.md).
+        LCM Type: int8_t
+        """
+
+        self.fault = ""
+        """
+        configuration_t's status of the mode: OK (running), DISABLED, ESTOP, FAULT,
+        WAITING_FOR_STATE
+        LCM Type: string
+        """
+
+        self.mode_transitions = 0
+        """
+        why the last FAULT (or ESTOP) happened, "" if none ever did
+        LCM Type: int64_t
+        """
+
+        self.commands_received = 0
+        """
+        mode changes since start [-]
+        LCM Type: int64_t
+        """
+
+        self.actuator_states_received = 0
+        """
+        decoded command_t messages [-]
+        LCM Type: int64_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -167,6 +199,12 @@ class status_t(object):
         buf.write(struct.pack('>I', len(__actuator_names_encoded)+1))
         buf.write(__actuator_names_encoded)
         buf.write(b"\0")
+        buf.write(struct.pack(">b", self.mode))
+        __fault_encoded = self.fault.encode('utf-8')
+        buf.write(struct.pack('>I', len(__fault_encoded)+1))
+        buf.write(__fault_encoded)
+        buf.write(b"\0")
+        buf.write(struct.pack(">qqq", self.mode_transitions, self.commands_received, self.actuator_states_received))
 
     @staticmethod
     def decode(data: bytes):
@@ -190,12 +228,16 @@ class status_t(object):
         self.targets_out_of_order, self.solves_over_budget, self.foreign_messages, self.foreign_instance_id, self.targets_too_far = struct.unpack(">qqqqq", buf.read(40))
         __actuator_names_len = struct.unpack('>I', buf.read(4))[0]
         self.actuator_names = buf.read(__actuator_names_len)[:-1].decode('utf-8', 'replace')
+        self.mode = struct.unpack(">b", buf.read(1))[0]
+        __fault_len = struct.unpack('>I', buf.read(4))[0]
+        self.fault = buf.read(__fault_len)[:-1].decode('utf-8', 'replace')
+        self.mode_transitions, self.commands_received, self.actuator_states_received = struct.unpack(">qqq", buf.read(24))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if status_t in parents: return 0
-        tmphash = (0xe2b25078bebc4633) & 0xffffffffffffffff
+        tmphash = (0x6780b50e733c628a) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None
