@@ -96,6 +96,13 @@ class Client {
     lcm_.publish("PCC_TARGET", buf.data(), static_cast<unsigned>(buf.size()));
   }
   void send_raw(const void* data, unsigned n) { lcm_.publish("PCC_TARGET", data, n); }
+  void send_command(std::int8_t command) {
+    command_t m;
+    m.utime = wall_utime();
+    m.seq = ++command_seq_;
+    m.command = command;
+    lcm_.publish("PCC_COMMAND", &m);
+  }
   std::vector<configuration_t> configs() {
     std::lock_guard<std::mutex> l(mu_);
     return configs_;
@@ -141,8 +148,85 @@ class Client {
   std::vector<status_t> statuses_;
   std::vector<actuator_command_t> actuators_;
   std::atomic<bool> stop_{false};
+  std::int64_t command_seq_ = 0;
   std::thread thread_;
 };
+
+// A fake actuator driver: publishes actuator_state_t every 2 ms, starting at
+// `lengths`, and (while following) takes each actuator_command_t's lengths
+// as its new state, plus a per-actuator offset the test may set (a driver
+// that does not follow). pause() stops its publishing.
+class FakeDriver {
+ public:
+  FakeDriver(const std::string& url, std::vector<double> lengths) : lcm_(url), lengths_(std::move(lengths)) {
+    offset_.assign(lengths_.size(), 0.0);
+    lcm_.subscribe("PCC_ACTUATORS", &FakeDriver::on_command, this);
+    receiver_ = std::thread([this] {
+      while (!stop_) lcm_.handleTimeout(5);
+    });
+    publisher_ = std::thread([this] {
+      while (!stop_) {
+        if (publishing_) {
+          actuator_state_t m;
+          {
+            std::lock_guard<std::mutex> l(mu_);
+            m.utime = wall_utime();
+            m.seq = ++seq_;
+            m.count = static_cast<std::int32_t>(lengths_.size());
+            for (std::size_t j = 0; j < lengths_.size(); ++j) m.length.push_back(lengths_[j] + offset_[j]);
+            last_sent_utime_ = m.utime;
+          }
+          lcm_.publish("PCC_ACTUATOR_STATE", &m);
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+    });
+  }
+  ~FakeDriver() {
+    stop_ = true;
+    publisher_.join();
+    receiver_.join();
+  }
+  void pause() { publishing_ = false; }
+  void resume() { publishing_ = true; }
+  void set_offset(int j, double m) {
+    std::lock_guard<std::mutex> l(mu_);
+    offset_[j] = m;
+  }
+  std::int64_t last_sent_utime() {
+    std::lock_guard<std::mutex> l(mu_);
+    return last_sent_utime_;
+  }
+
+ private:
+  void on_command(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+    actuator_command_t m;
+    if (m.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) return;
+    std::lock_guard<std::mutex> l(mu_);
+    if (m.count == static_cast<int>(lengths_.size())) lengths_ = m.length;
+  }
+  lcm::LCM lcm_;
+  std::mutex mu_;
+  std::vector<double> lengths_, offset_;
+  std::int64_t seq_ = 0, last_sent_utime_ = 0;
+  std::atomic<bool> stop_{false}, publishing_{true};
+  std::thread receiver_, publisher_;
+};
+
+// A copy of a bundled configuration with `edits` applied (text replaced),
+// written where the test's daemon can read it.
+std::string edited_config(const std::string& bundled, const std::vector<std::pair<std::string, std::string>>& edits,
+                          const std::string& name) {
+  std::string text = slurp(std::string(PCC_SOURCE_DIR) + "/config/" + bundled);
+  for (const auto& [from, to] : edits) {
+    const std::size_t at = text.find(from);
+    if (at == std::string::npos) ADD_FAILURE() << "'" << from << "' is not in " << bundled;
+    else text.replace(at, from.size(), to);
+  }
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
 
 Configuration path(double t) {
   return Configuration{{{0.3 + 0.3 * std::sin(6.0 * t), wrap_to_pi(0.3 + 2.0 * t), 0.12 + 0.02 * std::sin(3.0 * t)},
@@ -581,6 +665,231 @@ TEST_F(DaemonProcess, BadConfigurationsAndFlagsExitNonZero) {
                       std::chrono::seconds(5)),
             1);
   EXPECT_NE(slurp(log).find("sched_setaffinity"), std::string::npos) << slurp(log);
+}
+
+// Issue #18: the measured start, from a bent configuration, with a fake
+// driver that follows the commands; then the driver stops publishing, and
+// later lags on one tendon: FAULT each time, within daemon.measured.timeout_s
+// (0.1 s) of the cause, and RESET clears it once the cause is gone.
+TEST_F(DaemonProcess, MeasuredStartAndTheDriversWatched) {
+  const std::string url = url_for(7840), log = ::testing::TempDir() + "pcc_ikd_7840.log";
+  const std::string cfg_path = edited_config("tendon.yaml", {{"initial: straight", "initial: measured"}}, "measured.yaml");
+  const Config cfg = load_config_file(cfg_path);
+  Client c(url);
+  const pid_t pid = spawn({"--config", cfg_path, "--lcm-url", url}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::WAITING_FOR_STATE; },
+                         std::chrono::seconds(5)))
+      << slurp(log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_TRUE(c.actuators().empty()) << "an actuator command before any measured state";
+  c.send(target_of(path(0.0)), 1);  // not acted on while waiting
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(int(c.configs().back().status), int(configuration_t::WAITING_FOR_STATE));
+
+  const Configuration bent{{{0.5, 0.3, 0.12}, {0.4, -1.0, 0.11}, {0.3, 2.0, 0.09}}};
+  ActuatorValues v;
+  actuator_forward(cfg.actuators, cfg.robot, bent, &v);
+  const std::vector<double> measured(v.length.begin(), v.length.begin() + v.count);
+  FakeDriver driver(url, measured);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::NO_TARGET; },
+                         std::chrono::seconds(2)))
+      << slurp(log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const std::vector<actuator_command_t> first = c.actuators();
+  ASSERT_FALSE(first.empty());
+  double worst = 0.0;
+  for (int j = 0; j < v.count; ++j) worst = std::max(worst, std::abs(first.front().length[j] - measured[j]));
+  EXPECT_LE(worst, 1e-9) << "the first command is not the measured state";
+  const Configuration started = configuration_of(c.configs().back());
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(started[i].theta, bent[i].theta, 1e-9);
+    EXPECT_NEAR(started[i].length, bent[i].length, 1e-9);
+  }
+  // Running from there: a target near the bent pose is reached (slewed within the caps).
+  Configuration near = bent;
+  near[0].theta += 0.05;
+  c.send(target_of(near), 2);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 2 && m.status == configuration_t::OK; },
+                         std::chrono::seconds(2)));
+
+  // The driver stops publishing: FAULT, measured on the daemon's clock from the last state sent.
+  driver.pause();
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::FAULT; },
+                         std::chrono::seconds(2)))
+      << slurp(log);
+  std::int64_t fault_utime = 0;
+  for (const configuration_t& m : c.configs())
+    if (m.status == configuration_t::FAULT) {
+      fault_utime = m.utime;
+      break;
+    }
+  const double stale_delay_s = double(fault_utime - driver.last_sent_utime()) * 1e-6;
+  std::cout << "[pcc] FAULT " << stale_delay_s << " s after the last actuator state (timeout_s 0.1)\n";
+  EXPECT_GE(stale_delay_s, 0.1);
+#if !defined(PCC_SANITIZE)  // the window is the daemon's; how late it notices is this machine's load
+  EXPECT_LE(stale_delay_s, 0.1 + 0.25);
+#endif
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));  // a heartbeat with the fault
+  EXPECT_NE(c.statuses().back().fault.find("old"), std::string::npos) << c.statuses().back().fault;
+  EXPECT_EQ(int(c.statuses().back().mode), int(configuration_t::FAULT));
+  const std::size_t commands_before = c.actuators().size();
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_GT(c.actuators().size(), commands_before) << "FAULT holds the last command (it keeps publishing it)";
+  EXPECT_EQ(c.actuators().back().length, c.actuators()[commands_before].length);
+
+  // RESET while the cause remains: still FAULT. Then the driver is back: RESET -> DISABLED, ENABLE -> running.
+  c.send_command(command_t::RESET);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(int(c.configs().back().status), int(configuration_t::FAULT));
+  driver.resume();
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  c.send_command(command_t::RESET);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::DISABLED; },
+                         std::chrono::seconds(1)))
+      << slurp(log);
+  c.send_command(command_t::ENABLE);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::NO_TARGET; },
+                         std::chrono::seconds(1)));
+
+  // The driver lags 20 mm on t1.2 (max_tracking_error 10 mm): FAULT naming it after the 0.1 s window.
+  const std::int64_t lag_start = wall_utime();
+  driver.set_offset(1, 0.02);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::FAULT; },
+                         std::chrono::seconds(2)))
+      << slurp(log);
+  for (const configuration_t& m : c.configs())
+    if (m.status == configuration_t::FAULT && m.utime > lag_start) {
+      fault_utime = m.utime;
+      break;
+    }
+  const double lag_delay_s = double(fault_utime - lag_start) * 1e-6;
+  std::cout << "[pcc] FAULT " << lag_delay_s << " s after the driver began to lag (window 0.1 s)\n";
+  EXPECT_GE(lag_delay_s, 0.1);
+#if !defined(PCC_SANITIZE)  // the window is the daemon's; how late it notices is this machine's load
+  EXPECT_LE(lag_delay_s, 0.1 + 0.25);
+#endif
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  EXPECT_NE(c.statuses().back().fault.find("t1.2 is 20.00 mm from its command"), std::string::npos)
+      << c.statuses().back().fault;
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
+  const std::string text = slurp(log);
+  EXPECT_NE(text.find("mode WAITING_FOR_STATE -> RUNNING: started from the measured state"), std::string::npos) << text;
+  EXPECT_NE(text.find("mode FAULT -> DISABLED: RESET received: restarted from the measured state"), std::string::npos)
+      << text;
+}
+
+// A measured state that no configuration within the limits has is refused
+// with FAULT, and no command is sent: two drivers' cables swapped (nine
+// tendons determine a configuration exactly, here one outside the limits),
+// and, with a fourth tendon on segment 1, one length 10 mm off (lengths that
+// fit no configuration: the least-squares residual).
+TEST_F(DaemonProcess, AMeasuredStateThatFitsNoConfigurationIsAFault) {
+  const std::string four_tendons = "angles: [0, 90, 180, 270]\n      names: [t1.1, t1.2, t1.3, t1.4]";
+  const struct {
+    std::string name;
+    std::vector<std::pair<std::string, std::string>> edits;
+    const char* fault;
+  } cases[] = {
+      {"swapped.yaml", {{"initial: straight", "initial: measured"}}, "outside the limits"},
+      {"misfit.yaml",
+       {{"initial: straight", "initial: measured"}, {"angles: [0, 120, 240]\n      names: [t1.1, t1.2, t1.3]", four_tendons}},
+       "fit no configuration"},
+  };
+  int port = 7841;
+  for (const auto& k : cases) {
+    const std::string url = url_for(port), log = ::testing::TempDir() + "pcc_ikd_" + std::to_string(port++) + ".log";
+    const std::string cfg_path = edited_config("tendon.yaml", k.edits, k.name);
+    const Config cfg = load_config_file(cfg_path);
+    Client c(url);
+    const pid_t pid = spawn({"--config", cfg_path, "--lcm-url", url}, log);
+    ActuatorValues v;
+    actuator_forward(cfg.actuators, cfg.robot, cfg.robot.initial, &v);
+    std::vector<double> measured(v.length.begin(), v.length.begin() + v.count);
+    if (cfg.actuators.count == 9) {
+      std::swap(measured[0], measured[4]);
+      measured[0] += 0.01;
+    } else {
+      measured[0] += 0.01;
+    }
+    FakeDriver driver(url, measured);
+    ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::FAULT; },
+                           std::chrono::seconds(5)))
+        << slurp(log);
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));
+    EXPECT_TRUE(c.actuators().empty()) << k.name << ": a command from a state that fits no configuration";
+    ASSERT_FALSE(c.statuses().empty());
+    EXPECT_NE(c.statuses().back().fault.find(k.fault), std::string::npos) << c.statuses().back().fault;
+    kill(pid, SIGTERM);
+    EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0);
+  }
+}
+
+// daemon.require_enable: nothing moves before ENABLE (a target sent before it
+// is never acted on); DISABLE holds; ESTOP holds at once and latches through
+// ENABLE until RESET, after which it is DISABLED. Every transition is counted
+// and logged.
+TEST_F(DaemonProcess, NothingMovesBeforeEnableAndEstopLatchesUntilReset) {
+  const std::string url = url_for(7844), log = ::testing::TempDir() + "pcc_ikd_7844.log";
+  const std::string cfg_path =
+      edited_config("default.yaml", {{"  rate_hz: 1000\n", "  rate_hz: 1000\n  require_enable: true\n"}}, "enable.yaml");
+  Client c(url);
+  const pid_t pid = spawn({"--config", cfg_path, "--lcm-url", url}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::DISABLED; },
+                         std::chrono::seconds(5)))
+      << slurp(log);
+  const Configuration start = configuration_of(c.configs().back());
+  c.send(target_of(path(0.0)), 1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  for (const configuration_t& m : c.configs()) {
+    EXPECT_EQ(int(m.status), int(configuration_t::DISABLED));
+    EXPECT_EQ(configuration_of(m)[0].theta, start[0].theta);
+  }
+  c.send_command(command_t::ENABLE);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::NO_TARGET; },
+                         std::chrono::seconds(1)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(int(c.configs().back().status), int(configuration_t::NO_TARGET)) << "the target sent before ENABLE was acted on";
+  c.send(target_of(path(0.01)), 2);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 2 && m.status == configuration_t::OK; },
+                         std::chrono::seconds(3)));
+
+  // ESTOP in the middle of a slew: held at once.
+  c.send(target_of(path(0.5)), 3);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 3 && m.status == configuration_t::MOVING; },
+                         std::chrono::seconds(1)));
+  c.send_command(command_t::ESTOP);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::ESTOP; },
+                         std::chrono::seconds(1)));
+  const Configuration stopped = configuration_of(c.configs().back());
+  c.send_command(command_t::ENABLE);
+  c.send(target_of(path(0.6)), 4);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const auto configs = c.configs();
+  EXPECT_EQ(int(configs.back().status), int(configuration_t::ESTOP)) << "ENABLE cleared a latched ESTOP";
+  EXPECT_EQ(configuration_of(configs.back())[0].theta, stopped[0].theta) << "moved in ESTOP";
+  EXPECT_NE(c.statuses().back().last_error.find("ENABLE ignored in ESTOP"), std::string::npos)
+      << c.statuses().back().last_error;
+  c.send_command(command_t::RESET);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::DISABLED; },
+                         std::chrono::seconds(1)));
+  c.send_command(command_t::ENABLE);
+  c.send(target_of(path(0.6)), 5);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 5 && m.status == configuration_t::OK; },
+                         std::chrono::seconds(3)));
+  c.send_command(command_t::DISABLE);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::DISABLED; },
+                         std::chrono::seconds(1)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  // DISABLED->RUNNING, RUNNING->ESTOP, ESTOP->DISABLED, DISABLED->RUNNING, RUNNING->DISABLED
+  EXPECT_EQ(c.statuses().back().mode_transitions, 5);
+  EXPECT_EQ(c.statuses().back().commands_received, 6);
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0);
+  const std::string text = slurp(log);
+  for (const char* line : {"mode DISABLED -> RUNNING: ENABLE received", "mode RUNNING -> ESTOP: ESTOP received",
+                           "mode ESTOP -> DISABLED: RESET received", "mode RUNNING -> DISABLED: DISABLE received"})
+    EXPECT_NE(text.find(line), std::string::npos) << line << "\n" << text;
 }
 
 }  // namespace
