@@ -175,5 +175,95 @@ TEST(DaemonAllocation, NoHeapAllocationWithActuators) {
   EXPECT_GT(moving, 0);
 }
 
+// The modes (issue #18): a measured start from the drivers' state, the
+// drivers watched every tick, ENABLE, DISABLE, ESTOP and RESET, a stale
+// state and a tracking fault, and the restart from the measured state on
+// RESET: every tick allocates nothing.
+TEST(DaemonAllocation, NoHeapAllocationThroughTheModes) {
+  Config cfg = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
+  cfg.daemon.lcm_url = "udpm://239.255.76.67:7814?ttl=0";
+  cfg.initial_measured = true;
+  cfg.daemon.require_enable = true;
+  Harness h(cfg.daemon.lcm_url, cfg, false);
+  const Configuration bent{{{0.5, 0.3, 0.12}, {0.4, -1.0, 0.11}, {0.3, 2.0, 0.09}}};
+  ActuatorValues v;
+  actuator_forward(cfg.actuators, cfg.robot, bent, &v);
+  const std::int64_t period = static_cast<std::int64_t>(1e9 / cfg.daemon.rate_hz);
+  std::int64_t seq = 0;
+  long news = 0, mallocs_in_ticks = 0;
+  auto state = [&](double offset) {
+    actuator_state_t m;
+    m.utime = wall_utime();
+    m.seq = ++seq;
+    m.count = v.count;
+    for (int j = 0; j < v.count; ++j) m.length.push_back(v.length[j] + (j == 0 ? offset : 0.0));
+    h.lcm.publish(cfg.daemon.channel_actuator_state, &m);
+  };
+  auto command = [&](std::int8_t c) {
+    command_t m;
+    m.utime = wall_utime();
+    m.seq = ++seq;
+    m.command = c;
+    h.lcm.publish(cfg.daemon.channel_command, &m);
+  };
+  auto ticks = [&](int n, std::int64_t* now) {
+    h.pump(5);
+    for (int k = 0; k < n; ++k) {
+      const long a0 = allocations(), m0 = mallocs();
+      h.daemon->tick(*now, 0);
+      news += allocations() - a0;
+      mallocs_in_ticks += mallocs() - m0;
+      *now += period;
+    }
+  };
+  std::int64_t now = monotonic_ns();
+  ticks(5, &now);
+  EXPECT_EQ(h.daemon->mode(), Mode::kWaitingForState);
+  state(0.0);
+  now = monotonic_ns();
+  ticks(5, &now);
+  EXPECT_EQ(h.daemon->mode(), Mode::kDisabled);
+  command(command_t::ENABLE);
+  h.send(target_of(bent), 1);
+  now = monotonic_ns();
+  ticks(5, &now);
+  EXPECT_EQ(h.daemon->mode(), Mode::kRunning);
+  command(command_t::DISABLE);
+  command(command_t::ENABLE);
+  command(command_t::ESTOP);
+  command(command_t::ENABLE);  // ignored, with a message
+  command(99);                 // unknown, with a message
+  now = monotonic_ns();
+  ticks(5, &now);
+  EXPECT_EQ(h.daemon->mode(), Mode::kEstop);
+  state(0.0);
+  command(command_t::RESET);  // restarts from the measured state
+  now = monotonic_ns();
+  ticks(5, &now);
+  EXPECT_EQ(h.daemon->mode(), Mode::kDisabled);
+  state(0.05);  // 50 mm off on t1.1: a tracking fault after timeout_s
+  now = monotonic_ns();
+  ticks(2, &now);
+  now += static_cast<std::int64_t>(cfg.daemon.measured.timeout_s * 0.5e9);
+  state(0.05);
+  ticks(1, &now);
+  now += static_cast<std::int64_t>(cfg.daemon.measured.timeout_s * 0.6e9);
+  state(0.05);
+  ticks(1, &now);
+  EXPECT_EQ(h.daemon->mode(), Mode::kFault);
+  state(0.0);
+  command(command_t::RESET);
+  now = monotonic_ns();
+  ticks(3, &now);
+  EXPECT_EQ(h.daemon->mode(), Mode::kDisabled);
+  now += 2'000'000'000LL;  // the drivers stop: stale
+  ticks(300, &now);
+  EXPECT_EQ(h.daemon->mode(), Mode::kFault);
+  h.pump(20);
+  EXPECT_EQ(news, 0);
+  EXPECT_EQ(mallocs_in_ticks, 0);
+  EXPECT_GE(h.daemon->mode_transitions(), 8);
+}
+
 }  // namespace
 }  // namespace pcc::test

@@ -443,11 +443,6 @@ bool Daemon::start_from_measured() noexcept {
 
 void Daemon::watch_drivers(std::int64_t now_ns) noexcept {
   if (!config_.initial_measured) return;
-  ReceivedState st;
-  if (state_mailbox_.read(&st)) {
-    state_ = st;
-    have_state_ = true;
-  }
   if (mode_ == Mode::kWaitingForState) {
     if (have_state_ && start_from_measured())
       enter(config_.daemon.require_enable ? Mode::kDisabled : Mode::kRunning, "started from the measured state");
@@ -505,6 +500,11 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
   out_.certificate = 0;
 
 
+  // Intake: the newest measured state first, so that a RESET restarts from it.
+  if (ReceivedState st; state_mailbox_.read(&st)) {
+    state_ = st;
+    have_state_ = true;
+  }
   apply_commands(now_ns);  // ENABLE, DISABLE, ESTOP, RESET, in the order they arrived
   watch_drivers(now_ns);   // the measured state: the start, its age, how well the drivers follow
   if (mode_ == Mode::kRunning) {
