@@ -352,5 +352,55 @@ TEST(CliSolve, AllListsEveryInextensibleSolution) {
   EXPECT_NE(e.lines[0].find("continuum"), std::string::npos) << e.lines[0];
 }
 
+// Issue #18: an answer that cannot be written is a failure, not exit 0 with
+// nothing written: a full disk (/dev/full), --output to it, a closed stdout;
+// and pcc-ikd --check-config likewise.
+TEST(CliOutput, WriteFailuresExitNonZeroWithAMessage) {
+  const std::string line = "{\"segments\": [{\"theta\": 0.1, \"phi\": 0, \"length\": 0.1}]}\n";
+  const std::string in_path = ::testing::TempDir() + "pcc_cli_full.jsonl";
+  std::ofstream(in_path) << line;
+  const std::string err = ::testing::TempDir() + "pcc_cli_full.err";
+  auto run = [&](const std::string& cmd) {
+    const int st = std::system((cmd + " < " + in_path + " 2> " + err).c_str());
+    std::ifstream f(err);
+    return std::make_pair(WIFEXITED(st) ? WEXITSTATUS(st) : -1,
+                          std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()));
+  };
+  const std::string config = std::string(PCC_SOURCE_DIR) + "/config/default.yaml";
+  for (const std::string& cmd : {kCli + " fk > /dev/full", kCli + " fk --output /dev/full", kCli + " fk >&-",
+                                 kCli + " solve --config " + config + " > /dev/full"}) {
+    const auto [code, text] = run(cmd);
+    EXPECT_EQ(code, 1) << cmd;
+    EXPECT_NE(text.find("cannot write the output"), std::string::npos) << cmd << ": " << text;
+  }
+  const auto [code, text] = run(std::string(PCC_BINARY_DIR) + "/pcc-ikd --config " + config + " --check-config > /dev/full");
+  EXPECT_NE(code, 0);
+  EXPECT_NE(text.find("cannot write standard output"), std::string::npos) << text;
+  EXPECT_EQ(run(kCli + " fk > /dev/null").first, 0);  // the same line, written: success
+}
+
+// Lengths that solve the linear actuator map but describe no robot (a
+// segment of length <= 0, a bend beyond theta_max) are refused, not "ok".
+TEST(CliActuate, LengthsOfNoPhysicalConfigurationAreRefused) {
+  const std::string config = std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml";
+  const CliRun r = run_cli("actuate --config " + config,
+                           "{\"lengths\": [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]}\n"
+                           "{\"lengths\": [-0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]}\n");
+  ASSERT_EQ(r.lines.size(), 2u);
+  const auto a = nlohmann::json::parse(r.lines[0]), b = nlohmann::json::parse(r.lines[1]);
+  EXPECT_EQ(a["status"], "not_physical");
+  EXPECT_NE(a["error"].get<std::string>().find("segment 3 would have length"), std::string::npos) << a;
+  EXPECT_EQ(b["status"], "not_physical");
+  EXPECT_NE(b["error"].get<std::string>().find("beyond theta_max"), std::string::npos) << b;
+  // Lengths of a real configuration still map back: ok.
+  const CliRun ok = run_cli("actuate --config " + config,
+                            "{\"segments\": [{\"theta\": 0.3, \"phi\": 0.2, \"length\": 0.12}, {\"theta\": 0.2, "
+                            "\"phi\": 1, \"length\": 0.11}, {\"theta\": 0.1, \"phi\": -1, \"length\": 0.09}]}\n");
+  ASSERT_EQ(ok.lines.size(), 1u);
+  const auto lengths = nlohmann::json::parse(ok.lines[0])["lengths"];
+  const CliRun back = run_cli("actuate --config " + config, "{\"lengths\": " + lengths.dump() + "}\n");
+  EXPECT_EQ(nlohmann::json::parse(back.lines[0])["status"], "ok");
+}
+
 }  // namespace
 }  // namespace pcc::test

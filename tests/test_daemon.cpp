@@ -118,9 +118,15 @@ TEST(Daemon, GarbagePayloadsAreCountedAndIgnored) {
   st.encode(wrong_type.data(), 0, static_cast<int>(wrong_type.size()));
   h.lcm.publish(h.cfg.daemon.channel_target, wrong_type.data(), static_cast<unsigned>(wrong_type.size()));
   h.lcm.publish(h.cfg.daemon.channel_target, junk, 0);
+  // A real target with bytes after it (issue #18): not a target either.
+  TargetPose t;
+  t.p_BT = Vec3(0.05, 0.0, 0.3);
+  std::vector<std::uint8_t> trailing = encode_target(t, 1, wall_utime());
+  trailing.push_back(0x42);
+  h.lcm.publish(h.cfg.daemon.channel_target, trailing.data(), static_cast<unsigned>(trailing.size()));
   h.pump();
   const configuration_t& c = h.tick();
-  EXPECT_EQ(h.daemon->decode_failures(), 3);
+  EXPECT_EQ(h.daemon->decode_failures(), 4);
   EXPECT_EQ(h.daemon->targets_received(), 0);
   EXPECT_EQ(int(c.status), int(configuration_t::NO_TARGET));
 }

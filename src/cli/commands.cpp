@@ -1,5 +1,7 @@
 #include "commands.hpp"
 
+#include <cstdio>
+
 #include <pcc/config.hpp>
 #include <pcc/kinematics.hpp>
 
@@ -100,6 +102,28 @@ nlohmann::json actuate_line(const std::string& line, const RobotModel& robot, co
   if (inv.status == ActuatorInverseStatus::kOk) {
     out["segments"] = configuration_json(inv.configuration);
     out["residual"] = inv.residual_m;
+    // Lengths can solve the linear map yet describe no robot: a segment of
+    // length <= 0, or bent beyond what a segment can bend.
+    auto g = [](double x) {
+      char b[32];
+      std::snprintf(b, sizeof b, "%.6g", x);
+      return std::string(b);
+    };
+    for (int i = 0; i < kNumSegments; ++i) {
+      const SegmentParams& q = inv.configuration[i];
+      const SegmentLimits& lim = robot.segments[i];
+      std::string why;
+      if (!(q.length > 0.0))
+        why = "segment " + std::to_string(i + 1) + " would have length " + g(q.length) + " m <= 0";
+      else if (q.theta > lim.theta_max + 1e-12)
+        why = "segment " + std::to_string(i + 1) + " would bend " + g(q.theta) + " rad, beyond theta_max " + g(lim.theta_max) +
+              " rad";
+      if (!why.empty()) {
+        out["status"] = "not_physical";
+        out["error"] = "these lengths map to no physical configuration: " + why;
+        break;
+      }
+    }
   }
   return out;
 }

@@ -62,7 +62,8 @@ const char* kActuateUsage =
     "    -> {\"names\": [...], \"lengths\": [m], \"displacements\": [m], \"within_limits\": bool}\n"
     "(displacements against the straight robot at nominal lengths), or\n"
     "  {\"lengths\": [m, one per actuator in the configuration's order]}\n"
-    "    -> {\"status\": \"ok\" | \"too_few\" | \"degenerate\", \"segments\": [...], \"residual\": m}\n"
+    "    -> {\"status\": \"ok\" | \"too_few\" | \"degenerate\" | \"not_physical\", \"segments\": [...],\n"
+    "        \"residual\": m} (not_physical: a segment length <= 0 or theta beyond theta_max; \"error\" says which)\n"
     "(least squares; exact with three or more actuators at non-collinear angles per segment).\n"
     "A bad line gives {\"status\": \"invalid\", \"error\": ...}; blank lines are skipped.\n"
     "\n"
@@ -203,8 +204,14 @@ int main(int argc, char** argv) {
     out << pcc::cli::answer_line(cmd, line, got, line_no, solver.get(), config ? &config->actuators : nullptr, &held, &bad)
         << '\n';
     invalid += bad;
+    if (!out) break;  // the output is gone (a full disk, a closed pipe): stop, and say so below
   }
   out.flush();
+  if (!out) {
+    std::cerr << "pcc-ik: cannot write the output (" << (output_path.empty() ? "standard output" : output_path)
+              << "): " << std::strerror(errno) << "; answers are lost\n";
+    return 1;
+  }
   if (invalid) std::cerr << "pcc-ik: " << invalid << " invalid line(s)\n";
   return 0;
 }

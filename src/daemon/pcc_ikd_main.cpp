@@ -166,8 +166,17 @@ int main(int argc, char** argv) {
   } else {
     std::cerr << "pcc-ikd: motion: no caps (no daemon.motion section): every answer is published at once\n";
   }
+  std::cerr << "pcc-ikd: modes: start from " << (cfg.initial_measured ? "the measured state" : "robot.initial")
+            << (cfg.initial_measured ? " (" + d.channel_actuator_state + ")" : std::string()) << ", "
+            << (d.require_enable ? "DISABLED until ENABLE" : "running at start (daemon.require_enable: false)")
+            << ", commands on " << d.channel_command << "\n";
   if (check_only) {
     std::cout << "pcc-ikd: configuration OK\n";
+    std::cout.flush();
+    if (!std::cout) {  // e.g. > /dev/full: a check whose answer is lost has not passed
+      std::cerr << "pcc-ikd: cannot write standard output: " << std::strerror(errno) << "\n";
+      return kExitRuntime;
+    }
     return 0;
   }
   try {
