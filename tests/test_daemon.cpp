@@ -327,6 +327,35 @@ TEST(Daemon, AnotherPublisherOnOurChannelsIsDetected) {
   EXPECT_NO_THROW(solo.daemon->refuse_if_another_instance(1));  // not a pcc-ikd: flagged, not refused
 }
 
+// Issue #18: a message on our channels that this daemon did not send is
+// foreign even when it carries our own instance_id (200 such went unnoticed),
+// and our own loopback is never counted.
+TEST(Daemon, AMessageWithOurOwnInstanceIdThatWeDidNotSendIsForeign) {
+  Harness h(kUrl);
+  std::int64_t now = monotonic_ns();
+  for (int k = 0; k < 500; ++k, now += 1000000) {
+    h.daemon->tick(now, 0);
+    h.pump();
+  }
+  EXPECT_EQ(h.daemon->foreign_messages(), 0) << "our own messages counted as foreign";
+  configuration_t spoof = h.daemon->last_published();  // our instance_id, and a plausible configuration
+  for (int k = 0; k < 200; ++k) {
+    spoof.tick = 1000000 + k;
+    spoof.theta[0] = 0.01 * k;
+    std::vector<std::uint8_t> buf(spoof.getEncodedSize());
+    spoof.encode(buf.data(), 0, static_cast<int>(buf.size()));
+    h.lcm.publish(h.cfg.daemon.channel_configuration, buf.data(), static_cast<unsigned>(buf.size()));
+  }
+  h.pump();
+  EXPECT_EQ(h.daemon->foreign_messages(), 200);
+  h.tick(now + 1000000000LL);
+  ASSERT_FALSE(h.rec.statuses.empty());
+  EXPECT_EQ(h.rec.statuses.back().foreign_messages, 200);
+  EXPECT_EQ(h.rec.statuses.back().foreign_instance_id, h.daemon->instance().id);
+  EXPECT_NE(h.rec.statuses.back().last_error.find("with our own instance_id"), std::string::npos)
+      << h.rec.statuses.back().last_error;
+}
+
 TEST(Daemon, LocalRouteIsTheMostSpecificUpRoute) {
   const std::string header = "Iface\tDestination\tGateway\tFlags\tRefCnt\tUse\tMetric\tMask\tMTU\tWindow\tIRTT\n";
   const std::string default_eth0 = "eth0\t00000000\t010200C0\t0003\t0\t0\t0\t00000000\t0\t0\t0\n";

@@ -197,14 +197,19 @@ TEST(DaemonAllocation, NoHeapAllocationThroughTheModes) {
     m.seq = ++seq;
     m.count = v.count;
     for (int j = 0; j < v.count; ++j) m.length.push_back(v.length[j] + (j == 0 ? offset : 0.0));
+    const std::int64_t before = h.daemon->actuator_states_received();
     h.lcm.publish(cfg.daemon.channel_actuator_state, &m);
+    // Over udpm the loopback takes a moment: wait until the daemon has it.
+    for (int i = 0; i < 200 && h.daemon->actuator_states_received() == before; ++i) h.pump(5);
   };
   auto command = [&](std::int8_t c) {
     command_t m;
     m.utime = wall_utime();
     m.seq = ++seq;
     m.command = c;
+    const std::int64_t before = h.daemon->commands_received();
     h.lcm.publish(cfg.daemon.channel_command, &m);
+    for (int i = 0; i < 200 && h.daemon->commands_received() == before; ++i) h.pump(5);
   };
   auto ticks = [&](int n, std::int64_t* now) {
     h.pump(5);
@@ -224,7 +229,9 @@ TEST(DaemonAllocation, NoHeapAllocationThroughTheModes) {
   ticks(5, &now);
   EXPECT_EQ(h.daemon->mode(), Mode::kDisabled);
   command(command_t::ENABLE);
+  const std::int64_t targets_before = h.daemon->targets_received();
   h.send(target_of(bent), 1);
+  for (int i = 0; i < 200 && h.daemon->targets_received() == targets_before; ++i) h.pump(5);
   now = monotonic_ns();
   ticks(5, &now);
   EXPECT_EQ(h.daemon->mode(), Mode::kRunning);

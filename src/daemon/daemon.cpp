@@ -220,7 +220,7 @@ void Daemon::on_command(const lcm::ReceiveBuffer* rbuf, const std::string&) {
   }
   commands_received_.fetch_add(1, std::memory_order_relaxed);
   const std::int8_t c = decoded_command_.command;  // an unknown one is refused, with a message, by the tick
-  if (!commands_.push(c)) {
+  if (!commands_.push(ReceivedCommand{c, monotonic_ns()})) {
     commands_dropped_.fetch_add(1, std::memory_order_relaxed);
     if (c == command_t::ESTOP) estop_pending_.store(true, std::memory_order_release);  // never lost
   }
@@ -267,8 +267,23 @@ void Daemon::log_transitions() noexcept {
   }
 }
 
+namespace {
+std::uint64_t fnv1a(const void* data, std::size_t n) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  const auto* b = static_cast<const std::uint8_t*>(data);
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 0x100000001b3ull;
+  return h;
+}
+}  // namespace
+
 void Daemon::on_own_channel(const lcm::ReceiveBuffer* rbuf, const std::string& channel) {
   const int n = static_cast<int>(rbuf->data_size);
+  // Our own, looped back: among the newest messages we sent (the loopback
+  // arrives within milliseconds; the ring covers 4 s at 1 kHz).
+  const std::uint64_t h = fnv1a(rbuf->data, rbuf->data_size);
+  const std::uint64_t written = own_written_.load(std::memory_order_acquire);
+  for (std::uint64_t i = 1; i <= std::min(written, kOwnRing); ++i)
+    if (own_hashes_[(written - i) % kOwnRing].load(std::memory_order_relaxed) == h) return;
   std::int64_t id = 0;  // 0: not a pcc-ikd message (wrong type, garbage)
   if (channel == config_.daemon.channel_configuration) {
     if (peer_configuration_.decode(rbuf->data, 0, n) >= 0) id = peer_configuration_.instance_id;
@@ -276,7 +291,7 @@ void Daemon::on_own_channel(const lcm::ReceiveBuffer* rbuf, const std::string& c
     id = peer_status_.instance_id;
     if (id != instance_.id) foreign_name_.assign(peer_status_.instance, 0, 4000);
   }
-  if (id == instance_.id) return;  // our own, looped back
+  if (id == instance_.id) spoofed_id_.store(true, std::memory_order_relaxed);  // not sent by us, yet our id
   foreign_messages_.fetch_add(1, std::memory_order_relaxed);
   foreign_instance_id_.store(id, std::memory_order_relaxed);
   // Loud, from the receive thread (never the tick), at most once a second.
@@ -306,6 +321,11 @@ void Daemon::publish_encoded(const std::string& channel, const Message& m) noexc
   // Into the preallocated buffer, published as bytes: the templated
   // LCM::publish allocates a buffer on every call.
   const int n = m.encode(buffer_.data(), 0, static_cast<int>(buffer_.size()));
+  if (n > 0 && (&channel == &config_.daemon.channel_configuration || &channel == &config_.daemon.channel_status)) {
+    const std::uint64_t w = own_written_.load(std::memory_order_relaxed);  // before the publish: its loopback is known
+    own_hashes_[w % kOwnRing].store(fnv1a(buffer_.data(), static_cast<std::size_t>(n)), std::memory_order_relaxed);
+    own_written_.store(w + 1, std::memory_order_release);
+  }
   if (n < 0 || lcm_.publish(channel, buffer_.data(), static_cast<unsigned>(n)) != 0) ++counters_.publish_failures;
 }
 
@@ -351,8 +371,9 @@ void Daemon::fault(const char* why) noexcept {
 }
 
 void Daemon::apply_commands(std::int64_t) noexcept {
-  std::int8_t c;
-  while (commands_.pop(&c)) {
+  ReceivedCommand rc;
+  while (commands_.pop(&rc)) {
+    const std::int8_t c = rc.command;
     switch (c) {
       case command_t::ESTOP:
         status_.fault.assign("ESTOP received");
@@ -364,7 +385,8 @@ void Daemon::apply_commands(std::int64_t) noexcept {
         break;
       case command_t::ENABLE:
         if (mode_ == Mode::kDisabled) {
-          have_target_ = false;  // only targets that arrive from now on are acted on
+          have_target_ = false;  // only targets that arrive after the ENABLE are acted on
+          enabled_at_ns_ = rc.receive_mono_ns;
           enter(Mode::kRunning, "ENABLE received");
         } else if (mode_ != Mode::kRunning) {
           char text[kMaxErrorLength + 1];
@@ -531,7 +553,7 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
 void Daemon::handle_target(std::int64_t now_ns) noexcept {
   const MotionLimits& motion = config_.daemon.motion;
   ReceivedTarget t;
-  if (mailbox_.read(&t)) {  // the newest target since the last tick
+  if (mailbox_.read(&t) && t.receive_mono_ns >= enabled_at_ns_) {  // the newest target since the last tick
     have_target_ = true;
     current_ = t;
     new_arrival_ = true;
@@ -696,9 +718,15 @@ void Daemon::publish_status(std::int64_t now_ns) noexcept {
   if (foreign > status_.foreign_messages) {
     char text[kMaxErrorLength + 1];
     const std::int64_t id = foreign_instance_id_.load(std::memory_order_relaxed);
-    std::snprintf(text, sizeof text, "another publisher on our channels (%s %lld): pin consumers to instance_id %lld",
-                  id ? "pcc-ikd instance_id" : "not a pcc-ikd, instance_id", static_cast<long long>(id),
-                  static_cast<long long>(instance_.id));
+    if (spoofed_id_.exchange(false, std::memory_order_relaxed))
+      std::snprintf(text, sizeof text,
+                    "another publisher on our channels sends messages with our own instance_id %lld that this daemon "
+                    "did not send (spoofed or replayed): consumers cannot tell them apart; find and stop it",
+                    static_cast<long long>(instance_.id));
+    else
+      std::snprintf(text, sizeof text, "another publisher on our channels (%s %lld): pin consumers to instance_id %lld",
+                    id ? "pcc-ikd instance_id" : "not a pcc-ikd, instance_id", static_cast<long long>(id),
+                    static_cast<long long>(instance_.id));
     set_error(text);
   }
   status_.foreign_messages = foreign;

@@ -78,17 +78,21 @@ struct ReceivedState {
 /// Single-producer single-consumer queue of commands (command_t), in order:
 /// unlike targets, no command may be overwritten by the next. Full: the
 /// command is dropped and counted (an ESTOP is never lost: it also sets a flag).
+struct ReceivedCommand {
+  std::int8_t command = 0;
+  std::int64_t receive_mono_ns = 0;  // a target that arrived before an ENABLE is not acted on
+};
 class CommandQueue {
  public:
   static constexpr std::uint32_t kCapacity = 64;
-  bool push(std::int8_t c) noexcept {
+  bool push(const ReceivedCommand& c) noexcept {
     const std::uint32_t head = head_.load(std::memory_order_relaxed);
     if (head - tail_.load(std::memory_order_acquire) >= kCapacity) return false;
     items_[head % kCapacity] = c;
     head_.store(head + 1, std::memory_order_release);
     return true;
   }
-  bool pop(std::int8_t* c) noexcept {
+  bool pop(ReceivedCommand* c) noexcept {
     const std::uint32_t tail = tail_.load(std::memory_order_relaxed);
     if (tail == head_.load(std::memory_order_acquire)) return false;
     *c = items_[tail % kCapacity];
@@ -97,7 +101,7 @@ class CommandQueue {
   }
 
  private:
-  std::int8_t items_[kCapacity] = {};
+  ReceivedCommand items_[kCapacity] = {};
   std::atomic<std::uint32_t> head_{0}, tail_{0};
 };
 
@@ -202,6 +206,14 @@ class Daemon {
   configuration_t peer_configuration_;
   status_t peer_status_;
   std::string foreign_name_;        // a foreign pcc-ikd's instance name, for the start-up refusal
+  // What this daemon published on its configuration and status channels, as
+  // hashes of the encoded bytes (newest last): a message that comes back on
+  // them and is not among these is another publisher's, whatever instance_id
+  // it carries, and our own loopback is recognised without decoding it.
+  static constexpr std::uint64_t kOwnRing = 4096;
+  std::array<std::atomic<std::uint64_t>, kOwnRing> own_hashes_{};
+  std::atomic<std::uint64_t> own_written_{0};
+  std::atomic<bool> spoofed_id_{false};  // a foreign message carried our own instance_id
   SenderClock sender_clock_;  // guarded by the target timeout (the constructor)
   bool have_stream_ = false;
   std::int64_t stream_seq_ = 0, stream_utime_ = 0;
@@ -236,6 +248,7 @@ class Daemon {
   Configuration published_{};         // the last configuration published (finite)
   ReceivedState state_;               // the newest measured state
   std::int64_t tracking_bad_since_ns_ = -1;  // since when a tracking error has exceeded max_tracking_error
+  std::int64_t enabled_at_ns_ = 0;    // when the last ENABLE arrived: older targets are not acted on
   bool have_target_ = false;
   ReceivedTarget current_;
   TargetPose current_pose_;
