@@ -79,10 +79,11 @@ std::string slurp(const std::string& path) {
 // A client on the daemon's LCM: sends targets, records answers on a thread.
 class Client {
  public:
-  explicit Client(const std::string& url) : lcm_(url) {
-    lcm_.subscribe("PCC_CONFIGURATION", &Client::on_config, this);
-    lcm_.subscribe("PCC_STATUS", &Client::on_status, this);
-    lcm_.subscribe("PCC_ACTUATORS", &Client::on_actuators, this);
+  // prefix: the daemon's channel names are PREFIX + TARGET, CONFIGURATION, ...
+  explicit Client(const std::string& url, std::string prefix = "PCC_") : lcm_(url), prefix_(std::move(prefix)) {
+    lcm_.subscribe(prefix_ + "CONFIGURATION", &Client::on_config, this);
+    lcm_.subscribe(prefix_ + "STATUS", &Client::on_status, this);
+    lcm_.subscribe(prefix_ + "ACTUATORS", &Client::on_actuators, this);
     thread_ = std::thread([this] {
       while (!stop_) lcm_.handleTimeout(10);
     });
@@ -93,15 +94,15 @@ class Client {
   }
   void send(const TargetPose& t, std::int64_t seq) {
     const std::vector<std::uint8_t> buf = encode_target(t, seq, wall_utime());
-    lcm_.publish("PCC_TARGET", buf.data(), static_cast<unsigned>(buf.size()));
+    lcm_.publish(prefix_ + "TARGET", buf.data(), static_cast<unsigned>(buf.size()));
   }
-  void send_raw(const void* data, unsigned n) { lcm_.publish("PCC_TARGET", data, n); }
+  void send_raw(const void* data, unsigned n) { lcm_.publish(prefix_ + "TARGET", data, n); }
   void send_command(std::int8_t command) {
     command_t m;
     m.utime = wall_utime();
     m.seq = ++command_seq_;
     m.command = command;
-    lcm_.publish("PCC_COMMAND", &m);
+    lcm_.publish(prefix_ + "COMMAND", &m);
   }
   std::vector<configuration_t> configs() {
     std::lock_guard<std::mutex> l(mu_);
@@ -143,6 +144,7 @@ class Client {
     decode_into(rbuf, &actuators_);
   }
   lcm::LCM lcm_;
+  std::string prefix_;
   std::mutex mu_;
   std::vector<configuration_t> configs_;
   std::vector<status_t> statuses_;
@@ -890,6 +892,45 @@ TEST_F(DaemonProcess, NothingMovesBeforeEnableAndEstopLatchesUntilReset) {
   for (const char* line : {"mode DISABLED -> RUNNING: ENABLE received", "mode RUNNING -> ESTOP: ESTOP received",
                            "mode ESTOP -> DISABLED: RESET received", "mode RUNNING -> DISABLED: DISABLE received"})
     EXPECT_NE(text.find(line), std::string::npos) << line << "\n" << text;
+}
+
+// Issue #18: two arms on one bus (config/arm_left.yaml, arm_right.yaml: the
+// same lcm_url, channels with their own prefixes). Both run, neither takes
+// the other for a second instance of itself, each answers only its own
+// targets, and neither sees a foreign publisher.
+TEST_F(DaemonProcess, TwoArmsOnOneBus) {
+  const std::string url = url_for(7845);
+  const std::string left_log = ::testing::TempDir() + "pcc_ikd_left.log",
+                    right_log = ::testing::TempDir() + "pcc_ikd_right.log";
+  Client left(url, "LEFT_"), right(url, "RIGHT_");
+  const pid_t l = spawn({"--config", std::string(PCC_SOURCE_DIR) + "/config/arm_left.yaml", "--lcm-url", url}, left_log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the left one is publishing when the right one starts
+  const pid_t r = spawn({"--config", std::string(PCC_SOURCE_DIR) + "/config/arm_right.yaml", "--lcm-url", url}, right_log);
+  ASSERT_TRUE(left.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(left_log);
+  ASSERT_TRUE(right.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(right_log);
+  Configuration a = path(0.0), b = path(0.0);
+  a[0].theta += 0.01;
+  b[2].theta += 0.02;
+  left.send(target_of(a), 11);
+  right.send(target_of(b), 22);
+  ASSERT_TRUE(left.wait_for([](const configuration_t& m) { return m.target_seq == 11 && m.status == configuration_t::OK; },
+                            std::chrono::seconds(3)))
+      << slurp(left_log);
+  ASSERT_TRUE(right.wait_for([](const configuration_t& m) { return m.target_seq == 22 && m.status == configuration_t::OK; },
+                             std::chrono::seconds(3)))
+      << slurp(right_log);
+  EXPECT_TRUE(reaches(configuration_of(left.configs().back()), target_of(a)));
+  EXPECT_TRUE(reaches(configuration_of(right.configs().back()), target_of(b)));
+  for (const configuration_t& m : left.configs()) EXPECT_NE(m.target_seq, 22);
+  for (const configuration_t& m : right.configs()) EXPECT_NE(m.target_seq, 11);
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  EXPECT_EQ(left.statuses().back().foreign_messages, 0);
+  EXPECT_EQ(right.statuses().back().foreign_messages, 0);
+  EXPECT_NE(left.configs().back().instance_id, right.configs().back().instance_id);
+  kill(l, SIGTERM);
+  kill(r, SIGTERM);
+  EXPECT_EQ(wait_exit(l, std::chrono::milliseconds(1000)), 0) << slurp(left_log);
+  EXPECT_EQ(wait_exit(r, std::chrono::milliseconds(1000)), 0) << slurp(right_log);
 }
 
 }  // namespace
