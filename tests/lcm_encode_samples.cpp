@@ -102,7 +102,7 @@ int main(int argc, char** argv) {
     PUT(mode);
     m.fault = "seed " + std::string(argv[2]) + ": ESTOP received";
     lines.put("fault", m.fault);
-    PUT(mode_transitions); PUT(commands_received); PUT(actuator_states_received);
+    PUT(mode_transitions); PUT(commands_received); PUT(actuator_states_received); PUT(reloads); PUT(reload_failures);
     write(dir, "status_t", m, lines);
   }
   {

@@ -456,9 +456,9 @@ TEST_F(DaemonProcess, ASecondDaemonOnTheBusIsRefused) {
   EXPECT_EQ(wait_exit(a, std::chrono::milliseconds(1000)), 0);
 }
 
-// SIGPIPE, SIGUSR1 and SIGUSR2 do not kill it; SIGHUP stops it cleanly, with
-// its shutdown line (under systemd a signal death counts as a clean exit, so
-// the unit would not have restarted it).
+// SIGPIPE, SIGUSR1 and SIGUSR2 do not kill it (under systemd a signal death
+// counts as a clean exit, so the unit would not have restarted it); SIGHUP is
+// a reload (DaemonProcess.LiveReload), SIGINT stops it with its shutdown line.
 TEST_F(DaemonProcess, SignalsThatUsedToKillIt) {
   const std::string url = url_for(7829), log = ::testing::TempDir() + "pcc_ikd_7829.log";
   Client c(url);
@@ -469,7 +469,7 @@ TEST_F(DaemonProcess, SignalsThatUsedToKillIt) {
   const std::int64_t tick = c.configs().back().tick;
   ASSERT_TRUE(c.wait_for([&](const configuration_t& m) { return m.tick > tick + 50; }, std::chrono::seconds(2)))
       << "stopped ticking after SIGPIPE/SIGUSR1/SIGUSR2\n" << slurp(log);
-  kill(pid, SIGHUP);
+  kill(pid, SIGINT);
   EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
   EXPECT_NE(slurp(log).find("stopped after"), std::string::npos) << slurp(log);
 }
@@ -931,6 +931,86 @@ TEST_F(DaemonProcess, TwoArmsOnOneBus) {
   kill(r, SIGTERM);
   EXPECT_EQ(wait_exit(l, std::chrono::milliseconds(1000)), 0) << slurp(left_log);
   EXPECT_EQ(wait_exit(r, std::chrono::milliseconds(1000)), 0) << slurp(right_log);
+}
+
+// Issue #18: SIGHUP re-reads the file and applies it at a tick boundary: a
+// lower bending-rate cap slows the next slew; a broken file, a change of what
+// cannot change while running (rate_hz), and limits that the held
+// configuration violates are refused with a message while the old
+// configuration runs on; status_t counts both.
+TEST_F(DaemonProcess, LiveReload) {
+  const std::string url = url_for(7846), log = ::testing::TempDir() + "pcc_ikd_7846.log";
+  const std::string base = slurp(kConfig);
+  const std::string cfg_file = ::testing::TempDir() + "pcc_reload.yaml";
+  std::ofstream(cfg_file) << base;
+  Client c(url);
+  const pid_t pid = spawn({"--config", cfg_file, "--lcm-url", url, "--status-rate", "50"}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
+  // The largest bending step per tick of segment 1 while slewing to `to` (seq).
+  auto slew = [&](const Configuration& to, std::int64_t seq) {
+    const std::size_t from = c.configs().size();
+    c.send(target_of(to), seq);
+    EXPECT_TRUE(c.wait_for([&](const configuration_t& m) { return m.target_seq == seq && m.status == configuration_t::OK; },
+                           std::chrono::seconds(5)))
+        << slurp(log);
+    const auto configs = c.configs();
+    double worst = 0.0;
+    for (std::size_t k = std::max<std::size_t>(from, 1); k < configs.size(); ++k) {
+      if (configs[k].tick != configs[k - 1].tick + 1) continue;  // a dropped datagram in between
+      const BendingCoords a = to_bending(configuration_of(configs[k - 1])[0]), b = to_bending(configuration_of(configs[k])[0]);
+      worst = std::max(worst, (a.b - b.b).norm());
+    }
+    return worst;
+  };
+  Configuration q = path(0.0);
+  q[0].theta = 0.3;
+  const double before = slew(q, 1);
+  EXPECT_LE(before, 0.010 + 1e-12);
+  EXPECT_GT(before, 0.008);
+  // A lower cap: applied.
+  std::string slower = base;
+  slower.replace(slower.find("max_bending_rate: 10.0"), 22, "max_bending_rate: 4.0");
+  std::ofstream(cfg_file) << slower;
+  kill(pid, SIGHUP);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::milliseconds(100)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_FALSE(c.statuses().empty());
+  EXPECT_EQ(c.statuses().back().reloads, 1) << slurp(log);
+  q[0].theta = 0.6;
+  const double after = slew(q, 2);
+  EXPECT_LE(after, 0.004 + 1e-12) << "the new cap was not applied";
+  EXPECT_GT(after, 0.003);
+  // Refused: a broken file, a changed rate, limits the held configuration violates.
+  std::ofstream(cfg_file) << base.substr(0, base.find("solver:")) << "solver:\n  weigths: {bending: 1}\n";
+  kill(pid, SIGHUP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(c.statuses().back().reload_failures, 1);
+  EXPECT_NE(c.statuses().back().last_error.find("solver.weigths"), std::string::npos) << c.statuses().back().last_error;
+  std::string rate = slower;
+  rate.replace(rate.find("rate_hz: 1000"), 13, "rate_hz: 500");
+  std::ofstream(cfg_file) << rate;
+  kill(pid, SIGHUP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(c.statuses().back().reload_failures, 2);
+  EXPECT_NE(c.statuses().back().last_error.find("daemon.rate_hz cannot change while running"), std::string::npos)
+      << c.statuses().back().last_error;
+  std::string tight = slower;  // theta_max 0.4 on segment 1, which holds 0.6
+  tight.replace(tight.find("theta_max: 3.14159"), 18, "theta_max: 0.4");
+  std::ofstream(cfg_file) << tight;
+  kill(pid, SIGHUP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(c.statuses().back().reload_failures, 3);
+  EXPECT_NE(c.statuses().back().last_error.find("violates the new limits of segment 1"), std::string::npos)
+      << c.statuses().back().last_error;
+  // The old configuration (the 4 rad/s cap) runs on.
+  q[0].theta = 0.9;
+  EXPECT_LE(slew(q, 3), 0.004 + 1e-12);
+  EXPECT_EQ(c.statuses().back().reloads, 1);
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
+  const std::string text = slurp(log);
+  EXPECT_NE(text.find("reload: daemon.motion.max_bending_rate 10 -> 4"), std::string::npos) << text;
+  EXPECT_NE(text.find("reload: applied at a tick boundary"), std::string::npos) << text;
 }
 
 }  // namespace

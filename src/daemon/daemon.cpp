@@ -112,6 +112,7 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
       status_period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.daemon.status_rate_hz))),
       timeout_ns_(static_cast<std::int64_t>(std::llround(config.daemon.target_timeout_s * 1e9))),
       sender_clock_(timeout_ns_ / 1000),
+      reload_base_(config),
       held_(config.robot.initial),
       phase_(period_ns_, static_cast<std::int64_t>(config.daemon.tick_phase_margin_us * 1e3)) {
   if (!lcm_.good()) throw std::runtime_error("LCM is not usable (lcm_url '" + config.daemon.lcm_url + "')");
@@ -350,6 +351,141 @@ void Daemon::hold(const TargetPose& target) noexcept {
   if (!std::isfinite(out_.orientation_error)) out_.orientation_error = M_PI;
 }
 
+namespace {
+
+std::string num_text(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+// What a running daemon cannot change: its bus, channels and rate, its robot's
+// geometry, actuators and start, its real-time set-up. "" when none differs.
+std::string immutable_difference(const Config& a, const Config& b) {
+  const DaemonConfig &x = a.daemon, &y = b.daemon;
+  const std::pair<const char*, bool> same[] = {
+      {"daemon.lcm_url", x.lcm_url == y.lcm_url},
+      {"daemon.channels", x.channel_target == y.channel_target && x.channel_configuration == y.channel_configuration &&
+                              x.channel_status == y.channel_status && x.channel_actuators == y.channel_actuators &&
+                              x.channel_actuator_state == y.channel_actuator_state &&
+                              x.channel_command == y.channel_command},
+      {"daemon.rate_hz", x.rate_hz == y.rate_hz},
+      {"daemon.status_rate_hz", x.status_rate_hz == y.status_rate_hz},
+      {"daemon.target_timeout_s", x.target_timeout_s == y.target_timeout_s},
+      {"daemon.tick_phase", x.tick_phase == y.tick_phase && x.tick_phase_margin_us == y.tick_phase_margin_us},
+      {"daemon.realtime", x.realtime_priority == y.realtime_priority && x.realtime_cpu == y.realtime_cpu &&
+                              x.realtime_lock_memory == y.realtime_lock_memory},
+      {"daemon.local_only", x.local_only == y.local_only},
+      {"daemon.require_enable", x.require_enable == y.require_enable},
+      {"robot.initial", a.initial_measured == b.initial_measured &&
+                            std::memcmp(&a.robot.initial, &b.robot.initial, sizeof a.robot.initial) == 0},
+      {"actuators", a.actuators.count == b.actuators.count &&
+                        std::memcmp(&a.actuators, &b.actuators, sizeof a.actuators) == 0},
+  };
+  for (const auto& [key, equal] : same)
+    if (!equal) return key;
+  for (int i = 0; i < kNumSegments; ++i)
+    if (a.robot.segments[i].length_nominal != b.robot.segments[i].length_nominal)
+      return "robot.segments[" + std::to_string(i) + "].length_nominal";
+  return "";
+}
+
+// The keys whose values a reload changes, for its log line.
+std::string changed_keys(const Config& a, const Config& b) {
+  std::string out;
+  auto note = [&](const std::string& key, double from, double to) {
+    if (from != to) out += (out.empty() ? "" : ", ") + key + " " + num_text(from) + " -> " + num_text(to);
+  };
+  for (int i = 0; i < kNumSegments; ++i) {
+    const std::string k = "robot.segments[" + std::to_string(i) + "].";
+    note(k + "length_min", a.robot.segments[i].length_min, b.robot.segments[i].length_min);
+    note(k + "length_max", a.robot.segments[i].length_max, b.robot.segments[i].length_max);
+    note(k + "theta_max", a.robot.segments[i].theta_max, b.robot.segments[i].theta_max);
+  }
+  note("solver.weights.bending", a.solver.weights.bending, b.solver.weights.bending);
+  note("solver.weights.length", a.solver.weights.length, b.solver.weights.length);
+  note("solver.max_iterations", a.solver.max_iterations, b.solver.max_iterations);
+  note("solver.budget_us", double(a.solver.time_budget_ns) * 1e-3, double(b.solver.time_budget_ns) * 1e-3);
+  note("daemon.solve_budget_fraction", a.daemon.solve_budget_fraction, b.daemon.solve_budget_fraction);
+  note("daemon.motion.max_bending_rate", a.daemon.motion.max_bending_rate, b.daemon.motion.max_bending_rate);
+  note("daemon.motion.max_length_rate", a.daemon.motion.max_length_rate, b.daemon.motion.max_length_rate);
+  note("daemon.motion.max_actuator_rate", a.daemon.motion.max_actuator_rate, b.daemon.motion.max_actuator_rate);
+  note("daemon.motion.max_goal_distance", a.daemon.motion.max_goal_distance, b.daemon.motion.max_goal_distance);
+  note("daemon.measured.timeout_s", a.daemon.measured.timeout_s, b.daemon.measured.timeout_s);
+  note("daemon.measured.max_residual", a.daemon.measured.max_residual, b.daemon.measured.max_residual);
+  note("daemon.measured.max_tracking_error", a.daemon.measured.max_tracking_error,
+       b.daemon.measured.max_tracking_error);
+  return out.empty() ? "nothing changed" : out;
+}
+
+}  // namespace
+
+void Daemon::reload() noexcept {
+  collect_reload();  // the last one first, when the tick has handed it back
+  auto refuse = [&](const std::string& why) {
+    reload_failures_.fetch_add(1, std::memory_order_relaxed);
+    std::fprintf(stderr, "pcc-ikd: reload refused, the old configuration stays in force: %s\n", why.c_str());
+    if (!reload_error_fresh_.load(std::memory_order_acquire)) {
+      std::snprintf(reload_error_text_, sizeof reload_error_text_, "reload refused: %s", why.c_str());
+      reload_error_fresh_.store(true, std::memory_order_release);
+    }
+  };
+  if (!reloader_) return refuse("no configuration file to reload");
+  if (pending_.load(std::memory_order_acquire)) return refuse("the previous reload is not applied yet");
+  try {
+    Config next = reloader_();
+    const std::string fixed = immutable_difference(reload_base_, next);
+    if (!fixed.empty()) return refuse(fixed + " cannot change while running (restart pcc-ikd to change it)");
+    std::fprintf(stderr, "pcc-ikd: reload: %s\n", changed_keys(reload_base_, next).c_str());
+    Solver solver(next.robot, with_budget(next), next.actuators);
+    pending_.store(new Reload{std::move(next), std::move(solver), {0}}, std::memory_order_release);
+  } catch (const std::exception& e) {
+    refuse(e.what());
+  }
+}
+
+void Daemon::collect_reload() noexcept {
+  if (Reload* done = retired_.exchange(nullptr, std::memory_order_acq_rel)) {
+    if (done->verdict[0] == '\0') reload_base_ = done->config;
+    std::fprintf(stderr, "pcc-ikd: reload: %s\n", done->verdict[0] ? done->verdict : "applied at a tick boundary");
+    delete done;
+  }
+}
+
+void Daemon::apply_pending_reload() noexcept {
+  Reload* r = pending_.exchange(nullptr, std::memory_order_acq_rel);
+  if (!r) return;
+  // The limits must hold where the arm is, and where it is going.
+  const Configuration* checks[2] = {&held_, moving_ ? &goal_ : &held_};
+  for (const Configuration* q : checks)
+    for (int i = 0; i < kNumSegments && !r->verdict[0]; ++i) {
+      const SegmentLimits& l = r->config.robot.segments[i];
+      const SegmentParams& s = (*q)[i];
+      if (s.theta > l.theta_max + 1e-12 || s.length < l.length_min - 1e-12 || s.length > l.length_max + 1e-12)
+        std::snprintf(r->verdict, sizeof r->verdict,
+                      "refused: the %s configuration violates the new limits of segment %d (theta %.4g rad, theta_max "
+                      "%.4g; length %.4g m in [%.4g, %.4g]); the old configuration stays in force",
+                      q == &held_ ? "current" : "goal", i + 1, s.theta, l.theta_max, s.length, l.length_min,
+                      l.length_max);
+    }
+  if (r->verdict[0]) {
+    reload_failures_.fetch_add(1, std::memory_order_relaxed);
+    set_error(r->verdict);
+  } else {
+    // The mutable parts only (plain values: nothing allocates or frees here);
+    // the solver is swapped, and the old one leaves with r.
+    config_.robot.segments = r->config.robot.segments;
+    config_.solver = r->config.solver;
+    config_.daemon.solve_budget_fraction = r->config.daemon.solve_budget_fraction;
+    config_.daemon.motion = r->config.daemon.motion;
+    config_.daemon.measured = r->config.daemon.measured;
+    std::swap(solver_, r->solver);
+    have_last_solve_ = have_second_solve_ = false;  // the predictor's history was another J's
+    reloads_.fetch_add(1, std::memory_order_relaxed);
+  }
+  retired_.store(r, std::memory_order_release);  // the receive thread deletes it
+}
+
 void Daemon::enter(Mode m, const char* why) noexcept {
   if (m == mode_) return;
   Transition& t = transitions_[transitions_written_.load(std::memory_order_relaxed) % kTransitionLog];
@@ -522,6 +658,7 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
   out_.certificate = 0;
 
 
+  apply_pending_reload();  // at a tick boundary
   // Intake: the newest measured state first, so that a RESET restarts from it.
   if (ReceivedState st; state_mailbox_.read(&st)) {
     state_ = st;
@@ -714,6 +851,12 @@ void Daemon::publish_status(std::int64_t now_ns) noexcept {
   status_.mode_transitions = mode_transitions_;
   status_.commands_received = commands_received();
   status_.actuator_states_received = actuator_states_received();
+  status_.reloads = reloads();
+  status_.reload_failures = reload_failures();
+  if (reload_error_fresh_.load(std::memory_order_acquire)) {
+    set_error(reload_error_text_);
+    reload_error_fresh_.store(false, std::memory_order_release);
+  }
   const std::int64_t foreign = foreign_messages();
   if (foreign > status_.foreign_messages) {
     char text[kMaxErrorLength + 1];
@@ -745,7 +888,7 @@ void Daemon::publish_status(std::int64_t now_ns) noexcept {
   publish_encoded(config_.daemon.channel_status, status_);
 }
 
-void Daemon::run(const std::atomic<bool>& stop) {
+void Daemon::run(const std::atomic<bool>& stop, std::atomic<bool>* reload_flag) {
   // Timer slack makes the kernel coalesce wake-ups late by up to 50 us by
   // default: ask for exact ones.
   prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
@@ -775,6 +918,8 @@ void Daemon::run(const std::atomic<bool>& stop) {
     while (!stop.load(std::memory_order_relaxed)) {
       receive(20);
       log_transitions();
+      if (reload_flag && reload_flag->exchange(false)) reload();
+      collect_reload();
     }
     log_transitions();
   });

@@ -23,6 +23,8 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <functional>
+#include <string>
 #include <vector>
 
 namespace pcc {
@@ -136,8 +138,20 @@ class Daemon {
   std::int64_t phase_shift_ns(std::int64_t deadline_ns) noexcept;
 
   /// The fixed-rate loop (absolute deadlines on CLOCK_MONOTONIC) with the
-  /// receive thread, until stop becomes true.
-  void run(const std::atomic<bool>& stop);
+  /// receive thread, until stop becomes true. While reload is set (SIGHUP),
+  /// the receive thread clears it and reloads (see request_reload).
+  void run(const std::atomic<bool>& stop, std::atomic<bool>* reload = nullptr);
+
+  /// Live reload: `loader` reads and validates the configuration file again
+  /// (with the command line's overrides), throwing ConfigError.
+  void set_reloader(std::function<Config()> loader) { reloader_ = std::move(loader); }
+  /// Receive side (allocates; never the tick): loads the file, refuses what
+  /// cannot change while running, builds the new solver and hands it to the
+  /// tick, which applies it at a tick boundary unless the configuration it
+  /// holds violates the new limits. Logs and counts the outcome.
+  void reload() noexcept;
+  std::int64_t reloads() const { return reloads_.load(std::memory_order_relaxed); }
+  std::int64_t reload_failures() const { return reload_failures_.load(std::memory_order_relaxed); }
 
   struct Counters {
     std::int64_t ticks = 0;
@@ -178,6 +192,8 @@ class Daemon {
   /// a FAULT, when it maps to no usable configuration.
   bool start_from_measured() noexcept;
   void enter(Mode m, const char* why) noexcept;
+  void apply_pending_reload() noexcept;
+  void collect_reload() noexcept;  // receive side: logs and deletes a reload the tick has handled
   void fault(const char* why) noexcept;
   void publish_status(std::int64_t now_ns) noexcept;
   void hold(const TargetPose& target) noexcept;
@@ -238,6 +254,22 @@ class Daemon {
   Transition transitions_[kTransitionLog];
   std::atomic<std::uint32_t> transitions_written_{0};
   std::uint32_t transitions_logged_ = 0;
+
+  // Live reload: the receive thread builds a Reload and hands it over in
+  // pending_; the tick swaps it in (no allocation, no free) and passes the
+  // old state back in retired_, which the receive thread deletes.
+  struct Reload {
+    Config config;
+    Solver solver;
+    char verdict[256] = {0};  // written by the tick: "" applied, else why refused
+  };
+  std::function<Config()> reloader_;
+  std::atomic<Reload*> pending_{nullptr};
+  std::atomic<Reload*> retired_{nullptr};
+  std::atomic<std::int64_t> reloads_{0}, reload_failures_{0};
+  Config reload_base_;  // receive side: the configuration in force, for the comparisons and the log
+  std::atomic<bool> reload_error_fresh_{false};  // reload_error_text_ is for the heartbeat's last_error
+  char reload_error_text_[256] = {0};
 
   // tick side
   Counters counters_;

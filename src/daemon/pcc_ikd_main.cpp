@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <csignal>
+#include <functional>
 #include <cstdlib>
 #include <cstring>
 #include <iostream>
@@ -23,9 +24,11 @@
 namespace {
 
 std::atomic<bool> g_stop{false};
+std::atomic<bool> g_reload{false};
 static_assert(std::atomic<bool>::is_always_lock_free, "the signal handler needs a lock-free flag");
 
 void on_signal(int) { g_stop.store(true); }
+void on_reload(int) { g_reload.store(true); }
 
 const char* kUsage =
     "usage: pcc-ikd --config FILE [options]\n"
@@ -79,19 +82,24 @@ int parse_int(const std::string& flag, const std::string& v) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // First, so that no signal in start-up kills it either: SIGINT, SIGTERM and
-  // SIGHUP stop it cleanly (SIGHUP is not a reload: restart the service to
-  // apply a new configuration); SIGPIPE, SIGUSR1 and SIGUSR2 are ignored.
+  // First, so that no signal in start-up kills it either: SIGINT and SIGTERM
+  // stop it cleanly, SIGHUP re-reads the configuration file (docs/daemon.md,
+  // live reload); SIGPIPE, SIGUSR1 and SIGUSR2 are ignored.
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
-  for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaction(sig, &sa, nullptr);
+  for (int sig : {SIGINT, SIGTERM}) sigaction(sig, &sa, nullptr);
+  struct sigaction hup {};
+  hup.sa_handler = on_reload;
+  sigemptyset(&hup.sa_mask);
+  sigaction(SIGHUP, &hup, nullptr);
   for (int sig : {SIGPIPE, SIGUSR1, SIGUSR2}) std::signal(sig, SIG_IGN);
   std::vector<std::string> args(argv + 1, argv + argc);
   std::string config_path;
   bool check_only = false;
   pcc::Config cfg;
   const char* url_source = "";
+  std::function<pcc::Config()> load;
   try {
     std::vector<std::pair<std::string, std::string>> overrides;
     bool lock_memory = false;
@@ -125,27 +133,32 @@ int main(int argc, char** argv) {
     for (const auto& [flag, v] : overrides)
       if (flag != "--lcm-url" && flag != "--tick-phase") numbers.emplace_back(flag, flag == "--priority" || flag == "--cpu" ? parse_int(flag, v)
                                                                                                  : parse_decimal(flag, v));
-    cfg = pcc::load_config_file(config_path);
-    pcc::DaemonConfig& d = cfg.daemon;
-    for (const auto& [flag, v] : overrides) {
-      if (flag == "--lcm-url") d.lcm_url = v;
-      if (flag == "--tick-phase") {
-        if (v != "free" && v != "follow_targets")
-          throw UsageError("--tick-phase must be free or follow_targets, got '" + pcc::bounded_text(v, 64) + "'");
-        d.tick_phase = v == "free" ? pcc::TickPhase::kFree : pcc::TickPhase::kFollowTargets;
+    // The file with the command line's overrides: at start, and again on SIGHUP.
+    load = [config_path, overrides, numbers, lock_memory, &url_source]() {
+      pcc::Config c = pcc::load_config_file(config_path);
+      pcc::DaemonConfig& d = c.daemon;
+      for (const auto& [flag, v] : overrides) {
+        if (flag == "--lcm-url") d.lcm_url = v;
+        if (flag == "--tick-phase") {
+          if (v != "free" && v != "follow_targets")
+            throw UsageError("--tick-phase must be free or follow_targets, got '" + pcc::bounded_text(v, 64) + "'");
+          d.tick_phase = v == "free" ? pcc::TickPhase::kFree : pcc::TickPhase::kFollowTargets;
+        }
       }
-    }
-    for (const auto& [flag, x] : numbers) {
-      if (flag == "--rate") d.rate_hz = x;
-      if (flag == "--status-rate") d.status_rate_hz = x;
-      if (flag == "--target-timeout") d.target_timeout_s = x;
-      if (flag == "--priority") d.realtime_priority = static_cast<int>(x);
-      if (flag == "--cpu") d.realtime_cpu = static_cast<int>(x);
-    }
-    if (lock_memory) d.realtime_lock_memory = true;
-    // "" is resolved first, so that $LCM_DEFAULT_URL is validated too.
-    d.lcm_url = pcc::resolve_lcm_url(d.lcm_url, &url_source);
-    pcc::validate_daemon_config(d);
+      for (const auto& [flag, x] : numbers) {
+        if (flag == "--rate") d.rate_hz = x;
+        if (flag == "--status-rate") d.status_rate_hz = x;
+        if (flag == "--target-timeout") d.target_timeout_s = x;
+        if (flag == "--priority") d.realtime_priority = static_cast<int>(x);
+        if (flag == "--cpu") d.realtime_cpu = static_cast<int>(x);
+      }
+      if (lock_memory) d.realtime_lock_memory = true;
+      // "" is resolved first, so that $LCM_DEFAULT_URL is validated too.
+      d.lcm_url = pcc::resolve_lcm_url(d.lcm_url, &url_source);
+      pcc::validate_daemon_config(d);
+      return c;
+    };
+    cfg = load();
   } catch (const UsageError& e) {
     std::cerr << "pcc-ikd: " << e.what() << "\n" << kUsage;
     return kExitUsage;
@@ -201,7 +214,14 @@ int main(int argc, char** argv) {
     }
     std::cerr << "pcc-ikd: instance " << daemon.instance().name << " (instance_id " << daemon.instance().id << ")\n";
     pcc::apply_realtime(d.realtime_priority, d.realtime_lock_memory, d.realtime_cpu);
-    daemon.run(g_stop);
+    daemon.set_reloader([&load] {
+      try {
+        return load();
+      } catch (const UsageError& e) {  // the command line's overrides did not change: not expected
+        throw pcc::ConfigError(e.what());
+      }
+    });
+    daemon.run(g_stop, &g_reload);
     std::cerr << "pcc-ikd: stopped after " << daemon.counters().ticks << " ticks (" << daemon.counters().missed_ticks
               << " missed), " << daemon.targets_received() << " targets received, "
               << daemon.targets_out_of_order() << " out of order, " << daemon.counters().solves_over_budget

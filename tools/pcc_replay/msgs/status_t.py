@@ -13,11 +13,11 @@ class status_t(object):
     Fields are never reordered: recorded logs depend on the fingerprint.
     """
 
-    __slots__ = ["utime", "uptime_us", "ticks", "missed_ticks", "targets_received", "targets_rejected", "targets_unreachable", "decode_failures", "rate_hz", "jitter_p50_us", "jitter_p99_us", "jitter_max_us", "solve_p50_us", "solve_p99_us", "solve_max_us", "last_error", "instance_id", "instance", "targets_out_of_order", "solves_over_budget", "foreign_messages", "foreign_instance_id", "targets_too_far", "actuator_names", "mode", "fault", "mode_transitions", "commands_received", "actuator_states_received"]
+    __slots__ = ["utime", "uptime_us", "ticks", "missed_ticks", "targets_received", "targets_rejected", "targets_unreachable", "decode_failures", "rate_hz", "jitter_p50_us", "jitter_p99_us", "jitter_max_us", "solve_p50_us", "solve_p99_us", "solve_max_us", "last_error", "instance_id", "instance", "targets_out_of_order", "solves_over_budget", "foreign_messages", "foreign_instance_id", "targets_too_far", "actuator_names", "mode", "fault", "mode_transitions", "commands_received", "actuator_states_received", "reloads", "reload_failures"]
 
-    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "double", "double", "double", "double", "double", "double", "double", "string", "int64_t", "string", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "string", "int8_t", "string", "int64_t", "int64_t", "int64_t"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "double", "double", "double", "double", "double", "double", "double", "string", "int64_t", "string", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "string", "int8_t", "string", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
+    __dimensions__ = [None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None, None]
 
     def __init__(self):
         self.utime = 0
@@ -176,6 +176,18 @@ class status_t(object):
         LCM Type: int64_t
         """
 
+        self.reloads = 0
+        """
+        decoded actuator_state_t messages [-]
+        LCM Type: int64_t
+        """
+
+        self.reload_failures = 0
+        """
+        configuration reloads (SIGHUP) applied [-]
+        LCM Type: int64_t
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -204,7 +216,7 @@ class status_t(object):
         buf.write(struct.pack('>I', len(__fault_encoded)+1))
         buf.write(__fault_encoded)
         buf.write(b"\0")
-        buf.write(struct.pack(">qqq", self.mode_transitions, self.commands_received, self.actuator_states_received))
+        buf.write(struct.pack(">qqqqq", self.mode_transitions, self.commands_received, self.actuator_states_received, self.reloads, self.reload_failures))
 
     @staticmethod
     def decode(data: bytes):
@@ -231,13 +243,13 @@ class status_t(object):
         self.mode = struct.unpack(">b", buf.read(1))[0]
         __fault_len = struct.unpack('>I', buf.read(4))[0]
         self.fault = buf.read(__fault_len)[:-1].decode('utf-8', 'replace')
-        self.mode_transitions, self.commands_received, self.actuator_states_received = struct.unpack(">qqq", buf.read(24))
+        self.mode_transitions, self.commands_received, self.actuator_states_received, self.reloads, self.reload_failures = struct.unpack(">qqqqq", buf.read(40))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if status_t in parents: return 0
-        tmphash = (0x6780b50e733c628a) & 0xffffffffffffffff
+        tmphash = (0xe32e01d75e295416) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None
