@@ -119,7 +119,8 @@ target_link_libraries(pcc_config PUBLIC pcc_solver PRIVATE yaml-cpp)
 if(PCC_BUILD_TOOLS)  # down to the install rules
 # ---- LCM message types (generated; none hand-written) -------------------------
 set(PCC_LCMTYPES lcmtypes/pcc_target_pose_t.lcm lcmtypes/pcc_configuration_t.lcm lcmtypes/pcc_status_t.lcm
-                 lcmtypes/pcc_actuator_command_t.lcm lcmtypes/pcc_actuator_state_t.lcm lcmtypes/pcc_command_t.lcm)
+                 lcmtypes/pcc_actuator_command_t.lcm lcmtypes/pcc_actuator_state_t.lcm lcmtypes/pcc_command_t.lcm
+                 lcmtypes/pcc_configuration_target_t.lcm)
 set(PCC_LCMGEN_DIR ${PROJECT_BINARY_DIR}/lcmgen)
 lcm_wrap_types(
   CPP_HEADERS pcc_lcm_cpp_headers

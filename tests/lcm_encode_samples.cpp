@@ -6,6 +6,7 @@
 #include <pcc/actuator_command_t.hpp>
 #include <pcc/actuator_state_t.hpp>
 #include <pcc/command_t.hpp>
+#include <pcc/configuration_target_t.hpp>
 #include <pcc/configuration_t.hpp>
 #include <pcc/status_t.hpp>
 #include <pcc/target_pose_t.hpp>
@@ -130,6 +131,15 @@ int main(int argc, char** argv) {
     Lines lines;
     PUT(utime); PUT(seq); PUT(command);
     write(dir, "command_t", m, lines);
+  }
+  {
+    pcc::configuration_target_t m{};
+    Lines lines;
+    PUT(utime); PUT(seq);
+    for (int i = 0; i < 3; ++i) lines.put("theta[" + std::to_string(i) + "]", m.theta[i] = any_double());
+    for (int i = 0; i < 3; ++i) lines.put("phi[" + std::to_string(i) + "]", m.phi[i] = any_double());
+    for (int i = 0; i < 3; ++i) lines.put("length[" + std::to_string(i) + "]", m.length[i] = any_double());
+    write(dir, "configuration_target_t", m, lines);
   }
   return 0;
 }

@@ -97,6 +97,13 @@ class Client {
     lcm_.publish(prefix_ + "TARGET", buf.data(), static_cast<unsigned>(buf.size()));
   }
   void send_raw(const void* data, unsigned n) { lcm_.publish(prefix_ + "TARGET", data, n); }
+  void send_configuration(const Configuration& q, std::int64_t seq) {
+    configuration_target_t m;
+    m.utime = wall_utime();
+    m.seq = seq;
+    for (int i = 0; i < 3; ++i) m.theta[i] = q[i].theta, m.phi[i] = q[i].phi, m.length[i] = q[i].length;
+    lcm_.publish(prefix_ + "CONFIGURATION_TARGET", &m);
+  }
   void send_command(std::int8_t command) {
     command_t m;
     m.utime = wall_utime();
@@ -1011,6 +1018,55 @@ TEST_F(DaemonProcess, LiveReload) {
   const std::string text = slurp(log);
   EXPECT_NE(text.find("reload: daemon.motion.max_bending_rate 10 -> 4"), std::string::npos) << text;
   EXPECT_NE(text.find("reload: applied at a tick boundary"), std::string::npos) << text;
+}
+
+// Issue #18: homing. A configuration target (straight at nominal lengths)
+// takes the arm there within the caps, exactly; one outside the limits is
+// refused and names the limit.
+TEST_F(DaemonProcess, AConfigurationTargetHomesTheArmWithinTheCaps) {
+  const std::string url = url_for(7847), log = ::testing::TempDir() + "pcc_ikd_7847.log";
+  const std::string tendon = std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml";
+  const Config cfg = load_config_file(tendon);
+  Client c(url);
+  const pid_t pid = spawn({"--config", tendon, "--lcm-url", url}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
+  const Configuration bent{{{0.5, 0.3, 0.12}, {0.4, -1.0, 0.11}, {0.3, 2.0, 0.09}}};
+  c.send(target_of(bent), 1);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 1 && m.status == configuration_t::OK; },
+                         std::chrono::seconds(5)));
+  const std::size_t from = c.configs().size();
+  const Configuration home = straight_configuration(cfg.robot);
+  c.send_configuration(home, 2);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 2 && m.status == configuration_t::OK; },
+                         std::chrono::seconds(5)))
+      << slurp(log);
+  const auto configs = c.configs();
+  int moving = 0;
+  double worst = 0.0;
+  for (std::size_t k = from; k < configs.size(); ++k) {
+    moving += configs[k].status == configuration_t::MOVING;
+    if (configs[k].tick == configs[k - 1].tick + 1)
+      for (int i = 0; i < 3; ++i)
+        worst = std::max(worst, (to_bending(configuration_of(configs[k])[i]).b - to_bending(configuration_of(configs[k - 1])[i]).b).norm());
+  }
+  EXPECT_GT(moving, 10) << "not slewed";
+  EXPECT_LE(worst, cfg.daemon.motion.max_bending_rate / cfg.daemon.rate_hz + 1e-12);
+  const Configuration arrived = configuration_of(configs.back());
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(arrived[i].theta, home[i].theta);
+    EXPECT_EQ(arrived[i].length, home[i].length);
+  }
+  Configuration beyond = home;
+  beyond[1].length = 0.2;  // length_max 0.16
+  c.send_configuration(beyond, 3);
+  ASSERT_TRUE(c.wait_for([](const configuration_t& m) {
+    return m.target_seq == 3 && m.status == configuration_t::NO_SOLUTION_IN_LIMITS;
+  }, std::chrono::seconds(2)));
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  EXPECT_NE(c.statuses().back().last_error.find("segment 2"), std::string::npos) << c.statuses().back().last_error;
+  EXPECT_EQ(configuration_of(c.configs().back())[1].length, home[1].length) << "moved towards a refused goal";
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
 }
 
 }  // namespace

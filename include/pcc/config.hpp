@@ -39,6 +39,7 @@ struct DaemonConfig {
   std::string channel_actuators = "PCC_ACTUATORS";  // actuator_command_t, when the config has actuators
   std::string channel_actuator_state = "PCC_ACTUATOR_STATE";  // actuator_state_t from the drivers
   std::string channel_command = "PCC_COMMAND";                // command_t: ENABLE, DISABLE, ESTOP, RESET
+  std::string channel_configuration_target = "PCC_CONFIGURATION_TARGET";  // configuration_target_t: homing
   bool require_enable = false;         // nothing moves until ENABLE (the .deb's /etc config turns it on)
   MeasuredConfig measured;
   double status_rate_hz = 10.0;        // heartbeat rate [Hz], at most rate_hz

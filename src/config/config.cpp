@@ -385,7 +385,8 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     if (ch.IsDefined() && !ch.IsNull()) {
       rd.expect_map(ch, "daemon.channels");
       rd.only_keys(ch, "daemon.channels",
-                   {"target", "configuration", "status", "actuators", "actuator_state", "command"});
+                   {"target", "configuration", "status", "actuators", "actuator_state", "command",
+                    "configuration_target"});
       if (ch["target"].IsDefined()) d.channel_target = text(ch["target"], "daemon.channels.target");
       if (ch["configuration"].IsDefined())
         d.channel_configuration = text(ch["configuration"], "daemon.channels.configuration");
@@ -394,6 +395,8 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
       if (ch["actuator_state"].IsDefined())
         d.channel_actuator_state = text(ch["actuator_state"], "daemon.channels.actuator_state");
       if (ch["command"].IsDefined()) d.channel_command = text(ch["command"], "daemon.channels.command");
+      if (ch["configuration_target"].IsDefined())
+        d.channel_configuration_target = text(ch["configuration_target"], "daemon.channels.configuration_target");
     }
     const YAML::Node mo = daemon["motion"];
     if (mo.IsDefined() && !mo.IsNull()) {
@@ -465,7 +468,7 @@ void validate_daemon_config(const DaemonConfig& d) {
   const std::pair<const char*, const std::string*> channels[] = {
       {"target", &d.channel_target}, {"configuration", &d.channel_configuration}, {"status", &d.channel_status},
       {"actuators", &d.channel_actuators}, {"actuator_state", &d.channel_actuator_state},
-      {"command", &d.channel_command}};
+      {"command", &d.channel_command}, {"configuration_target", &d.channel_configuration_target}};
   for (const auto& [key, c] : channels) {
     // LCM subscribes by regular expression: literal names only, so that a
     // channel means exactly that channel ('.' is escaped when subscribing).
@@ -480,7 +483,7 @@ void validate_daemon_config(const DaemonConfig& d) {
   for (int i = 0; i < kChannels; ++i)
     for (int j = i + 1; j < kChannels; ++j)
       if (*channels[i].second == *channels[j].second)
-        bad("'daemon.channels' must be six different channels ('" + *channels[i].second + "' is both " +
+        bad("'daemon.channels' must be seven different channels ('" + *channels[i].second + "' is both " +
             channels[i].first + " and " + channels[j].first + ")");
   if (!d.lcm_url.empty()) {
     LcmUrl u;

@@ -126,6 +126,9 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
   targets->setQueueCapacity(50000);
   if (!lcm_.subscribe(literal_channel(config_.daemon.channel_command), &Daemon::on_command, this))
     throw std::runtime_error("cannot subscribe to '" + config_.daemon.channel_command + "'");
+  if (!lcm_.subscribe(literal_channel(config_.daemon.channel_configuration_target), &Daemon::on_configuration_target,
+                      this))
+    throw std::runtime_error("cannot subscribe to '" + config_.daemon.channel_configuration_target + "'");
   if (!lcm_.subscribe(literal_channel(config_.daemon.channel_actuator_state), &Daemon::on_actuator_state, this))
     throw std::runtime_error("cannot subscribe to '" + config_.daemon.channel_actuator_state + "'");
   if (config_.actuators.count > 0) inverse_ = ActuatorInverseMap(config_.actuators);
@@ -253,6 +256,22 @@ void Daemon::on_actuator_state(const lcm::ReceiveBuffer* rbuf, const std::string
   }
   states_received_.fetch_add(1, std::memory_order_relaxed);
   state_mailbox_.write(st);
+}
+
+void Daemon::on_configuration_target(const lcm::ReceiveBuffer* rbuf, const std::string&) {
+  const int n = static_cast<int>(rbuf->data_size);
+  if (decoded_home_.decode(rbuf->data, 0, n) != n) {
+    decode_failures_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  targets_received_.fetch_add(1, std::memory_order_relaxed);
+  ReceivedConfigurationTarget t;
+  t.receive_mono_ns = monotonic_ns();
+  t.utime = decoded_home_.utime;
+  t.seq = decoded_home_.seq;
+  for (int i = 0; i < kNumSegments; ++i)
+    t.q[i] = SegmentParams{decoded_home_.theta[i], decoded_home_.phi[i], decoded_home_.length[i]};
+  home_mailbox_.write(t);
 }
 
 void Daemon::log_transitions() noexcept {
@@ -587,7 +606,7 @@ bool Daemon::start_from_measured() noexcept {
       return false;
     }
   }
-  if (actuator_limit_violated(q, text, sizeof text)) {
+  if (actuator_limit_violated(q, "the measured configuration", text, sizeof text)) {
     fault(text);
     return false;
   }
@@ -667,10 +686,17 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
   apply_commands(now_ns);  // ENABLE, DISABLE, ESTOP, RESET, in the order they arrived
   watch_drivers(now_ns);   // the measured state: the start, its age, how well the drivers follow
   if (mode_ == Mode::kRunning) {
-    handle_target(now_ns);
+    // A configuration target (homing) replaces the goal, as a newer pose target would.
+    if (ReceivedConfigurationTarget home; home_mailbox_.read(&home) && home.receive_mono_ns >= enabled_at_ns_)
+      handle_configuration_target(home);
+    else
+      handle_target(now_ns);
   } else {
     ReceivedTarget ignored;  // targets are not acted on in this mode, nor later
     while (mailbox_.read(&ignored)) {
+    }
+    ReceivedConfigurationTarget ignored_home;
+    while (home_mailbox_.read(&ignored_home)) {
     }
     have_target_ = false;
     moving_ = false;
@@ -685,6 +711,60 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
   }
 
   publish_tick(now_ns);
+}
+
+void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) noexcept {
+  out_.target_seq = t.seq;
+  out_.target_utime = t.utime;
+  out_.target_receive_utime = wall_utime();
+  have_target_ = false;  // the pose stream's staleness does not apply to a configuration goal
+  moving_ = false;
+  char text[kMaxErrorLength + 1];
+  Configuration q = t.q;
+  bool ok = true;
+  for (int i = 0; i < kNumSegments && ok; ++i) {
+    const SegmentLimits& l = config_.robot.segments[i];
+    if (!std::isfinite(q[i].theta) || !std::isfinite(q[i].phi) || !std::isfinite(q[i].length) || q[i].theta < 0.0) {
+      std::snprintf(text, sizeof text, "configuration target %lld refused: segment %d is not finite or has theta < 0",
+                    static_cast<long long>(t.seq), i + 1);
+      out_.status = configuration_t::INVALID_TARGET;
+      ++counters_.targets_rejected;
+      ok = false;
+    } else if (q[i].theta > l.theta_max || q[i].length < l.length_min || q[i].length > l.length_max) {
+      std::snprintf(text, sizeof text,
+                    "configuration target %lld refused: segment %d (theta %.4g rad, length %.4g m) is outside its "
+                    "limits (theta_max %.4g, length [%.4g, %.4g])",
+                    static_cast<long long>(t.seq), i + 1, q[i].theta, q[i].length, l.theta_max, l.length_min,
+                    l.length_max);
+      out_.status = configuration_t::NO_SOLUTION_IN_LIMITS;
+      ++counters_.targets_unreachable;
+      ok = false;
+    }
+    q[i].phi = wrap_to_pi(q[i].phi);
+  }
+  if (ok && actuator_limit_violated(q, "the configuration target", text, sizeof text)) {
+    out_.status = configuration_t::NO_SOLUTION_IN_LIMITS;
+    ++counters_.targets_unreachable;
+    ok = false;
+  }
+  if (!ok) {
+    set_error(text);
+    return;
+  }
+  // Its pose, for the errors of what is published on the way there.
+  std::array<Frame, kNumSegments + 1> tips;
+  forward_kinematics(q.data(), kNumSegments, tips.data());
+  current_pose_.p_BT = tips[kNumSegments].p;
+  current_pose_.q_BT = Eigen::Quaterniond(tips[kNumSegments].R);
+  have_last_solve_ = have_second_solve_ = false;
+  if (config_.daemon.motion.any_cap()) {
+    goal_ = q;
+    moving_ = true;  // slewed below, within the caps
+  } else {
+    held_ = q;
+    out_.status = configuration_t::OK;
+    out_.position_error = out_.orientation_error = 0.0;
+  }
 }
 
 void Daemon::handle_target(std::int64_t now_ns) noexcept {
@@ -737,7 +817,11 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
                           r.cost, motion.max_goal_distance);
             set_error(text);
             hold(current_pose_);
-          } else if (char why[kMaxErrorLength + 1]; actuator_limit_violated(r.configuration, why, sizeof why)) {
+          } else if (char why[kMaxErrorLength + 1]; actuator_limit_violated(
+                         r.configuration,
+                         "the least-change solution (refused by the command-path guard; the solver should not give "
+                         "this: please report it)",
+                         why, sizeof why)) {
             // The solver searches within the actuator limits; this guards the
             // command path all the same: an answer outside them is never sent.
             out_.status = configuration_t::NO_SOLUTION_IN_LIMITS;
@@ -815,7 +899,7 @@ void Daemon::publish_tick(std::int64_t now_ns) noexcept {
   }
 }
 
-bool Daemon::actuator_limit_violated(const Configuration& q, char* text, std::size_t size) const noexcept {
+bool Daemon::actuator_limit_violated(const Configuration& q, const char* what, char* text, std::size_t size) const noexcept {
   ActuatorValues v;
   actuator_forward(config_.actuators, config_.robot, q, &v);
   const int j = first_actuator_beyond_limits(config_.actuators, v);
@@ -823,9 +907,8 @@ bool Daemon::actuator_limit_violated(const Configuration& q, char* text, std::si
   const Actuator& a = config_.actuators.actuators[j];
   const bool low = v.displacement[j] < a.displacement_min;
   std::snprintf(text, size,
-                "the least-change solution puts %s at displacement %.4g m, beyond displacement_%s = %.4g m "
-                "(refused by the command-path guard; the solver should not give this: please report it)",
-                a.name.data(), v.displacement[j], low ? "min" : "max", low ? a.displacement_min : a.displacement_max);
+                "%s puts %s at displacement %.4g m, beyond displacement_%s = %.4g m", what, a.name.data(),
+                v.displacement[j], low ? "min" : "max", low ? a.displacement_min : a.displacement_max);
   return true;
 }
 

@@ -13,6 +13,7 @@
 #include <pcc/actuator_state_t.hpp>
 #include <pcc/command_t.hpp>
 #include <pcc/configuration_t.hpp>
+#include <pcc/configuration_target_t.hpp>
 #include <pcc/status_t.hpp>
 #include <pcc/target_pose_t.hpp>
 
@@ -68,6 +69,14 @@ class Latest {
   std::uint8_t front_ = 0;  // reader's
 };
 using LatestTarget = Latest<ReceivedTarget>;
+
+/// A configuration target (configuration_target_t: homing) with its arrival time.
+struct ReceivedConfigurationTarget {
+  std::int64_t utime = 0;
+  std::int64_t seq = 0;
+  Configuration q{};
+  std::int64_t receive_mono_ns = 0;
+};
 
 /// A measured actuator state (actuator_state_t) with its arrival time.
 struct ReceivedState {
@@ -182,6 +191,9 @@ class Daemon {
   void on_own_channel(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void on_command(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
   void on_actuator_state(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  void on_configuration_target(const lcm::ReceiveBuffer* rbuf, const std::string& channel);
+  /// A configuration target (homing): checked against every limit, then the goal.
+  void handle_configuration_target(const ReceivedConfigurationTarget& t) noexcept;
   // The tick's phases: intake (commands and the drivers' state), decide (the
   // mode), the target, motion, publish.
   void apply_commands(std::int64_t now_ns) noexcept;
@@ -198,7 +210,7 @@ class Daemon {
   void publish_status(std::int64_t now_ns) noexcept;
   void hold(const TargetPose& target) noexcept;
   /// The first actuator limit that q violates, written into text; false if none.
-  bool actuator_limit_violated(const Configuration& q, char* text, std::size_t size) const noexcept;
+  bool actuator_limit_violated(const Configuration& q, const char* what, char* text, std::size_t size) const noexcept;
   template <typename Message>
   void publish_encoded(const std::string& channel, const Message& m) noexcept;
   void set_error(const char* text) noexcept;
@@ -244,6 +256,8 @@ class Daemon {
   command_t decoded_command_;
   actuator_state_t decoded_state_;
   Latest<ReceivedState> state_mailbox_;
+  Latest<ReceivedConfigurationTarget> home_mailbox_;
+  configuration_target_t decoded_home_;
   ActuatorInverseMap inverse_;
   // Transitions for the receive thread to log: (mode, reason) records.
   struct Transition {

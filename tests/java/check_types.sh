@@ -6,7 +6,7 @@ encoder="$1" java="$2" cp="$3" work="$4" seed="${5:-$RANDOM}"
 mkdir -p "$work"
 "$encoder" "$work" "$seed"
 status=0
-for t in target_pose_t configuration_t status_t actuator_command_t actuator_state_t command_t; do
+for t in target_pose_t configuration_t status_t actuator_command_t actuator_state_t command_t configuration_target_t; do
   "$java" -cp "$cp" DecodeCheck "$t" "$work/$t.bin" | sort > "$work/$t.java.txt"
   sort "$work/$t.txt" > "$work/$t.cpp.txt"
   n=$(wc -l < "$work/$t.cpp.txt")

@@ -3,10 +3,11 @@ lcmtypes/*.lcm (none are written by hand) and carried in pcc_replay/msgs/, so an
 installed pcc-replay needs no build tree; tools/tests/test_package.py checks
 that they equal what the build generates (`cmake --build build/release --target
 pcc_update_python_types` refreshes them)."""
-from .msgs import actuator_command_t, actuator_state_t, command_t, configuration_t, status_t, target_pose_t
+from .msgs import (actuator_command_t, actuator_state_t, command_t, configuration_t, configuration_target_t, status_t,
+                   target_pose_t)
 
 __all__ = ["target_pose_t", "configuration_t", "status_t", "actuator_command_t", "actuator_state_t", "command_t",
-           "STATUS_NAMES"]
+           "configuration_target_t", "STATUS_NAMES"]
 
 STATUS_NAMES = {configuration_t.OK: "OK", configuration_t.NO_TARGET: "NO_TARGET",
                 configuration_t.STALE_TARGET: "STALE_TARGET", configuration_t.OUT_OF_REACH: "OUT_OF_REACH",

@@ -30,11 +30,12 @@ def test_bundled_config_is_the_default_robot():
 
 
 def test_types_decode_what_the_cpp_side_encodes(tmp_path):
-    from pcc_replay.lcmtypes import (actuator_command_t, actuator_state_t, command_t, configuration_t, status_t,
-                                     target_pose_t)
+    from pcc_replay.lcmtypes import (actuator_command_t, actuator_state_t, command_t, configuration_t,
+                                     configuration_target_t, status_t, target_pose_t)
     encoder = BUILD / "tests" / "lcm_encode_samples"
     subprocess.run([str(encoder), str(tmp_path), "7"], check=True)
-    for cls in (target_pose_t, configuration_t, status_t, actuator_command_t, actuator_state_t, command_t):
+    for cls in (target_pose_t, configuration_t, status_t, actuator_command_t, actuator_state_t, command_t,
+                configuration_target_t):
         msg = cls.decode((tmp_path / f"{cls.__name__}.bin").read_bytes())  # checks the fingerprint
         assert msg.encode() == (tmp_path / f"{cls.__name__}.bin").read_bytes()
 

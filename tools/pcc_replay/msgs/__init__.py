@@ -9,3 +9,4 @@ from .status_t import status_t
 from .actuator_command_t import actuator_command_t
 from .actuator_state_t import actuator_state_t
 from .command_t import command_t
+from .configuration_target_t import configuration_target_t
