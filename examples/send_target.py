@@ -3,7 +3,9 @@
 
 Needs the pcc-replay package (`pip install ./tools`, or the clone's .venv),
 which carries the generated LCM message classes:
-    python3 examples/send_target.py [--lcm-url URL]
+    python3 examples/send_target.py [--lcm-url URL] [--enable]
+--enable: if the daemon says DISABLED (daemon.require_enable), send ENABLE
+first, as the operator would (the .deb's /etc config requires it).
 """
 import argparse
 import sys
@@ -12,7 +14,7 @@ import time
 import lcm
 
 from pcc_replay.kinematics import forward_kinematics, quaternion_from_matrix
-from pcc_replay.lcmtypes import STATUS_NAMES, configuration_t, target_pose_t
+from pcc_replay.lcmtypes import STATUS_NAMES, command_t, configuration_t, target_pose_t
 
 
 def main():
@@ -21,6 +23,7 @@ def main():
     ap.add_argument("--instance", type=int, default=0,
                     help="listen only to this pcc-ikd instance_id (its start-up line and status_t name it); "
                          "default: the first daemon heard")
+    ap.add_argument("--enable", action="store_true", help="send ENABLE if the daemon is DISABLED")
     args = ap.parse_args()
     lc = lcm.LCM(args.lcm_url)
 
@@ -32,6 +35,7 @@ def main():
     target.orientation = list(quaternion_from_matrix(R))  # (w, x, y, z), base to tip
 
     answers = []
+    disabled = [False]
     pinned = [args.instance] if args.instance else []  # the daemon we listen to (LCM has no authentication)
 
     def on_answer(channel, data):
@@ -41,17 +45,26 @@ def main():
         if m.instance_id != pinned[0]:
             print(f"send_target: ignoring a configuration_t from instance {m.instance_id}", file=sys.stderr)
             return
+        disabled[0] = m.status == configuration_t.DISABLED
         if m.target_seq == target.seq and m.status != configuration_t.MOVING:
             answers.append(m)  # the answer to our target (not an older one), once the slew has arrived
 
     lc.subscribe("PCC_CONFIGURATION", on_answer)
     deadline = time.time() + 5.0  # a slew within daemon.motion's caps takes up to a few hundred ms
+    enable_sent = False
     while not answers and time.time() < deadline:
         target.utime = int(time.time() * 1e6)  # [us since the epoch]
+        if disabled[0] and args.enable and not enable_sent:
+            cmd = command_t()
+            cmd.utime, cmd.seq, cmd.command = target.utime, 1, command_t.ENABLE
+            lc.publish("PCC_COMMAND", cmd.encode())
+            enable_sent = True
+            print("send_target: the daemon is DISABLED: sent ENABLE", file=sys.stderr)
         lc.publish("PCC_TARGET", target.encode())
         lc.handle_timeout(100)
     if not answers:
-        print("send_target: no final answer from pcc-ikd within 5 s", file=sys.stderr)
+        hint = " (it is DISABLED: daemon.require_enable; --enable sends ENABLE)" if disabled[0] and not args.enable else ""
+        print(f"send_target: no final answer from pcc-ikd within 5 s{hint}", file=sys.stderr)
         return 1
     a = answers[0]
     print(f"status {STATUS_NAMES.get(a.status, a.status)}, position error {a.position_error:.2e} m, "

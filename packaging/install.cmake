@@ -35,8 +35,24 @@ install(DIRECTORY include/pcc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(FILES ${pcc_lcm_cpp_headers} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pcc)
 install(FILES ${PCC_LCMTYPES} DESTINATION ${CMAKE_INSTALL_DATADIR}/pcc-ik/lcmtypes)
 install(DIRECTORY config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/pcc-ik/config FILES_MATCHING PATTERN "*.yaml")
-install(FILES config/default.yaml DESTINATION ${PCC_INSTALL_SYSCONFDIR} RENAME pcc-ik.yaml)
+# The installed /etc/pcc-ik/pcc-ik.yaml is config/default.yaml with
+# daemon.require_enable on: a daemon installed beside a real arm moves nothing
+# until an operator sends ENABLE (docs/deployment.md). The bundled configs keep
+# it off, so that recorded logs and existing clients work as they did.
+file(READ config/default.yaml _pcc_etc_yaml)
+string(REPLACE "  rate_hz: 1000\n"
+       "  rate_hz: 1000\n  require_enable: true     # nothing moves until ENABLE (command_t on PCC_COMMAND)\n"
+       _pcc_etc_yaml "${_pcc_etc_yaml}")
+if(NOT _pcc_etc_yaml MATCHES "require_enable: true")
+  message(FATAL_ERROR "packaging/install.cmake: config/default.yaml has no '  rate_hz: 1000' line to put require_enable after")
+endif()
+file(WRITE "${PROJECT_BINARY_DIR}/packaging/pcc-ik.yaml" "${_pcc_etc_yaml}")
+install(FILES "${PROJECT_BINARY_DIR}/packaging/pcc-ik.yaml" DESTINATION ${PCC_INSTALL_SYSCONFDIR})
 install(FILES README.md LICENSE CITATION.cff DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/pcc-ik)
+# The docs the README links to (its links are relative: docs/...), and the man pages.
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/pcc-ik/docs FILES_MATCHING PATTERN "*.md" PATTERN "*.png"
+        PATTERN "man" EXCLUDE)
+install(FILES docs/man/pcc-ikd.1 docs/man/pcc-ik.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
 if(TARGET pcc_lcmtypes_java)
   install_jar(pcc_lcmtypes_java DESTINATION ${CMAKE_INSTALL_DATADIR}/java)
 endif()

@@ -108,6 +108,14 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
       {kValid + "daemon: {solve_budget_fraction: 1.5}\n", {"daemon.solve_budget_fraction", "(0, 0.9]"}},
       {kValid + "daemon: {local_only: perhaps}\n", {"daemon.local_only", "true or false"}},
       {kValid + "daemon: {tick_phase: follow}\n", {"daemon.tick_phase", "free or follow_targets", "follow"}},
+      // Issue #18: the modes' keys.
+      {kValid + "  initial: measured\n", {"robot.initial", "measured needs an `actuators:` section"}},
+      {kValid + "daemon: {require_enable: sometimes}\n", {"daemon.require_enable", "true or false"}},
+      {kValid + "daemon: {measured: {timeout_s: 0}}\n", {"daemon.measured.timeout_s", "outside (0, 60]"}},
+      {kValid + "daemon: {measured: {max_residual: 1}}\n", {"daemon.measured.max_residual", "outside (0, 0.1]"}},
+      {kValid + "daemon: {measured: {max_tracking_eror: 0.01}}\n", {"daemon.measured.max_tracking_eror", "not a known key"}},
+      {kValid + "daemon: {channels: {command: PCC_TARGET}}\n", {"daemon.channels", "'PCC_TARGET' is both target and command"}},
+      {kValid + "daemon: {channels: {configuration_target: 'a b'}}\n", {"daemon.channels.configuration_target", "not a pattern"}},
       {kValid + "daemon: {tick_phase_margin_us: 800}\n", {"daemon.tick_phase_margin_us", "half a period"}},
       // Only the providers the daemon is meant for (issue #10, security).
       {kValid + "daemon: {lcm_url: 'file:///tmp/x?mode=w'}\n", {"daemon.lcm_url", "provider 'file'", "not accepted"}},

@@ -46,7 +46,8 @@ set -u
 client="$1"; shift
 "$@" 2>"$WORK_DIR/daemon.log" & pid=$!
 rc=1
-for _ in 1 2 3; do "$client" "$URL" && { rc=0; break; }; done
+# --enable: the installed /etc config has daemon.require_enable on.
+for _ in 1 2 3; do "$client" "$URL" --enable && { rc=0; break; }; done
 kill -TERM $pid; wait $pid; drc=$?
 cat "$WORK_DIR/daemon.log"
 [ $rc = 0 ] && [ $drc = 0 ]
@@ -124,9 +125,15 @@ deb_meta_ok() {
     [ -e "$R/$f" ] || { echo "missing in the .deb: $f"; return 1; }
   done
   ls "$R"/usr/lib/*/cmake/pcc_ik/pcc_ikConfig.cmake "$R"/usr/lib/*/pcc-ik/liblcm.so.1
-  grep -q "^ExecStart=/usr/bin/pcc-ikd --config /etc/pcc-ik/pcc-ik.yaml$" "$R/lib/systemd/system/pcc-ikd.service"
+  grep -q "^ExecStart=/usr/bin/pcc-ikd --config /etc/pcc-ik/pcc-ik.yaml$" "$R/lib/systemd/system/pcc-ikd.service" &&
+  grep -q "^  require_enable: true" "$R/etc/pcc-ik/pcc-ik.yaml" &&
+  # The docs the README links to, and the man pages.
+  for f in $(grep -oE '\(docs/[a-z_]+\.(md|png)\)' "$ROOT/README.md" | tr -d '()' | sort -u); do
+    [ -f "$R/usr/share/doc/pcc-ik/$f" ] || { echo "the README links to $f, which the .deb lacks"; return 1; }
+  done &&
+  grep -q "require_enable" "$R/usr/share/man/man1/pcc-ikd.1" && grep -q "workspace" "$R/usr/share/man/man1/pcc-ik.1"
 }
-check "$(basename "$DEB"): Depends, conffile /etc/pcc-ik/pcc-ik.yaml, /usr/bin, /lib/systemd/system, headers, CMake package, .lcm, jar" deb_meta_ok
+check "$(basename "$DEB"): Depends, conffile /etc/pcc-ik/pcc-ik.yaml (require_enable on), /usr/bin, /lib/systemd/system, headers, CMake package, .lcm, jar, the README's docs, man pages" deb_meta_ok
 # The unit's own command lines, with the paths moved into the scratch root.
 unit_cmd() { sed -n "s/^$1=//p" "$R/lib/systemd/system/pcc-ikd.service" | sed "s| /etc/| $R/etc/|g; s|^/usr/|$R/usr/|"; }
 cat > "$WORK/deb_checks.sh" <<INNER

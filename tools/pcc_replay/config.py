@@ -22,6 +22,7 @@ class Settings:
     channel_configuration: str = "PCC_CONFIGURATION"
     channel_status: str = "PCC_STATUS"
     channel_actuators: str = "PCC_ACTUATORS"
+    channel_command: str = "PCC_COMMAND"
     rate_hz: float = 1000.0
     lcm_url: str = ""
     priority: int = 0
@@ -55,6 +56,7 @@ def load(path):
                     channel_configuration=ch.get("configuration", "PCC_CONFIGURATION"),
                     channel_status=ch.get("status", "PCC_STATUS"),
                     channel_actuators=ch.get("actuators", "PCC_ACTUATORS"),
+                    channel_command=ch.get("command", "PCC_COMMAND"),
                     rate_hz=float(d.get("rate_hz", 1000.0)),
                     lcm_url=d.get("lcm_url", "") or "",
                     priority=int((d.get("realtime") or {}).get("priority", 0)),

@@ -10,7 +10,7 @@ import time
 import lcm
 
 from . import ReplayError, __version__
-from .lcmtypes import target_pose_t
+from .lcmtypes import command_t, configuration_t, target_pose_t
 
 # The recording's own record of the replay: one event, JSON, written last.
 META_CHANNEL = "PCC_REPLAY_META"
@@ -49,6 +49,35 @@ def _progress(i, n, start):
     sys.stderr.flush()
 
 
+def enable_if_asked(lc, settings, wait_s=1.0):
+    """A daemon with daemon.require_enable answers DISABLED until ENABLE: send
+    it (a replay stands in for the operator; docs/daemon.md). Returns True when
+    ENABLE was sent. Listens up to wait_s for the daemon's mode; a daemon in
+    ESTOP, FAULT or WAITING_FOR_STATE is left alone (the report shows it)."""
+    seen = []
+
+    def on_config(ch, data):
+        seen.append(configuration_t.decode(data).status)
+
+    sub = lc.subscribe(settings.channel_configuration, on_config)
+    end = time.time() + wait_s
+    try:
+        while not seen and time.time() < end:
+            lc.handle_timeout(20)
+        if not seen or seen[-1] != configuration_t.DISABLED:
+            return False
+        m = command_t()
+        m.utime, m.seq, m.command = now_us(), 1, command_t.ENABLE
+        lc.publish(settings.channel_command, m.encode())
+        sys.stderr.write("pcc-replay: the daemon is DISABLED (daemon.require_enable): sent ENABLE\n")
+        end = time.time() + wait_s
+        while seen[-1] == configuration_t.DISABLED and time.time() < end:
+            lc.handle_timeout(20)
+        return True
+    finally:
+        lc.unsubscribe(sub)
+
+
 def play(stream, url, settings, record_path, speed=1.0, drain_s=0.5, target_channel=None):
     """Returns (sent, configs received). Ctrl-C stops sending and keeps the recording.
     Targets go out on target_channel (default: the config's), re-stamped with
@@ -60,6 +89,7 @@ def play(stream, url, settings, record_path, speed=1.0, drain_s=0.5, target_chan
     if speed < 0:
         raise ReplayError("--speed must be >= 0 (0: as fast as possible)")
     lc = lcm.LCM(url) if url else lcm.LCM()
+    enable_if_asked(lc, settings)
     log = lcm.EventLog(str(record_path), "w", overwrite=True)
     rec = Recorder(lc, log, settings)
     sent = 0
