@@ -15,6 +15,7 @@ option(PCC_BUILD_BENCHMARKS "Build the Google Benchmark executables" ${PROJECT_I
 option(PCC_BUILD_JAVA "Build the Java LCM types jar (for lcm-spy) when a JDK is found" ON)
 option(PCC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PCC_FUZZ "Build the libFuzzer targets in fuzz/ (clang; ASan+UBSan)" OFF)
+option(PCC_TSAN "Build with ThreadSanitizer (the tsan preset: the mailbox stress test)" OFF)
 # The libraries alone (kinematics, solver, config) need only Eigen and yaml-cpp;
 # the tools (LCM types, pcc-ik, pcc-ikd) and the install rules need LCM and
 # nlohmann_json. The Python module (python/) builds the libraries alone.
@@ -42,6 +43,11 @@ if(PCC_SANITIZE)
                       -fno-sanitize-recover=undefined)
   add_compile_definitions(PCC_SANITIZE=1)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(PCC_TSAN)
+  add_compile_options(-O1 -g -fsanitize=thread -fno-omit-frame-pointer)
+  add_compile_definitions(PCC_SANITIZE=1)
+  add_link_options(-fsanitize=thread)
 endif()
 if(PCC_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")

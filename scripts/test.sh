@@ -5,7 +5,8 @@
 # fresh virtualenv, pip install ./python), the install checks (cmake
 # --install, the consumer project, the .deb, the systemd unit:
 # tests/install/check_install.sh), then ctest on the ASan+UBSan build (a tenth
-# of the cases, the corpora replayed there too). A timed libFuzzer run
+# of the cases, the corpora replayed there too) and the receive-to-tick
+# hand-overs under ThreadSanitizer (preset tsan). A timed libFuzzer run
 # (scripts/fuzz.sh) only when --fuzz-seconds is given.
 # Every suite runs even when one before it fails; one summary line per suite,
 # with its time. docs/testing.md says what each covers and how long it takes.
@@ -85,6 +86,7 @@ if [ "$QUICK" = 0 ]; then
 fi
 if [ "$SANITIZE" = 1 ]; then
   suite ctest-sanitize ctest ctest_preset sanitize "$SANITIZE_CASES"
+  suite ctest-tsan ctest ctest_preset tsan "$SANITIZE_CASES"  # test_mailbox alone (the tsan build preset's target)
 fi
 if [ "$FUZZ_SECONDS" != 0 ]; then
   suite fuzz plain bash scripts/fuzz.sh "$FUZZ_SECONDS"

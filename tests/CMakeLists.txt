@@ -58,6 +58,9 @@ add_test(NAME test_local_only_netns
                  ${PROJECT_SOURCE_DIR}/config/default.yaml)
 set_tests_properties(test_local_only_netns PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 pcc_add_test(test_actuators test_actuators.cpp)
+# The receive-to-tick hand-overs under two threads (ThreadSanitizer: the tsan preset).
+pcc_add_test(test_mailbox test_mailbox.cpp)
+target_link_libraries(test_mailbox PRIVATE pcc_daemon)
 
 # The fuzz targets' seed corpora, replayed once per input by a plain driver
 # (fuzz/replay_main.cpp), so every build (the sanitizer one above all) checks
