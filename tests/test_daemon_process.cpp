@@ -1069,5 +1069,35 @@ TEST_F(DaemonProcess, AConfigurationTargetHomesTheArmWithinTheCaps) {
   EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
 }
 
+// Issue #18, over LCM: 200 configuration_t on the daemon's own channel that
+// carry its own instance_id but that it did not send are counted as foreign
+// and named; its own 1 kHz output never is.
+TEST_F(DaemonProcess, ASpoofWithOurOwnInstanceIdIsCounted) {
+  const std::string url = url_for(7848), log = ::testing::TempDir() + "pcc_ikd_7848.log";
+  Client c(url);
+  const pid_t pid = spawn({"--config", kConfig, "--lcm-url", url, "--status-rate", "50"}, log);
+  ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  ASSERT_FALSE(c.statuses().empty());
+  EXPECT_EQ(c.statuses().back().foreign_messages, 0) << "its own output counted as foreign";
+  configuration_t spoof = c.configs().back();
+  lcm::LCM spoofer(url);
+  for (int k = 0; k < 200; ++k) {
+    spoof.tick += 1000000;
+    spoof.theta[0] = 0.001 * k;
+    spoofer.publish("PCC_CONFIGURATION", &spoof);
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const status_t st = c.statuses().back();
+  // Every one that arrived (a busy kernel may drop a datagram), and nothing of its own.
+  EXPECT_LE(st.foreign_messages, 200);
+  EXPECT_GE(st.foreign_messages, 190);
+  EXPECT_EQ(st.foreign_instance_id, st.instance_id);
+  EXPECT_NE(st.last_error.find("with our own instance_id"), std::string::npos) << st.last_error;
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
+}
+
 }  // namespace
 }  // namespace pcc::test

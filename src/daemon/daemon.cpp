@@ -713,6 +713,12 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
   publish_tick(now_ns);
 }
 
+bool Daemon::stale(const ReceivedTarget& t, std::int64_t now_ns) const noexcept {
+  // The one rule, on arrival and while held: delayed in transit beyond the
+  // sender's clock offset, or received longer than target_timeout_s ago.
+  return t.transit_us > timeout_ns_ / 1000 || saturating_sub(now_ns, t.receive_mono_ns) > timeout_ns_;
+}
+
 void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) noexcept {
   out_.target_seq = t.seq;
   out_.target_utime = t.utime;
@@ -780,8 +786,7 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
     out_.target_receive_utime = t.receive_utime;
     current_pose_.p_BT = Vec3(t.position[0], t.position[1], t.position[2]);
     current_pose_.q_BT = Eigen::Quaterniond(t.orientation[0], t.orientation[1], t.orientation[2], t.orientation[3]);
-    const bool stale = t.transit_us > timeout_ns_ / 1000 || saturating_sub(now_ns, t.receive_mono_ns) > timeout_ns_;
-    if (stale) {
+    if (stale(t, now_ns)) {
       out_.status = configuration_t::STALE_TARGET;
       moving_ = false;
       hold(current_pose_);
@@ -860,8 +865,7 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
           break;
       }
     }
-  } else if (have_target_ && out_.status != configuration_t::STALE_TARGET &&
-             saturating_sub(now_ns, current_.receive_mono_ns) > timeout_ns_) {
+  } else if (have_target_ && out_.status != configuration_t::STALE_TARGET && stale(current_, now_ns)) {
     out_.status = configuration_t::STALE_TARGET;  // the stream stopped: keep holding, say so
     moving_ = false;
   }

@@ -199,6 +199,7 @@ class Daemon {
   void apply_commands(std::int64_t now_ns) noexcept;
   void watch_drivers(std::int64_t now_ns) noexcept;
   void handle_target(std::int64_t now_ns) noexcept;
+  bool stale(const ReceivedTarget& t, std::int64_t now_ns) const noexcept;
   void publish_tick(std::int64_t now_ns) noexcept;
   /// Starts (or restarts, after RESET) from the measured state; false, with
   /// a FAULT, when it maps to no usable configuration.
