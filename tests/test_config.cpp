@@ -116,6 +116,8 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
       {kValid + "daemon: {measured: {max_tracking_eror: 0.01}}\n", {"daemon.measured.max_tracking_eror", "not a known key"}},
       {kValid + "daemon: {channels: {command: PCC_TARGET}}\n", {"daemon.channels", "'PCC_TARGET' is both target and command"}},
       {kValid + "daemon: {channels: {configuration_target: 'a b'}}\n", {"daemon.channels.configuration_target", "not a pattern"}},
+      {kValid + "daemon: {motion: {max_bending_rate: 1e-300}}\n", {"daemon.motion.max_bending_rate", "more than a day"}},
+      {kValid + "daemon: {motion: {max_length_rate: 1e-9}}\n", {"daemon.motion.max_length_rate", "more than a day"}},
       {kValid + "daemon: {tick_phase_margin_us: 800}\n", {"daemon.tick_phase_margin_us", "half a period"}},
       // Only the providers the daemon is meant for (issue #10, security).
       {kValid + "daemon: {lcm_url: 'file:///tmp/x?mode=w'}\n", {"daemon.lcm_url", "provider 'file'", "not accepted"}},
@@ -221,6 +223,18 @@ TEST(Config, ActuatorMistakesNameTheKey) {
       {head + "    - {segment: 1, radius: 0.01, angles: [0], lenght: {min: 0.1, max: 0.2}}\n", {"actuators.groups[0].lenght", "not a known key"}},
       {head + "    - {segment: 1, radius: 0.01, angles: [" + std::string(24 * 3, ' ').replace(0, 0, "0,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20,21,22,23,24") + "]}\n",
        {"actuators.groups[0].angles", "more than 24"}},
+      // Issue #19: configurations that cannot be physical.
+      {head + "    - {segment: 1, radius: 0.01, angles: [0, 120], names: ['t,1', t2]}\n",
+       {"actuators.groups[0].names[0]", "must be an identifier"}},
+      {head + "    - {segment: 1, radius: 0.01, angles: [0], names: [\"t\\x01\"]}\n",
+       {"actuators.groups[0].names[0]", "must be an identifier"}},
+      {head + "    - {segment: 1, radius: 0.2, angles: [0]}\n", {"actuators.groups[0].radius", "kappa r", ">= 1"}},
+      {kValid +
+           "  initial: [{theta: 1.0, phi: 0, length: 0.12}, {theta: 0, phi: 0, length: 0.12}, "
+           "{theta: 0, phi: 0, length: 0.09}]\n" +
+           "actuators:\n  kind: tendon\n  angle_unit: degrees\n  groups:\n"
+           "    - {segment: 1, radius: 0.012, angles: [0, 120, 240], displacement: {min: -0.002, max: 0.002}}\n",
+       {"robot.initial", "puts t1.1 at displacement", "beyond its"}},
   };
   for (const auto& [yaml, expected] : cases) {
     const std::string err = error_of(yaml);

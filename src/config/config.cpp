@@ -190,8 +190,18 @@ ActuatorModel parse_actuators(const Reader& rd, const YAML::Node& n, const Robot
       const double r = rd.number(rn, path + ".radius");
       for (int i = first; i <= last; ++i) radius[i] = r;
     }
-    for (int i = first; i <= last; ++i)
+    for (int i = first; i <= last; ++i) {
       if (!(radius[i] > 0.0 && radius[i] <= 1.0)) rd.fail(rn, path + ".radius", "= " + num(radius[i]) + " m must be in (0, 1] m");
+      // The offset-line map holds while kappa r < 1; the largest curvature
+      // within the limits is theta_max / length_min.
+      const SegmentLimits& l = robot.segments[i];
+      const double kr = radius[i] * l.theta_max / l.length_min;
+      if (!(kr < 1.0))
+        rd.fail(rn, path + ".radius",
+                "= " + num(radius[i]) + " m in segment " + std::to_string(i + 1) + ": at its largest curvature " +
+                    "(theta_max / length_min = " + num(l.theta_max / l.length_min) + " 1/m) kappa r = " + num(kr) +
+                    " >= 1, where an offset line has no length (lower theta_max or the radius, or raise length_min)");
+    }
     const YAML::Node an = rd.require(g, path, "angles");
     if (!an.IsSequence() || an.size() == 0) rd.fail(an, path + ".angles", "must be a non-empty list, one angle per actuator");
     const YAML::Node nn = g["names"];
@@ -232,6 +242,12 @@ ActuatorModel parse_actuators(const Reader& rd, const YAML::Node& n, const Robot
                                         : std::string(tendon ? "t" : "c") + std::to_string(seg) + "." + std::to_string(k + 1);
       if (name.empty() || name.size() >= a.name.size())
         rd.fail(nn.IsDefined() ? nn[k] : an[k], Reader::index(path + ".names", k), "must be a name of 1 to 31 characters");
+      // status_t.actuator_names joins them with commas, and drivers map by name.
+      if (!std::all_of(name.begin(), name.end(), [](char c) {
+            return std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-';
+          }))
+        rd.fail(nn[k], Reader::index(path + ".names", k),
+                "'" + bounded_text(name, 40) + "' must be an identifier (letters, digits, '.', '_', '-')");
       if (std::find(names.begin(), names.end(), name) != names.end())
         rd.fail(nn.IsDefined() ? nn[k] : an[k], Reader::index(path + ".names", k), "'" + name + "' is used twice");
       names.push_back(name);
@@ -427,6 +443,37 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     } catch (const ConfigError& e) {
       throw ConfigError(source + ": " + e.what());
     }
+  }
+  if (cfg.actuators.count > 0 && !cfg.initial_measured) {
+    ActuatorValues v;
+    actuator_forward(cfg.actuators, cfg.robot, cfg.robot.initial, &v);
+    const int j = first_actuator_beyond_limits(cfg.actuators, v);
+    if (j >= 0) {
+      const Actuator& a = cfg.actuators.actuators[j];
+      const bool low = v.displacement[j] < a.displacement_min;
+      rd.fail(robot["initial"], "robot.initial",
+              "puts " + std::string(a.name.data()) + " at displacement " + num(v.displacement[j]) + " m, beyond its " +
+                  (low ? "min " : "max ") + num(low ? a.displacement_min : a.displacement_max) +
+                  " m: every command from the first tick would be outside the actuator limits");
+    }
+  }
+  {
+    // A cap so small that the robot could not cross its range in a day is a
+    // mistake (units?), not a cap: the daemon would say MOVING for ever.
+    double bend_range = 0.0, length_range = 0.0;
+    for (const SegmentLimits& l : cfg.robot.segments)
+      bend_range = std::max(bend_range, 2.0 * l.theta_max), length_range = std::max(length_range, l.length_max - l.length_min);
+    const double day_s = 86400.0;
+    const MotionLimits& mo = cfg.daemon.motion;
+    const std::tuple<const char*, double, double, const char*> caps[] = {
+        {"max_bending_rate", mo.max_bending_rate, bend_range / day_s, "rad/s"},
+        {"max_length_rate", mo.max_length_rate, length_range / day_s, "m/s"},
+        {"max_actuator_rate", mo.max_actuator_rate, length_range / day_s, "m/s"}};
+    for (const auto& [key, value, least, unit] : caps)
+      if (value > 0.0 && value < least)
+        rd.fail(root["daemon"]["motion"][key], std::string("daemon.motion.") + key,
+                "= " + num(value) + " " + unit + " would take more than a day to cross the robot's range (at least " +
+                    num(least) + " " + unit + "; omit the key for no cap)");
   }
   if (cfg.initial_measured && cfg.actuators.count == 0)
     rd.fail(robot["initial"], "robot.initial",

@@ -174,8 +174,8 @@ int main(int argc, char** argv) {
             << d.channel_target << " -> " << d.channel_configuration << ", " << d.channel_status << "\n";
   if (d.motion.any_cap() || d.motion.max_goal_distance > 0.0) {
     std::cerr << "pcc-ikd: motion: bending rate <= " << d.motion.max_bending_rate << " rad/s, length rate <= "
-              << d.motion.max_length_rate << " m/s (0: no cap), far-target guard J <= " << d.motion.max_goal_distance
-              << " (0: none)\n";
+              << d.motion.max_length_rate << " m/s, actuator rate <= " << d.motion.max_actuator_rate
+              << " m/s (0: no cap), far-target guard J <= " << d.motion.max_goal_distance << " (0: none)\n";
   } else {
     std::cerr << "pcc-ikd: motion: no caps (no daemon.motion section): every answer is published at once\n";
   }
