@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <tuple>
 #include <fstream>
 #include <sstream>
@@ -36,6 +37,9 @@ class Reader {
   }
 
   void only_keys(const YAML::Node& n, const std::string& path, std::initializer_list<const char*> allowed) const {
+    only_keys(n, path, std::vector<const char*>(allowed));
+  }
+  void only_keys(const YAML::Node& n, const std::string& path, const std::vector<const char*>& allowed) const {
     std::vector<std::string> seen;
     for (const auto& kv : n) {
       // `? {a: 1}` makes a mapping a key: there is no name to check or report.
@@ -88,6 +92,58 @@ class Reader {
     }
   }
 
+  /// One key of a section, spelled once: its name and how its value is read
+  /// (given the node and the key path). A null value reads as absent.
+  struct Key {
+    const char* name;
+    std::function<void(const YAML::Node&, const std::string&)> read;
+  };
+  /// The mapping `n` at `path` (absent or null: nothing to read): every key
+  /// must be in the table (unknown, misspelt and duplicate keys are refused
+  /// with the list), and each one present is read by its entry.
+  void section(const YAML::Node& n, const std::string& path, const std::vector<Key>& keys) const {
+    if (!n.IsDefined() || n.IsNull()) return;
+    expect_map(n, path);
+    std::vector<const char*> names;
+    for (const Key& k : keys) names.push_back(k.name);
+    only_keys(n, path, names);
+    for (const Key& k : keys) {
+      const YAML::Node v = n[k.name];
+      if (v.IsDefined() && !v.IsNull()) k.read(v, join(path, k.name));
+    }
+  }
+  /// A number within (lo, hi] (or [lo, hi] when lo_closed), in `unit`.
+  Key bounded(const char* name, double* field, double lo, double hi, const char* unit, bool lo_closed = false,
+              const char* note = "") const {
+    return {name, [=](const YAML::Node& v, const std::string& path) {
+              *field = number(v, path);
+              if (!((lo_closed ? *field >= lo : *field > lo) && *field <= hi))
+                fail(v, path, "= " + fmt(*field) + (*unit ? std::string(" ") + unit : "") + " is outside " +
+                                  (lo_closed ? "[" : "(") + fmt(lo) + ", " + fmt(hi) + "]" + note);
+            }};
+  }
+  Key text(const char* name, std::string* field) const {
+    return {name, [=](const YAML::Node& v, const std::string& path) {
+              if (!v.IsScalar()) fail(v, path, "must be a string");
+              *field = v.Scalar();
+            }};
+  }
+  Key flag(const char* name, bool* field) const {
+    return {name, [=](const YAML::Node& v, const std::string& path) { *field = boolean(v, path); }};
+  }
+  Key real(const char* name, double* field) const {
+    return {name, [=](const YAML::Node& v, const std::string& path) { *field = number(v, path); }};
+  }
+  Key whole(const char* name, int* field) const {
+    return {name, [=](const YAML::Node& v, const std::string& path) { *field = integer(v, path); }};
+  }
+
+  static std::string fmt(double v) {
+    std::ostringstream os;
+    os.precision(10);
+    os << v;
+    return os.str();
+  }
   static std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
   static std::string index(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
 
@@ -95,12 +151,7 @@ class Reader {
   std::string source_;
 };
 
-std::string num(double v) {
-  std::ostringstream os;
-  os.precision(10);
-  os << v;
-  return os.str();
-}
+std::string num(double v) { return Reader::fmt(v); }
 
 SegmentLimits parse_limits(const Reader& rd, const YAML::Node& n, const std::string& path) {
   rd.expect_map(n, path);
@@ -314,130 +365,72 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     }
   }
 
-  const YAML::Node solver = root["solver"];
-  if (solver.IsDefined() && !solver.IsNull()) {
-    rd.expect_map(solver, "solver");
-    rd.only_keys(solver, "solver", {"weights", "max_iterations", "budget_us"});
-    const YAML::Node w = solver["weights"];
-    if (w.IsDefined() && !w.IsNull()) {
-      rd.expect_map(w, "solver.weights");
-      rd.only_keys(w, "solver.weights", {"bending", "length"});
-      if (w["bending"].IsDefined()) cfg.solver.weights.bending = rd.number(w["bending"], "solver.weights.bending");
-      if (w["length"].IsDefined()) cfg.solver.weights.length = rd.number(w["length"], "solver.weights.length");
-      // J mixes the two: a ratio beyond 1e12 leaves one term below the other's rounding.
-      const std::pair<const char*, double> weights[] = {{"bending", cfg.solver.weights.bending},
-                                                        {"length", cfg.solver.weights.length}};
-      for (const auto& [k, v] : weights)
-        if (!(v >= RobotLimits::kMinWeight && v <= RobotLimits::kMaxWeight))
-          rd.fail(w[k], std::string("solver.weights.") + k,
-                  "= " + num(v) + " is outside [" + num(RobotLimits::kMinWeight) + ", " + num(RobotLimits::kMaxWeight) +
-                      "]");
-    }
-    const YAML::Node it = solver["max_iterations"];
-    if (it.IsDefined() && !it.IsNull()) {
-      cfg.solver.max_iterations = rd.integer(it, "solver.max_iterations");
-      if (cfg.solver.max_iterations < 1 || cfg.solver.max_iterations > 1000)
-        rd.fail(it, "solver.max_iterations", "= " + std::to_string(cfg.solver.max_iterations) + " is outside [1, 1000]");
-    }
-    const YAML::Node bu = solver["budget_us"];
-    if (bu.IsDefined() && !bu.IsNull()) {
-      const double us = rd.number(bu, "solver.budget_us");
-      if (!(us >= 0.0 && us <= 1e7))
-        rd.fail(bu, "solver.budget_us", "= " + num(us) + " is outside [0, 1e7] us (0: no budget of its own)");
-      cfg.solver.time_budget_ns = static_cast<std::int64_t>(us * 1e3);
-    }
-  }
+  double budget_us = 0.0;
+  rd.section(root["solver"], "solver", {
+      {"weights", [&](const YAML::Node& v, const std::string& path) {
+         // J mixes the two: a ratio beyond 1e12 leaves one term below the other's rounding.
+         rd.section(v, path, {rd.bounded("bending", &cfg.solver.weights.bending, RobotLimits::kMinWeight,
+                                         RobotLimits::kMaxWeight, "", true),
+                              rd.bounded("length", &cfg.solver.weights.length, RobotLimits::kMinWeight,
+                                         RobotLimits::kMaxWeight, "", true)});
+       }},
+      {"max_iterations", [&](const YAML::Node& v, const std::string& path) {
+         cfg.solver.max_iterations = rd.integer(v, path);
+         if (cfg.solver.max_iterations < 1 || cfg.solver.max_iterations > 1000)
+           rd.fail(v, path, "= " + std::to_string(cfg.solver.max_iterations) + " is outside [1, 1000]");
+       }},
+      rd.bounded("budget_us", &budget_us, 0.0, 1e7, "us", true, " (0: no budget of its own)"),
+  });
+  cfg.solver.time_budget_ns = static_cast<std::int64_t>(budget_us * 1e3);
   const YAML::Node act = root["actuators"];
   if (act.IsDefined() && !act.IsNull()) cfg.actuators = parse_actuators(rd, act, cfg.robot);
   const YAML::Node daemon = root["daemon"];
   if (daemon.IsDefined() && !daemon.IsNull()) {
-    rd.expect_map(daemon, "daemon");
-    rd.only_keys(daemon, "daemon",
-                 {"rate_hz", "lcm_url", "channels", "status_rate_hz", "target_timeout_s", "realtime", "local_only",
-                  "solve_budget_fraction", "tick_phase", "tick_phase_margin_us", "motion", "require_enable",
-                  "measured"});
     DaemonConfig& d = cfg.daemon;
-    auto text = [&](const YAML::Node& n, const std::string& path) {
-      if (!n.IsScalar()) rd.fail(n, path, "must be a string");
-      return n.Scalar();
-    };
-    if (daemon["rate_hz"].IsDefined()) d.rate_hz = rd.number(daemon["rate_hz"], "daemon.rate_hz");
-    if (daemon["lcm_url"].IsDefined() && !daemon["lcm_url"].IsNull()) d.lcm_url = text(daemon["lcm_url"], "daemon.lcm_url");
-    if (daemon["status_rate_hz"].IsDefined())
-      d.status_rate_hz = rd.number(daemon["status_rate_hz"], "daemon.status_rate_hz");
-    if (daemon["target_timeout_s"].IsDefined())
-      d.target_timeout_s = rd.number(daemon["target_timeout_s"], "daemon.target_timeout_s");
-    if (daemon["local_only"].IsDefined()) d.local_only = rd.boolean(daemon["local_only"], "daemon.local_only");
-    if (daemon["require_enable"].IsDefined())
-      d.require_enable = rd.boolean(daemon["require_enable"], "daemon.require_enable");
-    const YAML::Node me = daemon["measured"];
-    if (me.IsDefined() && !me.IsNull()) {
-      rd.expect_map(me, "daemon.measured");
-      rd.only_keys(me, "daemon.measured", {"timeout_s", "max_residual", "max_tracking_error"});
-      // key, field, lower bound (exclusive), upper bound, unit
-      const std::tuple<const char*, double*, double, double, const char*> keys[] = {
-          {"timeout_s", &d.measured.timeout_s, 0.0, 60.0, "s"},
-          {"max_residual", &d.measured.max_residual, 0.0, 0.1, "m"},
-          {"max_tracking_error", &d.measured.max_tracking_error, 0.0, 1.0, "m"}};
-      for (const auto& [key, field, lo, hi, unit] : keys) {
-        if (!me[key].IsDefined()) continue;
-        const std::string path = std::string("daemon.measured.") + key;
-        *field = rd.number(me[key], path);
-        if (!(*field > lo && *field <= hi))
-          rd.fail(me[key], path, "= " + num(*field) + " " + unit + " is outside (" + num(lo) + ", " + num(hi) + "]");
-      }
-    }
-    if (daemon["solve_budget_fraction"].IsDefined())
-      d.solve_budget_fraction = rd.number(daemon["solve_budget_fraction"], "daemon.solve_budget_fraction");
-    if (daemon["tick_phase"].IsDefined()) {
-      const std::string mode = text(daemon["tick_phase"], "daemon.tick_phase");
-      if (mode != "free" && mode != "follow_targets")
-        rd.fail(daemon["tick_phase"], "daemon.tick_phase", "must be free or follow_targets, got '" + bounded_text(mode) + "'");
-      d.tick_phase = mode == "free" ? TickPhase::kFree : TickPhase::kFollowTargets;
-    }
-    if (daemon["tick_phase_margin_us"].IsDefined())
-      d.tick_phase_margin_us = rd.number(daemon["tick_phase_margin_us"], "daemon.tick_phase_margin_us");
-    const YAML::Node ch = daemon["channels"];
-    if (ch.IsDefined() && !ch.IsNull()) {
-      rd.expect_map(ch, "daemon.channels");
-      rd.only_keys(ch, "daemon.channels",
-                   {"target", "configuration", "status", "actuators", "actuator_state", "command",
-                    "configuration_target"});
-      if (ch["target"].IsDefined()) d.channel_target = text(ch["target"], "daemon.channels.target");
-      if (ch["configuration"].IsDefined())
-        d.channel_configuration = text(ch["configuration"], "daemon.channels.configuration");
-      if (ch["status"].IsDefined()) d.channel_status = text(ch["status"], "daemon.channels.status");
-      if (ch["actuators"].IsDefined()) d.channel_actuators = text(ch["actuators"], "daemon.channels.actuators");
-      if (ch["actuator_state"].IsDefined())
-        d.channel_actuator_state = text(ch["actuator_state"], "daemon.channels.actuator_state");
-      if (ch["command"].IsDefined()) d.channel_command = text(ch["command"], "daemon.channels.command");
-      if (ch["configuration_target"].IsDefined())
-        d.channel_configuration_target = text(ch["configuration_target"], "daemon.channels.configuration_target");
-    }
-    const YAML::Node mo = daemon["motion"];
-    if (mo.IsDefined() && !mo.IsNull()) {
-      rd.expect_map(mo, "daemon.motion");
-      rd.only_keys(mo, "daemon.motion", {"max_bending_rate", "max_length_rate", "max_actuator_rate", "max_goal_distance"});
-      const std::pair<const char*, double*> caps[] = {{"max_bending_rate", &d.motion.max_bending_rate},
-                                                      {"max_length_rate", &d.motion.max_length_rate},
-                                                      {"max_actuator_rate", &d.motion.max_actuator_rate},
-                                                      {"max_goal_distance", &d.motion.max_goal_distance}};
-      for (const auto& [key, field] : caps) {
-        if (!mo[key].IsDefined()) continue;
-        const std::string path = std::string("daemon.motion.") + key;
-        *field = rd.number(mo[key], path);
-        if (!(*field > 0.0 && *field <= 1e6)) rd.fail(mo[key], path, "= " + num(*field) + " must be in (0, 1e6] (omit it: no cap)");
-      }
-    }
-    const YAML::Node rt = daemon["realtime"];
-    if (rt.IsDefined() && !rt.IsNull()) {
-      rd.expect_map(rt, "daemon.realtime");
-      rd.only_keys(rt, "daemon.realtime", {"priority", "lock_memory", "cpu"});
-      if (rt["priority"].IsDefined()) d.realtime_priority = rd.integer(rt["priority"], "daemon.realtime.priority");
-      if (rt["cpu"].IsDefined()) d.realtime_cpu = rd.integer(rt["cpu"], "daemon.realtime.cpu");
-      if (rt["lock_memory"].IsDefined())
-        d.realtime_lock_memory = rd.boolean(rt["lock_memory"], "daemon.realtime.lock_memory");
-    }
+    // Each key once: its name, its field, its range and unit. The ranges of
+    // the top-level numbers are validate_daemon_config's (the command line's
+    // overrides are checked by it too).
+    rd.section(daemon, "daemon", {
+        rd.real("rate_hz", &d.rate_hz),
+        rd.text("lcm_url", &d.lcm_url),
+        rd.real("status_rate_hz", &d.status_rate_hz),
+        rd.real("target_timeout_s", &d.target_timeout_s),
+        rd.flag("local_only", &d.local_only),
+        rd.flag("require_enable", &d.require_enable),
+        rd.real("solve_budget_fraction", &d.solve_budget_fraction),
+        {"tick_phase", [&](const YAML::Node& v, const std::string& path) {
+           const std::string mode = v.IsScalar() ? v.Scalar() : std::string();
+           if (!v.IsScalar()) rd.fail(v, path, "must be a string");
+           if (mode != "free" && mode != "follow_targets")
+             rd.fail(v, path, "must be free or follow_targets, got '" + bounded_text(mode) + "'");
+           d.tick_phase = mode == "free" ? TickPhase::kFree : TickPhase::kFollowTargets;
+         }},
+        rd.real("tick_phase_margin_us", &d.tick_phase_margin_us),
+        {"channels", [&](const YAML::Node& v, const std::string& path) {
+           rd.section(v, path, {rd.text("target", &d.channel_target),
+                                rd.text("configuration", &d.channel_configuration),
+                                rd.text("status", &d.channel_status), rd.text("actuators", &d.channel_actuators),
+                                rd.text("actuator_state", &d.channel_actuator_state),
+                                rd.text("command", &d.channel_command),
+                                rd.text("configuration_target", &d.channel_configuration_target)});
+         }},
+        {"motion", [&](const YAML::Node& v, const std::string& path) {
+           const char* no_cap = " (omit it: no cap)";
+           rd.section(v, path, {rd.bounded("max_bending_rate", &d.motion.max_bending_rate, 0.0, 1e6, "rad/s", false, no_cap),
+                                rd.bounded("max_length_rate", &d.motion.max_length_rate, 0.0, 1e6, "m/s", false, no_cap),
+                                rd.bounded("max_actuator_rate", &d.motion.max_actuator_rate, 0.0, 1e6, "m/s", false, no_cap),
+                                rd.bounded("max_goal_distance", &d.motion.max_goal_distance, 0.0, 1e6, "", false, no_cap)});
+         }},
+        {"measured", [&](const YAML::Node& v, const std::string& path) {
+           rd.section(v, path, {rd.bounded("timeout_s", &d.measured.timeout_s, 0.0, 60.0, "s"),
+                                rd.bounded("max_residual", &d.measured.max_residual, 0.0, 0.1, "m"),
+                                rd.bounded("max_tracking_error", &d.measured.max_tracking_error, 0.0, 1.0, "m")});
+         }},
+        {"realtime", [&](const YAML::Node& v, const std::string& path) {
+           rd.section(v, path, {rd.whole("priority", &d.realtime_priority), rd.flag("lock_memory", &d.realtime_lock_memory),
+                                rd.whole("cpu", &d.realtime_cpu)});
+         }},
+    });
     try {
       validate_daemon_config(d);
     } catch (const ConfigError& e) {
