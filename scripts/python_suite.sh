@@ -15,9 +15,14 @@ PIP=("$VENV/bin/python" -m pip install -q --disable-pip-version-check)
 if [ "${PCC_KEEP_VENV:-0}" != 1 ] || [ ! -x "$VENV/bin/python" ]; then
   rm -rf "$VENV"
   "$PY" -m venv "$VENV"
-  "${PIP[@]}" -r "$ROOT/python/requirements.txt"
 fi
+"${PIP[@]}" -r "$ROOT/python/requirements.txt"  # seconds when a kept venv has them all
 echo "[python] pip install ./python[dask,plot] (nanobind module over the C++ library)"
-"${PIP[@]}" "$ROOT/python[dask,plot]"
+if [ "${PCC_KEEP_VENV:-0}" = 1 ]; then
+  # The inner loop: the kept venv has the pinned build backend; no isolated build env to make.
+  "${PIP[@]}" --no-build-isolation "$ROOT/python[dask,plot]"
+else
+  "${PIP[@]}" "$ROOT/python[dask,plot]"
+fi
 cd "$ROOT/python/tests"  # not the clone's python/: the installed package is the one tested
 PCC_BUILD_DIR="$BUILD" PCC_TEST_CASES="${PCC_TEST_CASES:-300}" "$VENV/bin/python" -m pytest -q -p no:cacheprovider .
