@@ -45,3 +45,22 @@ def test_run_answers_every_target_exactly_without_jumps(tmp_path):
     assert all((out / "plots" / f).is_file() for f in
                ("latency_histogram.png", "latency_and_error_over_time.png", "tick_period.png"))
     assert "end to end" in p.stdout
+
+
+def test_run_enables_a_daemon_that_requires_it(tmp_path):
+    """Issue #18: with daemon.require_enable the daemon answers DISABLED until
+    ENABLE; `run` (through `play`) sends it when the daemon asks, and the
+    stream is answered."""
+    config = tmp_path / "enable.yaml"
+    text = (REPO / "config" / "default.yaml").read_text()
+    config.write_text(text.replace("  rate_hz: 1000\n", "  rate_hz: 1000\n  require_enable: true\n", 1))
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(config), "--shape", "circle",
+                        "--rate", "50", "--duration", "1", "--lcm-url", "udpm://239.255.76.67:7697?ttl=0",
+                        "--daemon", str(BUILD / "pcc-ikd"), "--out", str(out)],
+                       capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "the daemon is DISABLED (daemon.require_enable): sent ENABLE" in p.stderr
+    r = json.loads((out / "report.json").read_text())
+    assert r["status_counts"].get("OK", 0) > 0, r["status_counts"]
+    assert "mode DISABLED -> RUNNING: ENABLE received" in (out / "pcc-ikd.log").read_text()
