@@ -116,6 +116,8 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
       {kValid + "daemon: {measured: {max_tracking_eror: 0.01}}\n", {"daemon.measured.max_tracking_eror", "not a known key"}},
       {kValid + "daemon: {channels: {command: PCC_TARGET}}\n", {"daemon.channels", "'PCC_TARGET' is both target and command"}},
       {kValid + "daemon: {channels: {configuration_target: 'a b'}}\n", {"daemon.channels.configuration_target", "not a pattern"}},
+      {kValid + "daemon: {rate_hz: ~}\n", {"daemon.rate_hz", "must be a number"}},  // null is not absent here
+      {kValid + "daemon: {motion: {max_bending_rate: ~}}\n", {"daemon.motion.max_bending_rate", "must be a number"}},
       {kValid + "daemon: {motion: {max_bending_rate: 1e-300}}\n", {"daemon.motion.max_bending_rate", "more than a day"}},
       {kValid + "daemon: {motion: {max_length_rate: 1e-9}}\n", {"daemon.motion.max_length_rate", "more than a day"}},
       {kValid + "daemon: {tick_phase_margin_us: 800}\n", {"daemon.tick_phase_margin_us", "half a period"}},

@@ -93,14 +93,16 @@ class Reader {
   }
 
   /// One key of a section, spelled once: its name and how its value is read
-  /// (given the node and the key path). A null value reads as absent.
+  /// (given the node and the key path). A null value is read like any other
+  /// (a number key refuses it), unless the key is optional().
   struct Key {
     const char* name;
     std::function<void(const YAML::Node&, const std::string&)> read;
   };
   /// The mapping `n` at `path` (absent or null: nothing to read): every key
   /// must be in the table (unknown, misspelt and duplicate keys are refused
-  /// with the list), and each one present is read by its entry.
+  /// with the list), and each one present is read by its entry; a nested
+  /// section's entry calls section() again, which takes null as absent.
   void section(const YAML::Node& n, const std::string& path, const std::vector<Key>& keys) const {
     if (!n.IsDefined() || n.IsNull()) return;
     expect_map(n, path);
@@ -109,8 +111,16 @@ class Reader {
     only_keys(n, path, names);
     for (const Key& k : keys) {
       const YAML::Node v = n[k.name];
-      if (v.IsDefined() && !v.IsNull()) k.read(v, join(path, k.name));
+      if (v.IsDefined()) k.read(v, join(path, k.name));
     }
+  }
+  /// The same key with a null value taken as absent (the default stays).
+  static Key optional(Key k) {
+    auto read = std::move(k.read);
+    k.read = [read](const YAML::Node& v, const std::string& path) {
+      if (!v.IsNull()) read(v, path);
+    };
+    return k;
   }
   /// A number within (lo, hi] (or [lo, hi] when lo_closed), in `unit`.
   Key bounded(const char* name, double* field, double lo, double hi, const char* unit, bool lo_closed = false,
@@ -374,12 +384,12 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
                               rd.bounded("length", &cfg.solver.weights.length, RobotLimits::kMinWeight,
                                          RobotLimits::kMaxWeight, "", true)});
        }},
-      {"max_iterations", [&](const YAML::Node& v, const std::string& path) {
+      Reader::optional({"max_iterations", [&](const YAML::Node& v, const std::string& path) {
          cfg.solver.max_iterations = rd.integer(v, path);
          if (cfg.solver.max_iterations < 1 || cfg.solver.max_iterations > 1000)
            rd.fail(v, path, "= " + std::to_string(cfg.solver.max_iterations) + " is outside [1, 1000]");
-       }},
-      rd.bounded("budget_us", &budget_us, 0.0, 1e7, "us", true, " (0: no budget of its own)"),
+       }}),
+      Reader::optional(rd.bounded("budget_us", &budget_us, 0.0, 1e7, "us", true, " (0: no budget of its own)")),
   });
   cfg.solver.time_budget_ns = static_cast<std::int64_t>(budget_us * 1e3);
   const YAML::Node act = root["actuators"];
@@ -392,7 +402,7 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     // overrides are checked by it too).
     rd.section(daemon, "daemon", {
         rd.real("rate_hz", &d.rate_hz),
-        rd.text("lcm_url", &d.lcm_url),
+        Reader::optional(rd.text("lcm_url", &d.lcm_url)),
         rd.real("status_rate_hz", &d.status_rate_hz),
         rd.real("target_timeout_s", &d.target_timeout_s),
         rd.flag("local_only", &d.local_only),
