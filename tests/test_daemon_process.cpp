@@ -1001,12 +1001,21 @@ TEST_F(DaemonProcess, LiveReload) {
   EXPECT_EQ(c.statuses().back().reload_failures, 2);
   EXPECT_NE(c.statuses().back().last_error.find("daemon.rate_hz cannot change while running"), std::string::npos)
       << c.statuses().back().last_error;
+  std::string home_channel = slower;  // a channel: the subscriptions cannot follow
+  home_channel.replace(home_channel.find("status: PCC_STATUS}"), 19,
+                       "status: PCC_STATUS, configuration_target: PCC_HOME}");
+  std::ofstream(cfg_file) << home_channel;
+  kill(pid, SIGHUP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(c.statuses().back().reload_failures, 3);
+  EXPECT_NE(c.statuses().back().last_error.find("daemon.channels cannot change while running"), std::string::npos)
+      << c.statuses().back().last_error;
   std::string tight = slower;  // theta_max 0.4 on segment 1, which holds 0.6
   tight.replace(tight.find("theta_max: 3.14159"), 18, "theta_max: 0.4");
   std::ofstream(cfg_file) << tight;
   kill(pid, SIGHUP);
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  EXPECT_EQ(c.statuses().back().reload_failures, 3);
+  EXPECT_EQ(c.statuses().back().reload_failures, 4);
   EXPECT_NE(c.statuses().back().last_error.find("violates the new limits of segment 1"), std::string::npos)
       << c.statuses().back().last_error;
   // The old configuration (the 4 rad/s cap) runs on.

@@ -387,7 +387,8 @@ std::string immutable_difference(const Config& a, const Config& b) {
       {"daemon.channels", x.channel_target == y.channel_target && x.channel_configuration == y.channel_configuration &&
                               x.channel_status == y.channel_status && x.channel_actuators == y.channel_actuators &&
                               x.channel_actuator_state == y.channel_actuator_state &&
-                              x.channel_command == y.channel_command},
+                              x.channel_command == y.channel_command &&
+                              x.channel_configuration_target == y.channel_configuration_target},
       {"daemon.rate_hz", x.rate_hz == y.rate_hz},
       {"daemon.status_rate_hz", x.status_rate_hz == y.status_rate_hz},
       {"daemon.target_timeout_s", x.target_timeout_s == y.target_timeout_s},
