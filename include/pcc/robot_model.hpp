@@ -61,4 +61,9 @@ Configuration straight_configuration(const RobotModel& model);
 /// Whether q is within the model's limits (with a small slack for rounding).
 bool within_limits(const RobotModel& model, const Configuration& q, double slack = 1e-12);
 
+/// The first segment (0-based) whose theta is outside [0, theta_max + slack]
+/// or whose length is outside [length_min - slack, length_max + slack] (NaN is
+/// outside), or -1: for messages that name the segment.
+int first_segment_beyond_limits(const RobotModel& model, const Configuration& q, double slack = 1e-12);
+
 }  // namespace pcc

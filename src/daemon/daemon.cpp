@@ -477,17 +477,16 @@ void Daemon::apply_pending_reload() noexcept {
   if (!r) return;
   // The limits must hold where the arm is, and where it is going.
   const Configuration* checks[2] = {&held_, moving_ ? &goal_ : &held_};
-  for (const Configuration* q : checks)
-    for (int i = 0; i < kNumSegments && !r->verdict[0]; ++i) {
-      const SegmentLimits& l = r->config.robot.segments[i];
-      const SegmentParams& s = (*q)[i];
-      if (s.theta > l.theta_max + 1e-12 || s.length < l.length_min - 1e-12 || s.length > l.length_max + 1e-12)
-        std::snprintf(r->verdict, sizeof r->verdict,
-                      "refused: the %s configuration violates the new limits of segment %d (theta %.4g rad, theta_max "
-                      "%.4g; length %.4g m in [%.4g, %.4g]); the old configuration stays in force",
-                      q == &held_ ? "current" : "goal", i + 1, s.theta, l.theta_max, s.length, l.length_min,
-                      l.length_max);
-    }
+  for (const Configuration* q : checks) {
+    const int i = first_segment_beyond_limits(r->config.robot, *q);
+    if (i < 0 || r->verdict[0]) continue;
+    const SegmentLimits& l = r->config.robot.segments[i];
+    const SegmentParams& s = (*q)[i];
+    std::snprintf(r->verdict, sizeof r->verdict,
+                  "refused: the %s configuration violates the new limits of segment %d (theta %.4g rad, theta_max "
+                  "%.4g; length %.4g m in [%.4g, %.4g]); the old configuration stays in force",
+                  q == &held_ ? "current" : "goal", i + 1, s.theta, l.theta_max, s.length, l.length_min, l.length_max);
+  }
   if (r->verdict[0]) {
     reload_failures_.fetch_add(1, std::memory_order_relaxed);
     set_error(r->verdict);
@@ -596,16 +595,14 @@ bool Daemon::start_from_measured() noexcept {
     return false;
   }
   const Configuration& q = inv.configuration;
-  for (int i = 0; i < kNumSegments; ++i) {
+  if (const int i = first_segment_beyond_limits(config_.robot, q); i >= 0) {
     const SegmentLimits& l = config_.robot.segments[i];
-    if (q[i].theta > l.theta_max + 1e-12 || q[i].length < l.length_min - 1e-12 || q[i].length > l.length_max + 1e-12) {
-      std::snprintf(text, sizeof text,
-                    "the measured configuration is outside the limits: segment %d has theta %.4g rad (theta_max "
-                    "%.4g), length %.4g m (limits [%.4g, %.4g]); home it by hand, then RESET",
-                    i + 1, q[i].theta, l.theta_max, q[i].length, l.length_min, l.length_max);
-      fault(text);
-      return false;
-    }
+    std::snprintf(text, sizeof text,
+                  "the measured configuration is outside the limits: segment %d has theta %.4g rad (theta_max "
+                  "%.4g), length %.4g m (limits [%.4g, %.4g]); home it by hand, then RESET",
+                  i + 1, q[i].theta, l.theta_max, q[i].length, l.length_min, l.length_max);
+    fault(text);
+    return false;
   }
   if (actuator_limit_violated(q, "the measured configuration", text, sizeof text)) {
     fault(text);
@@ -730,24 +727,25 @@ void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) n
   Configuration q = t.q;
   bool ok = true;
   for (int i = 0; i < kNumSegments && ok; ++i) {
-    const SegmentLimits& l = config_.robot.segments[i];
     if (!std::isfinite(q[i].theta) || !std::isfinite(q[i].phi) || !std::isfinite(q[i].length) || q[i].theta < 0.0) {
       std::snprintf(text, sizeof text, "configuration target %lld refused: segment %d is not finite or has theta < 0",
                     static_cast<long long>(t.seq), i + 1);
       out_.status = configuration_t::INVALID_TARGET;
       ++counters_.targets_rejected;
       ok = false;
-    } else if (q[i].theta > l.theta_max || q[i].length < l.length_min || q[i].length > l.length_max) {
-      std::snprintf(text, sizeof text,
-                    "configuration target %lld refused: segment %d (theta %.4g rad, length %.4g m) is outside its "
-                    "limits (theta_max %.4g, length [%.4g, %.4g])",
-                    static_cast<long long>(t.seq), i + 1, q[i].theta, q[i].length, l.theta_max, l.length_min,
-                    l.length_max);
-      out_.status = configuration_t::NO_SOLUTION_IN_LIMITS;
-      ++counters_.targets_unreachable;
-      ok = false;
     }
     q[i].phi = wrap_to_pi(q[i].phi);
+  }
+  if (const int i = ok ? first_segment_beyond_limits(config_.robot, q, 0.0) : -1; i >= 0) {
+    const SegmentLimits& l = config_.robot.segments[i];
+    std::snprintf(text, sizeof text,
+                  "configuration target %lld refused: segment %d (theta %.4g rad, length %.4g m) is outside its "
+                  "limits (theta_max %.4g, length [%.4g, %.4g])",
+                  static_cast<long long>(t.seq), i + 1, q[i].theta, q[i].length, l.theta_max, l.length_min,
+                  l.length_max);
+    out_.status = configuration_t::NO_SOLUTION_IN_LIMITS;
+    ++counters_.targets_unreachable;
+    ok = false;
   }
   if (ok && actuator_limit_violated(q, "the configuration target", text, sizeof text)) {
     out_.status = configuration_t::NO_SOLUTION_IN_LIMITS;

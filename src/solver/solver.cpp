@@ -47,13 +47,19 @@ Configuration straight_configuration(const RobotModel& model) {
   return q;
 }
 
-bool within_limits(const RobotModel& model, const Configuration& q, double slack) {
+int first_segment_beyond_limits(const RobotModel& model, const Configuration& q, double slack) {
   for (int i = 0; i < kNumSegments; ++i) {
     const SegmentLimits& l = model.segments[i];
-    if (!(q[i].theta >= 0.0 && q[i].theta <= l.theta_max + slack)) return false;
-    if (!(q[i].length >= l.length_min - slack && q[i].length <= l.length_max + slack)) return false;
-    if (!(q[i].phi > -M_PI - slack && q[i].phi <= M_PI + slack)) return false;
+    if (!(q[i].theta >= 0.0 && q[i].theta <= l.theta_max + slack)) return i;
+    if (!(q[i].length >= l.length_min - slack && q[i].length <= l.length_max + slack)) return i;
   }
+  return -1;
+}
+
+bool within_limits(const RobotModel& model, const Configuration& q, double slack) {
+  if (first_segment_beyond_limits(model, q, slack) >= 0) return false;
+  for (int i = 0; i < kNumSegments; ++i)
+    if (!(q[i].phi > -M_PI - slack && q[i].phi <= M_PI + slack)) return false;
   return true;
 }
 
