@@ -90,4 +90,8 @@ Vec3 rotation_vector(const Mat3& R);
 /// Angle [rad] of the rotation R_a^T R_b: the orientation distance of two frames.
 double orientation_distance(const Mat3& R_a, const Mat3& R_b);
 
+/// The unit quaternion of R in the canonical hemisphere w >= 0 (q and -q are
+/// one rotation): what pcc-ik fk and pcc_ik.fk report, bit for bit alike.
+Eigen::Quaterniond canonical_quaternion(const Mat3& R);
+
 }  // namespace pcc

@@ -103,11 +103,9 @@ pcc::Frame frame_at(const double* R_rowmajor, const double* p) {
   return f;
 }
 
-// The CLI's quaternion of a rotation: normalised, w >= 0.
+// The CLI's quaternion of a rotation (pcc::canonical_quaternion), as (w, x, y, z).
 void quaternion_wxyz(const pcc::Mat3& R, double* q) {
-  Eigen::Quaterniond e(R);
-  e.normalize();
-  if (e.w() < 0.0) e.coeffs() = -e.coeffs();
+  const Eigen::Quaterniond e = pcc::canonical_quaternion(R);
   q[0] = e.w(), q[1] = e.x(), q[2] = e.y(), q[3] = e.z();
 }
 

@@ -81,9 +81,7 @@ nlohmann::json to_json(const SegmentParams& q) { return {{"theta", q.theta}, {"p
 nlohmann::json to_json(const Vec3& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
 
 nlohmann::json quaternion_wxyz(const Mat3& R) {
-  Eigen::Quaterniond q(R);
-  q.normalize();
-  if (q.w() < 0.0) q.coeffs() = -q.coeffs();  // canonical hemisphere: w >= 0
+  const Eigen::Quaterniond q = canonical_quaternion(R);
   return nlohmann::json::array({q.w(), q.x(), q.y(), q.z()});
 }
 

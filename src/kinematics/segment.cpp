@@ -62,6 +62,13 @@ Vec3 rotation_vector(const Mat3& R) {
   return (angle / n) * q.vec();
 }
 
+Eigen::Quaterniond canonical_quaternion(const Mat3& R) {
+  Eigen::Quaterniond q(R);
+  q.normalize();
+  if (q.w() < 0.0) q.coeffs() = -q.coeffs();
+  return q;
+}
+
 double orientation_distance(const Mat3& R_a, const Mat3& R_b) {
   return rotation_vector(R_a.transpose() * R_b).norm();
 }
