@@ -56,10 +56,12 @@ void box_grid(const double lower_m[3], const double upper_m[3], const int counts
 
 /// A workspace map: for each of `position_count` positions, how many of the
 /// `orientation_count` orientations the robot reaches exactly within every
-/// limit (status kOk, solved from `start`, no time budget), and the least J
-/// from `start` among them (NaN when none). Outputs have position_count slots.
+/// limit (status kOk, solved from `start`), and the least J from `start` among
+/// them (NaN when none). Outputs have position_count slots. The solver's time
+/// budget is not applied (a copy without it is made when it has one): a map
+/// must not depend on how busy the machine is.
 void workspace_map(const Solver& solver, int position_count, const double* position_m, int orientation_count,
                    const double* orientation_wxyz, const Configuration& start, int threads, std::int32_t* reached,
-                   double* least_cost) noexcept;
+                   double* least_cost);
 
 }  // namespace pcc

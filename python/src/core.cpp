@@ -164,14 +164,6 @@ pcc::TargetPose target_of(const double* p, const double* q) {
   return t;
 }
 
-// A solver without a time budget, for the maps: a budget would make an answer
-// depend on how busy the machine is, and a map must not.
-pcc::Solver unbudgeted(const pcc::Solver& s) {
-  pcc::SolverOptions o = s.options();
-  o.time_budget_ns = 0;
-  return pcc::Solver(s.model(), o, s.actuators());
-}
-
 }  // namespace
 
 NB_MODULE(_core, m) {
@@ -326,9 +318,8 @@ NB_MODULE(_core, m) {
         auto a_reached = new_array<std::int32_t>({n}, &reached);
         auto a_least = new_array<double>({n}, &least);
         {
-          nb::gil_scoped_release release;
-          const pcc::Solver solver = unbudgeted(s);
-          pcc::workspace_map(solver, static_cast<int>(n), p.data(), static_cast<int>(q.shape(0)), q.data(),
+          nb::gil_scoped_release release;  // workspace_map drops the solver's time budget itself
+          pcc::workspace_map(s, static_cast<int>(n), p.data(), static_cast<int>(q.shape(0)), q.data(),
                              configuration_at(start.data()), threads, reached, least);
         }
         return nb::make_tuple(a_reached, a_least);

@@ -43,6 +43,19 @@ def test_the_map_counts_exact_in_limit_answers(default_config):
     assert not np.array_equal(start.least_cost, m.least_cost[:3], equal_nan=True)
 
 
+def test_the_map_ignores_the_solvers_time_budget(default_config):
+    # 1 us would cut most solves; a map must not depend on the machine's load.
+    text = default_config.yaml_text.replace("weights: {bending: 1.0, length: 1.0}",
+                                            "weights: {bending: 1.0, length: 1.0}\n  budget_us: 1")
+    budgeted = pcc_ik.parse_config(text, "budgeted")
+    assert budgeted.solver.budget_us == 1.0
+    P = positions(8, seed=3)
+    a = pcc_ik.workspace(default_config, P, 6, seed=2)
+    b = pcc_ik.workspace(budgeted, P, 6, seed=2)
+    assert np.array_equal(a.reached, b.reached) and np.array_equal(a.least_cost, b.least_cost, equal_nan=True)
+    assert a.reached.sum() > 0
+
+
 def test_the_map_does_not_depend_on_threads(default_config):
     P = positions(max(16, cases() // 10), seed=1)
     one = pcc_ik.workspace(default_config, P, 12, seed=5, threads=1)

@@ -187,9 +187,7 @@ int run_workspace(const std::vector<std::string>& args) {
     std::cerr << "pcc-ik: " << e.what() << "\n";
     return 1;
   }
-  pcc::SolverOptions options = config.solver;
-  options.time_budget_ns = 0;  // a map must not depend on the machine's load
-  const pcc::Solver solver(config.robot, options, config.actuators);
+  const pcc::Solver solver(config.robot, config.solver, config.actuators);  // workspace_map drops the budget
 
   const int c3[3] = {int(counts[0]), int(counts[1]), int(counts[2])};
   const std::size_t n = std::size_t(counts[0]) * std::size_t(counts[1]) * std::size_t(counts[2]);

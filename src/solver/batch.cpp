@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <thread>
 #include <vector>
 
@@ -127,15 +128,22 @@ void box_grid(const double lower_m[3], const double upper_m[3], const int counts
 
 void workspace_map(const Solver& solver, int position_count, const double* position_m, int orientation_count,
                    const double* orientation_wxyz, const Configuration& start, int threads, std::int32_t* reached,
-                   double* least_cost) noexcept {
+                   double* least_cost) {
   if (position_count <= 0) return;
+  std::unique_ptr<Solver> unbudgeted;
+  if (solver.options().time_budget_ns != 0) {
+    SolverOptions o = solver.options();
+    o.time_budget_ns = 0;
+    unbudgeted = std::make_unique<Solver>(solver.model(), o, solver.actuators());
+  }
+  const Solver& s = unbudgeted ? *unbudgeted : solver;
   // One task per position (all its orientations): the per-position sums need
   // no sharing between threads, and the order of the sum is fixed.
   parallel_for(position_count, threads, [&](int i) {
     std::int32_t n = 0;
     double best = kNaN;
     for (int k = 0; k < orientation_count; ++k) {
-      const SolveResult r = solver.solve(target_at(position_m + 3 * i, orientation_wxyz + 4 * k), start);
+      const SolveResult r = s.solve(target_at(position_m + 3 * i, orientation_wxyz + 4 * k), start);
       if (r.status != SolveStatus::kOk) continue;
       ++n;
       if (!(r.cost >= best)) best = r.cost;  // NaN best: the first one
