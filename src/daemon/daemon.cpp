@@ -168,7 +168,6 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
           : config_.daemon.require_enable ? Mode::kDisabled
                                           : Mode::kRunning;
   commanded_ = !config_.initial_measured;
-  status_.mode = mode_status(mode_);
   if (mode_ != Mode::kRunning) out_.status = mode_status(mode_);
   published_ = held_;
   // Decoding a peer's status assigns its strings: into reserved capacity.
@@ -224,10 +223,9 @@ void Daemon::on_command(const lcm::ReceiveBuffer* rbuf, const std::string&) {
   }
   commands_received_.fetch_add(1, std::memory_order_relaxed);
   const std::int8_t c = decoded_command_.command;  // an unknown one is refused, with a message, by the tick
-  if (!commands_.push(ReceivedCommand{c, monotonic_ns()})) {
-    commands_dropped_.fetch_add(1, std::memory_order_relaxed);
-    if (c == command_t::ESTOP) estop_pending_.store(true, std::memory_order_release);  // never lost
-  }
+  // Full (64 commands between two ticks): dropped, but an ESTOP is never lost.
+  if (!commands_.push(ReceivedCommand{c, monotonic_ns()}) && c == command_t::ESTOP)
+    estop_pending_.store(true, std::memory_order_release);
 }
 
 void Daemon::on_actuator_state(const lcm::ReceiveBuffer* rbuf, const std::string&) {
@@ -514,7 +512,6 @@ void Daemon::enter(Mode m, const char* why) noexcept {
   transitions_written_.fetch_add(1, std::memory_order_release);  // the receive thread logs it
   ++mode_transitions_;
   mode_ = m;
-  status_.mode = mode_status(m);
   if (m != Mode::kRunning) moving_ = false;  // every other mode holds where it is, at once
   if (m == Mode::kRunning && !have_target_) out_.status = configuration_t::NO_TARGET;
 }
@@ -525,7 +522,7 @@ void Daemon::fault(const char* why) noexcept {
   enter(Mode::kFault, why);
 }
 
-void Daemon::apply_commands(std::int64_t) noexcept {
+void Daemon::apply_commands() noexcept {
   ReceivedCommand rc;
   while (commands_.pop(&rc)) {
     const std::int8_t c = rc.command;
@@ -681,7 +678,7 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
     state_ = st;
     have_state_ = true;
   }
-  apply_commands(now_ns);  // ENABLE, DISABLE, ESTOP, RESET, in the order they arrived
+  apply_commands();  // ENABLE, DISABLE, ESTOP, RESET, in the order they arrived
   watch_drivers(now_ns);   // the measured state: the start, its age, how well the drivers follow
   if (mode_ == Mode::kRunning) {
     // A configuration target (homing) replaces the goal, as a newer pose target would.

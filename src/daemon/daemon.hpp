@@ -88,7 +88,7 @@ struct ReceivedState {
 
 /// Single-producer single-consumer queue of commands (command_t), in order:
 /// unlike targets, no command may be overwritten by the next. Full: the
-/// command is dropped and counted (an ESTOP is never lost: it also sets a flag).
+/// command is dropped (an ESTOP is never lost: it also sets a flag).
 struct ReceivedCommand {
   std::int8_t command = 0;
   std::int64_t receive_mono_ns = 0;  // a target that arrived before an ENABLE is not acted on
@@ -196,7 +196,7 @@ class Daemon {
   void handle_configuration_target(const ReceivedConfigurationTarget& t) noexcept;
   // The tick's phases: intake (commands and the drivers' state), decide (the
   // mode), the target, motion, publish.
-  void apply_commands(std::int64_t now_ns) noexcept;
+  void apply_commands() noexcept;
   void watch_drivers(std::int64_t now_ns) noexcept;
   void handle_target(std::int64_t now_ns) noexcept;
   bool stale(const ReceivedTarget& t, std::int64_t now_ns) const noexcept;
@@ -252,7 +252,6 @@ class Daemon {
   CommandQueue commands_;
   std::atomic<bool> estop_pending_{false};
   std::atomic<std::int64_t> commands_received_{0};
-  std::atomic<std::int64_t> commands_dropped_{0};
   std::atomic<std::int64_t> states_received_{0};
   command_t decoded_command_;
   actuator_state_t decoded_state_;
