@@ -429,7 +429,10 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
            rd.section(v, path, {rd.bounded("max_bending_rate", &d.motion.max_bending_rate, 0.0, 1e6, "rad/s", false, no_cap),
                                 rd.bounded("max_length_rate", &d.motion.max_length_rate, 0.0, 1e6, "m/s", false, no_cap),
                                 rd.bounded("max_actuator_rate", &d.motion.max_actuator_rate, 0.0, 1e6, "m/s", false, no_cap),
-                                rd.bounded("max_goal_distance", &d.motion.max_goal_distance, 0.0, 1e6, "", false, no_cap)});
+                                rd.bounded("max_goal_distance", &d.motion.max_goal_distance, 0.0, 1e6, "", false, no_cap),
+                                rd.bounded("max_bending_accel", &d.motion.max_bending_accel, 0.0, 1e9, "rad/s^2", false, no_cap),
+                                rd.bounded("max_length_accel", &d.motion.max_length_accel, 0.0, 1e9, "m/s^2", false, no_cap),
+                                rd.bounded("max_actuator_accel", &d.motion.max_actuator_accel, 0.0, 1e9, "m/s^2", false, no_cap)});
          }},
         {"measured", [&](const YAML::Node& v, const std::string& path) {
            rd.section(v, path, {rd.bounded("timeout_s", &d.measured.timeout_s, 0.0, 60.0, "s"),
@@ -471,7 +474,11 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     const std::tuple<const char*, double, double, const char*> caps[] = {
         {"max_bending_rate", mo.max_bending_rate, bend_range / day_s, "rad/s"},
         {"max_length_rate", mo.max_length_rate, length_range / day_s, "m/s"},
-        {"max_actuator_rate", mo.max_actuator_rate, length_range / day_s, "m/s"}};
+        {"max_actuator_rate", mo.max_actuator_rate, length_range / day_s, "m/s"},
+        // From rest across the range in a day: a = 4 range / day^2.
+        {"max_bending_accel", mo.max_bending_accel, 4.0 * bend_range / (day_s * day_s), "rad/s^2"},
+        {"max_length_accel", mo.max_length_accel, 4.0 * length_range / (day_s * day_s), "m/s^2"},
+        {"max_actuator_accel", mo.max_actuator_accel, 4.0 * length_range / (day_s * day_s), "m/s^2"}};
     for (const auto& [key, value, least, unit] : caps)
       if (value > 0.0 && value < least)
         rd.fail(root["daemon"]["motion"][key], std::string("daemon.motion.") + key,
@@ -485,9 +492,11 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
     rd.fail(robot["initial"], "robot.initial",
             std::string("= measured needs actuators that determine every segment (3 or more at non-collinear "
                         "angles per segment): ") + to_string(actuator_inverse_status(cfg.actuators)));
-  if (cfg.daemon.motion.max_actuator_rate > 0.0 && cfg.actuators.count == 0)
-    rd.fail(root["daemon"]["motion"]["max_actuator_rate"], "daemon.motion.max_actuator_rate",
-            "needs an `actuators:` section (there are no actuators to cap)");
+  for (const auto& [key, value] : {std::pair<const char*, double>{"max_actuator_rate", cfg.daemon.motion.max_actuator_rate},
+                                   {"max_actuator_accel", cfg.daemon.motion.max_actuator_accel}})
+    if (value > 0.0 && cfg.actuators.count == 0)
+      rd.fail(root["daemon"]["motion"][key], std::string("daemon.motion.") + key,
+              "needs an `actuators:` section (there are no actuators to cap)");
   return cfg;
 }
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace pcc {
 
@@ -40,6 +41,162 @@ SlewStep slew_step(const Configuration& from, const Configuration& goal, const M
     m.length = a.length + s * (b.length - a.length);
     out.q[i] = from_bending(m);
   }
+  return out;
+}
+
+}  // namespace pcc
+
+namespace pcc {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Rounding allowed beyond a limit by the containment test [rad, m]: the
+// points it tests are convex combinations of points within the limits.
+constexpr double kLimitSlack = 1e-12;
+
+ConfigurationRate to_x(const Configuration& q) noexcept {
+  ConfigurationRate x;
+  for (int i = 0; i < kNumSegments; ++i) {
+    const BendingCoords c = to_bending(q[i]);
+    x.segment<2>(3 * i) = c.b;
+    x(3 * i + 2) = c.length;
+  }
+  return x;
+}
+
+Configuration from_x(const ConfigurationRate& x) noexcept {
+  Configuration q;
+  for (int i = 0; i < kNumSegments; ++i) {
+    BendingCoords c;
+    c.b = x.segment<2>(3 * i);
+    c.length = x(3 * i + 2);
+    q[i] = from_bending(c);
+  }
+  return q;
+}
+
+/// The largest speed s >= 0 along a line from which the remaining distance
+/// D can be covered without passing its end, decelerating by at most `a`
+/// (= A dt) per tick: s dt + dt sum_k max(0, s - k a) <= D. That sum is
+/// piecewise linear in s; at s = n a it is dt a n (n + 1) / 2.
+/// *lands: s dt = D, the next step reaches the end.
+double stopping_speed(double D, double a, double dt, bool* lands) noexcept {
+  *lands = false;
+  if (!(a < kInf)) {
+    *lands = true;
+    return D / dt;
+  }
+  const double r = D / (a * dt);
+  double n = std::floor((std::sqrt(1.0 + 8.0 * r) - 1.0) * 0.5);
+  while (n > 0.0 && a * dt * n * (n + 1.0) * 0.5 > D) n -= 1.0;  // rounding of the square root
+  while (a * dt * (n + 1.0) * (n + 2.0) * 0.5 <= D) n += 1.0;
+  const double s = n == 0.0 ? D / dt : (D / dt + a * n * (n + 1.0) * 0.5) / (n + 1.0);
+  // One step covers it (also on the boundary s = a, n = 1, up to rounding).
+  if (s * dt >= D * (1.0 - 1e-12)) {
+    *lands = true;
+    return D / dt;
+  }
+  return s;
+}
+
+/// Braking along `rate` at the acceleration caps, tick by tick: where it stops.
+ConfigurationRate stopping_point(const ConfigurationRate& x, const ConfigurationRate& rate, const MotionLimits& m,
+                                 double dt, const ActuatorModel* actuators) noexcept {
+  const double s = rate.norm();
+  if (s == 0.0) return x;
+  const double A = cap_scale(rate / s, m.max_bending_accel, m.max_length_accel, m.max_actuator_accel, actuators);
+  if (!(A < kInf)) return x;
+  const double a = A * dt;
+  const double n = std::floor(s / a);
+  return x + rate * (dt * (n - a * n * (n + 1.0) * 0.5 / s));
+}
+
+bool inside(const ConfigurationRate& x, const RobotModel& robot, const ActuatorModel* actuators) noexcept {
+  for (int i = 0; i < kNumSegments; ++i) {
+    const SegmentLimits& l = robot.segments[i];
+    if (x.segment<2>(3 * i).norm() > l.theta_max + kLimitSlack) return false;
+    if (x(3 * i + 2) < l.length_min - kLimitSlack || x(3 * i + 2) > l.length_max + kLimitSlack) return false;
+  }
+  if (actuators)
+    for (int j = 0; j < actuators->count; ++j) {
+      const Actuator& a = actuators->actuators[j];
+      const double d = actuator_row(a).dot(x) - actuator_straight_length(a, robot);
+      if (d < a.displacement_min - kLimitSlack || d > a.displacement_max + kLimitSlack) return false;
+    }
+  return true;
+}
+
+}  // namespace
+
+double cap_scale(const ConfigurationRate& w, double bending, double length, double actuator,
+                 const ActuatorModel* actuators) noexcept {
+  double s = kInf;
+  for (int i = 0; i < kNumSegments; ++i) {
+    const double wb = w.segment<2>(3 * i).norm(), wl = std::abs(w(3 * i + 2));
+    if (bending > 0.0 && wb > 0.0) s = std::min(s, bending / wb);
+    if (length > 0.0 && wl > 0.0) s = std::min(s, length / wl);
+  }
+  if (actuator > 0.0 && actuators)
+    for (int j = 0; j < actuators->count; ++j) {
+      const double wa = std::abs(actuator_row(actuators->actuators[j]).dot(w));
+      if (wa > 0.0) s = std::min(s, actuator / wa);
+    }
+  return s;
+}
+
+ConfigurationRate configuration_rate(const Configuration& from, const Configuration& to, double dt_s) noexcept {
+  return (to_x(to) - to_x(from)) / dt_s;
+}
+
+MotionStep motion_step(const MotionState& from, const Configuration& goal, const MotionLimits& m, double dt,
+                       const RobotModel& robot, const ActuatorModel* actuators) noexcept {
+  MotionStep out;
+  const ConfigurationRate x = to_x(from.q), g = to_x(goal), d = g - x;
+  const ConfigurationRate& v = from.rate;
+  const double D = d.norm();
+  if (D == 0.0 && v.isZero(0.0)) {
+    out.state.q = goal;
+    out.arrived = true;
+    return out;
+  }
+  // The wanted rate: towards the goal at the speed that can still stop there.
+  ConfigurationRate wanted = ConfigurationRate::Zero();
+  bool lands = false;
+  if (D > 0.0) {
+    const ConfigurationRate u = d / D;
+    const double V = cap_scale(u, m.max_bending_rate, m.max_length_rate, m.max_actuator_rate, actuators);
+    const double A = cap_scale(u, m.max_bending_accel, m.max_length_accel, m.max_actuator_accel, actuators);
+    double speed = stopping_speed(D, A * dt, dt, &lands);
+    if (speed > V) speed = V, lands = false;
+    wanted = lands ? ConfigurationRate(d / dt) : ConfigurationRate(u * speed);
+  }
+  // Towards it by at most the acceleration caps (the change scaled as a whole).
+  const ConfigurationRate change = wanted - v;
+  double mu = 1.0;
+  if (!change.isZero(0.0))
+    mu = std::min(1.0, dt * cap_scale(change, m.max_bending_accel, m.max_length_accel, m.max_actuator_accel, actuators));
+  ConfigurationRate rate = mu == 1.0 ? wanted : ConfigurationRate(v + mu * change);
+  // The last step lands on the goal. The greedy profile makes that step's
+  // change of rate exactly the cap in exact arithmetic; rounding may scale
+  // it by 1 - 1e-16..: the rate then stays within the cap and the position
+  // is the goal (off by dt (1 - mu) |change|, below 1e-14).
+  lands = lands && mu >= 1.0 - 1e-9;
+  ConfigurationRate next = lands ? g : ConfigurationRate(x + dt * rate);
+  const double s = v.norm();
+  if (s > 0.0 &&
+      (!inside(next, robot, actuators) || !inside(stopping_point(next, rate, m, dt, actuators), robot, actuators))) {
+    // Brake along the present rate: the stopping point stays where it was.
+    // (From rest the step is along u towards the goal, within the limits.)
+    const double A = cap_scale(v / s, m.max_bending_accel, m.max_length_accel, m.max_actuator_accel, actuators);
+    rate = v * (std::max(0.0, s - A * dt) / s);
+    next = x + dt * rate;
+    out.braking = true;
+    lands = false;
+  }
+  const bool at_goal = lands || (D == 0.0 && rate.isZero(0.0));
+  out.state.q = at_goal ? goal : from_x(next);
+  out.state.rate = rate;
+  out.arrived = at_goal && rate.isZero(0.0);
   return out;
 }
 
