@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.22)
-project(pcc_ik VERSION 0.3.0
+project(pcc_ik VERSION 0.4.0
         DESCRIPTION "Real-time PCC inverse kinematics for three-segment continuum robots (library, LCM daemon, CLI)"
         HOMEPAGE_URL "https://github.com/pcc-ik/pcc-ik"
         LANGUAGES C CXX)

@@ -25,4 +25,6 @@ daemon:
   motion:
     max_bending_rate: 10.0   # [rad/s]
     max_length_rate: 0.5     # [m/s]
+    max_bending_accel: 200.0 # [rad/s^2] per segment: 0 to 10 rad/s in 50 ms (a trapezoid, docs/actuators.md)
+    max_length_accel: 10.0   # [m/s^2] per segment
     max_goal_distance: 25.0  # [J]

@@ -83,6 +83,9 @@ int main(int argc, char** argv) {
     for (int i = 0; i < 3; ++i) lines.put("phi[" + std::to_string(i) + "]", m.phi[i] = any_double());
     for (int i = 0; i < 3; ++i) lines.put("length[" + std::to_string(i) + "]", m.length[i] = any_double());
     PUT(position_error); PUT(orientation_error); PUT(solve_ns); PUT(instance_id); PUT(certificate);
+    for (int i = 0; i < 3; ++i) lines.put("bending_rate_x[" + std::to_string(i) + "]", m.bending_rate_x[i] = any_double());
+    for (int i = 0; i < 3; ++i) lines.put("bending_rate_y[" + std::to_string(i) + "]", m.bending_rate_y[i] = any_double());
+    for (int i = 0; i < 3; ++i) lines.put("length_rate[" + std::to_string(i) + "]", m.length_rate[i] = any_double());
     write(dir, "configuration_t", m, lines);
   }
   {
@@ -115,6 +118,8 @@ int main(int argc, char** argv) {
     for (int i = 0; i < m.count; ++i) m.length.push_back(any_double()), lines.put("length[" + std::to_string(i) + "]", m.length.back());
     for (int i = 0; i < m.count; ++i)
       m.displacement.push_back(any_double()), lines.put("displacement[" + std::to_string(i) + "]", m.displacement.back());
+    for (int i = 0; i < m.count; ++i)
+      m.velocity.push_back(any_double()), lines.put("velocity[" + std::to_string(i) + "]", m.velocity.back());
     write(dir, "actuator_command_t", m, lines);
   }
   {

@@ -199,9 +199,11 @@ TEST(Daemon, ExtremeStampsAreSafe) {
   EXPECT_EQ(int(h.tick().status), int(configuration_t::STALE_TARGET));
 }
 
-// A late copy (an older seq from the same sender) is dropped and counted; a
-// sender that restarts (seq from 0 with a newer stamp) and a log played again
-// from its start are new streams.
+// A late copy (an older seq from the same sender, with its old stamp) is
+// dropped and counted, however far back; a sender that restarts (seq from 0
+// with a newer stamp) is a new stream at once, and one whose stamps are older
+// (a log played again from its start, a host whose clock is behind) after
+// StreamOrder::kRestartRun targets that continue each other.
 TEST(Daemon, OutOfOrderTargetsAreDroppedRestartsAreNot) {
   Harness h(kUrl);
   std::mt19937_64 g(9);
@@ -225,13 +227,24 @@ TEST(Daemon, OutOfOrderTargetsAreDroppedRestartsAreNot) {
   h.send(a, 5000, now + 2000);
   h.pump();
   ASSERT_EQ(h.tick().target_seq, 5000);
-  h.send(b, 3, now - 3600LL * 1000000);  // a log played again from its start: far back in seq and time
+  h.send(b, 3500, now - 1500000);  // one copy 1500 seqs back with its old stamp, 1.5 s late: never acted on
   h.pump();
-  EXPECT_EQ(h.tick().target_seq, 3);
-  EXPECT_EQ(h.daemon->targets_out_of_order(), 1);
+  EXPECT_EQ(h.tick().target_seq, 5000);
+  EXPECT_EQ(h.daemon->targets_out_of_order(), 2);
+  h.send(a, 5001, now + 3000);
+  h.pump();
+  ASSERT_EQ(h.tick().target_seq, 5001);
+  // A log played again from its start: far back in seq and time, seq + 1 each.
+  for (int k = 0; k < StreamOrder::kRestartRun; ++k) {
+    h.send(b, 3 + k, now - 3600LL * 1000000 + k * 1000);
+    h.pump();
+    const configuration_t& c3 = h.tick();
+    EXPECT_EQ(c3.target_seq, k + 1 < StreamOrder::kRestartRun ? 5001 : 3 + k) << k;
+  }
+  EXPECT_EQ(h.daemon->targets_out_of_order(), 2 + StreamOrder::kRestartRun - 1);
   h.tick(monotonic_ns() + 1000000000LL);
   ASSERT_FALSE(h.rec.statuses.empty());
-  EXPECT_EQ(h.rec.statuses.back().targets_out_of_order, 1);
+  EXPECT_EQ(h.rec.statuses.back().targets_out_of_order, 2 + StreamOrder::kRestartRun - 1);
 }
 
 // A holding answer says what this tick did (issue #10, honest fields).
@@ -371,7 +384,7 @@ TEST(Daemon, LocalRouteIsTheMostSpecificUpRoute) {
 }
 
 // daemon.tick_phase follow_targets: with a regular stream the ticks move, at
-// most 1 % of a period per tick, until they fall the margin after the
+// most 0.1 % of a period per tick, until they fall the margin after the
 // arrivals; an irregular stream never moves them.
 TEST(PhaseFollower, RegularArrivalsAreFollowedWithinTheStepBound) {
   const std::int64_t P = 1000000, margin = 100000;  // 1 kHz, 100 us
@@ -379,13 +392,13 @@ TEST(PhaseFollower, RegularArrivalsAreFollowedWithinTheStepBound) {
     PhaseFollower f(P, margin);
     std::int64_t deadline = P, shift_total = 0;
     std::int64_t wait_first = -1, wait_last = -1;
-    for (int k = 1; k <= 400; ++k) {
+    for (int k = 1; k <= 1500; ++k) {  // up to half a period to move, 1 us a tick
       // The newest target at or before this deadline (one a period, with 20 us of jitter).
       const std::int64_t jitter = (k * 7919 % 41 - 20) * 1000;
       std::int64_t arrival = (deadline - offset) / P * P + offset + jitter;
       if (arrival > deadline) arrival -= P;
       const std::int64_t shift = f.on_arrival(arrival, deadline);
-      ASSERT_LE(std::abs(shift), P / 100) << k;  // every output period within +-1 % of nominal
+      ASSERT_LE(std::abs(shift), P / 1000) << k;  // every output period within +-0.1 % of nominal
       shift_total += shift;
       if (k == 1) wait_first = deadline - arrival;
       wait_last = deadline - arrival;

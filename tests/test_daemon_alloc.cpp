@@ -103,7 +103,11 @@ TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
   deliver(before);
   now = monotonic_ns();
   counted_tick(5);
-  EXPECT_EQ(int(h.daemon->last_published().status), int(configuration_t::STALE_TARGET));
+  // Refused; a goal still being moved to is completed (MOVING), else it holds.
+  EXPECT_EQ(h.daemon->last_published().target_seq, 1003);
+  EXPECT_TRUE(h.daemon->last_published().status == configuration_t::STALE_TARGET ||
+              h.daemon->last_published().status == configuration_t::MOVING)
+      << int(h.daemon->last_published().status);
   before = h.daemon->targets_received();
   h.send(target_of(prev), 900, wall_utime() - 20'000'000);  // older seq and stamp: a late copy, dropped on receipt
   deliver(before);

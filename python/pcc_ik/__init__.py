@@ -32,7 +32,7 @@ __all__ = [
     "box_grid", "fk", "load_config", "parse_config", "random_orientations", "status_name", "tip_circle", "tip_sphere",
     "workspace", "STATUS_OK",
 ]
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 ArrayLike = npt.ArrayLike
 STATUS_OK = 0  # solve_batch's status code of an exact answer within every limit

@@ -60,15 +60,20 @@ SolverOptions with_budget(const Config& c) {
 
 bool all_finite(const configuration_t& m) {
   for (int i = 0; i < 3; ++i)
-    if (!std::isfinite(m.theta[i]) || !std::isfinite(m.phi[i]) || !std::isfinite(m.length[i])) return false;
+    if (!std::isfinite(m.theta[i]) || !std::isfinite(m.phi[i]) || !std::isfinite(m.length[i]) ||
+        !std::isfinite(m.bending_rate_x[i]) || !std::isfinite(m.bending_rate_y[i]) || !std::isfinite(m.length_rate[i]))
+      return false;
   return std::isfinite(m.position_error) && std::isfinite(m.orientation_error);
 }
 
-void write_configuration(const Configuration& q, configuration_t* m) {
+void write_configuration(const Configuration& q, const ConfigurationRate& rate, configuration_t* m) {
   for (int i = 0; i < 3; ++i) {
     m->theta[i] = q[i].theta;
     m->phi[i] = q[i].phi;
     m->length[i] = q[i].length;
+    m->bending_rate_x[i] = rate(3 * i);
+    m->bending_rate_y[i] = rate(3 * i + 1);
+    m->length_rate[i] = rate(3 * i + 2);
   }
 }
 
@@ -143,7 +148,7 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
   out_.tick = 0;
   out_.target_seq = out_.target_utime = out_.target_receive_utime = out_.solve_start_utime = -1;
   out_.status = configuration_t::NO_TARGET;
-  write_configuration(held_, &out_);
+  write_configuration(held_, rate_, &out_);
   out_.position_error = out_.orientation_error = 0.0;
   out_.solve_ns = 0;
   out_.certificate = 0;
@@ -154,6 +159,7 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
   actuators_out_.count = config_.actuators.count;
   actuators_out_.length.assign(config_.actuators.count, 0.0);
   actuators_out_.displacement.assign(config_.actuators.count, 0.0);
+  actuators_out_.velocity.assign(config_.actuators.count, 0.0);
   actuators_out_.instance_id = instance_.id;
   for (int j = 0; j < config_.actuators.count; ++j)
     status_.actuator_names += std::string(j ? "," : "") + config_.actuators.actuators[j].name.data();
@@ -194,8 +200,8 @@ void Daemon::on_target(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     return;
   }
   targets_received_.fetch_add(1, std::memory_order_relaxed);
-  switch (judge_seq(have_stream_, stream_seq_, stream_utime_, decoded_.seq, decoded_.utime)) {
-    case SeqVerdict::kOutOfOrder:  // a late copy: an answer to it would step back in time
+  switch (stream_order_.judge(decoded_.seq, decoded_.utime)) {
+    case SeqVerdict::kLate:  // a late copy: an answer to it would step back in time
       out_of_order_.fetch_add(1, std::memory_order_relaxed);
       return;
     case SeqVerdict::kRestart:
@@ -204,9 +210,6 @@ void Daemon::on_target(const lcm::ReceiveBuffer* rbuf, const std::string&) {
     case SeqVerdict::kAccept:
       break;
   }
-  have_stream_ = true;
-  stream_seq_ = decoded_.seq;
-  stream_utime_ = decoded_.utime;
   t.utime = decoded_.utime;
   t.seq = decoded_.seq;
   t.transit_us = sender_clock_.on_target(t.utime, t.receive_utime);
@@ -658,7 +661,10 @@ void Daemon::watch_drivers(std::int64_t now_ns) noexcept {
   }
 }
 
-void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
+void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_s) noexcept {
+  const double dt_s = elapsed_s > 0.0 ? elapsed_s : static_cast<double>(period_ns_) * 1e-9;
+  const Configuration before = held_;
+  refused_now_ = false;
   if (counters_.ticks == 0) {
     start_ns_ = window_start_ns_ = now_ns;
     next_status_ns_ = now_ns + status_period_ns_;
@@ -694,16 +700,36 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept {
     while (home_mailbox_.read(&ignored_home)) {
     }
     have_target_ = false;
-    moving_ = false;
+    moving_ = false;  // DISABLE, ESTOP, FAULT: hold at once (the driver's stop, not a motion)
     out_.status = mode_status(mode_);
   }
-  if (moving_) {  // one capped step along the straight line in (b, L) towards the goal
-    const SlewStep step = slew_step(held_, goal_, config_.daemon.motion, static_cast<double>(period_ns_) * 1e-9, &config_.actuators);
+  const MotionLimits& motion = config_.daemon.motion;
+  bool rate_set = false;
+  if (moving_ && motion.any_accel_cap()) {
+    // Acceleration-limited: from the published configuration and rate.
+    const MotionStep step =
+        motion_step(MotionState{held_, rate_}, goal_, motion, dt_s, config_.robot, &config_.actuators);
+    held_ = step.state.q;
+    rate_ = step.state.rate;
+    rate_set = true;
+    moving_ = !step.arrived;
+  } else if (moving_) {  // rate caps only: one capped step along the straight line in (b, L)
+    const SlewStep step = slew_step(held_, goal_, motion, dt_s, &config_.actuators);
     held_ = step.q;
     moving_ = !step.arrived;
-    out_.status = step.arrived ? configuration_t::OK : configuration_t::MOVING;
+  }
+  if (mode_ == Mode::kRunning && !refused_now_ &&
+      (moving_ || !same_configuration(held_, before) || out_.status == configuration_t::MOVING)) {
+    out_.status = moving_ ? configuration_t::MOVING : configuration_t::OK;
     hold(current_pose_);  // the errors of what is published
   }
+  // The pose stream stopped: an accepted goal is still completed; then hold,
+  // and say so (STALE_TARGET; a refusal's last_error stands).
+  if (mode_ == Mode::kRunning && have_target_ && !moving_ && stale(current_, now_ns)) {
+    out_.status = configuration_t::STALE_TARGET;
+  }
+  if (!rate_set) rate_ = configuration_rate(before, held_, dt_s);
+  if (!commanded_) rate_.setZero();
 
   publish_tick(now_ns);
 }
@@ -719,7 +745,6 @@ void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) n
   out_.target_utime = t.utime;
   out_.target_receive_utime = wall_utime();
   have_target_ = false;  // the pose stream's staleness does not apply to a configuration goal
-  moving_ = false;
   char text[kMaxErrorLength + 1];
   Configuration q = t.q;
   bool ok = true;
@@ -750,6 +775,7 @@ void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) n
     ok = false;
   }
   if (!ok) {
+    refused_now_ = true;
     set_error(text);
     return;
   }
@@ -764,6 +790,7 @@ void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) n
     moving_ = true;  // slewed below, within the caps
   } else {
     held_ = q;
+    moving_ = false;
     out_.status = configuration_t::OK;
     out_.position_error = out_.orientation_error = 0.0;
   }
@@ -783,8 +810,19 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
     current_pose_.p_BT = Vec3(t.position[0], t.position[1], t.position[2]);
     current_pose_.q_BT = Eigen::Quaterniond(t.orientation[0], t.orientation[1], t.orientation[2], t.orientation[3]);
     if (stale(t, now_ns)) {
+      // Refused (delayed in transit, or received too long ago): an accepted
+      // goal being moved to is still completed.
       out_.status = configuration_t::STALE_TARGET;
-      moving_ = false;
+      char text[kMaxErrorLength + 1];
+      std::snprintf(text, sizeof text,
+                    "target %lld refused: %.3g s late (delayed in transit beyond the sender's clock offset, or "
+                    "received too long ago; daemon.target_timeout_s = %.3g s)",
+                    static_cast<long long>(t.seq),
+                    std::max(static_cast<double>(t.transit_us) * 1e-6,
+                             static_cast<double>(saturating_sub(now_ns, t.receive_mono_ns)) * 1e-9),
+                    config_.daemon.target_timeout_s);
+      refused_now_ = true;
+      set_error(text);
       hold(current_pose_);
     } else {
       out_.solve_start_utime = wall_utime();
@@ -804,7 +842,7 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
                                                     (r.certificate.minimal ? configuration_t::CERTIFIED_MINIMAL : 0) |
                                                     (r.certificate.global_stage ? configuration_t::GLOBAL_STAGE : 0));
       if (n_solve_ < solve_us_.size()) solve_us_[n_solve_++] = static_cast<double>(r.solve_ns) * 1e-3;
-      moving_ = false;  // a new target replaces the goal, or stops the slew when it fails
+      // An accepted target replaces the goal; a refused one leaves it.
       switch (r.status) {
         case SolveStatus::kOk:
           if (motion.max_goal_distance > 0.0 && r.cost > motion.max_goal_distance) {
@@ -816,6 +854,7 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
                           "target refused: its solution is J = %.4g from the current configuration, beyond "
                           "daemon.motion.max_goal_distance = %.4g (wrong frame or units?)",
                           r.cost, motion.max_goal_distance);
+            refused_now_ = true;
             set_error(text);
             hold(current_pose_);
           } else if (char why[kMaxErrorLength + 1]; actuator_limit_violated(
@@ -827,10 +866,12 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
             // command path all the same: an answer outside them is never sent.
             out_.status = configuration_t::NO_SOLUTION_IN_LIMITS;
             ++counters_.targets_unreachable;
+            refused_now_ = true;
             set_error(why);
             hold(current_pose_);
           } else if (!motion.any_cap()) {
             held_ = r.configuration;
+            moving_ = false;
             out_.status = configuration_t::OK;
             out_.position_error = r.position_error;
             out_.orientation_error = r.orientation_error;
@@ -844,40 +885,41 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
           out_.status = r.status == SolveStatus::kOutOfReach ? configuration_t::OUT_OF_REACH
                                                              : configuration_t::NO_SOLUTION_IN_LIMITS;
           ++counters_.targets_unreachable;
+          refused_now_ = true;
           set_error(r.reason);
           hold(current_pose_);
           break;
         case SolveStatus::kInvalid:
           out_.status = configuration_t::INVALID_TARGET;
           ++counters_.targets_rejected;
+          refused_now_ = true;
           set_error(r.reason);
           out_.position_error = out_.orientation_error = 0.0;  // no pose to measure against
           break;
         case SolveStatus::kBudgetExceeded:
           out_.status = configuration_t::BUDGET_EXCEEDED;
           ++counters_.solves_over_budget;
+          refused_now_ = true;
           set_error(r.reason);
           hold(current_pose_);
           break;
       }
     }
-  } else if (have_target_ && out_.status != configuration_t::STALE_TARGET && stale(current_, now_ns)) {
-    out_.status = configuration_t::STALE_TARGET;  // the stream stopped: keep holding, say so
-    moving_ = false;
   }
 }
 
 void Daemon::publish_tick(std::int64_t now_ns) noexcept {
   out_.utime = wall_utime();
   out_.tick = counters_.ticks;
-  write_configuration(held_, &out_);
+  write_configuration(held_, rate_, &out_);
   if (!all_finite(out_)) {  // never publish a non-finite number, and never jump: hold the last command
     held_ = published_;
+    rate_.setZero();
     moving_ = false;
     fault("internal: a non-finite configuration was computed; holding the last published one");
     out_.status = configuration_t::FAULT;
     out_.position_error = out_.orientation_error = 0.0;
-    write_configuration(held_, &out_);
+    write_configuration(held_, rate_, &out_);
   }
   published_ = held_;
   publish_encoded(config_.daemon.channel_configuration, out_);
@@ -886,6 +928,7 @@ void Daemon::publish_tick(std::int64_t now_ns) noexcept {
     actuator_forward(config_.actuators, config_.robot, held_, &v);
     std::copy(v.length.begin(), v.length.begin() + v.count, actuators_out_.length.begin());
     std::copy(v.displacement.begin(), v.displacement.begin() + v.count, actuators_out_.displacement.begin());
+    for (int j = 0; j < v.count; ++j) actuators_out_.velocity[j] = actuator_row(config_.actuators.actuators[j]).dot(rate_);
     actuators_out_.utime = out_.utime;
     actuators_out_.tick = out_.tick;
     actuators_out_.target_seq = out_.target_seq;
@@ -1007,11 +1050,15 @@ void Daemon::run(const std::atomic<bool>& stop, std::atomic<bool>* reload_flag) 
     log_transitions();
   });
   TickClock clock(period_ns_, monotonic_ns() + period_ns_);
-  std::int64_t late = 0, missed = 0;
+  std::int64_t late = 0, missed = 0, last_deadline = 0;
   while (!stop.load(std::memory_order_relaxed)) {
     if (!clock.wait(monotonic_ns, &late, &missed)) continue;  // EINTR: check stop
     counters_.missed_ticks += missed;
-    tick(clock.deadline_ns() + late, late);
+    // The motion step is sized by the time since the last deadline (the phase
+    // follower and missed deadlines change it), not by the nominal period.
+    const std::int64_t deadline = clock.deadline_ns();
+    tick(deadline + late, late, last_deadline > 0 ? static_cast<double>(deadline - last_deadline) * 1e-9 : 0.0);
+    last_deadline = deadline;
     clock.shift(phase_shift_ns(clock.deadline_ns()));
   }
   receiver.join();

@@ -139,7 +139,9 @@ class Daemon {
   /// One tick at monotonic time now_ns, lateness_ns after its deadline:
   /// takes the newest target, solves it, publishes configuration_t, and the
   /// heartbeat when due. Real-time safe.
-  void tick(std::int64_t now_ns, std::int64_t lateness_ns) noexcept;
+  /// elapsed_s: the time since the last tick's deadline [s] (the motion step
+  /// is sized by it); 0 means one nominal period.
+  void tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_s = 0.0) noexcept;
 
   /// daemon.tick_phase: how far to move the following deadlines after the
   /// tick at deadline_ns [ns] (PhaseFollower); 0 in free mode or without a
@@ -244,8 +246,7 @@ class Daemon {
   std::atomic<std::uint64_t> own_written_{0};
   std::atomic<bool> spoofed_id_{false};  // a foreign message carried our own instance_id
   SenderClock sender_clock_;  // guarded by the target timeout (the constructor)
-  bool have_stream_ = false;
-  std::int64_t stream_seq_ = 0, stream_utime_ = 0;
+  StreamOrder stream_order_;
   std::int64_t last_foreign_log_ns_ = 0;
 
   // commands and the drivers' state (receive side)
@@ -310,6 +311,8 @@ class Daemon {
   bool have_last_solve_ = false;
   bool have_second_solve_ = false;
   bool moving_ = false;
+  ConfigurationRate rate_ = ConfigurationRate::Zero();  // the published velocity feed-forward (x per s)
+  bool refused_now_ = false;     // this tick refused a target: its status stands, the motion goes on  // the pose stream went stale (said once in last_error)
   configuration_t out_;
   actuator_command_t actuators_out_;  // preallocated to the model's count
   status_t status_;

@@ -175,7 +175,9 @@ int main(int argc, char** argv) {
   if (d.motion.any_cap() || d.motion.max_goal_distance > 0.0) {
     std::cerr << "pcc-ikd: motion: bending rate <= " << d.motion.max_bending_rate << " rad/s, length rate <= "
               << d.motion.max_length_rate << " m/s, actuator rate <= " << d.motion.max_actuator_rate
-              << " m/s (0: no cap), far-target guard J <= " << d.motion.max_goal_distance << " (0: none)\n";
+              << " m/s; bending accel <= " << d.motion.max_bending_accel << " rad/s^2, length accel <= "
+              << d.motion.max_length_accel << " m/s^2, actuator accel <= " << d.motion.max_actuator_accel
+              << " m/s^2 (0: no cap); far-target guard J <= " << d.motion.max_goal_distance << " (0: none)\n";
   } else {
     std::cerr << "pcc-ikd: motion: no caps (no daemon.motion section): every answer is published at once\n";
   }

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <cstdlib>
 #include <cstdint>
 #include <limits>
 
@@ -49,6 +50,20 @@ class SenderClock {
       reset();
     }
     future_run_ = 0;
+    // Later than the guard: delayed in transit, or the sender's clock stepped
+    // back. kJumpRun in a row with the same lateness, arriving at the pace
+    // they were stamped (a backlog flushed after a stall arrives bunched), are
+    // the clock: its history is dropped and this target is on time.
+    if (count_ > 0 && sample > saturating_sub(offset_us_, -jump_guard_us_)) {
+      if (late_run_ == 0 || std::llabs(saturating_sub(sample, late_sample_)) > jump_guard_us_ / 4) {
+        late_run_ = 0;
+        late_sample_ = sample, late_receive_ = receive_utime, late_utime_ = sender_utime;
+      }
+      const bool paced = 2 * saturating_sub(receive_utime, late_receive_) >= saturating_sub(sender_utime, late_utime_);
+      if (++late_run_ < kJumpRun || !paced) return saturating_sub(sample, offset_us_);
+      reset();
+    }
+    late_run_ = 0;
     samples_[next_] = sample;
     next_ = (next_ + 1) % kWindow;
     if (count_ < kWindow) ++count_;
@@ -58,32 +73,57 @@ class SenderClock {
     return saturating_sub(sample, offset);
   }
   /// A new sender (or the same one restarted): forget its clock.
-  void reset() noexcept { count_ = next_ = future_run_ = 0; }
+  void reset() noexcept { count_ = next_ = future_run_ = late_run_ = 0; }
   std::int64_t offset_us() const noexcept { return offset_us_; }
 
  private:
   std::array<std::int64_t, kWindow> samples_{};
   std::int64_t jump_guard_us_;
-  int count_ = 0, next_ = 0, future_run_ = 0;
+  int count_ = 0, next_ = 0, future_run_ = 0, late_run_ = 0;
   std::int64_t offset_us_ = 0;
+  std::int64_t late_sample_ = 0, late_receive_ = 0, late_utime_ = 0;  // the first of a late run
 };
 
-/// Order of the targets of one stream, by seq.
+/// The order of one sender's targets, by seq: is an older seq a late copy
+/// (never acted on) or the first targets of a sender that restarted?
 enum class SeqVerdict {
-  kAccept,      // newer (or the same) seq
-  kRestart,     // an older seq that starts a new stream: accept, and forget the old stream's clock
-  kOutOfOrder,  // an older seq from the same stream (a late copy): drop
+  kAccept,   // newer (or the same) seq
+  kRestart,  // a new stream: accept, and forget the old stream's clock
+  kLate,     // an older seq: a late or replayed copy, dropped (or the start of a restart not yet confirmed)
 };
 
-/// kRestart when the older seq comes with a newer stamp (the sender restarted
-/// and counts from 0 again), or is more than kReorderWindow behind (a log
-/// played again from its start); a late copy is neither.
-inline SeqVerdict judge_seq(bool have_held, std::int64_t held_seq, std::int64_t held_utime, std::int64_t seq,
-                            std::int64_t utime) noexcept {
-  constexpr std::int64_t kReorderWindow = 1000;  // [seq]
-  if (!have_held || seq >= held_seq) return SeqVerdict::kAccept;
-  if (utime > held_utime || saturating_sub(held_seq, seq) > kReorderWindow) return SeqVerdict::kRestart;
-  return SeqVerdict::kOutOfOrder;
-}
+class StreamOrder {
+ public:
+  /// Consecutive older-seq targets (seq + 1 each, stamps not going back)
+  /// that are a new stream rather than late copies: a restart on a host
+  /// whose clock is behind, a log played again from its start.
+  static constexpr int kRestartRun = 3;
+
+  /// An older seq with a newer stamp is a restart at once (a late copy
+  /// carries its old stamp); an older seq with an older stamp is a late copy
+  /// unless kRestartRun of them in a row continue each other.
+  SeqVerdict judge(std::int64_t seq, std::int64_t utime) noexcept {
+    if (!have_ || seq >= seq_) return take(seq, utime, SeqVerdict::kAccept);
+    if (utime > utime_) return take(seq, utime, SeqVerdict::kRestart);
+    run_ = (run_ > 0 && seq == run_seq_ + 1 && utime >= run_utime_) ? run_ + 1 : 1;
+    run_seq_ = seq;
+    run_utime_ = utime;
+    if (run_ >= kRestartRun) return take(seq, utime, SeqVerdict::kRestart);
+    return SeqVerdict::kLate;
+  }
+
+ private:
+  SeqVerdict take(std::int64_t seq, std::int64_t utime, SeqVerdict v) noexcept {
+    have_ = true;
+    seq_ = seq;
+    utime_ = utime;
+    run_ = 0;  // a late copy between two targets of the stream starts no restart
+    return v;
+  }
+  bool have_ = false;
+  std::int64_t seq_ = 0, utime_ = 0;
+  int run_ = 0;
+  std::int64_t run_seq_ = 0, run_utime_ = 0;
+};
 
 }  // namespace pcc

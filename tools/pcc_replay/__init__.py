@@ -1,6 +1,6 @@
 """pcc-replay: generate, play, record and report target streams for pcc-ikd."""
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 
 class ReplayError(Exception):

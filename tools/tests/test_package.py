@@ -57,7 +57,7 @@ def test_pip_install_into_a_fresh_venv_works_without_a_build_tree(tmp_path):
     run = lambda *a: subprocess.run([str(venv / "bin" / "pcc-replay"), *a], cwd=work, env=env,
                                     capture_output=True, text=True, timeout=120)
     r = run("--version")
-    assert r.returncode == 0 and r.stdout.strip() == "pcc-replay 0.3.0", r
+    assert r.returncode == 0 and r.stdout.strip() == "pcc-replay 0.4.0", r
     r = run("generate", "--shape", "circle", "--duration", "0.05", "-o", "s.lcm")
     assert r.returncode == 0, r.stderr
     where = subprocess.run([str(py), "-c", "import pcc_replay, pcc_replay.msgs as m; print(pcc_replay.__file__, m.__file__)"],

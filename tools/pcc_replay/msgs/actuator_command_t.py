@@ -14,11 +14,11 @@ class actuator_command_t(object):
     Fields are never reordered: recorded logs depend on the fingerprint.
     """
 
-    __slots__ = ["utime", "tick", "target_seq", "status", "instance_id", "count", "length", "displacement"]
+    __slots__ = ["utime", "tick", "target_seq", "status", "instance_id", "count", "length", "displacement", "velocity"]
 
-    __typenames__ = ["int64_t", "int64_t", "int64_t", "int8_t", "int64_t", "int32_t", "double", "double"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int8_t", "int64_t", "int32_t", "double", "double", "double"]
 
-    __dimensions__ = [None, None, None, None, None, None, ["count"], ["count"]]
+    __dimensions__ = [None, None, None, None, None, None, ["count"], ["count"], ["count"]]
 
     def __init__(self):
         self.utime = 0
@@ -65,6 +65,15 @@ class actuator_command_t(object):
         LCM Type: double[count]
         """
 
+        self.velocity = []
+        """
+        against the straight robot at nominal lengths [m]
+        Added in 0.4.0 (the fingerprint changed: docs/daemon.md): the velocity
+        feed-forward, d/dt of length along this tick's step (configuration_t's
+        rates mapped through the actuators' linear map) [m/s]; 0 while holding.
+        LCM Type: double[count]
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -76,6 +85,7 @@ class actuator_command_t(object):
         buf.write(struct.pack(">qqqbqi", self.utime, self.tick, self.target_seq, self.status, self.instance_id, self.count))
         buf.write(struct.pack('>%dd' % self.count, *self.length[:self.count]))
         buf.write(struct.pack('>%dd' % self.count, *self.displacement[:self.count]))
+        buf.write(struct.pack('>%dd' % self.count, *self.velocity[:self.count]))
 
     @staticmethod
     def decode(data: bytes):
@@ -93,12 +103,13 @@ class actuator_command_t(object):
         self.utime, self.tick, self.target_seq, self.status, self.instance_id, self.count = struct.unpack(">qqqbqi", buf.read(37))
         self.length = struct.unpack('>%dd' % self.count, buf.read(self.count * 8))
         self.displacement = struct.unpack('>%dd' % self.count, buf.read(self.count * 8))
+        self.velocity = struct.unpack('>%dd' % self.count, buf.read(self.count * 8))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if actuator_command_t in parents: return 0
-        tmphash = (0x64b10be0d054f752) & 0xffffffffffffffff
+        tmphash = (0xc86af4784ccbc806) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

@@ -13,11 +13,11 @@ class configuration_t(object):
     Fields are never reordered: recorded logs depend on the fingerprint.
     """
 
-    __slots__ = ["utime", "tick", "target_seq", "target_utime", "target_receive_utime", "solve_start_utime", "status", "theta", "phi", "length", "position_error", "orientation_error", "solve_ns", "instance_id", "certificate"]
+    __slots__ = ["utime", "tick", "target_seq", "target_utime", "target_receive_utime", "solve_start_utime", "status", "theta", "phi", "length", "position_error", "orientation_error", "solve_ns", "instance_id", "certificate", "bending_rate_x", "bending_rate_y", "length_rate"]
 
-    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int8_t", "double", "double", "double", "double", "double", "int32_t", "int64_t", "int8_t"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int8_t", "double", "double", "double", "double", "double", "int32_t", "int64_t", "int8_t", "double", "double", "double"]
 
-    __dimensions__ = [None, None, None, None, None, None, None, [3], [3], [3], None, None, None, None, None]
+    __dimensions__ = [None, None, None, None, None, None, None, [3], [3], [3], None, None, None, None, None, [3], [3], [3]]
 
     OK = 0
     """ one of the constants below """
@@ -153,6 +153,30 @@ class configuration_t(object):
         LCM Type: int8_t
         """
 
+        self.bending_rate_x = [ 0.0 for dim0 in range(3) ]
+        """
+        the global stage (family search / inextensible enumeration) ran
+        The velocity feed-forward (added in 0.4.0; the fingerprint changed with
+        it: docs/daemon.md): the rate of this tick's step, (this configuration
+        - the last tick's) / the time between the two ticks, in the smooth
+        coordinates b = theta (cos phi, sin phi); 0 while holding. With
+        daemon.motion's acceleration caps it changes by at most the caps per
+        tick. theta' = (b . b')/theta and phi' = (b x b')/theta^2 where theta > 0.
+        LCM Type: double[3]
+        """
+
+        self.bending_rate_y = [ 0.0 for dim0 in range(3) ]
+        """
+        d/dt of theta cos(phi) per segment [rad/s]
+        LCM Type: double[3]
+        """
+
+        self.length_rate = [ 0.0 for dim0 in range(3) ]
+        """
+        d/dt of theta sin(phi) per segment [rad/s]
+        LCM Type: double[3]
+        """
+
 
     def encode(self):
         buf = BytesIO()
@@ -166,6 +190,9 @@ class configuration_t(object):
         buf.write(struct.pack('>3d', *self.phi[:3]))
         buf.write(struct.pack('>3d', *self.length[:3]))
         buf.write(struct.pack(">ddiqb", self.position_error, self.orientation_error, self.solve_ns, self.instance_id, self.certificate))
+        buf.write(struct.pack('>3d', *self.bending_rate_x[:3]))
+        buf.write(struct.pack('>3d', *self.bending_rate_y[:3]))
+        buf.write(struct.pack('>3d', *self.length_rate[:3]))
 
     @staticmethod
     def decode(data: bytes):
@@ -185,12 +212,15 @@ class configuration_t(object):
         self.phi = struct.unpack('>3d', buf.read(24))
         self.length = struct.unpack('>3d', buf.read(24))
         self.position_error, self.orientation_error, self.solve_ns, self.instance_id, self.certificate = struct.unpack(">ddiqb", buf.read(29))
+        self.bending_rate_x = struct.unpack('>3d', buf.read(24))
+        self.bending_rate_y = struct.unpack('>3d', buf.read(24))
+        self.length_rate = struct.unpack('>3d', buf.read(24))
         return self
 
     @staticmethod
     def _get_hash_recursive(parents):
         if configuration_t in parents: return 0
-        tmphash = (0xdeaf8433cfdccecf) & 0xffffffffffffffff
+        tmphash = (0x511fbe0bd7a8ffe5) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None
