@@ -81,7 +81,11 @@ struct Checker {
   const MotionLimits& m;
   const ActuatorModel* act;
   ::testing::AssertionResult step(MotionState* s, const Configuration& goal, MotionStep* out) {
-    const MotionStep st = motion_step(*s, goal, m, kDt, c.robot, act);
+    return step(s, goal, ConfigurationRate::Zero(), out);
+  }
+  ::testing::AssertionResult step(MotionState* s, const Configuration& goal, const ConfigurationRate& goal_rate,
+                                  MotionStep* out) {
+    const MotionStep st = motion_step(*s, goal, goal_rate, m, kDt, c.robot, act);
     const ConfigurationRate dv = (st.state.rate - s->rate) / kDt;
     if (auto r = within(st.state.rate, m.max_bending_rate, m.max_length_rate, m.max_actuator_rate, act, "rate"); !r)
       return r;
@@ -227,4 +231,43 @@ TEST(MotionStep, AtTheGoalAtRestItArrivesAtOnce) {
   const MotionStep st = motion_step(MotionState{c.robot.initial, ConfigurationRate::Zero()}, c.robot.initial, m, kDt, c.robot);
   EXPECT_TRUE(st.arrived);
   EXPECT_TRUE(st.state.rate.isZero(0.0));
+}
+
+// A stream of goals that advance (a path within the caps), with the goal
+// rate taken from the last two goals, as pcc-ikd does: after the start every
+// tick lands on its goal exactly, and the caps hold; when the stream stops
+// the arm comes back to the last goal, exactly, within the caps.
+TEST(MotionStep, AStreamWithinTheCapsIsFollowedExactly) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
+  const ActuatorModel* act = &c.actuators;
+  MotionLimits m = c.daemon.motion;
+  auto g = rng(704);
+  for (int k = 0; k < std::max(3, cases() / 200); ++k) {
+    Checker ck{c, m, act};
+    // A circle of the first segment's bending vector and a slow length wave.
+    const double radius = uniform(g, 0.1, 0.5), omega = uniform(g, 1.0, 6.0);  // [rad], [rad/s]: speed <= 3 rad/s
+    auto path = [&](int tick) {
+      Configuration q = c.robot.initial;
+      const double t = tick * kDt;
+      q[0] = from_bending(BendingCoords{Vec2(radius * std::cos(omega * t), radius * std::sin(omega * t)),
+                                        c.robot.initial[0].length + 0.002 * std::sin(omega * t)});
+      return q;
+    };
+    MotionState s{path(0), ConfigurationRate::Zero()};
+    MotionStep st;
+    int on_goal = 0, ticks = 2000;
+    Configuration last = path(0);
+    for (int tick = 1; tick <= ticks; ++tick) {
+      const Configuration goal = path(tick);
+      const ConfigurationRate goal_rate = configuration_rate(last, goal, kDt);
+      last = goal;
+      ASSERT_TRUE(ck.step(&s, goal, goal_rate, &st)) << k << " tick " << tick;
+      if (tick > 500) on_goal += st.at_goal;
+    }
+    EXPECT_EQ(on_goal, ticks - 500) << "case " << k << ": radius " << radius << ", omega " << omega;
+    int tail = 0;
+    for (; tail < 100000 && !st.arrived; ++tail) ASSERT_TRUE(ck.step(&s, last, ConfigurationRate::Zero(), &st));
+    ASSERT_TRUE(st.arrived);
+    for (int i = 0; i < kNumSegments; ++i) EXPECT_EQ(s.q[i].length, last[i].length);
+  }
 }

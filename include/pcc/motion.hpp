@@ -73,7 +73,8 @@ struct MotionState {
 
 struct MotionStep {
   MotionState state;     // to publish this tick
-  bool arrived = false;  // at the goal, bit for bit, and at rest
+  bool at_goal = false;  // the configuration is the goal, bit for bit (the rate may not be 0 yet)
+  bool arrived = false;  // at the goal and at rest
   bool braking = false;  // the steering candidate would have left the limits: braked along the rate instead
 };
 
@@ -99,6 +100,17 @@ struct MotionStep {
 /// limits. Real-time safe.
 MotionStep motion_step(const MotionState& from, const Configuration& goal, const MotionLimits& limits, double dt_s,
                        const RobotModel& robot, const ActuatorModel* actuators = nullptr) noexcept;
+
+/// The same towards a goal that moves: a stream of targets whose goals
+/// advance at goal_rate (estimated by the caller from the last two goals).
+/// The plan is made in the frame that moves with the goal, so a stream
+/// within the caps is followed exactly, the configuration landing on each
+/// goal (at_goal) with the goal's rate; the caps and the limits hold as
+/// above. On the next tick without a newer goal pass goal_rate = 0: the goal
+/// is then at rest, and the arm decelerates within the caps and returns to it.
+MotionStep motion_step(const MotionState& from, const Configuration& goal, const ConfigurationRate& goal_rate,
+                       const MotionLimits& limits, double dt_s, const RobotModel& robot,
+                       const ActuatorModel* actuators = nullptr) noexcept;
 
 /// (x(to) - x(from)) / dt: the rate of a tick's step, what the daemon
 /// publishes as the velocity feed-forward. Real-time safe.

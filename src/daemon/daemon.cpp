@@ -705,24 +705,32 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_
   }
   const MotionLimits& motion = config_.daemon.motion;
   bool rate_set = false;
+  bool at_goal = false;
   if (moving_ && motion.any_accel_cap()) {
     // Acceleration-limited: from the published configuration and rate.
-    const MotionStep step =
-        motion_step(MotionState{held_, rate_}, goal_, motion, dt_s, config_.robot, &config_.actuators);
+    const MotionStep step = motion_step(MotionState{held_, rate_}, goal_, goal_rate_, motion, dt_s, config_.robot,
+                                        &config_.actuators);
     held_ = step.state.q;
     rate_ = step.state.rate;
     rate_set = true;
     moving_ = !step.arrived;
+    at_goal = step.at_goal;
   } else if (moving_) {  // rate caps only: one capped step along the straight line in (b, L)
     const SlewStep step = slew_step(held_, goal_, motion, dt_s, &config_.actuators);
     held_ = step.q;
     moving_ = !step.arrived;
+    at_goal = step.arrived;
   }
+  goal_rate_.setZero();  // the goal is at rest until a newer one comes
+  if (mode_ != Mode::kRunning) have_stream_goal_ = false;
   if (mode_ == Mode::kRunning && !refused_now_ &&
       (moving_ || !same_configuration(held_, before) || out_.status == configuration_t::MOVING)) {
-    out_.status = moving_ ? configuration_t::MOVING : configuration_t::OK;
+    // OK once the published configuration is the goal (also while moving on
+    // with a stream's rate), MOVING on the way.
+    out_.status = at_goal || !moving_ ? configuration_t::OK : configuration_t::MOVING;
     hold(current_pose_);  // the errors of what is published
   }
+  motion_time_s_ += dt_s;
   // The pose stream stopped: an accepted goal is still completed; then hold,
   // and say so (STALE_TARGET; a refusal's last_error stands).
   if (mode_ == Mode::kRunning && have_target_ && !moving_ && stale(current_, now_ns)) {
@@ -785,6 +793,7 @@ void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) n
   current_pose_.p_BT = tips[kNumSegments].p;
   current_pose_.q_BT = Eigen::Quaterniond(tips[kNumSegments].R);
   have_last_solve_ = have_second_solve_ = false;
+  have_stream_goal_ = false;  // a configuration goal is at rest
   if (config_.daemon.motion.any_cap()) {
     goal_ = q;
     moving_ = true;  // slewed below, within the caps
@@ -876,7 +885,16 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
             out_.position_error = r.position_error;
             out_.orientation_error = r.orientation_error;
           } else {
-            goal_ = r.configuration;  // slewed to below, from the last published configuration
+            // Moved to below, from the last published configuration. A
+            // stream's goals advance: their rate, from the last goal a few
+            // ticks back, lets the motion follow them exactly within the caps.
+            if (have_stream_goal_ && motion_time_s_ - stream_goal_time_s_ > 0.0 &&
+                counters_.ticks - stream_goal_tick_ <= kStreamGoalTicks)
+              goal_rate_ = configuration_rate(goal_, r.configuration, motion_time_s_ - stream_goal_time_s_);
+            goal_ = r.configuration;
+            have_stream_goal_ = true;
+            stream_goal_tick_ = counters_.ticks;
+            stream_goal_time_s_ = motion_time_s_;
             moving_ = true;
           }
           break;

@@ -148,28 +148,36 @@ ConfigurationRate configuration_rate(const Configuration& from, const Configurat
   return (to_x(to) - to_x(from)) / dt_s;
 }
 
-MotionStep motion_step(const MotionState& from, const Configuration& goal, const MotionLimits& m, double dt,
-                       const RobotModel& robot, const ActuatorModel* actuators) noexcept {
+MotionStep motion_step(const MotionState& from, const Configuration& goal, const ConfigurationRate& goal_rate,
+                       const MotionLimits& m, double dt, const RobotModel& robot,
+                       const ActuatorModel* actuators) noexcept {
   MotionStep out;
-  const ConfigurationRate x = to_x(from.q), g = to_x(goal), d = g - x;
+  const ConfigurationRate x = to_x(from.q), g = to_x(goal);
   const ConfigurationRate& v = from.rate;
-  const double D = d.norm();
-  if (D == 0.0 && v.isZero(0.0)) {
+  const ConfigurationRate& w = goal_rate;
+  // In the frame that moves with the goal (at w; at rest w = 0): the
+  // position relative to where the goal was a tick ago, and the rate.
+  const ConfigurationRate p = x - g + dt * w;
+  const double D = p.norm();
+  if (D == 0.0 && v.isZero(0.0) && w.isZero(0.0)) {
     out.state.q = goal;
-    out.arrived = true;
+    out.at_goal = out.arrived = true;
     return out;
   }
-  // The wanted rate: towards the goal at the speed that can still stop there.
-  ConfigurationRate wanted = ConfigurationRate::Zero();
-  bool lands = false;
+  // The wanted rate: towards the goal at the speed that can still stop there
+  // (relative to the goal), within the rate caps.
+  ConfigurationRate wanted = w;
+  bool lands = true;  // D = 0: moving on at w lands on the goal
   if (D > 0.0) {
-    const ConfigurationRate u = d / D;
+    const ConfigurationRate u = -p / D;
     const double V = cap_scale(u, m.max_bending_rate, m.max_length_rate, m.max_actuator_rate, actuators);
     const double A = cap_scale(u, m.max_bending_accel, m.max_length_accel, m.max_actuator_accel, actuators);
     double speed = stopping_speed(D, A * dt, dt, &lands);
     if (speed > V) speed = V, lands = false;
-    wanted = lands ? ConfigurationRate(d / dt) : ConfigurationRate(u * speed);
+    wanted += lands ? ConfigurationRate(-p / dt) : ConfigurationRate(u * speed);
   }
+  if (const double sv = cap_scale(wanted, m.max_bending_rate, m.max_length_rate, m.max_actuator_rate, actuators); sv < 1.0)
+    wanted *= sv, lands = false;
   // Towards it by at most the acceleration caps (the change scaled as a whole).
   const ConfigurationRate change = wanted - v;
   double mu = 1.0;
@@ -193,11 +201,16 @@ MotionStep motion_step(const MotionState& from, const Configuration& goal, const
     out.braking = true;
     lands = false;
   }
-  const bool at_goal = lands || (D == 0.0 && rate.isZero(0.0));
-  out.state.q = at_goal ? goal : from_x(next);
+  out.state.q = lands ? goal : from_x(next);
   out.state.rate = rate;
-  out.arrived = at_goal && rate.isZero(0.0);
+  out.at_goal = lands;
+  out.arrived = lands && rate.isZero(0.0);
   return out;
+}
+
+MotionStep motion_step(const MotionState& from, const Configuration& goal, const MotionLimits& m, double dt,
+                       const RobotModel& robot, const ActuatorModel* actuators) noexcept {
+  return motion_step(from, goal, ConfigurationRate::Zero(), m, dt, robot, actuators);
 }
 
 }  // namespace pcc
