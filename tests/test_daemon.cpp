@@ -384,7 +384,7 @@ TEST(Daemon, LocalRouteIsTheMostSpecificUpRoute) {
 }
 
 // daemon.tick_phase follow_targets: with a regular stream the ticks move, at
-// most 0.1 % of a period per tick, until they fall the margin after the
+// most 0.05 % of a period per tick, until they fall the margin after the
 // arrivals; an irregular stream never moves them.
 TEST(PhaseFollower, RegularArrivalsAreFollowedWithinTheStepBound) {
   const std::int64_t P = 1000000, margin = 100000;  // 1 kHz, 100 us
@@ -392,13 +392,13 @@ TEST(PhaseFollower, RegularArrivalsAreFollowedWithinTheStepBound) {
     PhaseFollower f(P, margin);
     std::int64_t deadline = P, shift_total = 0;
     std::int64_t wait_first = -1, wait_last = -1;
-    for (int k = 1; k <= 1500; ++k) {  // up to half a period to move, 1 us a tick
+    for (int k = 1; k <= 2500; ++k) {  // up to half a period to move, 0.5 us a tick
       // The newest target at or before this deadline (one a period, with 20 us of jitter).
       const std::int64_t jitter = (k * 7919 % 41 - 20) * 1000;
       std::int64_t arrival = (deadline - offset) / P * P + offset + jitter;
       if (arrival > deadline) arrival -= P;
       const std::int64_t shift = f.on_arrival(arrival, deadline);
-      ASSERT_LE(std::abs(shift), P / 1000) << k;  // every output period within +-0.1 % of nominal
+      ASSERT_LE(std::abs(shift), P / 2000) << k;  // every output period within +-0.05 % of nominal
       shift_total += shift;
       if (k == 1) wait_first = deadline - arrival;
       wait_last = deadline - arrival;

@@ -54,7 +54,7 @@ class TickClock {
 class PhaseFollower {
  public:
   static constexpr int kWindow = 32;             // arrivals
-  static constexpr double kMaxStep = 0.001;      // of a period, per tick: every period within +-0.1 % of daemon.rate_hz
+  static constexpr double kMaxStep = 0.0005;     // of a period, per tick: the tick rate within +-0.05 % of daemon.rate_hz
   static constexpr double kMinRegularity = 0.8;  // mean resultant length of the arrival phases
 
   PhaseFollower(std::int64_t period_ns, std::int64_t margin_ns) : period_(static_cast<double>(period_ns)), margin_(static_cast<double>(margin_ns)) {}
