@@ -662,7 +662,12 @@ void Daemon::watch_drivers(std::int64_t now_ns) noexcept {
 }
 
 void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_s) noexcept {
-  const double dt_s = elapsed_s > 0.0 ? elapsed_s : static_cast<double>(period_ns_) * 1e-9;
+  // The step is sized by the time that elapsed, at most one period: a
+  // shorter period (the phase follower) makes a shorter step; after a missed
+  // deadline the arm does not catch up with a larger one (a driver that
+  // assumes the nominal period sees no step beyond the caps).
+  const double period_s = static_cast<double>(period_ns_) * 1e-9;
+  const double dt_s = elapsed_s > 0.0 ? std::min(elapsed_s, period_s) : period_s;
   const Configuration before = held_;
   refused_now_ = false;
   if (counters_.ticks == 0) {

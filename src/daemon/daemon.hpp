@@ -139,8 +139,8 @@ class Daemon {
   /// One tick at monotonic time now_ns, lateness_ns after its deadline:
   /// takes the newest target, solves it, publishes configuration_t, and the
   /// heartbeat when due. Real-time safe.
-  /// elapsed_s: the time since the last tick's deadline [s] (the motion step
-  /// is sized by it); 0 means one nominal period.
+  /// elapsed_s: the time since the last tick's deadline [s]; the motion step
+  /// is sized by it, at most one nominal period (0: one nominal period).
   void tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_s = 0.0) noexcept;
 
   /// daemon.tick_phase: how far to move the following deadlines after the

@@ -91,9 +91,9 @@ def parser():
 
 
 def _caps(settings):
-    if not (settings.max_bending_rate or settings.max_length_rate or settings.max_actuator_rate):
-        return None
-    return (settings.max_bending_rate, settings.max_length_rate, 1.0 / settings.rate_hz, settings.max_actuator_rate)
+    caps = (settings.max_bending_rate, settings.max_length_rate, 1.0 / settings.rate_hz, settings.max_actuator_rate,
+            settings.max_bending_accel, settings.max_length_accel, settings.max_actuator_accel)
+    return caps if any(c for i, c in enumerate(caps) if i != 2) else None
 
 
 def _report_on(args, settings, recording, floor=None, json_path=None, plot_dir=None):

@@ -30,6 +30,9 @@ class Settings:
     max_bending_rate: float = 0.0  # daemon.motion [rad/s]; 0: no cap
     max_length_rate: float = 0.0   # [m/s]
     max_actuator_rate: float = 0.0 # [m/s]
+    max_bending_accel: float = 0.0  # daemon.motion [rad/s^2]; 0: no cap
+    max_length_accel: float = 0.0   # [m/s^2]
+    max_actuator_accel: float = 0.0 # [m/s^2]
     extra: dict = field(default_factory=dict)
 
 
@@ -63,4 +66,7 @@ def load(path):
                     cpu=int((d.get("realtime") or {}).get("cpu", -1)),
                     max_bending_rate=float((d.get("motion") or {}).get("max_bending_rate", 0.0)),
                     max_length_rate=float((d.get("motion") or {}).get("max_length_rate", 0.0)),
-                    max_actuator_rate=float((d.get("motion") or {}).get("max_actuator_rate", 0.0)))
+                    max_actuator_rate=float((d.get("motion") or {}).get("max_actuator_rate", 0.0)),
+                    max_bending_accel=float((d.get("motion") or {}).get("max_bending_accel", 0.0)),
+                    max_length_accel=float((d.get("motion") or {}).get("max_length_accel", 0.0)),
+                    max_actuator_accel=float((d.get("motion") or {}).get("max_actuator_accel", 0.0)))

@@ -87,7 +87,9 @@ def load_recording(path, settings):
 
 
 def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
-    """caps: (max_bending_rate [rad/s], max_length_rate [m/s], tick period [s]) of daemon.motion, or None."""
+    """caps: (max_bending_rate [rad/s], max_length_rate [m/s], tick period [s], max_actuator_rate [m/s],
+    max_bending_accel [rad/s^2], max_length_accel [m/s^2], max_actuator_accel [m/s^2]) of daemon.motion
+    (0: no cap), or None."""
     # A target is answered when an answer with its seq says OK (the first such
     # is its latency); the others are counted by what they got instead.
     first_ok, first_any = {}, {}
@@ -147,6 +149,24 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
         ticks = max(1, b.tick - a.tick)
         if a.count == b.count and a.count:
             act_step = max(act_step, max(abs(x - y) for x, y in zip(a.length, b.length)) / ticks)
+    # The largest per-tick change of the published rates (the velocity
+    # feed-forward) over the tick period: the acceleration a driver is asked
+    # for. pcc-ikd sizes every step by at most one period (after a missed
+    # deadline too), so consecutive ticks are judged over one period.
+    P = caps[2] if caps else (1.0 / 1000.0)
+    accel = {"bending_rad_s2": 0.0, "length_m_s2": 0.0, "actuator_m_s2": 0.0}
+    for (_, a), (_, b) in zip(configs, configs[1:]):
+        if b.tick != a.tick + 1:
+            continue
+        dt = P
+        for i in range(3):
+            accel["bending_rad_s2"] = max(accel["bending_rad_s2"], float(np.hypot(b.bending_rate_x[i] - a.bending_rate_x[i],
+                                                                                 b.bending_rate_y[i] - a.bending_rate_y[i])) / dt)
+            accel["length_m_s2"] = max(accel["length_m_s2"], abs(b.length_rate[i] - a.length_rate[i]) / dt)
+    for (_, a), (_, b) in zip(acts, acts[1:]):
+        if b.tick == a.tick + 1 and a.count == b.count and a.count:
+            accel["actuator_m_s2"] = max(accel["actuator_m_s2"],
+                                         max(abs(x - y) for x, y in zip(a.velocity, b.velocity)) / P)
     # What the solver proved about its successful solves (configuration_t.certificate):
     # one without CERTIFIED_MINIMAL is exact and in limits but a search cut by its budget.
     solved = [c for _, c in configs if c.certificate != 0]
@@ -177,7 +197,10 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
                        "largest_actuator_step_per_tick_m": act_step if acts else None,
                        "caps_per_tick": ({"bending_rad": caps[0] * caps[2], "length_m": caps[1] * caps[2],
                                           "actuator_m": (caps[3] * caps[2] if len(caps) > 3 else 0.0)}
-                                         if caps else None)},
+                                         if caps else None),
+                       "largest_acceleration": accel,
+                       "acceleration_caps": ({"bending_rad_s2": caps[4], "length_m_s2": caps[5],
+                                              "actuator_m_s2": caps[6]} if caps and len(caps) > 6 else None)},
         "actuator_commands": len(acts),
         "_series": {"e2e": e2e, "pos_err": pos_err, "period": period.tolist(),
                     "config_t": [c.utime for _, c in configs],
@@ -242,6 +265,13 @@ def format_table(r):
     if c.get("largest_actuator_step_per_tick_m") is not None:
         lines.append(f"actuator commands {r['actuator_commands']}: largest change of an actuator per tick "
                      f"{c['largest_actuator_step_per_tick_m']:.4g} m ({cap_text(caps and caps.get('actuator_m'))})")
+    acc, acaps = c.get("largest_acceleration"), c.get("acceleration_caps") or {}
+    if acc:
+        lines.append(f"per tick, largest change of the published rates / period: bending {acc['bending_rad_s2']:.4g} "
+                     f"rad/s^2 ({cap_text(acaps.get('bending_rad_s2'))}), length {acc['length_m_s2']:.4g} m/s^2 "
+                     f"({cap_text(acaps.get('length_m_s2'))})"
+                     + (f", actuator {acc['actuator_m_s2']:.4g} m/s^2 ({cap_text(acaps.get('actuator_m_s2'))})"
+                        if c.get("largest_actuator_step_per_tick_m") is not None else ""))
     return "\n".join(lines)
 
 
@@ -324,6 +354,13 @@ def cap_violations(r, slack=1e-12):
     if caps.get("length_m") and c["largest_length_step_per_tick_m"] > caps["length_m"] + slack:
         out.append(f"a tick changed a length by {c['largest_length_step_per_tick_m']:.6g} m, above the cap "
                    f"{caps['length_m']:.6g} m a tick")
+    # The acceleration caps, with 1e-9 relative slack for rounding.
+    acc, acaps = c.get("largest_acceleration") or {}, c.get("acceleration_caps") or {}
+    for key, what, unit in (("bending_rad_s2", "a bending rate", "rad/s^2"), ("length_m_s2", "a length rate", "m/s^2"),
+                            ("actuator_m_s2", "an actuator velocity", "m/s^2")):
+        if acaps.get(key) and acc.get(key, 0.0) > acaps[key] * (1 + 1e-9):
+            out.append(f"{what} changed by {acc[key]:.6g} {unit} (per tick, over the period), above the acceleration "
+                       f"cap {acaps[key]:.6g} {unit}")
     return out
 
 

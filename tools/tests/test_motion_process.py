@@ -115,19 +115,19 @@ def rates(m):
     return np.array([[m.bending_rate_x[i], m.bending_rate_y[i], m.length_rate[i]] for i in range(3)])
 
 
-def check_caps(configs, caps, period_tolerance=0.0):
+def check_caps(configs, caps):
     """Every published rate within the rate caps, every per-tick change of the
-    rate within the acceleration caps (1e-12 relative): of consecutive ticks,
-    where no deadline was missed between them (a missed deadline makes the
-    step span two periods, and the caps then allow twice the change)."""
+    rate within the acceleration caps times one period (1e-12 relative) over
+    consecutive ticks: pcc-ikd sizes a step by at most one period, also
+    after a missed deadline."""
     worst = {"bending_rate": 0.0, "length_rate": 0.0, "bending_accel": 0.0, "length_accel": 0.0}
     for a, b in zip(configs, configs[1:]):
         rb = rates(b)
         worst["bending_rate"] = max(worst["bending_rate"], max(np.hypot(rb[i, 0], rb[i, 1]) for i in range(3)))
         worst["length_rate"] = max(worst["length_rate"], max(abs(rb[:, 2])))
-        if b.tick != a.tick + 1 or b.utime - a.utime > 1500:
+        if b.tick != a.tick + 1:
             continue
-        d = (rb - rates(a)) / (PERIOD_S * (1 + period_tolerance))
+        d = (rb - rates(a)) / PERIOD_S
         worst["bending_accel"] = max(worst["bending_accel"], max(np.hypot(d[i, 0], d[i, 1]) for i in range(3)))
         worst["length_accel"] = max(worst["length_accel"], max(abs(d[:, 2])))
     for k in ("bending_rate", "length_rate", "bending_accel", "length_accel"):
@@ -318,4 +318,4 @@ def test_the_tick_rate_is_the_daemons_under_a_1009_hz_sender(tmp_path, daemons):
     print(f"tick rate under a 1009 Hz sender: {rate:.3f} Hz")
     assert abs(rate - 1000.0) <= 1.0, rate
     with d.lock:
-        check_caps(list(d.configs), CAPS, period_tolerance=1e-3)
+        check_caps(list(d.configs), CAPS)

@@ -11,7 +11,8 @@ SEGS = [(0.5, 0.3, 0.12), (0.4, 2.0, 0.12), (0.2, -1.0, 0.09)]
 
 
 def write_recording(path, settings, n=10, answered=9, bad_answer=None, status=configuration_t.OK, scale=1,
-                    extra_latency_us=0, status_at=None, jitter_seed=None, status_value=None, not_minimal_at=None):
+                    extra_latency_us=0, status_at=None, jitter_seed=None, status_value=None, not_minimal_at=None,
+                    length_rates=None):
     R, p, _ = forward_kinematics(SEGS)
     q = quaternion_from_matrix(R)
     log = lcm.EventLog(str(path), "w", overwrite=True)
@@ -29,6 +30,8 @@ def write_recording(path, settings, n=10, answered=9, bad_answer=None, status=co
             c.certificate = configuration_t.CERTIFIED_KKT | (0 if k == not_minimal_at else configuration_t.CERTIFIED_MINIMAL)
             segs = SEGS if k != bad_answer and k != not_minimal_at else [(0.5, 0.3, 0.12), (0.4, 2.0, 0.125), (0.2, -1.0, 0.09)]
             c.theta, c.phi, c.length = [s[0] for s in segs], [s[1] for s in segs], [s[2] for s in segs]
+            if length_rates is not None:
+                c.length_rate = [length_rates[k], 0.0, 0.0]
             noise = 0 if jitter_seed is None else int(np.random.default_rng(jitter_seed * 100003 + k).integers(0, 40))
             log.write_event(sent + 300 * scale + extra_latency_us + noise, settings.channel_configuration, c.encode())
     s = status_t()
@@ -73,6 +76,22 @@ def test_a_wrong_answer_and_a_jump_are_reported(settings, tmp_path):
     assert r["pose_error"]["position_m"]["max"] > 1e-4
     assert r["continuity"]["largest_step"] == pytest.approx(0.005 / 0.12)
     assert len(report.check_thresholds(r, max_pose_error=1e-9)) == 1
+
+
+def test_the_largest_acceleration_is_reported_and_gated(settings, tmp_path):
+    """Issue #19: the per-tick change of the published rates against the
+    acceleration caps; --check-caps fails on a change beyond them."""
+    rates = [0.0, 0.01, 0.02, 0.03, 0.03, 0.03, 0.02, 0.01, 0.0, 0.0]  # [m/s]: 10 m/s^2 at 1 kHz
+    write_recording(tmp_path / "r.lcm", settings, length_rates=rates)
+    rec = report.load_recording(str(tmp_path / "r.lcm"), settings)
+    caps = (0.0, 0.0, 1e-3, 0.0, 0.0, 10.0, 0.0)
+    r = report.analyse(*rec, settings.segments, caps=caps)
+    assert r["continuity"]["largest_acceleration"]["length_m_s2"] == pytest.approx(10.0)
+    assert report.cap_violations(r) == []
+    assert "length 10 m/s^2 (cap 10)" in report.format_table(r)
+    r = report.analyse(*rec, settings.segments, caps=caps[:5] + (9.0, 0.0))
+    v = report.cap_violations(r)
+    assert len(v) == 1 and "acceleration cap 9 m/s^2" in v[0], v
 
 
 def test_plots_and_json(settings, tmp_path):
