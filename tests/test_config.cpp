@@ -121,6 +121,11 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
       {kValid + "daemon: {motion: {max_bending_rate: 1e-300}}\n", {"daemon.motion.max_bending_rate", "more than a day"}},
       {kValid + "daemon: {motion: {max_length_rate: 1e-9}}\n", {"daemon.motion.max_length_rate", "more than a day"}},
       {kValid + "daemon: {tick_phase_margin_us: 800}\n", {"daemon.tick_phase_margin_us", "half a period"}},
+      // Issue #19: the acceleration caps.
+      {kValid + "daemon: {motion: {max_bending_accel: -1}}\n", {"daemon.motion.max_bending_accel", "outside"}},
+      {kValid + "daemon: {motion: {max_length_accel: 1e-300}}\n", {"daemon.motion.max_length_accel", "more than a day"}},
+      {kValid + "daemon: {motion: {max_actuator_accel: 1}}\n", {"daemon.motion.max_actuator_accel", "needs an `actuators:` section"}},
+      {kValid + "daemon: {motion: {max_bending_acel: 1}}\n", {"daemon.motion.max_bending_acel", "not a known key"}},
       // Only the providers the daemon is meant for (issue #10, security).
       {kValid + "daemon: {lcm_url: 'file:///tmp/x?mode=w'}\n", {"daemon.lcm_url", "provider 'file'", "not accepted"}},
       {kValid + "daemon: {lcm_url: 'udpm://239.255.76.67:7667?ttl=1'}\n", {"daemon.lcm_url", "ttl=1", "local_only"}},
