@@ -251,10 +251,11 @@ TEST_F(DaemonProcess, TracksGoesStaleAndShutsDownCleanly) {
                          std::chrono::seconds(5)))
       << slurp(log);
   std::vector<TargetPose> sent;
-  for (int k = 0; k < 400; ++k) {  // 0.4 s at 1 kHz
+  const auto start = std::chrono::steady_clock::now();
+  for (int k = 0; k < 400; ++k) {  // 0.4 s at 1 kHz, on a schedule (a sender at the tick rate)
     sent.push_back(target_of(path(k * 1e-3)));
     c.send(sent.back(), k);
-    std::this_thread::sleep_for(std::chrono::microseconds(1000));
+    std::this_thread::sleep_until(start + std::chrono::microseconds(1000 * (k + 1)));
   }
   ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.target_seq == 399; }, std::chrono::seconds(2)));
   const auto configs = c.configs();
@@ -266,7 +267,12 @@ TEST_F(DaemonProcess, TracksGoesStaleAndShutsDownCleanly) {
     ASSERT_TRUE(reaches(configuration_of(m), sent[m.target_seq])) << m.target_seq;
     ++answered_ok;
   }
-  EXPECT_GT(answered_ok, 300);
+  // The bundled caps limit the acceleration: the arm takes about 0.13 s to
+  // catch the stream from the straight start, then lands on every target
+  // (a sender that stalls for more than 3 ticks makes it brake and catch up;
+  // one whose targets fall irregularly between the ticks is followed within
+  // the caps, MOVING, not landing on each: that would take a jerk).
+  EXPECT_GT(answered_ok, 200);
   // The daemon's own latency: from the start of the solve for a new target to
   // the publish of its answer (the wait for the tick excluded), first answers.
   std::vector<double> latency_us;
@@ -325,6 +331,9 @@ TEST_F(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
                           std::chrono::milliseconds(100));
   }
   EXPECT_TRUE(answered) << "last answered seq " << c.configs().back().target_seq << " of " << last;
+  // Reached within the caps (the stream's last goal is completed exactly).
+  EXPECT_TRUE(c.wait_for([&](const configuration_t& m) { return m.target_seq == last && m.status == configuration_t::OK; },
+                         std::chrono::seconds(1)));
   const auto configs = c.configs();
   EXPECT_EQ(int(configs.back().status), int(configuration_t::OK));
   EXPECT_TRUE(reaches(configuration_of(configs.back()), target_of(path(last * 5e-5))));

@@ -85,7 +85,7 @@ struct Checker {
   }
   ::testing::AssertionResult step(MotionState* s, const Configuration& goal, const ConfigurationRate& goal_rate,
                                   MotionStep* out) {
-    const MotionStep st = motion_step(*s, goal, goal_rate, m, kDt, c.robot, act);
+    const MotionStep st = motion_step(*s, goal, goal_rate, 0.0, m, kDt, c.robot, act);
     const ConfigurationRate dv = (st.state.rate - s->rate) / kDt;
     if (auto r = within(st.state.rate, m.max_bending_rate, m.max_length_rate, m.max_actuator_rate, act, "rate"); !r)
       return r;

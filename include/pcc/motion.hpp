@@ -106,10 +106,12 @@ MotionStep motion_step(const MotionState& from, const Configuration& goal, const
 /// The plan is made in the frame that moves with the goal, so a stream
 /// within the caps is followed exactly, the configuration landing on each
 /// goal (at_goal) with the goal's rate; the caps and the limits hold as
-/// above. On the next tick without a newer goal pass goal_rate = 0: the goal
-/// is then at rest, and the arm decelerates within the caps and returns to it.
+/// above. goal_ahead_s > 0 aims at goal + goal_ahead_s * goal_rate (a tick
+/// between two targets of a stream: the goal extrapolated, at_goal then
+/// refers to that point). With goal_rate = 0 the goal is at rest, and the arm
+/// decelerates within the caps and returns to it.
 MotionStep motion_step(const MotionState& from, const Configuration& goal, const ConfigurationRate& goal_rate,
-                       const MotionLimits& limits, double dt_s, const RobotModel& robot,
+                       double goal_ahead_s, const MotionLimits& limits, double dt_s, const RobotModel& robot,
                        const ActuatorModel* actuators = nullptr) noexcept;
 
 /// (x(to) - x(from)) / dt: the rate of a tick's step, what the daemon

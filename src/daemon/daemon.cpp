@@ -668,8 +668,8 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_
   // assumes the nominal period sees no step beyond the caps).
   const double period_s = static_cast<double>(period_ns_) * 1e-9;
   const double dt_s = elapsed_s > 0.0 ? std::min(elapsed_s, period_s) : period_s;
-  const Configuration before = held_;
-  refused_now_ = false;
+  refused_now_ = accepted_now_ = false;
+  motion_time_s_ += dt_s;
   if (counters_.ticks == 0) {
     start_ns_ = window_start_ns_ = now_ns;
     next_status_ns_ = now_ns + status_period_ns_;
@@ -711,37 +711,41 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_
   const MotionLimits& motion = config_.daemon.motion;
   bool rate_set = false;
   bool at_goal = false;
+  const bool stepped = moving_;
   if (moving_ && motion.any_accel_cap()) {
     // Acceleration-limited: from the published configuration and rate.
-    const MotionStep step = motion_step(MotionState{held_, rate_}, goal_, goal_rate_, motion, dt_s, config_.robot,
-                                        &config_.actuators);
+    // Between two targets of a stream (a tick without a newer one, within
+    // kStreamGoalTicks) the goal is extrapolated at the stream's rate, so a
+    // late target does not make the arm brake; after that it is at rest.
+    const bool coasting = !accepted_now_ && have_stream_goal_ && counters_.ticks - stream_goal_tick_ <= kStreamGoalTicks;
+    const MotionStep step =
+        motion_step(MotionState{held_, rate_}, goal_, accepted_now_ || coasting ? goal_rate_ : ConfigurationRate::Zero(),
+                    coasting ? motion_time_s_ - stream_goal_time_s_ : 0.0, motion, dt_s, config_.robot,
+                    &config_.actuators);
     held_ = step.state.q;
     rate_ = step.state.rate;
     rate_set = true;
     moving_ = !step.arrived;
-    at_goal = step.at_goal;
+    at_goal = step.at_goal && !coasting;
   } else if (moving_) {  // rate caps only: one capped step along the straight line in (b, L)
     const SlewStep step = slew_step(held_, goal_, motion, dt_s, &config_.actuators);
     held_ = step.q;
     moving_ = !step.arrived;
     at_goal = step.arrived;
   }
-  goal_rate_.setZero();  // the goal is at rest until a newer one comes
   if (mode_ != Mode::kRunning) have_stream_goal_ = false;
-  if (mode_ == Mode::kRunning && !refused_now_ &&
-      (moving_ || !same_configuration(held_, before) || out_.status == configuration_t::MOVING)) {
+  if (mode_ == Mode::kRunning && !refused_now_ && (stepped || out_.status == configuration_t::MOVING)) {
     // OK once the published configuration is the goal (also while moving on
     // with a stream's rate), MOVING on the way.
     out_.status = at_goal || !moving_ ? configuration_t::OK : configuration_t::MOVING;
     hold(current_pose_);  // the errors of what is published
   }
-  motion_time_s_ += dt_s;
   // The pose stream stopped: an accepted goal is still completed; then hold,
   // and say so (STALE_TARGET; a refusal's last_error stands).
   if (mode_ == Mode::kRunning && have_target_ && !moving_ && stale(current_, now_ns)) {
     out_.status = configuration_t::STALE_TARGET;
   }
-  if (!rate_set) rate_ = configuration_rate(before, held_, dt_s);
+  if (!rate_set) rate_ = configuration_rate(published_, held_, dt_s);
   if (!commanded_) rate_.setZero();
 
   publish_tick(now_ns);
@@ -893,10 +897,12 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
             // Moved to below, from the last published configuration. A
             // stream's goals advance: their rate, from the last goal a few
             // ticks back, lets the motion follow them exactly within the caps.
-            if (have_stream_goal_ && motion_time_s_ - stream_goal_time_s_ > 0.0 &&
+            goal_rate_.setZero();
+            if (have_stream_goal_ && moving_ && motion_time_s_ - stream_goal_time_s_ > 0.0 &&
                 counters_.ticks - stream_goal_tick_ <= kStreamGoalTicks)
               goal_rate_ = configuration_rate(goal_, r.configuration, motion_time_s_ - stream_goal_time_s_);
             goal_ = r.configuration;
+            accepted_now_ = true;
             have_stream_goal_ = true;
             stream_goal_tick_ = counters_.ticks;
             stream_goal_time_s_ = motion_time_s_;

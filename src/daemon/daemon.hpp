@@ -315,11 +315,12 @@ class Daemon {
   // A stream's goal rate (daemon.motion acceleration caps): from the last
   // accepted pose goal, when it was taken at most kStreamGoalTicks ago.
   static constexpr std::int64_t kStreamGoalTicks = 3;
-  ConfigurationRate goal_rate_ = ConfigurationRate::Zero();  // for this tick's step only
+  ConfigurationRate goal_rate_ = ConfigurationRate::Zero();  // of the last stream goal
+  bool accepted_now_ = false;  // this tick accepted a pose goal
   bool have_stream_goal_ = false;
   std::int64_t stream_goal_tick_ = 0;
   double stream_goal_time_s_ = 0.0;
-  double motion_time_s_ = 0.0;  // the sum of the ticks' elapsed times [s]
+  double motion_time_s_ = 0.0;  // the sum of the ticks' (capped) elapsed times, this tick's included [s]
   bool refused_now_ = false;     // this tick refused a target: its status stands, the motion goes on  // the pose stream went stale (said once in last_error)
   configuration_t out_;
   actuator_command_t actuators_out_;  // preallocated to the model's count

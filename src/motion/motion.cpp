@@ -149,18 +149,19 @@ ConfigurationRate configuration_rate(const Configuration& from, const Configurat
 }
 
 MotionStep motion_step(const MotionState& from, const Configuration& goal, const ConfigurationRate& goal_rate,
-                       const MotionLimits& m, double dt, const RobotModel& robot,
+                       double goal_ahead_s, const MotionLimits& m, double dt, const RobotModel& robot,
                        const ActuatorModel* actuators) noexcept {
   MotionStep out;
-  const ConfigurationRate x = to_x(from.q), g = to_x(goal);
+  const ConfigurationRate x = to_x(from.q), g = to_x(goal) + goal_ahead_s * goal_rate;
   const ConfigurationRate& v = from.rate;
   const ConfigurationRate& w = goal_rate;
   // In the frame that moves with the goal (at w; at rest w = 0): the
   // position relative to where the goal was a tick ago, and the rate.
   const ConfigurationRate p = x - g + dt * w;
   const double D = p.norm();
+  const bool exact_goal = goal_ahead_s == 0.0;  // else g is not `goal` itself
   if (D == 0.0 && v.isZero(0.0) && w.isZero(0.0)) {
-    out.state.q = goal;
+    out.state.q = exact_goal ? goal : from_x(g);
     out.at_goal = out.arrived = true;
     return out;
   }
@@ -201,7 +202,7 @@ MotionStep motion_step(const MotionState& from, const Configuration& goal, const
     out.braking = true;
     lands = false;
   }
-  out.state.q = lands ? goal : from_x(next);
+  out.state.q = lands && exact_goal ? goal : from_x(next);
   out.state.rate = rate;
   out.at_goal = lands;
   out.arrived = lands && rate.isZero(0.0);
@@ -210,7 +211,7 @@ MotionStep motion_step(const MotionState& from, const Configuration& goal, const
 
 MotionStep motion_step(const MotionState& from, const Configuration& goal, const MotionLimits& m, double dt,
                        const RobotModel& robot, const ActuatorModel* actuators) noexcept {
-  return motion_step(from, goal, ConfigurationRate::Zero(), m, dt, robot, actuators);
+  return motion_step(from, goal, ConfigurationRate::Zero(), 0.0, m, dt, robot, actuators);
 }
 
 }  // namespace pcc
