@@ -409,6 +409,30 @@ TEST(PhaseFollower, RegularArrivalsAreFollowedWithinTheStepBound) {
   }
 }
 
+// Issue #19: a sender whose clock steps back by 1 s looks delayed; three
+// targets in a row with that delay, arriving at their pace, are the clock
+// (the third is on time), while a backlog flushed in a burst after a stall
+// stays delayed.
+TEST(SenderClock, AClockSteppingBackIsLearntAfterThreePacedTargetsABurstIsNot) {
+  const std::int64_t guard = 250000;  // [us]
+  SenderClock paced(guard), burst(guard);
+  std::int64_t t = 1000000000;  // receive clock [us]
+  for (int k = 0; k < 200; ++k, t += 1000) {  // 1 kHz, 80 us in transit
+    ASSERT_EQ(paced.on_target(t - 80, t), 0) << k;
+    ASSERT_EQ(burst.on_target(t - 80, t), 0) << k;
+  }
+  // The clock steps back by 1 s: same pace, stamps 1 s older.
+  for (int k = 0; k < SenderClock::kJumpRun; ++k, t += 1000) {
+    const std::int64_t transit = paced.on_target(t - 80 - 1000000, t);
+    if (k + 1 < SenderClock::kJumpRun) EXPECT_GT(transit, guard) << k;
+    else EXPECT_EQ(transit, 0) << "the third is the clock";
+  }
+  for (int k = 0; k < 10; ++k, t += 1000) EXPECT_EQ(paced.on_target(t - 80 - 1000000, t), 0);
+  // A stall of 0.5 s, then its backlog at once (stamps 1 ms apart, received together).
+  const std::int64_t flushed = t + 500000;
+  for (int k = 0; k < 10; ++k) EXPECT_GT(burst.on_target(t + 1000 * k - 80, flushed), guard) << k;
+}
+
 TEST(PhaseFollower, AnIrregularStreamNeverMovesTheTicks) {
   const std::int64_t P = 1000000;
   PhaseFollower f(P, 100000);

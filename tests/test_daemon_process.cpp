@@ -396,7 +396,9 @@ TEST_F(DaemonProcess, RestartMidStream) {
   ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.tick < 50 && m.status == configuration_t::NO_TARGET; },
                          std::chrono::seconds(5)));
   stream(200);
-  ASSERT_TRUE(c.wait_for([&](const configuration_t& m) { return m.target_seq == seq - 1; }, std::chrono::seconds(1)));
+  // The last target is reached (completed within the caps after the stream stops).
+  ASSERT_TRUE(c.wait_for([&](const configuration_t& m) { return m.target_seq == seq - 1 && m.status == configuration_t::OK; },
+                         std::chrono::seconds(1)));
   const configuration_t last = c.configs().back();
   EXPECT_EQ(int(last.status), int(configuration_t::OK));
   EXPECT_TRUE(reaches(configuration_of(last), target_of(path((seq - 1) * 1e-3))));

@@ -379,6 +379,19 @@ std::string num_text(double v) {
   return b;
 }
 
+// Field by field: a memcmp would also compare the structs' padding bytes.
+bool same_actuators(const ActuatorModel& a, const ActuatorModel& b) {
+  if (a.count != b.count) return false;
+  for (int j = 0; j < a.count; ++j) {
+    const Actuator &x = a.actuators[j], &y = b.actuators[j];
+    if (x.kind != y.kind || x.first_segment != y.first_segment || x.last_segment != y.last_segment ||
+        x.radius != y.radius || x.angle != y.angle || x.displacement_min != y.displacement_min ||
+        x.displacement_max != y.displacement_max || std::strcmp(x.name.data(), y.name.data()) != 0)
+      return false;
+  }
+  return true;
+}
+
 // What a running daemon cannot change: its bus, channels and rate, its robot's
 // geometry, actuators and start, its real-time set-up. "" when none differs.
 std::string immutable_difference(const Config& a, const Config& b) {
@@ -400,8 +413,7 @@ std::string immutable_difference(const Config& a, const Config& b) {
       {"daemon.require_enable", x.require_enable == y.require_enable},
       {"robot.initial", a.initial_measured == b.initial_measured &&
                             std::memcmp(&a.robot.initial, &b.robot.initial, sizeof a.robot.initial) == 0},
-      {"actuators", a.actuators.count == b.actuators.count &&
-                        std::memcmp(&a.actuators, &b.actuators, sizeof a.actuators) == 0},
+      {"actuators", same_actuators(a.actuators, b.actuators)},
   };
   for (const auto& [key, equal] : same)
     if (!equal) return key;

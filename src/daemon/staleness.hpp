@@ -4,7 +4,6 @@
 #pragma once
 
 #include <array>
-#include <cstdlib>
 #include <cstdint>
 #include <limits>
 
@@ -55,11 +54,12 @@ class SenderClock {
     // they were stamped (a backlog flushed after a stall arrives bunched), are
     // the clock: its history is dropped and this target is on time.
     if (count_ > 0 && sample > saturating_sub(offset_us_, -jump_guard_us_)) {
-      if (late_run_ == 0 || std::llabs(saturating_sub(sample, late_sample_)) > jump_guard_us_ / 4) {
+      const std::int64_t drift = saturating_sub(sample, late_sample_);  // saturated: no abs() of INT64_MIN
+      if (late_run_ == 0 || drift > jump_guard_us_ / 4 || drift < -(jump_guard_us_ / 4)) {
         late_run_ = 0;
         late_sample_ = sample, late_receive_ = receive_utime, late_utime_ = sender_utime;
       }
-      const bool paced = 2 * saturating_sub(receive_utime, late_receive_) >= saturating_sub(sender_utime, late_utime_);
+      const bool paced = saturating_sub(receive_utime, late_receive_) >= saturating_sub(sender_utime, late_utime_) / 2;
       if (++late_run_ < kJumpRun || !paced) return saturating_sub(sample, offset_us_);
       reset();
     }

@@ -1,5 +1,7 @@
 """The parts of the daemon's YAML configuration the tool needs (robot limits,
-channel names), with the daemon's defaults."""
+channel names, motion caps, the actuators' geometry), with the daemon's
+defaults. pcc-ikd validates the file; this reads what it accepts."""
+import math
 from dataclasses import dataclass, field
 
 import yaml
@@ -33,6 +35,10 @@ class Settings:
     max_bending_accel: float = 0.0  # daemon.motion [rad/s^2]; 0: no cap
     max_length_accel: float = 0.0   # [m/s^2]
     max_actuator_accel: float = 0.0 # [m/s^2]
+    # The actuators, in the daemon's order (actuator_command_t): dicts with
+    # name, kind, first and last segment (0-based), radius and angle per
+    # segment [m, rad], displacement_min and _max [m].
+    actuators: list = field(default_factory=list)
     extra: dict = field(default_factory=dict)
 
 
@@ -54,6 +60,10 @@ def load(path):
         raise ReplayError(f"{path}: robot.segments must list exactly 3 segments")
     d = (doc.get("daemon") or {})
     ch = d.get("channels") or {}
+    try:
+        actuators = _actuators(doc.get("actuators"), segs)
+    except (KeyError, TypeError, ValueError, IndexError) as e:
+        raise ReplayError(f"{path}: actuators: not as pcc-ikd reads them ({e}); check it with pcc-ikd --check-config")
     return Settings(segments=segs,
                     channel_target=ch.get("target", "PCC_TARGET"),
                     channel_configuration=ch.get("configuration", "PCC_CONFIGURATION"),
@@ -69,4 +79,37 @@ def load(path):
                     max_actuator_rate=float((d.get("motion") or {}).get("max_actuator_rate", 0.0)),
                     max_bending_accel=float((d.get("motion") or {}).get("max_bending_accel", 0.0)),
                     max_length_accel=float((d.get("motion") or {}).get("max_length_accel", 0.0)),
-                    max_actuator_accel=float((d.get("motion") or {}).get("max_actuator_accel", 0.0)))
+                    max_actuator_accel=float((d.get("motion") or {}).get("max_actuator_accel", 0.0)),
+                    actuators=actuators)
+
+
+def _actuators(section, segs):
+    """docs/actuators.md's `actuators:` section, as pcc-ikd orders it: group
+    by group, angle by angle."""
+    if not section:
+        return []
+    kind = section.get("kind", "tendon")
+    unit = math.pi / 180.0 if section.get("angle_unit", "radians") == "degrees" else 1.0
+    out = []
+    for g in section["groups"]:
+        seg = int(g["segment"]) - 1
+        first = 0 if kind == "tendon" else seg
+        crossed = list(range(first, seg + 1))
+        radii = g["radius"] if isinstance(g["radius"], list) else [g["radius"]] * len(crossed)
+        straight = sum(segs[i].length_nominal for i in crossed)
+        if "length" in g:
+            lo, hi = float(g["length"]["min"]) - straight, float(g["length"]["max"]) - straight
+        elif "displacement" in g:
+            lo, hi = float(g["displacement"]["min"]), float(g["displacement"]["max"])
+        else:
+            lo, hi = -math.inf, math.inf
+        prefix = "t" if kind == "tendon" else "c"
+        for k, angle in enumerate(g["angles"]):
+            radius, angles = [0.0] * 3, [0.0] * 3
+            for j, i in enumerate(crossed):
+                radius[i], angles[i] = float(radii[j]), float(angle) * unit
+            names = g.get("names") or []
+            out.append({"name": str(names[k]) if k < len(names) else f"{prefix}{seg + 1}.{k + 1}", "kind": kind,
+                        "first": first, "last": seg, "radius": radius, "angle": angles,
+                        "displacement_min": lo, "displacement_max": hi})
+    return out

@@ -284,7 +284,9 @@ def test_late_copies_restarts_and_clock_steps(tmp_path, daemons):
         assert not any(c.target_seq == old_seq for c in d.configs[n:]), "the late copy was acted on"
     d.wait_for(lambda: d.statuses[-1].targets_out_of_order == before + 1, 2.0, "the late copy was not counted")
 
-    def followed_within(seq0, n, offset_us, what, allowed=3):
+    # "Within a few targets": the first answered is at most `allowed` in (a
+    # target may also be superseded by the next within one tick: latest wins).
+    def followed_within(seq0, n, offset_us, what, allowed):
         with d.lock:
             since = len(d.configs)
         stream(d, seq0, n, offset_us)
@@ -295,11 +297,11 @@ def test_late_copies_restarts_and_clock_steps(tmp_path, daemons):
         assert first is not None and first - seq0 < allowed, f"{what}: first answered {first} of {seq0}.."
         with d.lock:
             assert d.configs[-1].status != configuration_t.STALE_TARGET, what
-    followed_within(0, 50, 0, "a restart with fresh stamps", allowed=1)
-    followed_within(0, 50, -5_000_000, "a restart on a host 5 s behind")
+    followed_within(0, 50, 0, "a restart with fresh stamps", allowed=2)
+    followed_within(0, 50, -5_000_000, "a restart on a host 5 s behind", allowed=4)
     # The same sender's clock steps: seq goes on.
-    followed_within(50, 50, -5_000_000 - 1_000_000, "a clock step back by 1 s")
-    followed_within(100, 50, -5_000_000, "a clock step forward by 1 s", allowed=1)
+    followed_within(50, 50, -5_000_000 - 1_000_000, "a clock step back by 1 s", allowed=4)
+    followed_within(100, 50, -5_000_000, "a clock step forward by 1 s", allowed=2)
 
 
 def test_the_tick_rate_is_the_daemons_under_a_1009_hz_sender(tmp_path, daemons):

@@ -20,5 +20,7 @@ daemon:                     # every key may be omitted (defaults shown)
   motion:                    # optional; without it there are no caps (the start-up line says so)
     max_bending_rate: 10.0   # [rad/s] per segment, on the bending vector: 10 mrad a tick at 1 kHz
     max_length_rate: 0.5     # [m/s] per segment
+    max_bending_accel: 200.0 # [rad/s^2] per segment: 0 to 10 rad/s in 50 ms (a trapezoid, docs/actuators.md)
+    max_length_accel: 10.0   # [m/s^2] per segment
     max_goal_distance: 25.0  # [J] a target farther than this is refused (wrong frame or units), not slewed to
   realtime: {priority: 0, lock_memory: false, cpu: -1}   # 0 / false / -1: not requested
