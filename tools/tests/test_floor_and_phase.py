@@ -21,7 +21,9 @@ def test_run_with_the_floor_and_both_tick_phases(tmp_path):
     out = tmp_path / "out"
     p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(no_motion_config(tmp_path)),
                         "--shape", "circle", "--rate", "1000",
-                        "--duration", "1", "--baseline", "--tick-phase", "both", "--daemon", str(BUILD / "pcc-ikd"),
+                        # 3 s: the phase moves 0.5 us a tick (0.05 % of a period), so reaching the
+                        # margin from the far side takes up to 1 s of the run.
+                        "--duration", "3", "--baseline", "--tick-phase", "both", "--daemon", str(BUILD / "pcc-ikd"),
                         "--lcm-url", "udpm://239.255.76.67:7706?ttl=0", "--out", str(out)],
                        capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
