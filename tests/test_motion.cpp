@@ -1,6 +1,7 @@
 // The acceleration-limited motion step (pcc::motion_step): caps tick by tick,
 // inside the limits, the trapezoid of the line from rest, the goal exactly.
 #include <pcc/config.hpp>
+#include <pcc/jacobian.hpp>
 #include <pcc/motion.hpp>
 
 #include <gtest/gtest.h>
@@ -15,15 +16,7 @@ namespace {
 constexpr double kDt = 1e-3;
 constexpr double kSlack = 1e-12;  // relative, on every cap
 
-ConfigurationRate x_of(const Configuration& q) {
-  ConfigurationRate x;
-  for (int i = 0; i < kNumSegments; ++i) {
-    const BendingCoords c = to_bending(q[i]);
-    x.segment<2>(3 * i) = c.b;
-    x(3 * i + 2) = c.length;
-  }
-  return x;
-}
+ConfigurationRate x_of(const Configuration& q) { return to_bending_vector(q); }
 
 /// Every cap of one kind on a rate (or a change of rate / dt), written out
 /// again here rather than through cap_scale.

@@ -1,5 +1,7 @@
 #include <pcc/actuators.hpp>
 
+#include <pcc/jacobian.hpp>
+
 #include <Eigen/SVD>
 #include <cmath>
 
@@ -95,17 +97,6 @@ InverseSolve inverse_solve(const ActuatorModel& model) {
   return out;
 }
 
-Configuration configuration_from(const Eigen::Matrix<double, 9, 1>& x) {
-  Configuration q;
-  for (int i = 0; i < kNumSegments; ++i) {
-    BendingCoords c;
-    c.b = x.segment<2>(3 * i);
-    c.length = x(3 * i + 2);
-    q[i] = from_bending(c);
-  }
-  return q;
-}
-
 }  // namespace
 
 ActuatorInverse actuator_inverse(const ActuatorModel& model, const std::vector<double>& lengths_m) {
@@ -116,7 +107,7 @@ ActuatorInverse actuator_inverse(const ActuatorModel& model, const std::vector<d
   if (s.status != ActuatorInverseStatus::kOk) return out;
   const Eigen::Map<const Eigen::VectorXd> l(lengths_m.data(), model.count);
   const Eigen::Matrix<double, 9, 1> x = s.M * l;
-  out.configuration = configuration_from(x);
+  out.configuration = from_bending_vector(x);
   out.residual_m = std::sqrt((s.A * x - l).squaredNorm() / model.count);
   return out;
 }
@@ -138,7 +129,7 @@ ActuatorInverse ActuatorInverseMap::apply(const double* lengths_m) const noexcep
   Eigen::Matrix<double, kMaxActuators, 1> l = Eigen::Matrix<double, kMaxActuators, 1>::Zero();
   for (int j = 0; j < count_; ++j) l(j) = lengths_m[j];
   const Eigen::Matrix<double, 9, 1> x = solve_ * l;
-  out.configuration = configuration_from(x);
+  out.configuration = from_bending_vector(x);
   out.residual_m = std::sqrt((rows_ * x - l).squaredNorm() / count_);
   return out;
 }

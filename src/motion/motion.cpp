@@ -1,5 +1,7 @@
 #include <pcc/motion.hpp>
 
+#include <pcc/jacobian.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -54,26 +56,9 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // points it tests are convex combinations of points within the limits.
 constexpr double kLimitSlack = 1e-12;
 
-ConfigurationRate to_x(const Configuration& q) noexcept {
-  ConfigurationRate x;
-  for (int i = 0; i < kNumSegments; ++i) {
-    const BendingCoords c = to_bending(q[i]);
-    x.segment<2>(3 * i) = c.b;
-    x(3 * i + 2) = c.length;
-  }
-  return x;
-}
-
-Configuration from_x(const ConfigurationRate& x) noexcept {
-  Configuration q;
-  for (int i = 0; i < kNumSegments; ++i) {
-    BendingCoords c;
-    c.b = x.segment<2>(3 * i);
-    c.length = x(3 * i + 2);
-    q[i] = from_bending(c);
-  }
-  return q;
-}
+// x of a configuration and back: jacobian.hpp's conversions.
+ConfigurationRate to_x(const Configuration& q) noexcept { return to_bending_vector(q); }
+Configuration from_x(const ConfigurationRate& x) noexcept { return from_bending_vector(x); }
 
 /// The largest speed s >= 0 along a line from which the remaining distance
 /// D can be covered without passing its end, decelerating by at most `a`
