@@ -20,6 +20,9 @@ APT_PACKAGES=(build-essential cmake ninja-build pkg-config python3-venv
 # and links libFuzzer (clang's runtime).
 APT_PACKAGES+=(python3-dev libclang-rt-14-dev)
 if [ "$PRESET" = fuzz ]; then APT_PACKAGES+=(clang); fi
+# The test command (PCC_TEST_DEPS=1) also needs a real browser for the test of
+# `pcc-replay view --web` (Playwright drives Debian's chromium; no download).
+if [ "${PCC_TEST_DEPS:-0}" = 1 ]; then APT_PACKAGES+=(chromium fonts-liberation); fi
 
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

@@ -34,6 +34,8 @@ while (($#)); do
   shift
 done
 cd "$ROOT"
+# The tests' own needs (a browser for the web view test): setup.sh installs them too.
+export PCC_TEST_DEPS=1
 LOGS="$ROOT/build/test-logs"
 mkdir -p "$LOGS"
 SUMMARY=()

@@ -1,4 +1,4 @@
-"""pcc-replay command line: generate, play, report, compare, run."""
+"""pcc-replay command line: generate, play, report, compare, run, view, export."""
 import argparse
 import json
 import os
@@ -87,7 +87,52 @@ def parser():
                    help="the daemon's daemon.tick_phase for this run (default: the config's); both: one run each, "
                         "side by side")
     _report_args(u)
+    v = sub.add_parser("view", help="a live 3-D view of the arm in Rerun, from the bus or from an LCM log "
+                                    "(pip install './tools[view]')")
+    _common(v)
+    v.add_argument("log", nargs="?", help="an lcm-logger log to view on its own time line (default: the bus, live)")
+    v.add_argument("--lcm-url", default=None, help="default: the config's daemon.lcm_url, else LCM's default")
+    v.add_argument("--save", metavar="OUT.rrd", help="write the recording to this file instead of opening a viewer")
+    v.add_argument("--web", action="store_true", help="serve Rerun's web viewer (for a machine without a display)")
+    v.add_argument("--web-port", type=int, default=9090, help="the web viewer's port (default 9090)")
+    v.add_argument("--grpc-port", type=int, default=9876,
+                   help="with --web: the port the recording is served on to the viewer (default 9876)")
+    v.add_argument("--scene-hz", type=float, default=30.0,
+                   help="the 3-D scene is logged at most this often per second of the time line (default 30); "
+                        "every message goes to the time series")
+    v.add_argument("--duration", type=float, help="live: stop after this many seconds (default: until Ctrl-C)")
+    x = sub.add_parser("export", help="an LCM log as MCAP for Foxglove and Lichtblick (JSON messages, "
+                                      "foxglove.SceneUpdate of the arm)")
+    _common(x)
+    x.add_argument("log", help="an lcm-logger log (or a pcc-replay recording)")
+    x.add_argument("--mcap", required=True, metavar="OUT", help="the MCAP file to write")
+    x.add_argument("--scene-hz", type=float, default=50.0,
+                   help="/pcc/scene at most this often per second of the log (default 50); every LCM message "
+                        "is exported")
     return ap
+
+
+def _view(args, settings):
+    from . import view
+    rr = view._rerun()
+    address = view.start(rr, args.save, args.web, args.web_port, spawn=not args.save and not args.web,
+                         grpc_port=args.grpc_port)
+    if address:
+        print(f"pcc-replay view: Rerun's web viewer at {address}", flush=True)
+    if args.log:
+        st = view.view_log(settings, args.log, args.scene_hz, rr)
+    else:
+        url = args.lcm_url if args.lcm_url is not None else settings.lcm_url
+        print(f"pcc-replay view: live from {url or 'the default LCM URL'} (Ctrl-C stops)", flush=True)
+        st = view.view_live(settings, url, args.scene_hz, args.duration, rr)
+    print(f"pcc-replay view: {st.configurations} configurations, {st.scenes} scenes"
+          + (f" written to {args.save}" if args.save else ""), flush=True)
+    if args.web and args.log:  # keep serving the recording until interrupted
+        while True:
+            import time
+            time.sleep(1)
+    rr.disconnect()
+    return 0 if st.configurations else 1
 
 
 def _caps(settings):
@@ -231,6 +276,19 @@ def main(argv=None):
             return 1 if failures else 0
         if args.command == "run":
             return _run(args, settings)
+        if args.command == "view":
+            return _view(args, settings)
+        if args.command == "export":
+            from . import export
+            counts, skipped = export.export_mcap(args.log, args.mcap, settings.channel_target,
+                                                 settings.channel_configuration, args.scene_hz)
+            for topic, n in sorted(counts.items()):
+                print(f"{topic}: {n} messages")
+            for ch, n in sorted(skipped.items()):
+                print(f"pcc-replay export: channel {ch}: {n} messages that are not pcc types, not exported",
+                      file=sys.stderr)
+            print(f"written to {args.mcap}")
+            return 0 if counts else 1
     except ReplayError as e:
         print(f"pcc-replay: {e}", file=sys.stderr)
         return 1

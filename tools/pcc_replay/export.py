@@ -5,8 +5,8 @@ are pcc types, JSON-encoded with a JSON schema derived from the LCM type
 decimal that reads back to the same double, non-finite doubles as the
 strings "NaN", "Infinity", "-Infinity"); `/pcc/scene` with a
 `foxglove.SceneUpdate` (entity `backbone`: a line strip per segment; entity
-`target`: the target pose as an arrow along its z axis) for every
-configuration, and `/tf` with the `foxglove.FrameTransform` of the base
+`target`: the target pose as an arrow along its z axis) of the configuration,
+at most 50 times a second of the log, and `/tf` with the `foxglove.FrameTransform` of the base
 frame."""
 from __future__ import annotations
 
@@ -147,8 +147,11 @@ def _foxglove_schema(name: str) -> Dict[str, Any]:
 
 
 def export_mcap(log_path: str, out_path: str, target_channel: str = "PCC_TARGET",
-                configuration_channel: str = "PCC_CONFIGURATION") -> Dict[str, int]:
-    """Writes the MCAP; returns the messages written per topic."""
+                configuration_channel: str = "PCC_CONFIGURATION",
+                scene_hz: float = 50.0) -> Tuple[Dict[str, int], Dict[str, int]]:
+    """Writes the MCAP; returns the messages written per topic, and those
+    skipped per LCM channel (not pcc types). The scene is written at most
+    scene_hz times a second of the log (every LCM message is exported)."""
     from mcap.writer import Writer
     try:
         log = lcm.EventLog(log_path, "r")
@@ -179,6 +182,7 @@ def export_mcap(log_path: str, out_path: str, target_channel: str = "PCC_TARGET"
 
         target = None
         wrote_tf = False
+        last_scene_ns = None
         for e in log:
             cls = type_of(e.data)
             if cls is None:
@@ -198,11 +202,11 @@ def export_mcap(log_path: str, out_path: str, target_channel: str = "PCC_TARGET"
                 wrote_tf = True
             if cls is target_pose_t and e.channel == target_channel:
                 target = (list(m.position), list(m.orientation))
-            if cls is configuration_t and e.channel == configuration_channel:
+            if cls is configuration_t and e.channel == configuration_channel and (
+                    last_scene_ns is None or t_ns - last_scene_ns >= 1e9 / scene_hz):
+                last_scene_ns = t_ns
                 write(SCENE_TOPIC, t_ns, scene_update(m, target, t_ns), "foxglove.SceneUpdate",
                       _foxglove_schema("foxglove.SceneUpdate"))
         w.finish()
     log.close()
-    for ch, n in skipped.items():
-        counts.setdefault("(skipped) " + ch, n)
-    return counts
+    return counts, skipped

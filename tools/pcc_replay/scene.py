@@ -31,19 +31,24 @@ def backbone(segments: Segments, samples: int = 16) -> Backbone:
     R = np.eye(3)
     p = np.zeros(3)
     strips, tips = [], []
+    f = np.linspace(0.0, 1.0, samples)
     for theta, phi, length in segments:
-        pts = [p.copy()]
-        for k in range(1, samples):
-            f = k / (samples - 1)
-            _, d = segment_transform(theta * f, phi, length * f)
-            pts.append(p + R @ d)
+        d = _chords(theta, phi, length, f)  # (samples, 3) in the segment's base frame
         Ri, di = segment_transform(theta, phi, length)
+        pts = p + d @ R.T
         p = p + R @ di
         R = R @ Ri
-        pts[-1] = p.copy()
-        strips.append(np.array(pts))
+        pts[-1] = p  # the tip, as forward_kinematics chains it
+        strips.append(pts)
         tips.append((R.copy(), p.copy()))
     return Backbone(strips, tips)
+
+
+def _chords(theta: float, phi: float, length: float, f: np.ndarray) -> np.ndarray:
+    """The segment cut at arc lengths f L: d = f L sinc(f theta / 2) e (Eqs. (10), (11)), all at once."""
+    half = 0.5 * theta * f
+    e = np.stack([np.sin(half) * np.cos(phi), np.sin(half) * np.sin(phi), np.cos(half)], axis=1)
+    return (length * f * np.sinc(half / np.pi))[:, None] * e
 
 
 def offset_lines(segments: Segments, actuators: Sequence[dict], samples: int = 16) -> List[np.ndarray]:
@@ -61,11 +66,13 @@ def offset_lines(segments: Segments, actuators: Sequence[dict], samples: int = 1
                 break
             if i >= a["first"]:
                 rho = a["radius"][i] * np.array([np.cos(a["angle"][i]), np.sin(a["angle"][i]), 0.0])
-                for k in range(samples):
-                    f = k / (samples - 1)
-                    Rs, d = segment_transform(theta * f, phi, length * f)
-                    # Rs of a cut segment is its frame at s: cross-sections do not twist (Eq. (2)).
-                    pts.append(p + R @ (d + Rs @ rho))
+                f = np.linspace(0.0, 1.0, samples)
+                half = 0.5 * theta * f
+                e = np.stack([np.sin(half) * np.cos(phi), np.sin(half) * np.sin(phi), np.cos(half)], axis=1)
+                # The frame at s (cross-sections do not twist, Eq. (2)) applied to rho:
+                # R(s) rho = (I - 2 e e^T) diag(1, 1, -1) rho (Eq. (31)), with rho_z = 0.
+                Rs_rho = rho - 2.0 * e * (e @ rho)[:, None]
+                pts.extend(p + (_chords(theta, phi, length, f) + Rs_rho) @ R.T)
             Ri, di = segment_transform(theta, phi, length)
             p = p + R @ di
             R = R @ Ri
