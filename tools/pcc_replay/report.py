@@ -207,8 +207,27 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
                     "bending": [[float(np.hypot(*bending_vector(c.theta[i], c.phi[i]))) for i in range(3)] for _, c in configs],
                     "act_t": [a.utime for _, a in acts], "act_disp": [list(a.displacement) for _, a in acts],
                     "arrival": [a for a, _ in sorted(first_ok.values(), key=lambda x: x[1].target_seq)],
-                    "stages": stages_t},
+                    "stages": stages_t,
+                    "snapshots": _snapshots(configs, targets, first_ok, pos_err)},
     }
+
+
+def _snapshots(configs, targets, first_ok, pos_err):
+    """The arm at a few ticks for the snapshot figure: the first answer, the
+    OK answer with the largest position error, the last answer. Each:
+    (label, [(theta, phi, L)] * 3, target position or None)."""
+    answered = [c for _, c in configs if c.target_seq >= 0]
+    if not answered:
+        return []
+    def target_of(c):
+        return list(targets[c.target_seq][1].position) if c.target_seq in targets else None
+    picks = [("first answer", answered[0])]
+    if pos_err:
+        ok = [c for _, c in sorted(first_ok.values(), key=lambda x: x[1].target_seq)]
+        worst = int(np.argmax(pos_err))
+        picks.append((f"largest error ({pos_err[worst]:.2g} m)", ok[worst]))
+    picks.append(("end", answered[-1]))
+    return [(label, list(zip(c.theta, c.phi, c.length)), target_of(c)) for label, c in picks]
 
 
 def fmt(v, width=10):
@@ -338,6 +357,21 @@ def plot(r, outdir):
     ax.set_xlabel("tick")
     ax.set_ylabel("publish period [us]")
     save(fig, "tick_period.png")
+    if s.get("snapshots"):
+        from . import scene
+        fig = plt.figure(figsize=(4 * len(s["snapshots"]), 4.2))
+        for k, (label, segments, target) in enumerate(s["snapshots"]):
+            ax3 = fig.add_subplot(1, len(s["snapshots"]), k + 1, projection="3d")
+            bb = scene.backbone(segments)
+            for strip, col in zip(bb.strips, scene.SEGMENT_COLORS):
+                ax3.plot(strip[:, 0], strip[:, 1], strip[:, 2], color=col, linewidth=3)
+            if target is not None:
+                ax3.scatter([target[0]], [target[1]], [target[2]], color="tab:red", s=30, label="target")
+            reach = float(sum(seg[2] for seg in segments))
+            ax3.set_xlim(-reach, reach), ax3.set_ylim(-reach, reach), ax3.set_zlim(-0.2 * reach, reach)
+            ax3.set_xlabel("x [m]"), ax3.set_ylabel("y [m]"), ax3.set_zlabel("z [m]")
+            ax3.set_title(label, fontsize=9)
+        save(fig, "arm_snapshots.png")
     return files
 
 

@@ -43,7 +43,7 @@ def test_run_answers_every_target_exactly_without_jumps(tmp_path):
     assert r["continuity"]["largest_step_per_target"] <= 5 * gen_step
     assert r["status_counts"]["OK"] > 0
     assert all((out / "plots" / f).is_file() for f in
-               ("latency_histogram.png", "latency_and_error_over_time.png", "tick_period.png"))
+               ("latency_histogram.png", "latency_and_error_over_time.png", "tick_period.png", "arm_snapshots.png"))
     assert "end to end" in p.stdout
 
 

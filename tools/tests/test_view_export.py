@@ -227,3 +227,31 @@ def test_view_web_loads_in_chromium_without_console_errors(tmp_path, tendon):
     finally:
         proc.terminate()
         proc.wait(10)
+
+
+@pytest.mark.parametrize("name", ["tendon.yaml", "chamber.yaml"])
+def test_the_drawn_actuators_are_the_daemons(name):
+    """The view's tendons and chambers (config.load's reading of `actuators:`
+    and scene.offset_lines) are the actuators pcc-ikd commands: each drawn
+    line, finely sampled, is as long as `pcc-ik actuate` says, on bent
+    configurations."""
+    from pcc_replay import scene
+    settings = config_mod.load(str(REPO / "config" / name))
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q = np.column_stack([rng.uniform(0.0, 1.5, 3), rng.uniform(-3, 3, 3), [0.12, 0.11, 0.09]])
+        line = json.dumps({"segments": [{"theta": t, "phi": p, "length": L} for t, p, L in q]}) + "\n"
+        p = subprocess.run([str(BUILD / "pcc-ik"), "actuate", "--config", str(REPO / "config" / name)],
+                           input=line, capture_output=True, text=True, check=True)
+        out = json.loads(p.stdout)
+        lengths = out["lengths"]
+        n = 2000
+        drawn = scene.offset_lines([tuple(r) for r in q], settings.actuators, samples=n)
+        assert len(drawn) == len(lengths) == 9
+        for a, ln, expect in zip(settings.actuators, drawn, lengths):
+            # n points per segment crossed; between segments the line steps to
+            # the next segment's radius (not part of the length).
+            parts = ln.reshape(-1, n, 3)
+            assert len(parts) == a["last"] - a["first"] + 1
+            length = float(sum(np.sum(np.linalg.norm(np.diff(part, axis=0), axis=1)) for part in parts))
+            assert abs(length - expect) <= 1e-6, (name, a["name"], length, expect)
