@@ -183,26 +183,26 @@ def export_mcap(log_path: str, out_path: str, target_channel: str = "PCC_TARGET"
         target = None
         wrote_tf = False
         last_scene_ns = None
-        for e in log:
-            cls = type_of(e.data)
+        for ev in log:
+            cls = type_of(ev.data)
             if cls is None:
-                skipped[e.channel] = skipped.get(e.channel, 0) + 1
+                skipped[ev.channel] = skipped.get(ev.channel, 0) + 1
                 continue
             try:
-                m = cls.decode(e.data)
+                m = cls.decode(ev.data)
             except ValueError:
-                skipped[e.channel] = skipped.get(e.channel, 0) + 1
+                skipped[ev.channel] = skipped.get(ev.channel, 0) + 1
                 continue
-            t_ns = int(e.timestamp) * 1000
-            write(e.channel, t_ns, to_json(m), f"pcc.{cls.__name__}", json_schema(cls))
+            t_ns = int(ev.timestamp) * 1000
+            write(ev.channel, t_ns, to_json(m), f"pcc.{cls.__name__}", json_schema(cls))
             if not wrote_tf:
                 tf = {"timestamp": _stamp(t_ns), "parent_frame_id": WORLD_FRAME, "child_frame_id": BASE_FRAME,
                       "translation": _xyz((0, 0, 0)), "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
                 write(TF_TOPIC, t_ns, tf, "foxglove.FrameTransform", _foxglove_schema("foxglove.FrameTransform"))
                 wrote_tf = True
-            if cls is target_pose_t and e.channel == target_channel:
+            if cls is target_pose_t and ev.channel == target_channel:
                 target = (list(m.position), list(m.orientation))
-            if cls is configuration_t and e.channel == configuration_channel and (
+            if cls is configuration_t and ev.channel == configuration_channel and (
                     last_scene_ns is None or t_ns - last_scene_ns >= 1e9 / scene_hz):
                 last_scene_ns = t_ns
                 write(SCENE_TOPIC, t_ns, scene_update(m, target, t_ns), "foxglove.SceneUpdate",

@@ -19,7 +19,7 @@ SEGMENT_COLORS = [(0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17)]  # R
 @dataclass
 class Backbone:
     strips: List[np.ndarray]  # per segment: (samples, 3) points from its base to its tip, in B [m]
-    tips: List[np.ndarray] = field(default_factory=list)  # per segment: its tip frame, (R (3, 3), p (3,))
+    tips: List[Tuple[np.ndarray, np.ndarray]] = field(default_factory=list)  # per segment: tip frame (R (3, 3), p (3,))
 
 
 def backbone(segments: Segments, samples: int = 16) -> Backbone:

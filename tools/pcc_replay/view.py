@@ -186,10 +186,10 @@ def view_log(settings, log_path: str, scene_hz: float = 30.0, rr=None) -> ViewSt
         log = lcm.EventLog(log_path, "r")
     except (IOError, OSError) as e:
         raise ReplayError(f"{log_path}: not an LCM log ({e})")
-    for e in log:
-        m = _decode(e.data)
+    for ev in log:
+        m = _decode(ev.data)
         if m is not None:
-            log_message(rr, st, e.channel, m, int(e.timestamp))
+            log_message(rr, st, ev.channel, m, int(ev.timestamp))
     log.close()
     st.flush(rr)
     return st
@@ -199,13 +199,17 @@ def view_live(settings, url: str, scene_hz: float = 30.0, duration_s: Optional[f
     """The bus, live, on the receive time line, until interrupted (or duration_s)."""
     rr = rr or _rerun()
     st = ViewState(settings, scene_hz)
-    lc = lcm.LCM(url)
-    if not lc.good():
-        raise ReplayError(f"LCM is not usable at '{url}'")
+    try:
+        lc = lcm.LCM(url)
+    except (RuntimeError, ValueError) as e:
+        raise ReplayError(f"LCM is not usable at '{url}': {e}")
+    def on(channel: str, data: bytes) -> None:
+        m = _decode(data)
+        if m is not None:
+            log_message(rr, st, channel, m, time.time_ns() // 1000)
     for ch in {settings.channel_target, settings.channel_configuration, settings.channel_status,
                settings.channel_actuators}:
-        lc.subscribe(ch.replace(".", "\\."), lambda c, d: (lambda m: m is not None and log_message(
-            rr, st, c, m, time.time_ns() // 1000))(_decode(d)))
+        lc.subscribe(ch.replace(".", "\\."), on)
     end = None if duration_s is None else time.monotonic() + duration_s
     try:
         while end is None or time.monotonic() < end:

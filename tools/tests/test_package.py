@@ -70,3 +70,12 @@ def test_pip_install_into_a_fresh_venv_works_without_a_build_tree(tmp_path):
                         "and target_pose_t.decode(e.data))\nprint(n)"],
                        cwd=work, env=env, capture_output=True, text=True, check=True)
     assert int(r.stdout) == 50
+
+
+def test_the_tool_is_type_clean():
+    """mypy over pcc_replay (the generated LCM classes excepted: tools/pyproject.toml)."""
+    import subprocess
+    import sys
+    p = subprocess.run([sys.executable, "-m", "mypy", "--no-error-summary", "pcc_replay"], capture_output=True,
+                       text=True, cwd=str(REPO / "tools"))
+    assert p.returncode == 0, p.stdout + p.stderr

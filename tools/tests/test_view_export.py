@@ -255,3 +255,33 @@ def test_the_drawn_actuators_are_the_daemons(name):
             assert len(parts) == a["last"] - a["first"] + 1
             length = float(sum(np.sum(np.linalg.norm(np.diff(part, axis=0), axis=1)) for part in parts))
             assert abs(length - expect) <= 1e-6, (name, a["name"], length, expect)
+
+
+def test_view_live_from_the_bus(tmp_path, tendon):
+    """Live: `view --lcm-url URL --save OUT --duration S` records what is
+    published on the bus while it runs (here a stand-in for pcc-ikd)."""
+    pytest.importorskip("rerun")
+    from rerun.chunk import RrdReader
+    url = "udpm://239.255.76.67:7745?ttl=0"
+    rrd = tmp_path / "live.rrd"
+    proc = subprocess.Popen([sys.executable, "-m", "pcc_replay.cli", "view", "--config",
+                             str(REPO / "config" / "tendon.yaml"), "--lcm-url", url, "--save", str(rrd),
+                             "--duration", "3"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            cwd=str(REPO / "tools"))
+    lc = lcm.LCM(url)
+    time.sleep(1.5)  # the view imports Rerun and subscribes
+    c = configuration_t()
+    c.theta, c.phi, c.length, c.target_seq = [0.5, 0.4, 0.2], [0.3, 2.0, -1.0], [0.12, 0.12, 0.09], 1
+    for k in range(500):  # 0.5 s at 1 kHz
+        c.tick, c.utime = k, int(time.time() * 1e6)
+        lc.publish(tendon.channel_configuration, c.encode())
+        time.sleep(0.001)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 0, out
+    assert "live from " + url in out
+    configs = int(out.split("pcc-replay view: ")[-1].split(" configurations")[0])
+    assert configs >= 450, out  # every message, from the bus
+    strips = [ch for ch in RrdReader(str(rrd)).stream() if ch.entity_path.lstrip("/") == "robot/backbone"]
+    assert strips, "no robot/backbone in the live recording"
+    last = strips[-1].to_record_batch().column("LineStrips3D:strips").to_pylist()[-1]
+    assert np.allclose(last[2][-1], cpp_tips([c])[0][2], atol=1e-6, rtol=0)
