@@ -51,9 +51,15 @@ def bootstrap_diff(a, b, q, rounds=1000, seed=0):
     if a.size == 0 or b.size == 0:
         return None
     rng = np.random.default_rng(seed)
-    ia = rng.integers(0, a.size, (rounds, a.size))
-    ib = rng.integers(0, b.size, (rounds, b.size))
-    d = np.percentile(b[ib], q, axis=1) - np.percentile(a[ia], q, axis=1)
+    # In chunks of rounds: at most about 2^23 indices at once (64 MB), not
+    # rounds x n (4.8 GB for a 10-minute 1 kHz run).
+    per_chunk = max(1, (1 << 23) // max(a.size, b.size))
+    d = np.empty(rounds)
+    for k in range(0, rounds, per_chunk):
+        r = min(per_chunk, rounds - k)
+        ia = rng.integers(0, a.size, (r, a.size))
+        ib = rng.integers(0, b.size, (r, b.size))
+        d[k:k + r] = np.percentile(b[ib], q, axis=1) - np.percentile(a[ia], q, axis=1)
     lo, hi = np.percentile(d, [2.5, 97.5])
     return {"base": float(np.percentile(a, q)), "candidate": float(np.percentile(b, q)),
             "change": float(np.percentile(b, q) - np.percentile(a, q)), "ci95": [float(lo), float(hi)]}

@@ -43,7 +43,7 @@ def _progress(i, n, start):
         return
     frac = i / n
     bar = "#" * int(30 * frac)
-    sys.stderr.write(f"\r[{bar:<30}] {i}/{n} targets, {time.time() - start:5.1f} s")
+    sys.stderr.write(f"\r[{bar:<30}] {i}/{n} targets, {time.monotonic() - start:5.1f} s")
     if i == n:
         sys.stderr.write("\n")
     sys.stderr.flush()
@@ -60,9 +60,9 @@ def enable_if_asked(lc, settings, wait_s=1.0):
         seen.append(configuration_t.decode(data).status)
 
     sub = lc.subscribe(settings.channel_configuration, on_config)
-    end = time.time() + wait_s
+    end = time.monotonic() + wait_s
     try:
-        while not seen and time.time() < end:
+        while not seen and time.monotonic() < end:
             lc.handle_timeout(20)
         if not seen or seen[-1] != configuration_t.DISABLED:
             return False
@@ -70,8 +70,8 @@ def enable_if_asked(lc, settings, wait_s=1.0):
         m.utime, m.seq, m.command = now_us(), 1, command_t.ENABLE
         lc.publish(settings.channel_command, m.encode())
         sys.stderr.write("pcc-replay: the daemon is DISABLED (daemon.require_enable): sent ENABLE\n")
-        end = time.time() + wait_s
-        while seen[-1] == configuration_t.DISABLED and time.time() < end:
+        end = time.monotonic() + wait_s
+        while seen[-1] == configuration_t.DISABLED and time.monotonic() < end:
             lc.handle_timeout(20)
         return True
     finally:
@@ -94,13 +94,13 @@ def play(stream, url, settings, record_path, speed=1.0, drain_s=0.5, target_chan
     rec = Recorder(lc, log, settings)
     sent = 0
     lateness_us = []
-    start = time.time()
+    start = time.monotonic()  # the schedule: immune to the wall clock stepping (NTP)
     t_first = stream[0][0]
     try:
         for i, (t, position, orientation) in enumerate(stream):
             due = start + ((t - t_first) / speed if speed > 0 else 0.0)
             while True:
-                wait = due - time.time()
+                wait = due - time.monotonic()
                 if wait <= 0:
                     break
                 lc.handle_timeout(max(0, int(wait * 1000) - 1) if wait > 0.002 else 0)
@@ -110,14 +110,14 @@ def play(stream, url, settings, record_path, speed=1.0, drain_s=0.5, target_chan
             data = m.encode()
             lc.publish(target_channel, data)
             log.write_event(m.utime, settings.channel_target, data)
-            lateness_us.append(max(0, m.utime - int(due * 1e6)) if speed > 0 else 0)
+            lateness_us.append(max(0, int((time.monotonic() - due) * 1e6)) if speed > 0 else 0)
             sent += 1
             while lc.handle_timeout(0) > 0:
                 pass
             if i % 100 == 0 or i + 1 == len(stream):
                 _progress(i + 1, len(stream), start)
-        end = time.time() + drain_s
-        while time.time() < end:
+        end = time.monotonic() + drain_s
+        while time.monotonic() < end:
             lc.handle_timeout(10)
     except KeyboardInterrupt:
         sys.stderr.write(f"\npcc-replay: interrupted after {sent} targets; the recording is kept\n")

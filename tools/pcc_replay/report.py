@@ -119,6 +119,13 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
         ep, eo = pose_error(list(zip(c.theta, c.phi, c.length)), t.position, t.orientation)
         pos_err.append(ep)
         ori_err.append(eo)
+    # A log played again (lcm-logplayer) carries the senders' old stamps:
+    # latency from them (transport to the daemon) is hours or years, not
+    # microseconds. Then only the receive side is reported.
+    replayed = bool(transport) and abs(float(np.median(transport))) > 1e6
+    if replayed:
+        transport = []
+        stages_t = [(a, 0.0, w, so, pu, b) for a, _, w, so, pu, b in stages_t]
     pub = np.array([c.utime for _, c in configs], dtype=float)
     period = np.diff(pub) if pub.size > 1 else np.array([])
     steps, per_target = [], []
@@ -141,6 +148,13 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
         name = STATUS_NAMES.get(c.status, str(c.status))
         counts[name] = counts.get(name, 0) + 1
     last_status = statuses[-1][1] if statuses else None
+    # Missed ticks in this recording: the heartbeat's counter is the daemon's
+    # lifetime; the recording's share is its last value minus its first (of
+    # the same daemon instance).
+    missed_in_recording = None
+    if statuses:
+        same = [st for _, st in statuses if st.instance_id == last_status.instance_id]
+        missed_in_recording = int(same[-1].missed_ticks - same[0].missed_ticks)
     nominal = float(np.median(period)) if period.size else 0.0
     lateness = (meta or {}).get("sender_lateness_us", [])
     acts = (meta or {}).get("_actuators", [])
@@ -176,13 +190,15 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
                  "global_stage": sum(1 for c in solved if c.certificate & configuration_t.GLOBAL_STAGE)}
     return {
         "targets_sent": len(targets),
+        "replayed_stamps": replayed,
         "certificates": certified,
         "targets_answered": len(first_ok),
         "targets_not_ok": not_ok,
         "targets_unanswered": len(targets) - len(first_any),
         "configurations": len(configs),
         "status_counts": counts,
-        "missed_ticks": int(last_status.missed_ticks) if last_status else None,
+        "missed_ticks": missed_in_recording,
+        "missed_ticks_lifetime": int(last_status.missed_ticks) if last_status else None,
         "decode_failures": int(last_status.decode_failures) if last_status else None,
         "latency_us": {"end_to_end": stats(e2e), "transport": stats(transport), "wait_for_tick": stats(wait),
                        "solve": stats(solve), "publish": stats(publish), "return_transport": stats(back)},
@@ -245,7 +261,11 @@ def format_table(r):
              f"never answered {r['targets_unanswered']} (superseded by a newer one within a tick, or lost)",
              f"configurations received {r['configurations']}; statuses: "
              + ", ".join(f"{k} {v}" for k, v in sorted(r["status_counts"].items())),
-             f"missed ticks {r['missed_ticks']}, decode failures {r['decode_failures']}"]
+             f"missed ticks {r['missed_ticks']} in this recording (the daemon's lifetime: "
+             f"{r.get('missed_ticks_lifetime')}), decode failures {r['decode_failures']}"]
+    if r.get("replayed_stamps"):
+        lines.append("the targets' stamps are far from their receive times (a log played again, e.g. with "
+                     "lcm-logplayer): latency is reported from the receive side only, without the transport stage")
     cert = r.get("certificates")
     if cert:
         lines.append(f"successful solves {cert['solves']}: KKT-certified {cert['kkt']}, certified minimal "

@@ -34,9 +34,10 @@ def write_recording(path, settings, n=10, answered=9, bad_answer=None, status=co
                 c.length_rate = [length_rates[k], 0.0, 0.0]
             noise = 0 if jitter_seed is None else int(np.random.default_rng(jitter_seed * 100003 + k).integers(0, 40))
             log.write_event(sent + 300 * scale + extra_latency_us + noise, settings.channel_configuration, c.encode())
-    s = status_t()
-    s.utime, s.missed_ticks, s.decode_failures, s.last_error = t0 + 20000, 3, 2, ""
-    log.write_event(t0 + 20000, settings.channel_status, s.encode())
+    for at, missed in ((t0 + 1, 1), (t0 + 20000, 3)):  # the heartbeat's lifetime counter: 1 at the start
+        s = status_t()
+        s.utime, s.missed_ticks, s.decode_failures, s.last_error = at, missed, 2, ""
+        log.write_event(at, settings.channel_status, s.encode())
     log.close()
 
 
@@ -55,7 +56,7 @@ def test_known_answers(settings, tmp_path):
     assert r["pose_error"]["position_m"]["max"] < 1e-15
     assert r["continuity"]["largest_step"] == 0.0
     assert r["status_counts"] == {"OK": 9}
-    assert r["missed_ticks"] == 3 and r["decode_failures"] == 2
+    assert r["missed_ticks"] == 2 and r["missed_ticks_lifetime"] == 3 and r["decode_failures"] == 2
     assert report.check_thresholds(r, max_p99_latency_us=400, max_pose_error=1e-9) == []
     assert len(report.check_thresholds(r, max_p99_latency_us=250)) == 1
     assert r["certificates"] == {"solves": 9, "kkt": 9, "minimal": 9, "global_stage": 0}
@@ -98,7 +99,7 @@ def test_plots_and_json(settings, tmp_path):
     write_recording(tmp_path / "r.lcm", settings)
     r = report.analyse(*report.load_recording(str(tmp_path / "r.lcm"), settings), settings.segments)
     files = report.plot(r, str(tmp_path / "plots"))
-    assert len(files) == 4 and all((tmp_path / "plots" / f.split("/")[-1]).stat().st_size > 1000 for f in files)
+    assert len(files) == 5 and any(f.endswith("arm_snapshots.png") for f in files) and all((tmp_path / "plots" / f.split("/")[-1]).stat().st_size > 1000 for f in files)
     report.write_json(r, str(tmp_path / "r.json"))
     assert "_series" not in (tmp_path / "r.json").read_text()
 
@@ -154,3 +155,33 @@ def test_the_largest_step_per_tick_is_held_against_the_caps(settings, tmp_path):
     assert "length 0.005 m (cap 0.0005)" in report.format_table(r)
     ok = report.analyse(*rec, settings.segments, (10.0, 10.0, 1e-3))
     assert report.check_thresholds(ok, check_caps=True) == []
+
+
+def test_replayed_stamps_are_detected_and_not_taken_for_latency(settings, tmp_path):
+    """A log played with lcm-logplayer carries its senders' old stamps: the
+    transport latency is not reported (it would be years), the receive-side
+    latency is."""
+    write_recording(tmp_path / "r.lcm", settings)
+    # The same recording, its targets' stamps a year old (as a replayed log's).
+    old = lcm.EventLog(str(tmp_path / "r.lcm"), "r")
+    new = lcm.EventLog(str(tmp_path / "replayed.lcm"), "w", overwrite=True)
+    year_us = 365 * 86400 * 1_000_000
+    for e in old:
+        data = e.data
+        if e.channel == settings.channel_target:
+            m = target_pose_t.decode(data)
+            m.utime -= year_us
+            data = m.encode()
+        elif e.channel == settings.channel_configuration:
+            c = configuration_t.decode(data)
+            c.target_utime -= year_us
+            data = c.encode()
+        new.write_event(e.timestamp, e.channel, data)
+    new.close()
+    r = report.analyse(*report.load_recording(str(tmp_path / "replayed.lcm"), settings), settings.segments)
+    assert r["replayed_stamps"] is True
+    assert r["latency_us"]["transport"] is None
+    assert r["latency_us"]["end_to_end"]["p50"] == 300
+    assert "played again" in report.format_table(r)
+    r = report.analyse(*report.load_recording(str(tmp_path / "r.lcm"), settings), settings.segments)
+    assert r["replayed_stamps"] is False and r["latency_us"]["transport"]["p50"] == 50
