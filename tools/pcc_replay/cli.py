@@ -60,8 +60,14 @@ def parser():
     _common(c)
     c.add_argument("baseline")
     c.add_argument("candidate")
-    c.add_argument("--max-bending-diff", type=float, default=1e-9, help="[rad] per segment (default 1e-9)")
-    c.add_argument("--max-length-diff", type=float, default=1e-9, help="[m] per segment (default 1e-9)")
+    c.add_argument("--max-bending-diff", type=float, default=1e-9,
+                   help="[rad] per segment (default 1e-9; with motion caps at least what --timing-ticks allow)")
+    c.add_argument("--max-length-diff", type=float, default=1e-9,
+                   help="[m] per segment (default 1e-9; with motion caps at least what --timing-ticks allow)")
+    c.add_argument("--timing-ticks", type=float, default=3.0,
+                   help="with daemon.motion rate caps, where a target lands within a tick decides where the arm "
+                        "is when the next is solved: answers may differ by what the caps allow in this many ticks "
+                        "(default 3)")
     c.add_argument("--max-status-changes", type=int, default=0, help="(default 0)")
     c.add_argument("--max-deadline-changes", type=int, default=0,
                    help="answers that are BUDGET_EXCEEDED in one recording only (default 0)")
@@ -260,6 +266,7 @@ def main(argv=None):
             return _report(args, settings, args.recording)
         if args.command == "compare":
             from . import compare, report
+            from .lcmtypes import configuration_t
             base = report.load_recording(args.baseline, settings)
             cand = report.load_recording(args.candidate, settings)
             r = compare.compare(base, cand, settings.segments)
@@ -269,7 +276,17 @@ def main(argv=None):
             if args.plot:
                 for f in compare.plot(r, base, cand, args.plot):
                     print(f"plot: {f}")
-            failures = compare.gates(r, args.max_bending_diff, args.max_length_diff, args.max_status_changes,
+            max_b, max_l = args.max_bending_diff, args.max_length_diff
+            moving = any(c.status == configuration_t.MOVING for rec in (base, cand) for _, c in rec[1])
+            if moving and (settings.max_bending_rate or settings.max_length_rate):
+                # The slewed path depends on when each target lands within a
+                # tick: compare what was decided within the caps' timing tolerance.
+                span = args.timing_ticks / settings.rate_hz
+                max_b = max(max_b, settings.max_bending_rate * span)
+                max_l = max(max_l, settings.max_length_rate * span)
+                print(f"motion caps: answers compared within {args.timing_ticks:g} ticks of motion "
+                      f"({max_b:.3g} rad, {max_l:.3g} m)")
+            failures = compare.gates(r, max_b, max_l, args.max_status_changes,
                                      args.max_p50_increase_us, args.max_p99_increase_us, args.max_deadline_changes)
             for f in failures:
                 print(f"pcc-replay: regression: {f}", file=sys.stderr)

@@ -82,11 +82,18 @@ def compare(base, cand, limits):
         raise ReplayError("the recordings share no target seq: they are not of the same stream")
     ba, ca = _answers(bt, bc), _answers(ct, cc)
     changes, deadlines, worst_b, worst_l = [], [], (0.0, None), (0.0, None)
+    undecided = 0
     for seq in common:
         fa, oka, _ = ba.get(seq, (None, None, None))
         fb, okb, _ = ca.get(seq, (None, None, None))
         sa = "OK" if oka is not None else (STATUS_NAMES.get(fa.status, str(fa.status)) if fa else "none")
         sb = "OK" if okb is not None else (STATUS_NAMES.get(fb.status, str(fb.status)) if fb else "none")
+        if "MOVING" in (sa, sb):
+            # With motion caps a target that a newer one replaced while the
+            # arm was still on its way was never decided on that side (which
+            # one is, is timing): not a change of what the daemon decided.
+            undecided += 1
+            continue
         if sa != sb:
             # A solve that ran out of its time budget on one side only is a
             # deadline change (timing: the host stalled, or the solver got
@@ -134,7 +141,8 @@ def compare(base, cand, limits):
             "largest_bending_difference_rad": {"value": worst_b[0], "seq": worst_b[1]},
             "largest_length_difference_m": {"value": worst_l[0], "seq": worst_l[1]},
             "largest_actuator_difference_m": act_diff,
-            "status_changes": changes, "deadline_changes": deadlines, "latency_us": latency}
+            "status_changes": changes, "deadline_changes": deadlines, "undecided_while_moving": undecided,
+            "latency_us": latency}
 
 
 def gates(r, max_bending_diff, max_length_diff, max_status_changes, max_p50_increase_us, max_p99_increase_us,
@@ -178,6 +186,7 @@ def format_table(r):
              f"status changes: {len(r['status_changes'])}"
              + "".join(f"\n  seq {c['seq']}: {c['base']} -> {c['candidate']}" for c in r["status_changes"][:10])
              + ("\n  ..." if len(r["status_changes"]) > 10 else ""),
+             f"undecided on one side (replaced while MOVING, with motion caps: timing): {r.get('undecided_while_moving', 0)}",
              f"deadline changes (BUDGET_EXCEEDED, or an answer not certified minimal, on one side): {len(r.get('deadline_changes', []))}"
              + "".join(f"\n  seq {c['seq']}: {c['base']} -> {c['candidate']}" for c in r.get("deadline_changes", [])[:10]),
              f"{'latency change [us]':<22}{'n base/cand':>14}{'p50 base':>11}{'p50 cand':>11}{'change':>10}"

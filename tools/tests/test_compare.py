@@ -109,3 +109,47 @@ def test_two_runs_of_the_same_build_pass(tmp_path):
     assert not timing, f"a timing event (lost target or deadline change) in every attempt: {timing}"
     assert p.returncode == 0, p.stdout + p.stderr
     assert "matched by seq 100" in p.stdout
+
+
+def test_with_the_shipped_motion_caps_two_runs_pass_and_a_planted_change_fails(tmp_path):
+    """Issue #20: on config/tendon.yaml (rate and acceleration caps) the slewed
+    path depends on when each target lands within a tick, so compare judges
+    what the daemon decided: each target's settled answer and status, within
+    the caps' timing tolerance (--timing-ticks), and targets replaced while
+    MOVING on one side apart. Two runs of one build pass; a candidate whose
+    segment 1 may bend only 0.3 rad fails (its answers move by far more than
+    the tolerance, or are refused)."""
+    text = (REPO / "config" / "tendon.yaml").read_text()
+    base_cfg = tmp_path / "tendon.yaml"
+    base_cfg.write_text(text.replace("solve_budget_fraction: 0.5", "solve_budget_fraction: 0.9"))
+    planted = tmp_path / "planted.yaml"
+    planted.write_text(base_cfg.read_text().replace("theta_max: 3.14159}", "theta_max: 0.3}", 1))
+
+    def run(config, out, port):
+        p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(config),
+                            "--shape", "circle", "--rate", "200", "--duration", "2",
+                            "--lcm-url", f"udpm://239.255.76.67:{port}?ttl=0",
+                            "--daemon", str(BUILD / "pcc-ikd"), "--out", str(out)],
+                           capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
+        assert p.returncode in (0, 1), p.stdout + p.stderr  # 1: the planted robot refuses targets
+        return out / "recording.lcm"
+    for attempt in range(3):
+        a = run(base_cfg, tmp_path / f"a{attempt}", 7746)
+        b = run(base_cfg, tmp_path / f"b{attempt}", 7747)
+        js = tmp_path / f"same{attempt}.json"
+        p = run_compare(a, b, "--config", base_cfg, "--max-p99-increase-us", 20000, "--json", js)
+        r = json.loads(js.read_text())
+        timing = r["deadline_changes"] + [c for c in r["status_changes"] if "none" in (c["base"], c["candidate"])]
+        if not timing:
+            break
+    assert not timing, f"a timing event (lost target or deadline change) in every attempt: {timing}"
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "motion caps: answers compared within 3 ticks of motion" in p.stdout
+    c = run(planted, tmp_path / "planted", 7748)
+    p = run_compare(a, c, "--config", base_cfg, "--json", tmp_path / "planted.json")
+    assert p.returncode == 1, p.stdout
+    r = json.loads((tmp_path / "planted.json").read_text())
+    # The tighter limit moves the answers (segments 2 and 3 bend instead) far
+    # beyond the timing tolerance, or refuses targets.
+    assert "pcc-replay: regression" in p.stderr
+    assert r["largest_bending_difference_rad"]["value"] > 0.3 or r["status_changes"], r  # 10x the 0.03 rad tolerance
