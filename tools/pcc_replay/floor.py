@@ -65,8 +65,10 @@ class Floor:
 
 
 def versus(report, floor):
-    """The daemon's tick jitter beside the floor, as ratios."""
-    j = report.get("tick_jitter_us") or {}
+    """The daemon's wake-up lateness beside the floor's, as ratios: like with
+    like (both |wake-up - deadline| of a periodic timer; the heartbeat's
+    windows give the daemon's: the median window p50 and p99)."""
+    j = report.get("tick_lateness_us") or {}
     f = floor["lateness_us"]
     out = {"floor": floor}
     for q in ("p50", "p99"):
@@ -81,5 +83,5 @@ def format_versus(v):
              f"wake-up lateness p50 {f['p50']:.1f} us, p99 {f['p99']:.1f} us, max {f['max']:.1f} us (n {f['n']})"]
     ratios = [f"{q} {v[f'jitter_over_floor_{q}']:.2f}x" for q in ("p50", "p99") if f"jitter_over_floor_{q}" in v]
     if ratios:
-        parts.append("daemon tick jitter / floor: " + ", ".join(ratios))
+        parts.append("daemon wake-up lateness / floor: " + ", ".join(ratios))
     return "\n".join(parts)

@@ -205,7 +205,15 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
         "latency_histogram_us": log_histogram(e2e),
         "sender_lateness_us": stats(lateness),
         "tick_period_us": stats(period),
+        # Period deviation from the publish stamps (what a driver sees) ...
         "tick_jitter_us": stats(np.abs(period - nominal)) if period.size else None,
+        # ... and the daemon's own wake-up lateness (|tick start - deadline|,
+        # from the heartbeats' windows): what cyclictest measures, so the
+        # floor is compared with this.
+        "tick_lateness_us": ({"p50": float(np.median([st.jitter_p50_us for _, st in statuses])),
+                              "p99": float(np.median([st.jitter_p99_us for _, st in statuses])),
+                              "max": float(max(st.jitter_max_us for _, st in statuses)), "n": len(statuses)}
+                             if statuses else None),
         "pose_error": {"position_m": stats(pos_err), "orientation_rad": stats(ori_err)},
         "continuity": {"largest_step": float(max(steps)) if steps else 0.0, "step": stats(steps),
                        "largest_step_per_target": float(max(per_target)) if per_target else 0.0,

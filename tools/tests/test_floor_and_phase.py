@@ -37,7 +37,7 @@ def test_run_with_the_floor_and_both_tick_phases(tmp_path):
         assert r["pose_error"]["position_m"]["max"] <= 1e-9
         waits[mode] = r["latency_us"]["wait_for_tick"]["p50"]
         floors[mode] = r["floor"]["floor"]["lateness_us"]["p99"]
-        late[mode] = r["tick_jitter_us"]["p90"]  # the daemon's own wake-up lateness in this run
+        late[mode] = r["tick_lateness_us"]["p99"]  # the daemon's own wake-up lateness in this run
         assert "tick phase " + mode in (out / mode / "pcc-ikd.log").read_text()
     # Ticks that follow the targets wait about the margin (100 us), not half a
     # period. (Free ticks wait for whatever phase the two 1 kHz clocks happen
@@ -47,9 +47,9 @@ def test_run_with_the_floor_and_both_tick_phases(tmp_path):
     # after a target plus how late the tick wakes up, which a busy machine
     # makes longer (675 and 705 us of wait beside another build). The timer
     # floor (its p99) is one measure of that; the daemon's own tick lateness
-    # (its p90) is the other, and the one that grew there (650 us, while the
+    # (its heartbeats' window p99, median) is the other, and the one that grew there (650 us, while the
     # floor tool's p99 stayed at 84 us).
     gate = 400 + max(floors["follow_targets"], late["follow_targets"])
     print(f"follow_targets wait p50 {waits['follow_targets']} us, floor lateness p99 {floors['follow_targets']} us, "
-          f"daemon tick lateness p90 {late['follow_targets']} us, gate {gate} us")
+          f"daemon tick lateness p99 {late['follow_targets']} us, gate {gate} us")
     assert waits["follow_targets"] < gate, (waits, floors, late)
