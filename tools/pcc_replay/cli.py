@@ -141,17 +141,11 @@ def _view(args, settings):
     return 0 if st.configurations else 1
 
 
-def _caps(settings):
-    caps = (settings.max_bending_rate, settings.max_length_rate, 1.0 / settings.rate_hz, settings.max_actuator_rate,
-            settings.max_bending_accel, settings.max_length_accel, settings.max_actuator_accel)
-    return caps if any(c for i, c in enumerate(caps) if i != 2) else None
-
-
 def _report_on(args, settings, recording, floor=None, json_path=None, plot_dir=None):
     """The report of one recording: the table, the floor beside it when there
     is one, JSON and plots when asked, and the thresholds. Returns (failures, report)."""
     from . import floor as floor_mod, report
-    r = report.analyse(*report.load_recording(recording, settings), settings.segments, _caps(settings))
+    r = report.analyse(*report.load_recording(recording, settings), settings.segments, settings.caps())
     print(report.format_table(r))
     if floor is not None:
         r["floor"] = floor_mod.versus(r, floor)

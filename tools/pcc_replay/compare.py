@@ -9,39 +9,10 @@ import os
 import numpy as np
 
 from . import ReplayError
-from .kinematics import bending_vector
+from .answers import STAGES, match, stages
+from .kinematics import bending_distance
 from .lcmtypes import STATUS_NAMES, configuration_t
 
-STAGES = ("end_to_end", "transport", "wait_for_tick", "solve", "publish", "return_transport")
-
-
-def _answers(targets, configs):
-    """seq -> (first answer, first OK answer or None, arrival of that OK answer)."""
-    out = {}
-    for arrival, c in configs:
-        if c.target_seq < 0 or c.target_seq not in targets:
-            continue
-        first, ok, t_ok = out.get(c.target_seq, (c, None, None))
-        if ok is None and c.status == configuration_t.OK:
-            ok, t_ok = c, arrival
-        out[c.target_seq] = (first, ok, t_ok)
-    return out
-
-
-def _stages(targets, answers):
-    st = {k: {} for k in STAGES}
-    for seq, (_, c, arrival) in answers.items():
-        if c is None:
-            continue
-        sent_us, t = targets[seq]
-        st["end_to_end"][seq] = arrival - sent_us
-        st["transport"][seq] = c.target_receive_utime - t.utime
-        st["return_transport"][seq] = arrival - c.utime
-        if c.solve_start_utime > 0:
-            st["wait_for_tick"][seq] = c.solve_start_utime - c.target_receive_utime
-            st["solve"][seq] = c.solve_ns * 1e-3
-            st["publish"][seq] = c.utime - c.solve_start_utime - c.solve_ns * 1e-3
-    return st
 
 
 def bootstrap_diff(a, b, q, rounds=1000, seed=0):
@@ -68,7 +39,7 @@ def bootstrap_diff(a, b, q, rounds=1000, seed=0):
 def _config_diff(a, b, limits):
     db, dl = 0.0, 0.0
     for i in range(3):
-        db = max(db, float(np.linalg.norm(bending_vector(a.theta[i], a.phi[i]) - bending_vector(b.theta[i], b.phi[i]))))
+        db = max(db, bending_distance(a, b, i))
         dl = max(dl, abs(a.length[i] - b.length[i]))
     return db, dl
 
@@ -80,12 +51,12 @@ def compare(base, cand, limits):
     common = sorted(set(bt) & set(ct))
     if not common:
         raise ReplayError("the recordings share no target seq: they are not of the same stream")
-    ba, ca = _answers(bt, bc), _answers(ct, cc)
+    ba, ca = match(bt, bc), match(ct, cc)
     changes, deadlines, worst_b, worst_l = [], [], (0.0, None), (0.0, None)
     undecided = 0
     for seq in common:
-        fa, oka, _ = ba.get(seq, (None, None, None))
-        fb, okb, _ = ca.get(seq, (None, None, None))
+        fa, oka = (ba[seq].first, ba[seq].ok) if seq in ba else (None, None)
+        fb, okb = (ca[seq].first, ca[seq].ok) if seq in ca else (None, None)
         sa = "OK" if oka is not None else (STATUS_NAMES.get(fa.status, str(fa.status)) if fa else "none")
         sb = "OK" if okb is not None else (STATUS_NAMES.get(fb.status, str(fb.status)) if fb else "none")
         if "MOVING" in (sa, sb):
@@ -124,7 +95,7 @@ def compare(base, cand, limits):
     if ab and ac:
         act_diff = {"value": 0.0, "seq": None}
         for seq in common:
-            oka, okb = ba.get(seq, (None, None, None))[1], ca.get(seq, (None, None, None))[1]
+            oka, okb = (ba[seq].ok if seq in ba else None), (ca[seq].ok if seq in ca else None)
             if oka is None or okb is None or oka.tick not in ab or okb.tick not in ac:
                 continue
             x, y = ab[oka.tick], ac[okb.tick]
@@ -132,7 +103,7 @@ def compare(base, cand, limits):
                 d = max(abs(p - q) for p, q in zip(x.length, y.length))
                 if d > act_diff["value"]:
                     act_diff = {"value": d, "seq": seq}
-    sb_, sc_ = _stages(bt, ba), _stages(ct, ca)
+    sb_, sc_ = stages(bt, ba), stages(ct, ca)
     latency = {}
     for k in STAGES:
         a, b = list(sb_[k].values()), list(sc_[k].values())
@@ -209,7 +180,7 @@ def plot(r, base, cand, outdir):
     os.makedirs(outdir, exist_ok=True)
     fig, ax = plt.subplots(figsize=(7, 4))
     for label, rec in (("baseline", base), ("candidate", cand)):
-        e2e = np.sort(list(_stages(rec[0], _answers(rec[0], rec[1]))["end_to_end"].values()))
+        e2e = np.sort(list(stages(rec[0], match(rec[0], rec[1]))["end_to_end"].values()))
         if e2e.size:
             ax.plot(e2e, np.arange(1, e2e.size + 1) / e2e.size, label=label)
     ax.set_xscale("log")

@@ -18,6 +18,22 @@ class SegmentLimits:
 
 
 @dataclass
+class MotionCaps:
+    """daemon.motion's caps (0: no cap) and the tick period they apply per."""
+    period_s: float
+    bending_rate: float = 0.0     # [rad/s]
+    length_rate: float = 0.0      # [m/s]
+    actuator_rate: float = 0.0    # [m/s]
+    bending_accel: float = 0.0    # [rad/s^2]
+    length_accel: float = 0.0     # [m/s^2]
+    actuator_accel: float = 0.0   # [m/s^2]
+
+    def any(self) -> bool:
+        return any((self.bending_rate, self.length_rate, self.actuator_rate, self.bending_accel, self.length_accel,
+                    self.actuator_accel))
+
+
+@dataclass
 class Settings:
     segments: list
     channel_target: str = "PCC_TARGET"
@@ -40,6 +56,12 @@ class Settings:
     # segment [m, rad], displacement_min and _max [m].
     actuators: list = field(default_factory=list)
     extra: dict = field(default_factory=dict)
+
+    def caps(self):
+        """The motion caps, or None when daemon.motion caps nothing."""
+        c = MotionCaps(1.0 / self.rate_hz, self.max_bending_rate, self.max_length_rate, self.max_actuator_rate,
+                       self.max_bending_accel, self.max_length_accel, self.max_actuator_accel)
+        return c if c.any() else None
 
 
 def load(path):

@@ -77,3 +77,9 @@ def pose_error(segments, position, orientation):
 def bending_vector(theta, phi):
     """b = theta (cos phi, sin phi): smooth through the straight pose."""
     return np.array([theta * np.cos(phi), theta * np.sin(phi)])
+
+
+def bending_distance(a, b, i):
+    """|b_i(a) - b_i(b)| [rad]: how far segment i's bending vector moved
+    between two configurations (anything with theta and phi per segment)."""
+    return float(np.linalg.norm(bending_vector(a.theta[i], a.phi[i]) - bending_vector(b.theta[i], b.phi[i])))

@@ -3,12 +3,13 @@ tick period and jitter, pose error (recomputed by this package's own FK),
 configuration continuity, status counts, missed ticks, unanswered targets."""
 import json
 import os
+from typing import Any, Dict, List, NamedTuple, Optional, Tuple
 
 import lcm
 import numpy as np
 
-from . import ReplayError
-from .kinematics import bending_vector, pose_error
+from . import ReplayError, answers
+from .kinematics import bending_distance, bending_vector, pose_error
 from .lcmtypes import STATUS_NAMES, actuator_command_t, configuration_t, status_t, target_pose_t
 from .play import META_CHANNEL
 
@@ -36,7 +37,15 @@ def log_histogram(values, per_decade=4):
     return [(float(10 ** (kk / per_decade)), int(c)) for kk, c in zip(ks, counts)]
 
 
-def load_recording(path, settings):
+class Recording(NamedTuple):
+    """A recording, as load_recording reads it (a tuple: `analyse(*rec, ...)`)."""
+    targets: Dict[int, Tuple[int, Any]]        # seq -> (sent [us], target_pose_t)
+    configs: List[Tuple[int, Any]]             # (arrival [us], configuration_t), in arrival order
+    statuses: List[Tuple[int, Any]]            # (arrival [us], status_t)
+    meta: Optional[Dict[str, Any]]             # the player's metadata, with "_actuators": [(arrival, actuator_command_t)]
+
+
+def load_recording(path, settings) -> Recording:
     if not os.path.isfile(path):
         raise ReplayError(f"{path}: no such recording")
     try:
@@ -83,39 +92,28 @@ def load_recording(path, settings):
     if meta is None:
         meta = {}
     meta["_actuators"] = actuators
-    return targets, configs, statuses, meta
+    return Recording(targets, configs, statuses, meta)
 
 
 def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
-    """caps: (max_bending_rate [rad/s], max_length_rate [m/s], tick period [s], max_actuator_rate [m/s],
-    max_bending_accel [rad/s^2], max_length_accel [m/s^2], max_actuator_accel [m/s^2]) of daemon.motion
-    (0: no cap), or None."""
+    """caps: config.MotionCaps of daemon.motion, or None."""
     # A target is answered when an answer with its seq says OK (the first such
     # is its latency); the others are counted by what they got instead.
-    first_ok, first_any = {}, {}
-    for arrival, c in configs:
-        if c.target_seq < 0 or c.target_seq not in targets:
-            continue
-        first_any.setdefault(c.target_seq, (arrival, c))
-        if c.status == configuration_t.OK:
-            first_ok.setdefault(c.target_seq, (arrival, c))
-    not_ok = {}
-    for seq, (_, c) in first_any.items():
-        if seq not in first_ok:
-            name = STATUS_NAMES.get(c.status, str(c.status))
+    matched = answers.match(targets, configs)
+    first_ok = {seq: (a.ok_arrival, a.ok) for seq, a in matched.items() if a.ok is not None}
+    not_ok: dict = {}
+    for a in matched.values():
+        if a.ok is None:
+            name = STATUS_NAMES.get(a.first.status, str(a.first.status))
             not_ok[name] = not_ok.get(name, 0) + 1
-    e2e, transport, wait, solve, publish, back, stages_t = [], [], [], [], [], [], []
+    st = answers.stages(targets, matched)
+    e2e, transport, back = (list(st[k].values()) for k in ("end_to_end", "transport", "return_transport"))
+    wait, solve, publish = (list(st[k].values()) for k in ("wait_for_tick", "solve", "publish"))
+    stages_t = [(first_ok[seq][0], st["transport"][seq], st["wait_for_tick"][seq], st["solve"][seq],
+                 st["publish"][seq], st["return_transport"][seq]) for seq in st["solve"]]
     pos_err, ori_err = [], []
     for seq, (arrival, c) in sorted(first_ok.items()):
-        sent_us, t = targets[seq]
-        e2e.append(arrival - sent_us)
-        transport.append(c.target_receive_utime - t.utime)
-        back.append(arrival - c.utime)
-        if c.solve_start_utime > 0:
-            wait.append(c.solve_start_utime - c.target_receive_utime)
-            solve.append(c.solve_ns * 1e-3)
-            publish.append(c.utime - c.solve_start_utime - c.solve_ns * 1e-3)
-            stages_t.append((arrival, transport[-1], wait[-1], solve[-1], publish[-1], back[-1]))
+        t = targets[seq][1]
         ep, eo = pose_error(list(zip(c.theta, c.phi, c.length)), t.position, t.orientation)
         pos_err.append(ep)
         ori_err.append(eo)
@@ -133,12 +131,11 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
     for (_, a), (_, b) in zip(configs, configs[1:]):
         ticks = max(1, b.tick - a.tick)
         for i in range(3):
-            tick_bend = max(tick_bend, float(np.linalg.norm(bending_vector(a.theta[i], a.phi[i])
-                                                          - bending_vector(b.theta[i], b.phi[i]))) / ticks)
+            tick_bend = max(tick_bend, bending_distance(a, b, i) / ticks)
             tick_len = max(tick_len, abs(a.length[i] - b.length[i]) / ticks)
         s = 0.0
         for i in range(3):
-            s = max(s, float(np.linalg.norm(bending_vector(a.theta[i], a.phi[i]) - bending_vector(b.theta[i], b.phi[i]))))
+            s = max(s, bending_distance(a, b, i))
             s = max(s, abs(a.length[i] - b.length[i]) / segments_limits[i].length_nominal)
         steps.append(s)
         if a.target_seq >= 0 and b.target_seq > a.target_seq:  # per target the stream advanced (stalls skip some)
@@ -167,7 +164,7 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
     # feed-forward) over the tick period: the acceleration a driver is asked
     # for. pcc-ikd sizes every step by at most one period (after a missed
     # deadline too), so consecutive ticks are judged over one period.
-    P = caps[2] if caps else (1.0 / 1000.0)
+    P = caps.period_s if caps else (1.0 / 1000.0)
     accel = {"bending_rad_s2": 0.0, "length_m_s2": 0.0, "actuator_m_s2": 0.0}
     for (_, a), (_, b) in zip(configs, configs[1:]):
         if b.tick != a.tick + 1:
@@ -194,7 +191,7 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
         "certificates": certified,
         "targets_answered": len(first_ok),
         "targets_not_ok": not_ok,
-        "targets_unanswered": len(targets) - len(first_any),
+        "targets_unanswered": len(targets) - len(matched),
         "configurations": len(configs),
         "status_counts": counts,
         "missed_ticks": missed_in_recording,
@@ -219,12 +216,11 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
                        "largest_step_per_target": float(max(per_target)) if per_target else 0.0,
                        "largest_bending_step_per_tick_rad": tick_bend, "largest_length_step_per_tick_m": tick_len,
                        "largest_actuator_step_per_tick_m": act_step if acts else None,
-                       "caps_per_tick": ({"bending_rad": caps[0] * caps[2], "length_m": caps[1] * caps[2],
-                                          "actuator_m": (caps[3] * caps[2] if len(caps) > 3 else 0.0)}
-                                         if caps else None),
+                       "caps_per_tick": ({"bending_rad": caps.bending_rate * P, "length_m": caps.length_rate * P,
+                                          "actuator_m": caps.actuator_rate * P} if caps else None),
                        "largest_acceleration": accel,
-                       "acceleration_caps": ({"bending_rad_s2": caps[4], "length_m_s2": caps[5],
-                                              "actuator_m_s2": caps[6]} if caps and len(caps) > 6 else None)},
+                       "acceleration_caps": ({"bending_rad_s2": caps.bending_accel, "length_m_s2": caps.length_accel,
+                                              "actuator_m_s2": caps.actuator_accel} if caps else None)},
         "actuator_commands": len(acts),
         "_series": {"e2e": e2e, "pos_err": pos_err, "period": period.tolist(),
                     "config_t": [c.utime for _, c in configs],

@@ -85,12 +85,13 @@ def test_the_largest_acceleration_is_reported_and_gated(settings, tmp_path):
     rates = [0.0, 0.01, 0.02, 0.03, 0.03, 0.03, 0.02, 0.01, 0.0, 0.0]  # [m/s]: 10 m/s^2 at 1 kHz
     write_recording(tmp_path / "r.lcm", settings, length_rates=rates)
     rec = report.load_recording(str(tmp_path / "r.lcm"), settings)
-    caps = (0.0, 0.0, 1e-3, 0.0, 0.0, 10.0, 0.0)
+    from pcc_replay.config import MotionCaps
+    caps = MotionCaps(1e-3, length_accel=10.0)
     r = report.analyse(*rec, settings.segments, caps=caps)
     assert r["continuity"]["largest_acceleration"]["length_m_s2"] == pytest.approx(10.0)
     assert report.cap_violations(r) == []
     assert "length 10 m/s^2 (cap 10)" in report.format_table(r)
-    r = report.analyse(*rec, settings.segments, caps=caps[:5] + (9.0, 0.0))
+    r = report.analyse(*rec, settings.segments, caps=MotionCaps(1e-3, length_accel=9.0))
     v = report.cap_violations(r)
     assert len(v) == 1 and "acceleration cap 9 m/s^2" in v[0], v
 
@@ -148,12 +149,13 @@ def test_a_log_without_targets_is_not_a_pcc_replay_recording(settings, tmp_path)
 def test_the_largest_step_per_tick_is_held_against_the_caps(settings, tmp_path):
     write_recording(tmp_path / "r.lcm", settings, bad_answer=4)  # L2 jumps by 5 mm for one tick
     rec = report.load_recording(str(tmp_path / "r.lcm"), settings)
-    r = report.analyse(*rec, settings.segments, (10.0, 0.5, 1e-3))  # 10 mrad, 0.5 mm a tick
+    from pcc_replay.config import MotionCaps
+    r = report.analyse(*rec, settings.segments, MotionCaps(1e-3, 10.0, 0.5))  # 10 mrad, 0.5 mm a tick
     assert r["continuity"]["largest_length_step_per_tick_m"] == pytest.approx(0.005)
     assert report.check_thresholds(r, check_caps=True) == [
         "a tick changed a length by 0.005 m, above the cap 0.0005 m a tick"]
     assert "length 0.005 m (cap 0.0005)" in report.format_table(r)
-    ok = report.analyse(*rec, settings.segments, (10.0, 10.0, 1e-3))
+    ok = report.analyse(*rec, settings.segments, MotionCaps(1e-3, 10.0, 10.0))
     assert report.check_thresholds(ok, check_caps=True) == []
 
 
