@@ -52,8 +52,12 @@ def load_recording(path, settings) -> Recording:
         log = lcm.EventLog(str(path), "r")
     except (IOError, OSError) as e:
         raise ReplayError(f"{path}: not an LCM log ({e})")
-    targets, configs, statuses, meta, actuators = {}, [], [], None, []
-    kinds = {settings.channel_target: target_pose_t, settings.channel_configuration: configuration_t,
+    targets: Dict[int, Tuple[int, Any]] = {}
+    configs: List[Tuple[int, Any]] = []
+    statuses: List[Tuple[int, Any]] = []
+    meta: Optional[Dict[str, Any]] = None
+    actuators: List[Tuple[int, Any]] = []
+    kinds: Dict[str, Any] = {settings.channel_target: target_pose_t, settings.channel_configuration: configuration_t,
              settings.channel_status: status_t, settings.channel_actuators: actuator_command_t}
     channels = set()
     try:
