@@ -174,7 +174,7 @@ add_library(pcc_daemon STATIC src/daemon/daemon.cpp src/daemon/instance.cpp src/
 target_include_directories(pcc_daemon PUBLIC ${PROJECT_SOURCE_DIR}/src/daemon)
 target_link_libraries(pcc_daemon PUBLIC pcc_solver pcc_config pcc_lcmtypes lcm Threads::Threads)
 add_executable(pcc-ikd src/daemon/pcc_ikd_main.cpp)
-target_link_libraries(pcc-ikd PRIVATE pcc_daemon)
+target_link_libraries(pcc-ikd PRIVATE pcc_daemon nlohmann_json::nlohmann_json)
 target_compile_definitions(pcc-ikd PRIVATE PCC_VERSION="${PROJECT_VERSION}")
 # The machine's timer floor, measured like pcc-ikd's loop (pcc-replay run --baseline).
 add_executable(pcc-timer-floor src/daemon/timer_floor_main.cpp)

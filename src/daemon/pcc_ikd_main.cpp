@@ -17,11 +17,57 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "daemon.hpp"
 #include "instance.hpp"
 #include "realtime.hpp"
 
 namespace {
+
+/// --check-config --json: the configuration in force, every default filled
+/// in (what the tools read instead of keeping a copy of the defaults).
+/// Angles [rad], lengths [m], rates [Hz], times [s].
+nlohmann::json effective_json(const pcc::Config& c) {
+  const pcc::DaemonConfig& d = c.daemon;
+  nlohmann::json j;
+  j["version"] = PCC_VERSION;
+  nlohmann::json segs = nlohmann::json::array(), initial = nlohmann::json::array();
+  for (int i = 0; i < pcc::kNumSegments; ++i) {
+    const pcc::SegmentLimits& l = c.robot.segments[i];
+    segs.push_back({{"length_min", l.length_min}, {"length_max", l.length_max}, {"length_nominal", l.length_nominal},
+                    {"theta_max", l.theta_max}});
+    initial.push_back({{"theta", c.robot.initial[i].theta}, {"phi", c.robot.initial[i].phi},
+                       {"length", c.robot.initial[i].length}});
+  }
+  j["robot"] = {{"segments", segs}, {"initial", c.initial_measured ? nlohmann::json("measured") : initial}};
+  const pcc::MotionLimits& m = d.motion;
+  j["daemon"] = {
+      {"rate_hz", d.rate_hz}, {"status_rate_hz", d.status_rate_hz}, {"target_timeout_s", d.target_timeout_s},
+      {"lcm_url", d.lcm_url}, {"solve_budget_fraction", d.solve_budget_fraction}, {"local_only", d.local_only},
+      {"require_enable", d.require_enable},
+      {"tick_phase", d.tick_phase == pcc::TickPhase::kFree ? "free" : "follow_targets"},
+      {"tick_phase_margin_us", d.tick_phase_margin_us},
+      {"channels", {{"target", d.channel_target}, {"configuration", d.channel_configuration},
+                    {"status", d.channel_status}, {"actuators", d.channel_actuators},
+                    {"actuator_state", d.channel_actuator_state}, {"command", d.channel_command},
+                    {"configuration_target", d.channel_configuration_target}}},
+      {"motion", {{"max_bending_rate", m.max_bending_rate}, {"max_length_rate", m.max_length_rate},
+                  {"max_actuator_rate", m.max_actuator_rate}, {"max_bending_accel", m.max_bending_accel},
+                  {"max_length_accel", m.max_length_accel}, {"max_actuator_accel", m.max_actuator_accel},
+                  {"max_goal_distance", m.max_goal_distance}}},
+      {"realtime", {{"priority", d.realtime_priority}, {"lock_memory", d.realtime_lock_memory},
+                    {"cpu", d.realtime_cpu}}}};
+  nlohmann::json acts = nlohmann::json::array();
+  for (int k = 0; k < c.actuators.count; ++k) {
+    const pcc::Actuator& a = c.actuators.actuators[k];
+    acts.push_back({{"name", a.name.data()}, {"kind", a.kind == pcc::ActuatorKind::kTendon ? "tendon" : "chamber"},
+                    {"first", a.first_segment}, {"last", a.last_segment}, {"radius", a.radius}, {"angle", a.angle},
+                    {"displacement_min", a.displacement_min}, {"displacement_max", a.displacement_max}});
+  }
+  j["actuators"] = acts;
+  return j;
+}
 
 std::atomic<bool> g_stop{false};
 std::atomic<bool> g_reload{false};
@@ -39,6 +85,8 @@ const char* kUsage =
     "\n"
     "  --config FILE           YAML configuration (robot, solver, daemon)\n"
     "  --check-config          validate the configuration, print it, and exit\n"
+    "  --json                  with --check-config: print the effective configuration as JSON on\n"
+    "                          standard output (every default filled in; what pcc-replay reads)\n"
     "  --lcm-url URL           LCM provider URL (\"\" = LCM's default)\n"
     "  --rate HZ               tick rate [Hz]\n"
     "  --status-rate HZ        heartbeat rate [Hz]\n"
@@ -96,7 +144,7 @@ int main(int argc, char** argv) {
   for (int sig : {SIGPIPE, SIGUSR1, SIGUSR2}) std::signal(sig, SIG_IGN);
   std::vector<std::string> args(argv + 1, argv + argc);
   std::string config_path;
-  bool check_only = false;
+  bool check_only = false, json_out = false;
   pcc::Config cfg;
   const char* url_source = "";
   std::function<pcc::Config()> load;
@@ -119,6 +167,8 @@ int main(int argc, char** argv) {
         config_path = value();
       } else if (a == "--check-config") {
         check_only = true;
+      } else if (a == "--json") {
+        json_out = true;
       } else if (a == "--lock-memory") {
         lock_memory = true;
       } else if (a == "--lcm-url" || a == "--rate" || a == "--status-rate" || a == "--target-timeout" || a == "--tick-phase" ||
@@ -185,6 +235,15 @@ int main(int argc, char** argv) {
             << (cfg.initial_measured ? " (" + d.channel_actuator_state + ")" : std::string()) << ", "
             << (d.require_enable ? "DISABLED until ENABLE" : "running at start (daemon.require_enable: false)")
             << ", commands on " << d.channel_command << "\n";
+  if (json_out && !check_only) {
+    std::cerr << "pcc-ikd: --json goes with --check-config\n" << kUsage;
+    return kExitUsage;
+  }
+  if (check_only && json_out) {
+    std::cout << effective_json(cfg).dump(1) << "\n";
+    std::cout.flush();
+    return std::cout ? 0 : kExitRuntime;
+  }
   if (check_only) {
     std::cout << "pcc-ikd: configuration OK\n";
     std::cout.flush();

@@ -2,6 +2,7 @@
 channel names, motion caps, the actuators' geometry), with the daemon's
 defaults. pcc-ikd validates the file; this reads what it accepts."""
 import math
+import os
 from dataclasses import dataclass, field
 
 import yaml
@@ -64,7 +65,57 @@ class Settings:
         return c if c.any() else None
 
 
-def load(path):
+def load(path, daemon=None):
+    """The settings of a configuration file, as pcc-ikd reads it: from
+    `pcc-ikd --check-config --json` (every default the daemon's own) when a
+    pcc-ikd is found (`daemon`, else the clone's build or PATH); without one
+    (a machine that only holds recordings), from the YAML with the daemon's
+    documented defaults."""
+    binary = daemon or _find_daemon()
+    if binary:
+        return _from_daemon(path, binary)
+    return _from_yaml(path)
+
+
+def _find_daemon():
+    import shutil
+    from .run import default_daemon
+    found = default_daemon()
+    return found if os.path.isfile(found) else shutil.which("pcc-ikd")
+
+
+def _from_daemon(path, binary):
+    import json
+    import subprocess
+    if not os.path.isfile(path):
+        raise ReplayError(f"{path}: no such configuration file")
+    p = subprocess.run([binary, "--config", str(path), "--check-config", "--json"], capture_output=True, text=True,
+                       timeout=60)
+    if p.returncode != 0:
+        lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+        raise ReplayError((lines[0] if lines else f"pcc-ikd exited with {p.returncode}").replace("pcc-ikd: ", "", 1))
+    try:
+        j = json.loads(p.stdout)
+    except ValueError:
+        raise ReplayError(f"{binary}: --check-config --json gave no JSON (an older pcc-ikd? this is pcc-replay "
+                          f"for 0.4)")
+    d, ch, mo = j["daemon"], j["daemon"]["channels"], j["daemon"]["motion"]
+    segs = [SegmentLimits(s["length_min"], s["length_max"], s["length_nominal"], s["theta_max"])
+            for s in j["robot"]["segments"]]
+    inf = math.inf
+    acts = [dict(a, displacement_min=-inf if a["displacement_min"] is None else a["displacement_min"],
+                 displacement_max=inf if a["displacement_max"] is None else a["displacement_max"])
+            for a in j["actuators"]]
+    return Settings(segments=segs, channel_target=ch["target"], channel_configuration=ch["configuration"],
+                    channel_status=ch["status"], channel_actuators=ch["actuators"], channel_command=ch["command"],
+                    rate_hz=d["rate_hz"], lcm_url=d["lcm_url"], priority=d["realtime"]["priority"],
+                    cpu=d["realtime"]["cpu"], max_bending_rate=mo["max_bending_rate"],
+                    max_length_rate=mo["max_length_rate"], max_actuator_rate=mo["max_actuator_rate"],
+                    max_bending_accel=mo["max_bending_accel"], max_length_accel=mo["max_length_accel"],
+                    max_actuator_accel=mo["max_actuator_accel"], actuators=acts)
+
+
+def _from_yaml(path):
     try:
         with open(path) as f:
             doc = yaml.safe_load(f)

@@ -51,4 +51,5 @@ def test_a_daemon_that_does_not_answer(tmp_path):
     bad.write_text((REPO / "config" / "default.yaml").read_text().replace("rate_hz: 1000", "rate_hz: -1"))
     p = run("run", "--config", str(bad), "--daemon", str(BUILD / "pcc-ikd"), "--out", str(tmp_path / "o"),
             "--duration", "0.1", "--lcm-url", "udpm://239.255.76.67:7695?ttl=0")
-    assert p.returncode == 1 and "exited with code 3" in p.stderr  # 3: a bad configuration
+    # Refused before anything starts, with the daemon's own message (config.load asks pcc-ikd).
+    assert p.returncode == 1 and "'daemon.rate_hz' = -1 Hz is outside [1, 10000]" in p.stderr, p.stderr

@@ -79,3 +79,32 @@ def test_the_tool_is_type_clean():
     p = subprocess.run([sys.executable, "-m", "mypy", "--no-error-summary", "pcc_replay"], capture_output=True,
                        text=True, cwd=str(REPO / "tools"))
     assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_settings_come_from_the_daemon_and_agree_with_the_yaml_reading():
+    """config.load asks pcc-ikd (--check-config --json) for the configuration
+    in force; the YAML reading (for a machine without pcc-ikd) agrees on every
+    bundled config, and a bad file gets the daemon's own message."""
+    import math
+    from pcc_replay import ReplayError, config
+    for name in ("default.yaml", "tendon.yaml", "chamber.yaml", "arm_left.yaml", "arm_right.yaml"):
+        path = str(REPO / "config" / name)
+        a, b = config.load(path, daemon=str(BUILD / "pcc-ikd")), config._from_yaml(path)
+        for key in ("segments", "channel_target", "channel_configuration", "channel_status", "channel_actuators",
+                    "rate_hz", "max_bending_rate", "max_length_rate", "max_actuator_rate", "max_bending_accel",
+                    "max_length_accel", "max_actuator_accel"):
+            assert getattr(a, key) == getattr(b, key), (name, key)
+        assert [x["name"] for x in a.actuators] == [x["name"] for x in b.actuators], name
+        for x, y in zip(a.actuators, b.actuators):
+            for k in ("radius", "angle"):
+                assert all(math.isclose(p, q, abs_tol=1e-12) for p, q in zip(x[k], y[k])), (name, x, y)
+            for k in ("displacement_min", "displacement_max"):
+                assert math.isclose(x[k], y[k], abs_tol=1e-12) or x[k] == y[k], (name, k, x[k], y[k])
+    import tempfile
+    with tempfile.NamedTemporaryFile("w", suffix=".yaml", delete=False) as f:
+        f.write((REPO / "config" / "default.yaml").read_text().replace("rate_hz: 1000", "rate_hz: fast"))
+    try:
+        config.load(f.name, daemon=str(BUILD / "pcc-ikd"))
+        raise AssertionError("a bad file was read")
+    except ReplayError as e:
+        assert "daemon.rate_hz" in str(e), e
