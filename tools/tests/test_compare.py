@@ -70,6 +70,23 @@ def test_a_latency_regression_beyond_noise_is_caught_and_noise_is_not(settings, 
     assert lo <= 200 + 40 and hi >= 200 - 40  # the interval holds the planted 200 us
 
 
+def compare_without_timing_events(pair, config, tmp_path, attempts=3):
+    """Two runs of one build compared, the pair made again (up to `attempts`
+    times) while a timing event spoils it: a target lost in one run only, or a
+    deadline change. The first clean pair must pass every gate; returns the
+    comparison's process and the baseline recording."""
+    for attempt in range(attempts):
+        a, b = pair(attempt)
+        js = tmp_path / f"compare{attempt}.json"
+        p = run_compare(a, b, "--config", config, "--max-p99-increase-us", 20000, "--json", js)
+        r = json.loads(js.read_text())
+        timing = r["deadline_changes"] + [c for c in r["status_changes"] if "none" in (c["base"], c["candidate"])]
+        if not timing:
+            assert p.returncode == 0, p.stdout + p.stderr
+            return p, a
+    raise AssertionError(f"a timing event (lost target or deadline change) in every attempt: {timing}")
+
+
 def test_two_runs_of_the_same_build_pass(tmp_path):
     # 50 targets a second: every target gets its own ticks, so both runs answer
     # each from the same previous answer, and the answers must agree exactly.
@@ -89,7 +106,7 @@ def test_two_runs_of_the_same_build_pass(tmp_path):
     assert "rate_hz: 1000" in text and "solve_budget_fraction: 0.5" in text
     config.write_text(text.replace("rate_hz: 1000", "rate_hz: 200")
                       .replace("solve_budget_fraction: 0.5", "solve_budget_fraction: 0.9"))
-    for attempt in range(3):
+    def pair(attempt):
         outs = []
         for k in range(2):
             out = tmp_path / f"attempt{attempt}" / f"run{k}"
@@ -100,14 +117,8 @@ def test_two_runs_of_the_same_build_pass(tmp_path):
                                capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
             assert p.returncode == 0, p.stdout + p.stderr
             outs.append(out / "recording.lcm")
-        js = tmp_path / f"attempt{attempt}" / "compare.json"
-        p = run_compare(outs[0], outs[1], "--config", config, "--max-p99-increase-us", 20000, "--json", js)
-        r = json.loads(js.read_text())
-        timing = r["deadline_changes"] + [c for c in r["status_changes"] if "none" in (c["base"], c["candidate"])]
-        if not timing:
-            break
-    assert not timing, f"a timing event (lost target or deadline change) in every attempt: {timing}"
-    assert p.returncode == 0, p.stdout + p.stderr
+        return outs
+    p, _ = compare_without_timing_events(pair, config, tmp_path)
     assert "matched by seq 100" in p.stdout
 
 
@@ -133,17 +144,8 @@ def test_with_the_shipped_motion_caps_two_runs_pass_and_a_planted_change_fails(t
                            capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
         assert p.returncode in (0, 1), p.stdout + p.stderr  # 1: the planted robot refuses targets
         return out / "recording.lcm"
-    for attempt in range(3):
-        a = run(base_cfg, tmp_path / f"a{attempt}", 7746)
-        b = run(base_cfg, tmp_path / f"b{attempt}", 7747)
-        js = tmp_path / f"same{attempt}.json"
-        p = run_compare(a, b, "--config", base_cfg, "--max-p99-increase-us", 20000, "--json", js)
-        r = json.loads(js.read_text())
-        timing = r["deadline_changes"] + [c for c in r["status_changes"] if "none" in (c["base"], c["candidate"])]
-        if not timing:
-            break
-    assert not timing, f"a timing event (lost target or deadline change) in every attempt: {timing}"
-    assert p.returncode == 0, p.stdout + p.stderr
+    p, a = compare_without_timing_events(
+        lambda k: (run(base_cfg, tmp_path / f"a{k}", 7746), run(base_cfg, tmp_path / f"b{k}", 7747)), base_cfg, tmp_path)
     assert "motion caps: answers compared within 3 ticks of motion" in p.stdout
     c = run(planted, tmp_path / "planted", 7748)
     p = run_compare(a, c, "--config", base_cfg, "--json", tmp_path / "planted.json")
