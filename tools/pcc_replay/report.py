@@ -3,7 +3,7 @@ tick period and jitter, pose error (recomputed by this package's own FK),
 configuration continuity, status counts, missed ticks, unanswered targets."""
 import json
 import os
-from typing import Any, Dict, List, NamedTuple, Optional, Tuple
+from typing import Any, Dict, List, NamedTuple, Optional, Tuple, TypedDict
 
 import lcm
 import numpy as np
@@ -43,6 +43,48 @@ class Recording(NamedTuple):
     configs: List[Tuple[int, Any]]             # (arrival [us], configuration_t), in arrival order
     statuses: List[Tuple[int, Any]]            # (arrival [us], status_t)
     meta: Optional[Dict[str, Any]]             # the player's metadata, with "_actuators": [(arrival, actuator_command_t)]
+
+
+Stats = Optional[Dict[str, float]]  # n, mean, p50 ... p99.9, max (stats()); None without samples
+
+
+class Continuity(TypedDict):
+    largest_step: float                    # per tick, bending vector [rad] or length / nominal
+    step: Stats
+    largest_step_per_target: float
+    largest_bending_step_per_tick_rad: float
+    largest_length_step_per_tick_m: float
+    largest_actuator_step_per_tick_m: Optional[float]
+    caps_per_tick: Optional[Dict[str, float]]        # bending_rad, length_m, actuator_m
+    largest_acceleration: Dict[str, float]           # bending_rad_s2, length_m_s2, actuator_m_s2
+    acceleration_caps: Optional[Dict[str, float]]
+
+
+class Report(TypedDict, total=False):
+    """What analyse() finds in a recording: the JSON of `report --json` (and
+    `run`), the table's numbers, and what the gates read."""
+    targets_sent: int
+    replayed_stamps: bool                  # the targets' stamps are a replayed log's: no transport stage
+    certificates: Dict[str, int]           # solves, kkt, minimal, global_stage
+    targets_answered: int                  # with an OK answer
+    targets_not_ok: Dict[str, int]         # status name -> targets that got only that
+    targets_unanswered: int
+    configurations: int
+    status_counts: Dict[str, int]
+    missed_ticks: Optional[int]            # in this recording
+    missed_ticks_lifetime: Optional[int]   # the daemon's counter
+    decode_failures: Optional[int]
+    latency_us: Dict[str, Stats]           # answers.STAGES
+    latency_histogram_us: List[Tuple[float, int]]
+    sender_lateness_us: Stats
+    tick_period_us: Stats
+    tick_jitter_us: Stats                  # period deviation of the publish stamps
+    tick_lateness_us: Stats                # the daemon's wake-up lateness (heartbeats)
+    pose_error: Dict[str, Stats]           # position_m, orientation_rad
+    continuity: Continuity
+    actuator_commands: int
+    floor: Dict[str, Any]                  # with a floor measurement (floor.versus)
+    _series: Dict[str, Any]                # for the plots; not written to JSON
 
 
 def load_recording(path, settings) -> Recording:
@@ -99,7 +141,7 @@ def load_recording(path, settings) -> Recording:
     return Recording(targets, configs, statuses, meta)
 
 
-def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
+def analyse(targets, configs, statuses, meta, segments_limits, caps=None) -> Report:
     """caps: config.MotionCaps of daemon.motion, or None."""
     # A target is answered when an answer with its seq says OK (the first such
     # is its latency); the others are counted by what they got instead.
@@ -144,7 +186,7 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
         steps.append(s)
         if a.target_seq >= 0 and b.target_seq > a.target_seq:  # per target the stream advanced (stalls skip some)
             per_target.append(s / (b.target_seq - a.target_seq))
-    counts = {}
+    counts: Dict[str, int] = {}
     for _, c in configs:
         name = STATUS_NAMES.get(c.status, str(c.status))
         counts[name] = counts.get(name, 0) + 1
@@ -153,7 +195,7 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
     # lifetime; the recording's share is its last value minus its first (of
     # the same daemon instance).
     missed_in_recording = None
-    if statuses:
+    if last_status is not None:
         same = [st for _, st in statuses if st.instance_id == last_status.instance_id]
         missed_in_recording = int(same[-1].missed_ticks - same[0].missed_ticks)
     nominal = float(np.median(period)) if period.size else 0.0
@@ -189,6 +231,16 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
                  "kkt": sum(1 for c in solved if c.certificate & configuration_t.CERTIFIED_KKT),
                  "minimal": sum(1 for c in solved if c.certificate & configuration_t.CERTIFIED_MINIMAL),
                  "global_stage": sum(1 for c in solved if c.certificate & configuration_t.GLOBAL_STAGE)}
+    continuity: Continuity = {
+        "largest_step": float(max(steps)) if steps else 0.0, "step": stats(steps),
+        "largest_step_per_target": float(max(per_target)) if per_target else 0.0,
+        "largest_bending_step_per_tick_rad": tick_bend, "largest_length_step_per_tick_m": tick_len,
+        "largest_actuator_step_per_tick_m": act_step if acts else None,
+        "caps_per_tick": ({"bending_rad": caps.bending_rate * P, "length_m": caps.length_rate * P,
+                           "actuator_m": caps.actuator_rate * P} if caps else None),
+        "largest_acceleration": accel,
+        "acceleration_caps": ({"bending_rad_s2": caps.bending_accel, "length_m_s2": caps.length_accel,
+                               "actuator_m_s2": caps.actuator_accel} if caps else None)}
     return {
         "targets_sent": len(targets),
         "replayed_stamps": replayed,
@@ -216,15 +268,7 @@ def analyse(targets, configs, statuses, meta, segments_limits, caps=None):
                               "max": float(max(st.jitter_max_us for _, st in statuses)), "n": len(statuses)}
                              if statuses else None),
         "pose_error": {"position_m": stats(pos_err), "orientation_rad": stats(ori_err)},
-        "continuity": {"largest_step": float(max(steps)) if steps else 0.0, "step": stats(steps),
-                       "largest_step_per_target": float(max(per_target)) if per_target else 0.0,
-                       "largest_bending_step_per_tick_rad": tick_bend, "largest_length_step_per_tick_m": tick_len,
-                       "largest_actuator_step_per_tick_m": act_step if acts else None,
-                       "caps_per_tick": ({"bending_rad": caps.bending_rate * P, "length_m": caps.length_rate * P,
-                                          "actuator_m": caps.actuator_rate * P} if caps else None),
-                       "largest_acceleration": accel,
-                       "acceleration_caps": ({"bending_rad_s2": caps.bending_accel, "length_m_s2": caps.length_accel,
-                                              "actuator_m_s2": caps.actuator_accel} if caps else None)},
+        "continuity": continuity,
         "actuator_commands": len(acts),
         "_series": {"e2e": e2e, "pos_err": pos_err, "period": period.tolist(),
                     "config_t": [c.utime for _, c in configs],
