@@ -898,8 +898,11 @@ TEST(SolverGlobal, ASearchCutBeforeAnyPolishAnswersWithAnExactMember) {
     const TargetPose t = target_of(gen);
     const SolveResult r = solver.solve(t, prev);
     if (r.status != SolveStatus::kOk) {
-      EXPECT_EQ(r.status, SolveStatus::kNoSolutionInLimits) << "case " << i << ": " << r.reason;
-      EXPECT_NE(std::strstr(r.reason, "max_total_iterations"), nullptr) << r.reason;
+      // Every target here is reachable within the limits (the FK of `gen`):
+      // a search cut short must say so, never no_solution_in_limits (#22).
+      EXPECT_EQ(r.status, SolveStatus::kSearchStopped) << "case " << i << ": " << r.reason;
+      EXPECT_NE(std::strstr(r.reason, "search stopped at max_total_iterations"), nullptr) << r.reason;
+      EXPECT_STREQ(to_string(r.status), "search_stopped");
       ++refused;
       continue;
     }
@@ -913,6 +916,7 @@ TEST(SolverGlobal, ASearchCutBeforeAnyPolishAnswersWithAnExactMember) {
   std::cout << "[pcc] search cut before any polish: " << members << " / " << n << " answered without a polish, "
             << refused << " refused\n";
   EXPECT_GE(members, n / 4);
+  EXPECT_GT(refused, 0) << "no search was cut short: the search_stopped status went untested";
 }
 
 

@@ -36,6 +36,10 @@ enum class SolveStatus : std::uint8_t {
   kNoSolutionInLimits,  // exact solutions exist but none was found within the limits; `blocking` says which
   kInvalid,             // bad input (non-finite, bad quaternion, bad previous): previous returned
   kBudgetExceeded,      // the time budget was spent before any exact in-limit answer: previous returned
+  kSearchStopped,       // the search stopped at max_total_iterations before it was complete and had found no
+                        // exact in-limit answer: not a proof that none exists (`reason` says what it saw)
+  kInternalError,       // the solver failed on its own (an answer that lost accuracy, a non-finite cost):
+                        // previous returned; please report it with the target and previous configuration
 };
 
 const char* to_string(SolveStatus status);

@@ -40,7 +40,8 @@ STATUS_OK = 0  # solve_batch's status code of an exact answer within every limit
 
 def status_name(code: int) -> str:
     """The CLI's word for a status code of `solve_batch` ('ok', 'out_of_reach',
-    'no_solution_in_limits', 'invalid', 'budget_exceeded')."""
+    'no_solution_in_limits', 'invalid', 'budget_exceeded', 'search_stopped',
+    'internal_error')."""
     return _core.status_name(int(code))
 
 

@@ -246,7 +246,7 @@ NB_MODULE(_core, m) {
         "Parses and validates YAML text; ValueError names the key path and the value.");
 
   m.def("status_name", [](int code) -> std::string {
-    if (code < 0 || code > static_cast<int>(pcc::SolveStatus::kBudgetExceeded))
+    if (code < 0 || code > static_cast<int>(pcc::SolveStatus::kInternalError))
       throw nb::value_error(("no solve status has the code " + std::to_string(code)).c_str());
     return pcc::to_string(static_cast<pcc::SolveStatus>(code));
   }, "code"_a, "The CLI's word for a status code of solve_batch (0 is 'ok').");

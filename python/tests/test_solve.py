@@ -119,8 +119,9 @@ def test_batch_answers_equal_single_solves_for_any_thread_count(default_config):
 
 
 def test_status_names():
-    assert [pcc_ik.status_name(c) for c in range(5)] == [
-        "ok", "out_of_reach", "no_solution_in_limits", "invalid", "budget_exceeded"]
+    assert [pcc_ik.status_name(c) for c in range(7)] == [
+        "ok", "out_of_reach", "no_solution_in_limits", "invalid", "budget_exceeded", "search_stopped",
+        "internal_error"]
     assert pcc_ik.STATUS_OK == 0
     with pytest.raises(ValueError, match="no solve status has the code 9"):
         pcc_ik.status_name(9)

@@ -944,6 +944,20 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
           set_error(r.reason);
           hold(current_pose_);
           break;
+        case SolveStatus::kSearchStopped:  // not a proof that the target is unreachable
+          out_.status = configuration_t::SEARCH_STOPPED;
+          ++counters_.solves_over_budget;
+          refused_now_ = true;
+          set_error(r.reason);
+          hold(current_pose_);
+          break;
+        case SolveStatus::kInternalError:
+          out_.status = configuration_t::INTERNAL_ERROR;
+          ++counters_.targets_rejected;
+          refused_now_ = true;
+          set_error(r.reason);
+          hold(current_pose_);
+          break;
       }
     }
   }

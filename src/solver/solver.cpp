@@ -25,6 +25,8 @@ const char* to_string(SolveStatus s) {
     case SolveStatus::kNoSolutionInLimits: return "no_solution_in_limits";
     case SolveStatus::kInvalid: return "invalid";
     case SolveStatus::kBudgetExceeded: return "budget_exceeded";
+    case SolveStatus::kSearchStopped: return "search_stopped";
+    case SolveStatus::kInternalError: return "internal_error";
   }
   return "unknown";
 }
@@ -428,12 +430,19 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       return finish(SolveStatus::kBudgetExceeded);
     }
     res.blocking = blocking;
-    int n = std::snprintf(res.reason, sizeof res.reason,
-                          "no exact solution within the limits (%d exact members seen%s); blocked by ",
-                          res.certificate.candidates, searched_everything ? "" : ", search cut at max_total_iterations");
+    // no_solution_in_limits only when the search was complete: one cut short
+    // has not proved it, and says so with its own status.
+    int n = searched_everything
+                ? std::snprintf(res.reason, sizeof res.reason,
+                                "no exact solution within the limits (%d exact members seen); blocked by ",
+                                res.certificate.candidates)
+                : std::snprintf(res.reason, sizeof res.reason,
+                                "search stopped at max_total_iterations (%d iterations, %d seeds) before it was "
+                                "complete: %d exact members seen, none within the limits; the nearest blocked by ",
+                                res.iterations, res.seeds_tried, res.certificate.candidates);
     if (n > 0 && n < static_cast<int>(sizeof res.reason))
       describe(blocking, model_, actuators_, res.reason + n, sizeof res.reason - n);
-    return finish(SolveStatus::kNoSolutionInLimits);
+    return finish(searched_everything ? SolveStatus::kNoSolutionInLimits : SolveStatus::kSearchStopped);
   }
 
   // ---- certify and publish ----
@@ -443,15 +452,17 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     res.position_error = position_checked;
     res.orientation_error = orientation_checked;
   } else if (!publishable(&model_, best.x, goal, &q, &res.position_error, &res.orientation_error)) {
-    std::snprintf(res.reason, sizeof res.reason, "solution lost accuracy in conversion (%.3g m, %.3g rad)",
+    std::snprintf(res.reason, sizeof res.reason,
+                  "internal error: the solution lost accuracy in conversion (%.3g m, %.3g rad); please report it",
                   res.position_error, res.orientation_error);
     res.position_error = res.orientation_error = 0.0;
-    return finish(SolveStatus::kNoSolutionInLimits);
+    return finish(SolveStatus::kInternalError);
   }
-  if (!std::isfinite(best.cost)) {  // a previous configuration far outside any sense (lengths of 1e308)
-    std::snprintf(res.reason, sizeof res.reason, "the change from the previous configuration is not finite");
+  if (!std::isfinite(best.cost)) {  // validate() passed the previous configuration: the solver's own failure
+    std::snprintf(res.reason, sizeof res.reason,
+                  "internal error: the change from the previous configuration is not finite; please report it");
     res.position_error = res.orientation_error = 0.0;
-    return finish(SolveStatus::kInvalid);
+    return finish(SolveStatus::kInternalError);
   }
   const Certificate search = res.certificate;  // what the global stage recorded
   if (best.has_certificate) {  // the KKT test of its last linearisation: no second evaluation needed

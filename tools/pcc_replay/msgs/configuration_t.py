@@ -53,6 +53,17 @@ class configuration_t(object):
     the drivers did not follow, their state is stale or unusable, or an
     internal failure: holding; status_t.fault says why; RESET clears it
     """
+    SEARCH_STOPPED = 13
+    """
+    robot.initial: measured, before the first usable actuator_state_t
+    Added in 0.4.0: a refusal that is not a proof, and the solver's own failure.
+    """
+    INTERNAL_ERROR = 14
+    """
+    the solver's search stopped at solver.max_total_iterations before it
+    was complete, without an exact in-limit answer (last_error: what it
+    saw); not a proof that none exists: holding
+    """
     CERTIFIED_KKT = 1
     CERTIFIED_MINIMAL = 2
     """ a verified KKT point of min J within the limits """
@@ -100,7 +111,8 @@ class configuration_t(object):
 
         self.theta = [ 0.0 for dim0 in range(3) ]
         """
-        robot.initial: measured, before the first usable actuator_state_t
+        the solver failed on its own (last_error says how; please report
+        it): holding
         LCM Type: double[3]
         """
 
