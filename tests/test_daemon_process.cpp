@@ -245,8 +245,17 @@ Configuration path(double t) {
 
 TEST_F(DaemonProcess, TracksGoesStaleAndShutsDownCleanly) {
   const std::string url = url_for(7821), log = ::testing::TempDir() + "pcc_ikd_7821.log";
+  // The bundled rate caps, without the acceleration caps: a path within the
+  // rate caps is then answered exactly on every tick that has a target,
+  // whatever the timing. (With acceleration caps the arm catches the stream
+  // over about 0.13 s and lands on a target only when one falls in every
+  // tick: a busy machine or a sanitizer build decides how many. That motion
+  // is tested in test_motion and tools/tests/test_motion_process.py.)
+  const std::string config = edited_config("default.yaml", {{"    max_bending_accel: 200.0", "    #"},
+                                                             {"    max_length_accel: 10.0", "    #"}},
+                                           "rate_caps_only.yaml");
   Client c(url);
-  const pid_t pid = spawn({"--config", kConfig, "--lcm-url", url}, log);
+  const pid_t pid = spawn({"--config", config, "--lcm-url", url}, log);
   ASSERT_TRUE(c.wait_for([](const configuration_t& m) { return m.status == configuration_t::NO_TARGET; },
                          std::chrono::seconds(5)))
       << slurp(log);
@@ -267,12 +276,7 @@ TEST_F(DaemonProcess, TracksGoesStaleAndShutsDownCleanly) {
     ASSERT_TRUE(reaches(configuration_of(m), sent[m.target_seq])) << m.target_seq;
     ++answered_ok;
   }
-  // The bundled caps limit the acceleration: the arm takes about 0.13 s to
-  // catch the stream from the straight start, then lands on every target
-  // (a sender that stalls for more than 3 ticks makes it brake and catch up;
-  // one whose targets fall irregularly between the ticks is followed within
-  // the caps, MOVING, not landing on each: that would take a jerk).
-  EXPECT_GT(answered_ok, 200);
+  EXPECT_GT(answered_ok, 300);
   // The daemon's own latency: from the start of the solve for a new target to
   // the publish of its answer (the wait for the tick excluded), first answers.
   std::vector<double> latency_us;
