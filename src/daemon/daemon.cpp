@@ -877,16 +877,12 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
         case SolveStatus::kOk:
           if (motion.max_goal_distance > 0.0 && r.cost > motion.max_goal_distance) {
             // Far beyond any step a stream makes: a target in the wrong frame or units.
-            out_.status = configuration_t::TARGET_TOO_FAR;
-            ++counters_.targets_too_far;
             char text[kMaxErrorLength + 1];
             std::snprintf(text, sizeof text,
                           "target refused: its solution is J = %.4g from the current configuration, beyond "
                           "daemon.motion.max_goal_distance = %.4g (wrong frame or units?)",
                           r.cost, motion.max_goal_distance);
-            refused_now_ = true;
-            set_error(text);
-            hold(current_pose_);
+            refuse(configuration_t::TARGET_TOO_FAR, &counters_.targets_too_far, text);
           } else if (char why[kMaxErrorLength + 1]; actuator_limit_violated(
                          r.configuration,
                          "the least-change solution (refused by the command-path guard; the solver should not give "
@@ -894,11 +890,7 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
                          why, sizeof why)) {
             // The solver searches within the actuator limits; this guards the
             // command path all the same: an answer outside them is never sent.
-            out_.status = configuration_t::NO_SOLUTION_IN_LIMITS;
-            ++counters_.targets_unreachable;
-            refused_now_ = true;
-            set_error(why);
-            hold(current_pose_);
+            refuse(configuration_t::NO_SOLUTION_IN_LIMITS, &counters_.targets_unreachable, why);
           } else if (!motion.any_cap()) {
             held_ = r.configuration;
             moving_ = false;
@@ -923,12 +915,9 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
           break;
         case SolveStatus::kOutOfReach:
         case SolveStatus::kNoSolutionInLimits:
-          out_.status = r.status == SolveStatus::kOutOfReach ? configuration_t::OUT_OF_REACH
-                                                             : configuration_t::NO_SOLUTION_IN_LIMITS;
-          ++counters_.targets_unreachable;
-          refused_now_ = true;
-          set_error(r.reason);
-          hold(current_pose_);
+          refuse(r.status == SolveStatus::kOutOfReach ? configuration_t::OUT_OF_REACH
+                                                      : configuration_t::NO_SOLUTION_IN_LIMITS,
+                 &counters_.targets_unreachable, r.reason);
           break;
         case SolveStatus::kInvalid:
           out_.status = configuration_t::INVALID_TARGET;
@@ -938,29 +927,25 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
           out_.position_error = out_.orientation_error = 0.0;  // no pose to measure against
           break;
         case SolveStatus::kBudgetExceeded:
-          out_.status = configuration_t::BUDGET_EXCEEDED;
-          ++counters_.solves_over_budget;
-          refused_now_ = true;
-          set_error(r.reason);
-          hold(current_pose_);
+          refuse(configuration_t::BUDGET_EXCEEDED, &counters_.solves_over_budget, r.reason);
           break;
         case SolveStatus::kSearchStopped:  // not a proof that the target is unreachable
-          out_.status = configuration_t::SEARCH_STOPPED;
-          ++counters_.solves_over_budget;
-          refused_now_ = true;
-          set_error(r.reason);
-          hold(current_pose_);
+          refuse(configuration_t::SEARCH_STOPPED, &counters_.solves_over_budget, r.reason);
           break;
         case SolveStatus::kInternalError:
-          out_.status = configuration_t::INTERNAL_ERROR;
-          ++counters_.targets_rejected;
-          refused_now_ = true;
-          set_error(r.reason);
-          hold(current_pose_);
+          refuse(configuration_t::INTERNAL_ERROR, &counters_.targets_rejected, r.reason);
           break;
       }
     }
   }
+}
+
+void Daemon::refuse(std::int8_t status, std::int64_t* counter, const char* why) noexcept {
+  out_.status = status;
+  ++*counter;
+  refused_now_ = true;
+  set_error(why);
+  hold(current_pose_);
 }
 
 void Daemon::publish_tick(std::int64_t now_ns) noexcept {

@@ -212,6 +212,10 @@ class Daemon {
   void fault(const char* why) noexcept;
   void publish_status(std::int64_t now_ns) noexcept;
   void hold(const TargetPose& target) noexcept;
+  /// This tick refuses the pose target: its status, its counter, the reason
+  /// in last_error; the held configuration's errors against it. The goal
+  /// being moved to (if any) stands.
+  void refuse(std::int8_t status, std::int64_t* counter, const char* why) noexcept;
   /// The first actuator limit that q violates, written into text; false if none.
   bool actuator_limit_violated(const Configuration& q, const char* what, char* text, std::size_t size) const noexcept;
   template <typename Message>
