@@ -1003,36 +1003,25 @@ TEST_F(DaemonProcess, LiveReload) {
   EXPECT_LE(after, 0.004 + 1e-12) << "the new cap was not applied";
   EXPECT_GT(after, 0.003);
   // Refused: a broken file, a changed rate, limits the held configuration violates.
-  std::ofstream(cfg_file) << base.substr(0, base.find("solver:")) << "solver:\n  weigths: {bending: 1}\n";
-  kill(pid, SIGHUP);
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  EXPECT_EQ(c.statuses().back().reload_failures, 1);
-  EXPECT_NE(c.statuses().back().last_error.find("solver.weigths"), std::string::npos) << c.statuses().back().last_error;
+  // Each is written, signalled, then the n-th refusal and its message checked.
+  auto refused = [&](const std::string& text, std::int64_t n, const char* message) {
+    std::ofstream(cfg_file) << text;
+    kill(pid, SIGHUP);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    EXPECT_EQ(c.statuses().back().reload_failures, n) << message;
+    EXPECT_NE(c.statuses().back().last_error.find(message), std::string::npos) << c.statuses().back().last_error;
+  };
+  refused(base.substr(0, base.find("solver:")) + "solver:\n  weigths: {bending: 1}\n", 1, "solver.weigths");
   std::string rate = slower;
   rate.replace(rate.find("rate_hz: 1000"), 13, "rate_hz: 500");
-  std::ofstream(cfg_file) << rate;
-  kill(pid, SIGHUP);
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  EXPECT_EQ(c.statuses().back().reload_failures, 2);
-  EXPECT_NE(c.statuses().back().last_error.find("daemon.rate_hz cannot change while running"), std::string::npos)
-      << c.statuses().back().last_error;
+  refused(rate, 2, "daemon.rate_hz cannot change while running");
   std::string home_channel = slower;  // a channel: the subscriptions cannot follow
   home_channel.replace(home_channel.find("status: PCC_STATUS}"), 19,
                        "status: PCC_STATUS, configuration_target: PCC_HOME}");
-  std::ofstream(cfg_file) << home_channel;
-  kill(pid, SIGHUP);
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  EXPECT_EQ(c.statuses().back().reload_failures, 3);
-  EXPECT_NE(c.statuses().back().last_error.find("daemon.channels cannot change while running"), std::string::npos)
-      << c.statuses().back().last_error;
+  refused(home_channel, 3, "daemon.channels cannot change while running");
   std::string tight = slower;  // theta_max 0.4 on segment 1, which holds 0.6
   tight.replace(tight.find("theta_max: 3.14159"), 18, "theta_max: 0.4");
-  std::ofstream(cfg_file) << tight;
-  kill(pid, SIGHUP);
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  EXPECT_EQ(c.statuses().back().reload_failures, 4);
-  EXPECT_NE(c.statuses().back().last_error.find("violates the new limits of segment 1"), std::string::npos)
-      << c.statuses().back().last_error;
+  refused(tight, 4, "violates the new limits of segment 1");
   // The old configuration (the 4 rad/s cap) runs on.
   q[0].theta = 0.9;
   EXPECT_LE(slew(q, 3), 0.004 + 1e-12);
