@@ -2,10 +2,13 @@
 # Idempotent set-up shared by scripts/main.sh and scripts/test.sh:
 # installs missing Debian packages, creates .venv with pinned Python packages,
 # then configures and builds the requested CMake preset.
-# Usage: scripts/setup.sh [preset [target...]]   (default preset: release;
-#   targets: build only these, e.g. the main job's pcc-ik and pcc-ikd)
+# Usage: scripts/setup.sh [--packages-only] [preset [target...]]   (default
+#   preset: release; targets: build only these, e.g. the main job's pcc-ik and
+#   pcc-ikd; --packages-only: install what is missing, build nothing)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+PACKAGES_ONLY=0
+if [ "${1:-}" = --packages-only ]; then PACKAGES_ONLY=1; shift; fi  # what is installed, no build
 PRESET="${1:-release}"
 TARGETS=("${@:2}")
 
@@ -19,6 +22,8 @@ APT_PACKAGES=(build-essential cmake ninja-build pkg-config python3-venv
 # tests of the release and sanitizer builds. The fuzz preset builds with clang
 # and links libFuzzer (clang's runtime).
 APT_PACKAGES+=(python3-dev libclang-rt-14-dev)
+# ccache: rebuilds in a fresh clone reuse what an earlier one compiled (scripts/ccache_env.sh).
+APT_PACKAGES+=(ccache)
 if [ "$PRESET" = fuzz ]; then APT_PACKAGES+=(clang); fi
 # The test command (PCC_TEST_DEPS=1) also needs a real browser for the test of
 # `pcc-replay view --web` (Playwright drives Debian's chromium; no download).
@@ -65,6 +70,8 @@ if ! ip route get "$LCM_GROUP" 2>/dev/null | grep -q " dev lo "; then
 fi
 
 cd "$ROOT"
+if [ "$PACKAGES_ONLY" = 1 ]; then exit 0; fi
+source "$ROOT/scripts/ccache_env.sh"
 cmake --preset "$PRESET" >/dev/null
 if ((${#TARGETS[@]})); then
   cmake --build --preset "$PRESET" -j"$(nproc)" --target "${TARGETS[@]}"

@@ -36,6 +36,26 @@ done
 cd "$ROOT"
 # The tests' own needs (a browser for the web view test): setup.sh installs them too.
 export PCC_TEST_DEPS=1
+# A slot of this machine's own for this run, held while it runs: its LCM ports
+# (every test's port plus PCC_TEST_PORT_OFFSET) and its temporary files
+# (TMPDIR: gtest's TempDir, pytest's tmp_path, mktemp). Two test commands on
+# one machine at once (two clones) never meet on the bus or in /tmp.
+SLOT=""
+for s in $(seq 0 15); do
+  exec {SLOT_FD}>"/tmp/pcc-ik-test-slot-$s.lock"
+  if flock -n "$SLOT_FD"; then SLOT=$s; break; fi
+  exec {SLOT_FD}>&-
+done
+[ -n "$SLOT" ] || { echo "scripts/test.sh: all 16 test slots are in use (/tmp/pcc-ik-test-slot-*.lock)" >&2; exit 1; }
+export PCC_TEST_PORT_OFFSET=$((SLOT * 400))
+TMPDIR="$(mktemp -d "/tmp/pcc-ik-test-$SLOT.XXXXXX")"
+export TMPDIR
+trap 'rm -rf "$TMPDIR"' EXIT
+echo "== test slot $SLOT: LCM ports moved by $PCC_TEST_PORT_OFFSET, TMPDIR=$TMPDIR"
+# The compiler cache for every build below (scripts/ccache_env.sh), once
+# setup.sh has installed it.
+bash scripts/setup.sh --packages-only || exit 1
+source "$ROOT/scripts/ccache_env.sh"
 LOGS="$ROOT/build/test-logs"
 mkdir -p "$LOGS"
 SUMMARY=()

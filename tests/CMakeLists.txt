@@ -1,15 +1,17 @@
 # Test binaries take --cases=N (random cases per property) and --seed=S.
 set(PCC_TEST_CASES 2000 CACHE STRING "Random cases per property test")
 
-add_library(pcc_test_main STATIC test_main.cpp)
+configure_file(test_paths.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/test_paths.cpp @ONLY)
+add_library(pcc_test_main STATIC test_main.cpp ${CMAKE_CURRENT_BINARY_DIR}/test_paths.cpp)
 target_link_libraries(pcc_test_main PUBLIC pcc_kinematics GTest::gtest)
 
 function(pcc_add_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE pcc_test_main)
+  # The paths are functions of test_paths.cpp (declared in test_support.hpp).
   target_compile_definitions(${name} PRIVATE
-    PCC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    PCC_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    PCC_SOURCE_DIR=pcc_test_source_dir\(\)
+    PCC_BINARY_DIR=pcc_test_binary_dir\(\)
     PCC_VERSION="${PROJECT_VERSION}")
   add_test(NAME ${name} COMMAND ${name} --cases=${PCC_TEST_CASES})
 endfunction()
@@ -26,6 +28,8 @@ target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json pcc_solver p
 add_dependencies(test_cli pcc-ik)
 pcc_add_test(test_solver test_solver.cpp)
 target_link_libraries(test_solver PRIVATE pcc_solver pcc_config)
+pcc_add_test(test_solver_global test_solver_global.cpp)
+target_link_libraries(test_solver_global PRIVATE pcc_solver pcc_config)
 pcc_add_test(test_solver_alloc test_solver_alloc.cpp)
 target_link_libraries(test_solver_alloc PRIVATE pcc_solver pcc_config)
 pcc_add_test(test_config test_config.cpp)

@@ -39,13 +39,14 @@ inline long mallocs() { return 0; }
 #endif
 
 #include "daemon_support.hpp"
+#include "test_ports.hpp"
 
 namespace pcc::test {
 namespace {
 
 TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
   // As deployed: the bundled caps (slewing) and the bundled solve budget.
-  Config cfg = default_config("udpm://239.255.76.67:7811?ttl=0");
+  Config cfg = default_config(url_for(7811));
   const Config bundled = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
   cfg.daemon.motion = bundled.daemon.motion;
   cfg.daemon.solve_budget_fraction = bundled.daemon.solve_budget_fraction;
@@ -127,7 +128,7 @@ TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
 // A budget far below any far jump's solve time: the anytime search stops at
 // its deadline, the tick holds (BUDGET_EXCEEDED), and nothing is allocated.
 TEST(DaemonAllocation, NoHeapAllocationWhenTheBudgetRunsOut) {
-  Config cfg = default_config("udpm://239.255.76.67:7813?ttl=0");
+  Config cfg = default_config(url_for(7813));
   cfg.daemon.solve_budget_fraction = 0.005;  // 5 us at 1 kHz
   Harness h(cfg.daemon.lcm_url, cfg, false);
   std::mt19937_64 g(10);
@@ -150,7 +151,7 @@ TEST(DaemonAllocation, NoHeapAllocationWhenTheBudgetRunsOut) {
 // published every tick, and slews are capped in actuator space too.
 TEST(DaemonAllocation, NoHeapAllocationWithActuators) {
   Config cfg = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
-  cfg.daemon.lcm_url = "udpm://239.255.76.67:7812?ttl=0";
+  cfg.daemon.lcm_url = url_for(7812);
   cfg.daemon.motion.max_actuator_rate = 0.05;
   Harness h(cfg.daemon.lcm_url, cfg, false);
   std::mt19937_64 g(9);
@@ -185,7 +186,7 @@ TEST(DaemonAllocation, NoHeapAllocationWithActuators) {
 // RESET: every tick allocates nothing.
 TEST(DaemonAllocation, NoHeapAllocationThroughTheModes) {
   Config cfg = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
-  cfg.daemon.lcm_url = "udpm://239.255.76.67:7814?ttl=0";
+  cfg.daemon.lcm_url = url_for(7814);
   cfg.initial_measured = true;
   cfg.daemon.require_enable = true;
   Harness h(cfg.daemon.lcm_url, cfg, false);

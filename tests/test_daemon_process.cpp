@@ -17,14 +17,13 @@
 #include <thread>
 
 #include "daemon_support.hpp"
+#include "test_ports.hpp"
 
 namespace pcc::test {
 namespace {
 
 const std::string kDaemon = std::string(PCC_BINARY_DIR) + "/pcc-ikd";
 const std::string kConfig = std::string(PCC_SOURCE_DIR) + "/config/default.yaml";
-
-std::string url_for(int port) { return "udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0"; }
 
 // Every daemon a test starts: the fixture's TearDown kills the ones still
 // running, so that a failed assertion never leaves a daemon on the bus.

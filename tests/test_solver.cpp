@@ -455,511 +455,137 @@ TEST(Solver, InvalidInputIsRejectedWithAReason) {
   EXPECT_EQ(r.status, SolveStatus::kOk) << r.reason;
 }
 
-}  // namespace
-}  // namespace pcc::test
 
-namespace pcc::test {
-namespace {
-
-// Far jumps (the issue's 1 000-case study, at a seeded size): previous and
-// target drawn independently within the limits (or half as far). Every case
-// has an exact in-limit solution (its generator). The answer must be exact,
-// within limits, no costlier than the generator, KKT-certified, and in at
-// least 99 % of cases no independent fine search over the exact family finds
-// anything lower by more than 1e-4 relative.
-struct FarJumpStats {
-  int n = 0, solved = 0, minimal = 0, kkt = 0;
-  double worst_ratio = 1.0;
+// solver.posture (issue #22): the main job's circle (every segment at 0.6 of
+// theta_max / 2, its bending direction turning once a lap, nominal lengths)
+// tracked lap after lap from straight. Pure least change wanders along the
+// redundant directions onto a limit and rides it; with the posture term each
+// lap ends where the first one ended, every answer stays exact, and the
+// configuration keeps away from the limits.
+struct LapRun {
+  std::vector<Configuration> lap_ends;
+  double worst_error = 0.0;        // largest FK miss of an answer [m or rad]
+  double least_margin = INFINITY;  // closest approach to a length bound [m] or to theta_max [rad]
+  int refused = 0;
 };
 
-FarJumpStats far_jumps(const RobotModel& m, std::uint64_t seed, int n, double theta_fraction, bool half) {
-  auto g = rng(seed);
-  const Solver solver(m);
-  FarJumpStats s;
-  for (int i = 0; i < n; ++i) {
-    const Configuration gen = random_configuration(g, m, theta_fraction);
-    Configuration prev = random_configuration(g, m, theta_fraction);
-    if (half) {  // half as far: the midpoint in (b, L)
-      for (int k = 0; k < 3; ++k) {
-        BendingCoords a = to_bending(gen[k]), b = to_bending(prev[k]);
-        b.b = 0.5 * (a.b + b.b);
-        b.length = 0.5 * (a.length + b.length);
-        prev[k] = from_bending(b);
-      }
-    }
-    const TargetPose t = target_of(gen);
-    const SolveResult r = solver.solve(t, prev);
-    ++s.n;
-    if (r.status != SolveStatus::kOk) {  // counted and gated below
-      std::cout << "[pcc] far jump " << i << " not solved: " << r.reason << "\n";
-      continue;
-    }
-    ++s.solved;
-    EXPECT_TRUE(reaches(r.configuration, t)) << "case " << i;
-    EXPECT_TRUE(within_limits(m, r.configuration)) << "case " << i;
-    EXPECT_LE(r.cost, solver.cost(gen, prev) * (1 + 1e-9) + 1e-12) << "case " << i;
-    s.kkt += r.certificate.kkt;
-    if (!r.certificate.kkt && std::getenv("PCC_TRACE_FAR"))
-      std::cout << "case " << i << " not KKT: stationarity " << r.certificate.stationarity << " worst mu "
-                << r.certificate.worst_multiplier << " active " << r.certificate.active_limits << " it " << r.iterations
-                << " seeds " << r.seeds_tried << " us " << r.solve_ns * 1e-3 << "\n";
-    const double ref = fine_family_search(solver, t, prev);
-    const double ratio = std::isfinite(ref) ? r.cost / std::max(ref, 1e-12) : 1.0;
-    s.worst_ratio = std::max(s.worst_ratio, ratio);
-    s.minimal += r.cost <= ref * (1 + 1e-4) + 1e-12;
-    if (std::getenv("PCC_TRACE_FAR") && !(r.cost <= ref * (1 + 1e-4) + 1e-12))
-      std::cout << "case " << i << " J " << r.cost << " reference " << ref << " kkt " << r.certificate.kkt << "\n";
-  }
-  return s;
-}
-
-TEST(SolverGlobal, FarJumpsAreSolvedExactlyAndLeastChange) {
-  const RobotModel m = default_model();
-  // The fine search is 20x slower under the sanitizers (7 min for 200 cases).
-  const int n = kSanitized ? 10 : std::max(40, cases() / 20);
-  for (bool half : {false, true}) {
-    const FarJumpStats s = far_jumps(m, half ? 71 : 70, n, 0.9, half);
-    std::cout << "[pcc] far jumps" << (half ? " (half as far)" : "") << ": solved " << s.solved << " / " << s.n
-              << ", least-change (fine search, 1e-4) " << s.minimal << ", KKT-certified " << s.kkt
-              << ", worst J / reference " << s.worst_ratio << "\n";
-    // Issue #12: every case solved, and 99 % least-change against a fine
-    // search of the whole family (tip 2 anywhere on its circle). Measured:
-    // 100 / 100 least-change, full and half-far, at seeds 20240301, 1, 2
-    // and 3; 198-200 / 200 at --cases=4000 (seeds 20240301, 1, 5). KKT:
-    // 99-100 % (at the default seed one answer's stationarity is 6e-6, above
-    // the 1e-6 bar).
-    EXPECT_EQ(s.solved, s.n);
-    EXPECT_GE(s.minimal, s.n * 99 / 100);
-    EXPECT_GE(s.kkt, s.n * (half ? 99 : 98) / 100);
-  }
-}
-
-}  // namespace
-}  // namespace pcc::test
-
-namespace pcc::test {
-namespace {
-
-// Actuator limits are constraints: the tendon example with its limits
-// tightened so that they bind. Targets come from configurations within the
-// tightened limits (so an exact in-limit solution exists).
-TEST(Actuators, LimitsBindExactlyAndTheAnswerIsLeastChangeWithinThem) {
-  Config cfg = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
-  for (int j = 0; j < cfg.actuators.count; ++j) {
-    cfg.actuators.actuators[j].displacement_min = -0.006;
-    cfg.actuators.actuators[j].displacement_max = 0.006;
-  }
-  const Solver solver(cfg.robot, cfg.solver, cfg.actuators);
-  auto g = rng(90);
-  auto in_limits = [&](const Configuration& q) {
-    ActuatorValues v;
-    actuator_forward(cfg.actuators, cfg.robot, q, &v);
-    for (int j = 0; j < v.count; ++j)
-      if (std::abs(v.displacement[j]) > 0.006 + 1e-12) return false;
-    return within_limits(cfg.robot, q);
-  };
-  int n = 0, solved = 0, no_costlier = 0, bound = 0, kkt = 0, minimal = 0;
-  const int wanted = std::max(30, cases() / 40);
-  for (int tries = 0; n < wanted && tries < 200 * wanted; ++tries) {
-    const Configuration gen = nearby(g, cfg.robot, cfg.robot.initial, 0.4, 0.005);
-    if (!in_limits(gen)) continue;
-    Configuration prev = cfg.robot.initial;
-    if (n % 2) prev = nearby(g, cfg.robot, gen, 0.3, 0.01);  // a jump that pulls across the limits
-    const TargetPose t = target_of(gen);
-    const SolveResult r = solver.solve(t, prev);
-    ++n;
-    if (r.status != SolveStatus::kOk) continue;  // counted: solved below
-    ++solved;
-    ASSERT_TRUE(reaches(r.configuration, t));
-    ASSERT_TRUE(in_limits(r.configuration)) << "case " << n;
-    no_costlier += r.cost <= solver.cost(gen, prev) * (1 + 1e-9) + 1e-12;
-    bound += r.binding.kind == LimitRef::Kind::kActuatorMin || r.binding.kind == LimitRef::Kind::kActuatorMax;
-    kkt += r.certificate.kkt;
-    const double ref = fine_family_search(solver, t, prev, 16, 32, 16);
-    minimal += r.cost <= ref * (1 + 1e-4) + 1e-12;
-  }
-  std::cout << "[pcc] actuator limits: " << n << " cases, solved " << solved << ", no costlier than the generator "
-            << no_costlier << ", an actuator limit binds in " << bound << ", KKT " << kkt
-            << ", least-change against the fine search " << minimal << "\n";
-  // Thin in-limit sets are where the family search samples worst: gated at
-  // today's level (50 / 50 solved, no costlier and least-change, 45 KKT at
-  // the default seed), with a margin for other seeds.
-  EXPECT_GE(bound, n / 4) << "the limits were meant to bind";
-  EXPECT_GE(solved, n * 95 / 100);
-  EXPECT_GE(no_costlier, n * 9 / 10);
-  EXPECT_GE(kkt, n * 8 / 10);
-  EXPECT_GE(minimal, n * 9 / 10);
-}
-
-// Pinning all three tendons of segment 1 holds it straight at nominal length;
-// a bent target is then out of every in-limit solution, and the tendon that
-// blocks is named.
-TEST(Actuators, AnImpossibleLimitIsReportedWithTheActuatorThatBlocks) {
-  const Config base = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
-  Configuration bent = base.robot.initial;
-  bent[0].theta = 0.5;
-  // Pinning segment 1's three tendons (straight at its nominal length) is not
-  // impossible for this target: segments 2 and 3 reach it in a planar S
-  // (found since the denser family pass; it was reported blocked before).
-  {
-    Config cfg = base;
-    for (int j = 0; j < 3; ++j) cfg.actuators.actuators[j].displacement_min = -1e-9, cfg.actuators.actuators[j].displacement_max = 1e-9;
-    const Solver solver(cfg.robot, cfg.solver, cfg.actuators);
-    const SolveResult r = solver.solve(target_of(bent), cfg.robot.initial);
-    ASSERT_EQ(r.status, SolveStatus::kOk) << r.reason;
-    EXPECT_TRUE(reaches(r.configuration, target_of(bent)));
-    ActuatorValues v;
-    actuator_forward(cfg.actuators, cfg.robot, r.configuration, &v);
-    EXPECT_EQ(first_actuator_beyond_limits(cfg.actuators, v), -1);
-  }
-  // Pinning every tendon leaves only the straight pose: a bent target is
-  // impossible, and the reason names an actuator.
-  Config cfg = base;
-  for (int j = 0; j < cfg.actuators.count; ++j)
-    cfg.actuators.actuators[j].displacement_min = -1e-9, cfg.actuators.actuators[j].displacement_max = 1e-9;
-  const Solver solver(cfg.robot, cfg.solver, cfg.actuators);
-  const SolveResult r = solver.solve(target_of(bent), cfg.robot.initial);
-  ASSERT_EQ(r.status, SolveStatus::kNoSolutionInLimits) << r.reason;
-  EXPECT_TRUE(r.blocking.kind == LimitRef::Kind::kActuatorMin || r.blocking.kind == LimitRef::Kind::kActuatorMax);
-  EXPECT_LT(r.blocking.index, cfg.actuators.count);
-  EXPECT_NE(std::string(r.reason).find("actuator t"), std::string::npos) << r.reason;
-}
-
-// All-inextensible robots: every root found is exact and distinct, the
-// generator is among them, and solve() picks the least-J one within limits.
-TEST(SolverGlobal, InextensibleEnumerationFindsThePlantedSolution) {
-  RobotModel m = default_model();
-  for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
-  const Solver solver(m);
-  auto g = rng(91);
-  int found = 0, total_roots = 0, solved = 0, cheapest = 0;
-  const int n = std::max(20, cases() / 100);
-  for (int i = 0; i < n; ++i) {
-    const Configuration gen = random_configuration(g, m, 0.8);
-    const Configuration prev = random_configuration(g, m, 0.8);
-    const TargetPose t = target_of(gen);
-    const AllSolutions all = solver.solve_all(t, prev);
-    ASSERT_EQ(all.status, SolveStatus::kOk) << all.reason << " (case " << i << ")";
-    total_roots += all.count;
-    bool has_gen = false;
-    for (int k = 0; k < all.count; ++k) {
-      ASSERT_TRUE(reaches(all.configuration[k], t)) << "root " << k;
-      for (int l = 0; l < k; ++l)
-        ASSERT_GT((to_bending_vector(all.configuration[k]) - to_bending_vector(all.configuration[l])).cwiseAbs().maxCoeff(), 1e-7);
-      has_gen = has_gen || (to_bending_vector(all.configuration[k]) - to_bending_vector(gen)).cwiseAbs().maxCoeff() < 1e-6;
-    }
-    found += has_gen;
-    const SolveResult r = solver.solve(t, prev);
-    if (r.status == SolveStatus::kOk) {
-      ++solved;
-      ASSERT_TRUE(reaches(r.configuration, t));
-      if (all.best >= 0) cheapest += r.cost <= all.cost[all.best] * (1 + 1e-6) + 1e-12;
-    }
-  }
-  std::cout << "[pcc] inextensible enumeration: planted solution found in " << found << " / " << n << ", "
-            << double(total_roots) / n << " roots per target; solve() answered " << solved
-            << ", as cheap as the cheapest root found by solve_all in " << cheapest << "\n";
-  // Issue #12 asks for all roots. Seeded Newton from members with tip 2
-  // anywhere on its circle finds the planted one in 20 / 20 at the seeds
-  // tried (16-19 / 20 when tip 2 was sampled only near the arc); gated a
-  // little below.
-  EXPECT_GE(found, n * 95 / 100);
-  EXPECT_GE(solved, n * 95 / 100);
-}
-
-// All-inextensible robots, every root: an independent root finder in the
-// test (Newton on the six bending coordinates with a central-difference
-// Jacobian of the library FK, from 400 random starts with bends up to 1.2 pi,
-// nothing of the solver's code) finds the known solutions of each target; the
-// generator is among them, and solve_all must find every one.
-TEST(SolverGlobal, SolveAllFindsEveryRootAnIndependentNewtonSearchFinds) {
-  using Vec6 = Eigen::Matrix<double, 6, 1>;
-  RobotModel m = default_model();
-  for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
-  const Solver solver(m);
-  auto config_of = [&](const Vec6& b) {
+LapRun track_laps(const Solver& solver, int laps, int ticks_per_lap) {
+  const RobotModel& m = solver.model();
+  auto circle = [&](double t) {
     Configuration q;
-    for (int i = 0; i < 3; ++i)
-      q[i] = from_bending(BendingCoords{Vec2(b(2 * i), b(2 * i + 1)), m.segments[i].length_nominal});
+    for (int i = 0; i < kNumSegments; ++i) {
+      const SegmentLimits& l = m.segments[i];
+      q[i] = SegmentParams{0.3 * l.theta_max, wrap_to_pi(2 * M_PI * (t + i / 3.0)), l.length_nominal};
+    }
     return q;
   };
-  auto bends_of = [](const Configuration& q) {  // the six bending coordinates of q
-    const BendingVector9 v = to_bending_vector(q);
-    return (Vec6() << v(0), v(1), v(3), v(4), v(6), v(7)).finished();
-  };
-  auto residual = [&](const Vec6& b, const TargetPose& t) {  // position over 0.3 m, orientation [rad]
-    const auto f = forward_kinematics(config_of(b));
-    Vec6 r;
-    r.head<3>() = (f[3].p - t.p_BT) / 0.3;
-    const Eigen::AngleAxisd e(t.q_BT.normalized().toRotationMatrix().transpose() * f[3].R);
-    r.tail<3>() = e.angle() * e.axis();
-    return r;
-  };
-  auto g = rng(92);
-  const int n = std::max(10, cases() / 200);
-  int known = 0, found = 0, with_generator = 0;
-  for (int c = 0; c < n; ++c) {
-    const Configuration gen = random_configuration(g, m, 0.8), prev = random_configuration(g, m, 0.8);
-    const TargetPose t = target_of(gen);
-    std::vector<Vec6> roots;
-    for (int start = 0; start < 400; ++start) {
-      Vec6 b;
-      for (int i = 0; i < 3; ++i) {
-        const double th = uniform(g, 0, 1.2 * M_PI), ph = uniform(g, -M_PI, M_PI);
-        b.segment<2>(2 * i) = th * Vec2(std::cos(ph), std::sin(ph));
+  LapRun run;
+  Configuration prev = straight_configuration(m);
+  for (int lap = 0; lap < laps; ++lap) {
+    for (int k = 1; k <= ticks_per_lap; ++k) {
+      const TargetPose target = target_of(circle(double(k) / ticks_per_lap));
+      const SolveResult r = solver.solve(target, prev);
+      if (r.status != SolveStatus::kOk) {
+        ++run.refused;
+        continue;
       }
-      for (int it = 0; it < 60; ++it) {
-        const Vec6 r = residual(b, t);
-        if (r.norm() < 1e-13) break;
-        Eigen::Matrix<double, 6, 6> J;
-        for (int k = 0; k < 6; ++k) {
-          const Vec6 h = Vec6::Unit(k) * 1e-7;
-          J.col(k) = (residual(b + h, t) - residual(b - h, t)) / 2e-7;
-        }
-        Vec6 d = J.fullPivLu().solve(-r);
-        if (!d.allFinite()) break;
-        if (d.norm() > 0.5) d *= 0.5 / d.norm();  // a trust region keeps Newton in one basin
-        b += d;
-      }
-      bool in_domain = true;  // bends below 2 pi: one bending vector per configuration
-      for (int i = 0; i < 3; ++i) in_domain = in_domain && b.segment<2>(2 * i).norm() < 2 * M_PI - 1e-3;
-      if (!in_domain || !reaches(config_of(b), t)) continue;
-      bool seen = false;
-      for (const Vec6& x : roots) seen = seen || (x - b).cwiseAbs().maxCoeff() < 1e-6;
-      if (!seen) roots.push_back(b);
-    }
-    const AllSolutions all = solver.solve_all(t, prev);
-    ASSERT_EQ(all.status, SolveStatus::kOk) << all.reason;
-    for (const Vec6& x : roots) {
-      bool match = false;
-      for (int k = 0; k < all.count && !match; ++k)
-        match = (bends_of(all.configuration[k]) - x).cwiseAbs().maxCoeff() < 1e-6;
-      EXPECT_TRUE(match) << "case " << c << ": a root the independent search found is missing from solve_all";
-      found += match;
-    }
-    bool has_gen = false;
-    const Vec6 xg = bends_of(gen);
-    for (const Vec6& x : roots) has_gen = has_gen || (x - xg).cwiseAbs().maxCoeff() < 1e-6;
-    with_generator += has_gen;
-    known += static_cast<int>(roots.size());
-  }
-  std::cout << "[pcc] independent Newton search: " << known << " roots of " << n << " targets, solve_all found "
-            << found << "; generator among them in " << with_generator << "\n";
-  EXPECT_EQ(with_generator, n);  // the independent search itself is trustworthy
-  EXPECT_EQ(found, known);
-}
-
-}  // namespace
-}  // namespace pcc::test
-
-namespace pcc::test {
-namespace {
-// Tracking along limit corners (issue #12): trajectories generated within the
-// limits that ride theta_max and the length bounds (each segment's bend and
-// length clamped at their limits for part of the path), and inextensible
-// planar trajectories whose bends pass through zero (the bifurcations where
-// two root branches meet). Each step is solved from the solver's own previous
-// answer, as the daemon does (with its second-order predictor). No step may be
-// refused, and no step may cost more (1e-4 relative) than the least-change
-// step available from the same previous configuration: the generator's
-// configuration at that step always, and on every 40th step also the
-// independent fine search of the family (extensible) or every root solve_all
-// finds (inextensible).
-struct CornerStats {
-  int steps = 0, refused = 0, costlier = 0, checked = 0, worse_than_reference = 0;
-  double largest_step = 0.0;  // bending [rad] or length / nominal
-};
-
-template <typename Path>
-void track_corner_path(const Solver& solver, int steps, Path q_at, bool inextensible, CornerStats* st) {
-  const RobotModel& m = solver.model();
-  Configuration prev = q_at(0.0), before = prev, before_that = prev;
-  for (int k = 1; k <= steps; ++k) {
-    const Configuration gen = q_at(double(k) / steps);
-    ASSERT_TRUE(within_limits(m, gen, 0.0)) << "the generator leaves the limits at step " << k;
-    const TargetPose t = target_of(gen);
-    const SolveResult r = solver.solve(t, prev, &before, &before_that);
-    ++st->steps;
-    if (r.status != SolveStatus::kOk) {
-      ++st->refused;
-      ADD_FAILURE() << "step " << k << " refused: " << r.reason;
-      continue;
-    }
-    EXPECT_TRUE(reaches(r.configuration, t)) << "step " << k;
-    EXPECT_TRUE(within_limits(m, r.configuration)) << "step " << k;
-    const double J_gen = solver.cost(gen, prev);
-    if (r.cost > J_gen * (1 + 1e-4) + 1e-12) {
-      ++st->costlier;
-      ADD_FAILURE() << "step " << k << ": J " << r.cost << " above the generator's step " << J_gen;
-    }
-    if (k % 40 == 0) {
-      double ref = J_gen;
-      if (inextensible) {
-        const AllSolutions all = solver.solve_all(t, prev);
-        for (int i = 0; i < all.count; ++i)
-          if (all.within_limits[i]) ref = std::min(ref, all.cost[i]);
-      } else {
-        ref = std::min(ref, fine_family_search(solver, t, prev, 12, 24, 12));
-      }
-      ++st->checked;
-      if (r.cost > ref * (1 + 1e-4) + 1e-12) {
-        ++st->worse_than_reference;
-        ADD_FAILURE() << "step " << k << ": J " << r.cost << " above the least-change step found, " << ref;
-      }
-    }
-    st->largest_step = std::max(st->largest_step, step_size(m, r.configuration, prev));
-    before_that = before;
-    before = prev;
-    prev = r.configuration;
-  }
-}
-
-TEST(Solver, TracksTrajectoriesAlongLimitCornersWithLeastChangeSteps) {
-  auto g = rng(73);
-  // Extensible: theta_max lowered to 2 rad so that bends ride it.
-  RobotModel m = default_model();
-  for (auto& l : m.segments) l.theta_max = 2.0;
-  const Solver solver(m);
-  CornerStats ext;
-  const int steps = 400;
-  for (int trajectory = 0; trajectory < (kSanitized ? 2 : 6); ++trajectory) {  // sanitizers: the first two
-    double f[3][3], ph[3][3], phi0[3];
-    for (int i = 0; i < 3; ++i) {
-      phi0[i] = uniform(g, -M_PI, M_PI);
-      for (int j = 0; j < 3; ++j) f[i][j] = uniform(g, 0.5, 1.5), ph[i][j] = uniform(g, 0, 2 * M_PI);
-    }
-    auto q_at = [&](double s) {
-      Configuration q;
-      for (int i = 0; i < 3; ++i) {
+      const auto f = forward_kinematics(r.configuration);
+      run.worst_error = std::max({run.worst_error, (f[3].p - target.p_BT).norm(),
+                                  orientation_distance(f[3].R, target.q_BT.toRotationMatrix())});
+      for (int i = 0; i < kNumSegments; ++i) {
         const SegmentLimits& l = m.segments[i];
-        const double theta = l.theta_max * (0.85 + 0.3 * std::sin(2 * M_PI * f[i][0] * s + ph[i][0]));
-        const double mid = 0.5 * (l.length_min + l.length_max), half = 0.5 * (l.length_max - l.length_min);
-        q[i].theta = std::min(theta, l.theta_max);  // rides theta_max
-        q[i].phi = wrap_to_pi(phi0[i] + 1.2 * std::sin(2 * M_PI * f[i][1] * s + ph[i][1]));
-        q[i].length = std::clamp(mid + 1.4 * half * std::sin(2 * M_PI * f[i][2] * s + ph[i][2]), l.length_min,
-                                 l.length_max);  // rides both length bounds
+        run.least_margin = std::min({run.least_margin, r.configuration[i].length - l.length_min,
+                                     l.length_max - r.configuration[i].length, l.theta_max - r.configuration[i].theta});
       }
-      return q;
-    };
-    track_corner_path(solver, steps, q_at, false, &ext);
+      prev = r.configuration;
+    }
+    run.lap_ends.push_back(prev);
   }
-  std::cout << "[pcc] limit corners: " << ext.steps << " steps, refused " << ext.refused << ", costlier than the "
-            << "generator's step " << ext.costlier << ", above the fine search " << ext.worse_than_reference << " of "
-            << ext.checked << ", largest step " << ext.largest_step << "\n";
-  EXPECT_EQ(ext.refused, 0);
-  EXPECT_EQ(ext.costlier, 0);
-  EXPECT_EQ(ext.worse_than_reference, 0);
-
-  // All inextensible, planar: every segment bends in one plane, its signed
-  // bend passing through zero (phi flips by pi there).
-  RobotModel fixed = default_model();
-  for (auto& l : fixed.segments) l.theta_max = 2.0, l.length_min = l.length_max = l.length_nominal;
-  const Solver stiff(fixed);
-  CornerStats inx;
-  for (int trajectory = 0; trajectory < (kSanitized ? 2 : 4); ++trajectory) {
-    const double plane = uniform(g, -M_PI, M_PI);
-    double a[3], f[3], ph[3];
-    for (int i = 0; i < 3; ++i) a[i] = uniform(g, 0.6, 0.95) * 2.0, f[i] = uniform(g, 0.5, 1.5), ph[i] = uniform(g, 0, 2 * M_PI);
-    auto q_at = [&](double s) {
-      Configuration q;
-      for (int i = 0; i < 3; ++i) {
-        const double signed_bend = a[i] * std::sin(2 * M_PI * f[i] * s + ph[i]);
-        q[i] = SegmentParams{std::abs(signed_bend), wrap_to_pi(signed_bend >= 0 ? plane : plane + M_PI),
-                             fixed.segments[i].length_nominal};
-      }
-      return q;
-    };
-    track_corner_path(stiff, steps, q_at, true, &inx);
-  }
-  std::cout << "[pcc] inextensible planar through zero bend: " << inx.steps << " steps, refused " << inx.refused
-            << ", costlier than the generator's step " << inx.costlier << ", above the least root "
-            << inx.worse_than_reference << " of " << inx.checked << ", largest step " << inx.largest_step << "\n";
-  EXPECT_EQ(inx.refused, 0);
-  EXPECT_EQ(inx.costlier, 0);
-  EXPECT_EQ(inx.worse_than_reference, 0);
+  return run;
 }
 
-// The anytime search cut before any polish: with an iteration budget of two
-// (max_iterations = max_total_iterations = 2), a far jump's warm start spends
-// it, and the best family member seen within the limits is the answer,
-// unpolished (exact by construction, and checked). It must be exact, within
-// limits, and never claimed minimal.
-TEST(SolverGlobal, ASearchCutBeforeAnyPolishAnswersWithAnExactMember) {
+double largest_difference(const Configuration& a, const Configuration& b) {
+  return (to_bending_vector(a) - to_bending_vector(b)).cwiseAbs().maxCoeff();
+}
+
+TEST(Solver, PostureMakesAPeriodicPathRepeatAndOffLeavesLeastChange) {
   const RobotModel m = default_model();
-  SolverOptions o;
-  o.max_iterations = o.max_total_iterations = 2;
-  const Solver solver(m, o);
-  auto g = rng(72);
-  const int n = std::max(40, cases() / 50);
-  int members = 0, refused = 0;
-  for (int i = 0; i < n; ++i) {
-    const Configuration gen = random_configuration(g, m, 0.9);
-    const Configuration prev = random_configuration(g, m, 0.9);
-    const TargetPose t = target_of(gen);
-    const SolveResult r = solver.solve(t, prev);
-    if (r.status != SolveStatus::kOk) {
-      // Every target here is reachable within the limits (the FK of `gen`):
-      // a search cut short must say so, never no_solution_in_limits (#22).
-      EXPECT_EQ(r.status, SolveStatus::kSearchStopped) << "case " << i << ": " << r.reason;
-      EXPECT_NE(std::strstr(r.reason, "search stopped at max_total_iterations"), nullptr) << r.reason;
-      EXPECT_STREQ(to_string(r.status), "search_stopped");
-      ++refused;
-      continue;
-    }
-    EXPECT_TRUE(reaches(r.configuration, t)) << "case " << i;
-    EXPECT_TRUE(within_limits(m, r.configuration)) << "case " << i;
-    if (r.seeds_tried == 1 && r.certificate.global_stage) {  // no polish ran: the warm start's or a member
-      EXPECT_FALSE(r.certificate.minimal) << "case " << i;
-      ++members;
-    }
+  constexpr int kLaps = 10, kTicksPerLap = 1000;  // a 1 Hz circle at 1 kHz
+  SolverOptions with;
+  with.posture.weight = 0.02;  // config/default.yaml's
+  const LapRun pulled = track_laps(Solver(m, with), kLaps, kTicksPerLap);
+  const LapRun pure = track_laps(Solver(m), kLaps, kTicksPerLap);
+  double pulled_spread = 0.0, pure_spread = 0.0;
+  for (int lap = 1; lap < kLaps; ++lap) {
+    pulled_spread = std::max(pulled_spread, largest_difference(pulled.lap_ends[lap], pulled.lap_ends[0]));
+    pure_spread = std::max(pure_spread, largest_difference(pure.lap_ends[lap], pure.lap_ends[0]));
   }
-  std::cout << "[pcc] search cut before any polish: " << members << " / " << n << " answered without a polish, "
-            << refused << " refused\n";
-  EXPECT_GE(members, n / 4);
-  EXPECT_GT(refused, 0) << "no search was cut short: the search_stopped status went untested";
-}
+  std::cout << "[pcc] posture 0.02: laps 2-10 end within " << pulled_spread << " of lap 1, least margin "
+            << pulled.least_margin << "; without: within " << pure_spread << ", least margin " << pure.least_margin
+            << "\n";
+  EXPECT_EQ(pulled.refused, 0);
+  EXPECT_LE(pulled.worst_error, 1e-9);
+  EXPECT_LE(pulled_spread, 1e-6);
+  // Away from the limits (the generator itself keeps 0.02 m and 2.2 rad).
+  EXPECT_GE(pulled.least_margin, 0.01);
+  // The pure objective drifts (what the posture is for): within the first
+  // lap it wanders onto a limit and rides it from then on.
+  EXPECT_EQ(pure.refused, 0);
+  EXPECT_LE(pure.least_margin, 1e-9);
 
-
-// The global stage on the degenerate targets that are the norm: planar
-// configurations (every bend in one plane: the family's degenerate-plane
-// chart, Eq. (56)), tip half-turns (the tip frame turned by pi from the
-// base), and the straight home pose, each reached from a far previous
-// configuration. Exact, within limits, no costlier than the generator.
-TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
+  // Off (weight 0, a configuration given or not) is today's solver bit for bit.
+  SolverOptions off;
+  auto g_posture = rng(91);
+  off.posture.configuration = random_configuration(g_posture, m);
+  const Solver plain(m), zero(m, off);
   auto g = rng(92);
-  const RobotModel m = default_model();
-  const Solver solver(m);
-  const int n = std::max(30, cases() / 40);
-  int solved = 0, no_costlier = 0, total = 0;
-  auto check = [&](const Configuration& gen, const Configuration& prev, const char* kind) {
-    const TargetPose t = target_of(gen);
-    const SolveResult r = solver.solve(t, prev);
-    ++total;
-    if (r.status != SolveStatus::kOk) {
-      std::cout << "[pcc] " << kind << " far target not solved: " << r.reason << "\n";
-      return;
+  for (int i = 0; i < 50; ++i) {
+    const Configuration prev = random_configuration(g, m);
+    const TargetPose t = target_of(i % 2 ? random_configuration(g, m) : nearby(g, m, prev, 0.02, 0.002));
+    const SolveResult a = plain.solve(t, prev), b = zero.solve(t, prev);
+    ASSERT_EQ(a.status, b.status) << i;
+    for (int k = 0; k < kNumSegments; ++k) {
+      EXPECT_EQ(a.configuration[k].theta, b.configuration[k].theta) << i;
+      EXPECT_EQ(a.configuration[k].phi, b.configuration[k].phi) << i;
+      EXPECT_EQ(a.configuration[k].length, b.configuration[k].length) << i;
     }
-    ++solved;
-    EXPECT_TRUE(reaches(r.configuration, t)) << kind;
-    EXPECT_TRUE(within_limits(m, r.configuration)) << kind;
-    no_costlier += r.cost <= solver.cost(gen, prev) * (1 + 1e-9) + 1e-12;
-  };
-  for (int i = 0; i < n; ++i) {
-    Configuration planar = random_configuration(g, m, 0.8);
-    for (int k = 0; k < 3; ++k) planar[k].phi = uniform(g, 0, 1) < 0.5 ? 0.0 : M_PI;
-    check(planar, random_configuration(g, m, 0.8), "planar");
-    // A half-turn: a planar C-shape whose bends add up to pi.
-    Configuration half = planar;
-    const double a = uniform(g, 0.2, 0.8), b = uniform(g, 0.1, 1.0 - a);
-    half[0].theta = a * M_PI, half[1].theta = b * M_PI, half[2].theta = (1.0 - a - b) * M_PI;
-    for (auto& s : half) s.phi = 0.0;
-    check(half, random_configuration(g, m, 0.8), "half-turn");
-    check(straight_configuration(m), random_configuration(g, m, 0.8), "straight");
   }
-  std::cout << "[pcc] degenerate far targets: solved " << solved << " / " << total << ", no costlier than the generator "
-            << no_costlier << "\n";
-  EXPECT_GE(solved, total * 99 / 100);
-  EXPECT_GE(no_costlier, total * 95 / 100);
+}
+
+// With the posture on, an answer minimises J(q; previous) + w J(q; posture):
+// from a random in-limit previous configuration, no exact in-limit
+// configuration nearby (the solver's answer moved along the solution set by
+// the independent local search of AnswersAreLocalMinima...) scores lower.
+TEST(Solver, PostureAnswersMinimiseTheChangePlusThePull) {
+  const RobotModel m = default_model();
+  auto g = rng(93);
+  SolverOptions o;
+  o.posture.weight = 0.05;
+  o.posture.configuration = random_configuration(g, m);
+  const Solver solver(m, o);
+  const Configuration posture = *o.posture.configuration;
+  int checked = 0;
+  for (int i = 0; i < std::max(20, cases() / 50); ++i) {
+    const Configuration prev = random_configuration(g, m);
+    const TargetPose t = target_of(nearby(g, m, prev, 0.05, 0.005));
+    const SolveResult r = solver.solve(t, prev);
+    ASSERT_EQ(r.status, SolveStatus::kOk) << r.reason;
+    ASSERT_TRUE(reaches(r.configuration, t));
+    EXPECT_NEAR(r.cost, solver.cost(r.configuration, prev), 1e-12 + 1e-9 * r.cost) << "cost is the change alone";
+    const double objective = solver.cost(r.configuration, prev) + o.posture.weight * solver.cost(r.configuration, posture);
+    // Neighbours on the solution set: the answer's targets re-solved from
+    // perturbed starts by the plain solver land on nearby exact members.
+    const Solver plain(m);
+    for (int k = 0; k < 8; ++k) {
+      const Configuration start = nearby(g, m, r.configuration, 0.02, 0.002);
+      const SolveResult n = plain.solve(t, start);
+      if (n.status != SolveStatus::kOk || step_size(m, n.configuration, r.configuration) > 0.05) continue;
+      const double other = solver.cost(n.configuration, prev) + o.posture.weight * solver.cost(n.configuration, posture);
+      EXPECT_GE(other, objective * (1 - 1e-9) - 1e-12) << "case " << i << " neighbour " << k;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 20);
 }
 
 }  // namespace

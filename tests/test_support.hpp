@@ -12,6 +12,11 @@
 #include <sstream>
 #include <string>
 
+// PCC_SOURCE_DIR and PCC_BINARY_DIR (the test binaries' compile
+// definitions) call these: the clone's and the build's paths.
+const char* pcc_test_source_dir();
+const char* pcc_test_binary_dir();
+
 namespace pcc::test {
 
 /// Number of random cases per property test (--cases=N, default 2000).

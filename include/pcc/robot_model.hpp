@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 
 namespace pcc {
 
@@ -44,8 +45,22 @@ struct RobotLimits {
   static constexpr double kMaxWeight = 1e6;
 };
 
+/// solver.posture: a pull toward a preferred configuration, the standard
+/// remedy for redundant IK. The solver then minimises
+///   J(q; previous) + weight * J(q; configuration)
+/// with the same metric, so a periodic target path gives a periodic
+/// configuration path instead of wandering along the redundant directions.
+/// The price: each answer is no longer the least change from the previous
+/// one, but pulled toward `configuration` by about weight / (1 + weight) of
+/// the way along the solution set each solve (docs/design.md).
+struct SolverPosture {
+  double weight = 0.0;                         // [-] in [0, 1]; 0: off, pure least change
+  std::optional<Configuration> configuration;  // default: straight at nominal lengths
+};
+
 struct SolverOptions {
   SolverWeights weights{};
+  SolverPosture posture{};
   int max_iterations = 30;              // per seed (restarts get twice this)
   int max_total_iterations = 800;       // over all phases of one solve (solve_all excepted): bounds the work
                                         // (the inextensible enumeration's seeds need up to ~700)

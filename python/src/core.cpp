@@ -202,7 +202,13 @@ NB_MODULE(_core, m) {
       .def_ro("max_total_iterations", &pcc::SolverOptions::max_total_iterations)
       .def_prop_ro("budget_us", [](const pcc::SolverOptions& o) { return double(o.time_budget_ns) * 1e-3; },
                    "solver.budget_us [us]; 0: none")
-      .def_ro("family_samples", &pcc::SolverOptions::family_samples);
+      .def_ro("family_samples", &pcc::SolverOptions::family_samples)
+      .def_prop_ro("posture_weight", [](const pcc::SolverOptions& o) { return o.posture.weight; },
+                   "solver.posture.weight [-]; 0: off (pure least change)")
+      .def_prop_ro("posture_configuration", [](const pcc::SolverOptions& o) -> std::optional<Out<double>> {
+        if (!o.posture.configuration) return std::nullopt;
+        return configuration_array(*o.posture.configuration);
+      }, nb::rv_policy::automatic, "solver.posture.configuration as a (3, 3) array (theta [rad], phi [rad], length [m]), or None: straight at nominal lengths");
 
   nb::class_<pcc::ActuatorModel>(m, "Actuators", "The actuators section (count 0 when absent).")
       .def_ro("count", &pcc::ActuatorModel::count)

@@ -208,3 +208,19 @@ def test_bad_poses_in_a_batch_are_answered_not_raised(default_config):
     b = solver.solve_batch([[0, 0, 0.3], [0, 0, 5.0]], [[2, 0, 0, 0], [1, 0, 0, 0]])
     assert [pcc_ik.status_name(s) for s in b.status] == ["invalid", "out_of_reach"]
     assert np.all(np.isnan(b.cost)) and np.array_equal(b.configuration[0], default_config.robot.initial)
+
+
+def test_the_posture_comes_from_the_config_and_changes_the_answer(default_config):
+    # config/default.yaml pulls toward straight at nominal lengths (solver.posture).
+    assert default_config.solver.posture_weight == 0.02
+    straight = [[0.0, 0.0, s.length_nominal] for s in default_config.robot.segments]
+    assert np.array_equal(default_config.solver.posture_configuration, straight)
+    off = pcc_ik.parse_config(default_config.yaml_text.replace("posture: {weight: 0.02", "posture: {weight: 0"), "off")
+    assert off.solver.posture_weight == 0.0
+    rng = np.random.default_rng(5)
+    (p, q, prev, _), = make_cases(default_config, rng, 1)
+    pulled, pure = pcc_ik.Solver(default_config).solve(p, q, prev), pcc_ik.Solver(off).solve(p, q, prev)
+    assert pulled.status == pure.status == "ok"
+    # Both exact; the pulled answer changes more from previous, and is nearer straight.
+    assert pulled.cost >= pure.cost
+    assert not np.array_equal(pulled.configuration, pure.configuration)

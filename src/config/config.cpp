@@ -390,6 +390,24 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
            rd.fail(v, path, "= " + std::to_string(cfg.solver.max_iterations) + " is outside [1, 1000]");
        }}),
       Reader::optional(rd.bounded("budget_us", &budget_us, 0.0, 1e7, "us", true, " (0: no budget of its own)")),
+      // solver.posture: {weight, configuration}: the pull toward a preferred pose.
+      Reader::optional({"posture", [&](const YAML::Node& v, const std::string& path) {
+         rd.expect_map(v, path);
+         rd.require(v, path, "weight");  // a posture section without its weight is a mistake, not "off"
+         rd.section(v, path, {
+             rd.bounded("weight", &cfg.solver.posture.weight, 0.0, 1.0, "", true, " (0: off)"),
+             Reader::optional({"configuration", [&](const YAML::Node& c, const std::string& cpath) {
+                Configuration q = straight_configuration(cfg.robot);
+                if (c.IsSequence() && c.size() == kNumSegments) {
+                  for (std::size_t i = 0; i < kNumSegments; ++i)
+                    q[i] = parse_segment(rd, c[i], Reader::index(cpath, i), cfg.robot.segments[i]);
+                } else if (!(c.IsScalar() && c.Scalar() == "straight")) {
+                  rd.fail(c, cpath, "must be 'straight' or a list of 3 {theta, phi, length}");
+                }
+                cfg.solver.posture.configuration = q;
+              }}),
+         });
+       }}),
   });
   cfg.solver.time_budget_ns = static_cast<std::int64_t>(budget_us * 1e3);
   const YAML::Node act = root["actuators"];

@@ -41,6 +41,15 @@ nlohmann::json effective_json(const pcc::Config& c) {
                        {"length", c.robot.initial[i].length}});
   }
   j["robot"] = {{"segments", segs}, {"initial", c.initial_measured ? nlohmann::json("measured") : initial}};
+  const pcc::SolverOptions& s = c.solver;
+  const pcc::Configuration posture = s.posture.configuration.value_or(pcc::straight_configuration(c.robot));
+  nlohmann::json posture_q = nlohmann::json::array();
+  for (const pcc::SegmentParams& q : posture)
+    posture_q.push_back({{"theta", q.theta}, {"phi", q.phi}, {"length", q.length}});
+  j["solver"] = {{"weights", {{"bending", s.weights.bending}, {"length", s.weights.length}}},
+                 {"max_iterations", s.max_iterations},
+                 {"budget_us", static_cast<double>(s.time_budget_ns) * 1e-3},
+                 {"posture", {{"weight", s.posture.weight}, {"configuration", posture_q}}}};
   const pcc::MotionLimits& m = d.motion;
   j["daemon"] = {
       {"rate_hz", d.rate_hz}, {"status_rate_hz", d.status_rate_hz}, {"target_timeout_s", d.target_timeout_s},

@@ -181,6 +181,15 @@ Vec9 bending_near(const Configuration& q, const Configuration& q_ref, const Vec2
   return x;
 }
 
+// The point the solver's J is measured from. With solver.posture,
+// J(x; x') + w J(x; x_posture) = (1 + w) J(x; x_anchor) + a constant, where
+// x_anchor = (x' + w x_posture) / (1 + w) (J is one quadratic form W in x):
+// least change from x_anchor is least change plus the pull toward the posture.
+Vec9 objective_anchor(const detail::Problem& p, const Vec9& x_prev) {
+  const double w = p.posture_weight;
+  return w > 0.0 ? Vec9((x_prev + w * p.x_posture) / (1.0 + w)) : x_prev;
+}
+
 // The better of two attempts: exact within limits first, then lower J.
 void keep_better(const Attempt& a, Attempt* best) {
   if (a.feasible && (!best->feasible || a.cost < best->cost)) *best = a;
@@ -224,6 +233,11 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   auto out_of_time = [&] { return deadline != 0 && detail::now_ns() > deadline; };
   Vec2 dir_prev[kNumSegments];  // (cos phi, sin phi) of previous, reused by the predictor
   const Vec9 x_prev = bending_and_direction(previous, dir_prev);
+  // Every phase minimises J from x_anchor (x' itself without a posture) and
+  // starts from x' as before.
+  const Vec9 x_anchor = objective_anchor(p, x_prev);
+  // The change from previous (the jump test, the published cost): J from x'.
+  auto step_cost = [&](const Attempt& a) { return p.posture_weight > 0.0 ? detail::cost_x(p, a.x, x_prev) : a.cost; };
 
   // ---- warm_track: the SQP from the previous configuration ----
   // It is not cut by the time budget: bounded by max_iterations (30, about
@@ -252,7 +266,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   Vec9 x_checked = Vec9::Constant(NAN);
   double position_checked = 0.0, orientation_checked = 0.0;
   auto warm_start = [&](const Vec9& x0) {
-    Attempt a = detail::sqp_solve(p, x_prev, x0, goal, Pull::kFromStart, cap(p.max_iterations), 0,
+    Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, Pull::kFromStart, cap(p.max_iterations), 0,
                                   detail::Run::kWarmStart);
     res.iterations += a.iterations;
     ++res.seeds_tried;
@@ -261,7 +275,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         x_checked = a.x;
         a.pose_unchecked = false;
       } else {
-        a = detail::sqp_solve(p, x_prev, a.x, goal, Pull::kFromStart, cap(p.max_iterations), 0);
+        a = detail::sqp_solve(p, x_anchor, a.x, goal, Pull::kFromStart, cap(p.max_iterations), 0);
         res.iterations += a.iterations;
       }
     }
@@ -296,7 +310,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       out_of_iterations = true;
       return;
     }
-    const Attempt a = detail::sqp_solve(p, x_prev, x0, goal, pull, n, deadline);
+    const Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, pull, n, deadline);
     res.iterations += a.iterations;
     ++res.seeds_tried;
     keep_better(a, &best);
@@ -313,7 +327,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   // ---- the global stage: when the warm start fails, or its answer is a
   // jump (J beyond kFarJumpCost) that a nearby branch may have answered ----
   bool searched_everything = true;
-  const bool need_global = !best.feasible || !best.converged || best.cost > tuning::kFarJumpCost;
+  const bool need_global = !best.feasible || !best.converged || step_cost(best) > tuning::kFarJumpCost;
   if (need_global && out_of_time()) {
     searched_everything = false;  // the global stage was due and the budget left it no time
   } else if (need_global) {
@@ -328,7 +342,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         bool in_limits = false;
         for (int k = 0; k < roots.count; ++k) in_limits = in_limits || roots.within_limits[k];
         if (pass == 1 && in_limits) break;
-        detail::enumerate_inextensible(p, x_prev, goal, pass == 0 ? 0 : p.family_samples,
+        detail::enumerate_inextensible(p, x_anchor, goal, pass == 0 ? 0 : p.family_samples,
                                        pass == 0 ? p.family_samples : (tuning::kDenserPass - 1) * p.family_samples,
                                        pass == 0 ? tuning::kInextensibleSeeds : 2 * tuning::kInextensibleSeeds,
                                        deadline, p.max_total_iterations, &roots, &res.iterations);
@@ -347,7 +361,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         if (!out_of_time())
           polish(roots.x[k], Pull::kFromStart, 1);
         else
-          take_unpolished(roots.x[k], detail::cost_x(p, roots.x[k], x_prev));
+          take_unpolished(roots.x[k], detail::cost_x(p, roots.x[k], x_anchor));
       }
       if (!best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &blocking);
       if (out_of_time() || out_of_iterations) searched_everything = false;
@@ -363,7 +377,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       int first = 0;
       decltype(detail::FamilyCandidates::outside) outside_more;  // a thin pass's nearest members outside
       int more_from = 0;                                           // the first of them not yet polished
-      Vec9 member_x = x_prev;  // the least-J member within the limits seen by any pass
+      Vec9 member_x = x_anchor;  // the least-J member within the limits seen by any pass
       double member_J = INFINITY;
       for (int pass = 0; pass < 2 && !out_of_time(); ++pass) {
         if (pass == 1 && best.feasible && best.converged) break;
@@ -371,7 +385,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         detail::FamilyCandidates fc;
         // The first pass samples tip 2 around the arc between frame 1 and the
         // goal; the denser one also on the rest of its circle.
-        detail::global_family_search(p, x_prev, goal, first, n,
+        detail::global_family_search(p, x_anchor, goal, first, n,
                                      pass == 0 ? detail::TipTwo::kArc : detail::TipTwo::kArcAndCircle, deadline, &fc);
         first += n;
         if (fc.in_limits.count > 0 && fc.in_limits.score[0] < member_J) {
@@ -470,14 +484,14 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     res.certificate.kkt = best.feasible && res.certificate.stationarity <= tuning::kStationarityTolerance;
     res.binding = best.binding;
   } else {
-    detail::certify(p, best.x, x_prev, goal, &res.certificate, &res.binding);
+    detail::certify(p, best.x, x_anchor, goal, &res.certificate, &res.binding);
   }
   res.certificate.global_stage = search.global_stage;
   res.certificate.candidates = search.candidates;
   res.certificate.solutions = search.solutions;
   res.certificate.minimal = res.certificate.kkt && searched_everything;
   res.configuration = q;
-  res.cost = best.cost;  // J in the solver's coordinates, the same as cost(q, previous) up to rounding
+  res.cost = step_cost(best);  // J from previous in the solver's coordinates, cost(q, previous) up to rounding
   return finish(SolveStatus::kOk);
 }
 
@@ -498,6 +512,7 @@ AllSolutions Solver::solve_all(const TargetPose& target, const Configuration& pr
     return out;
   }
   const Vec9 x_prev = to_bending_vector(previous);
+  const Vec9 x_anchor = objective_anchor(p, x_prev);  // `best` includes the posture's pull
   detail::Roots roots;
   int iterations = 0;
   detail::enumerate_inextensible(p, x_prev, goal, 0, tuning::kFamilySamplesAll, tuning::kInextensibleSeedsAll, 0,
@@ -514,7 +529,8 @@ AllSolutions Solver::solve_all(const TargetPose& target, const Configuration& pr
     out.configuration[n] = q;
     out.cost[n] = detail::cost_x(p, roots.x[k], x_prev);
     out.within_limits[n] = roots.within_limits[k];
-    if (roots.within_limits[k] && out.cost[n] < best) best = out.cost[n], out.best = n;
+    const double objective = detail::cost_x(p, roots.x[k], x_anchor);
+    if (roots.within_limits[k] && objective < best) best = objective, out.best = n;
   }
   out.status = out.count > 0 ? SolveStatus::kOk : SolveStatus::kNoSolutionInLimits;
   if (out.count == 0) std::snprintf(out.reason, sizeof out.reason, "no exact solution found");

@@ -96,6 +96,8 @@ struct Problem {
   int max_iterations = 30;
   int max_total_iterations = 800;  // over all phases of one solve
   int family_samples = 64;
+  double posture_weight = 0.0;       // solver.posture.weight; 0: off
+  Vec9 x_posture = Vec9::Zero();     // solver.posture.configuration in bending coordinates
 };
 Problem make_problem(const RobotModel& m, const SolverOptions& o, const ActuatorModel& a);
 

@@ -19,7 +19,7 @@ set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 BUILD="${1:-$ROOT/build/release}"
 MAX_EXPOSURE="${PCC_MAX_EXPOSURE:-2.0}"
-URL="udpm://239.255.76.67:7694?ttl=0"  # a port of its own
+URL="udpm://239.255.76.67:$((7693 + ${PCC_TEST_PORT_OFFSET:-0}))?ttl=0"  # a port of its own (moved per run: scripts/test.sh)
 WORK="$(mktemp -d /tmp/pcc-install.XXXXXX)"
 P="$WORK/prefix" R="$WORK/debroot"
 passed=0 failed=0

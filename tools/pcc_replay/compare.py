@@ -15,12 +15,21 @@ from .lcmtypes import STATUS_NAMES, configuration_t
 
 
 
+# Fewer answers than this on a side: the change is shown, but no interval is
+# drawn and no gate judges it (a bootstrap of one sample is that sample).
+MIN_LATENCY_SAMPLES = 10
+
+
 def bootstrap_diff(a, b, q, rounds=1000, seed=0):
     """Percentile q of b minus that of a, with a 95 % bootstrap interval (each
-    sample resampled with replacement)."""
+    sample resampled with replacement); the interval is None below
+    MIN_LATENCY_SAMPLES on either side."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.size == 0 or b.size == 0:
         return None
+    if min(a.size, b.size) < MIN_LATENCY_SAMPLES:
+        return {"base": float(np.percentile(a, q)), "candidate": float(np.percentile(b, q)),
+                "change": float(np.percentile(b, q) - np.percentile(a, q)), "ci95": None}
     rng = np.random.default_rng(seed)
     # In chunks of rounds: at most about 2^23 indices at once (64 MB), not
     # rounds x n (4.8 GB for a 10-minute 1 kHz run).
@@ -140,7 +149,7 @@ def gates(r, max_bending_diff, max_length_diff, max_status_changes, max_p50_incr
         if limit is None:
             continue
         for stage, d in r["latency_us"].items():
-            if d[q] and d[q]["ci95"][0] > limit:
+            if d[q] and d[q]["ci95"] and d[q]["ci95"][0] > limit:
                 out.append(f"{stage} {q} rose by {d[q]['change']:.1f} us (95 % interval {d[q]['ci95'][0]:.1f} to "
                            f"{d[q]['ci95'][1]:.1f} us, > {limit:g} us)")
     return out
@@ -167,8 +176,8 @@ def format_table(r):
         row = f"{stage:<22}{'/'.join(map(str, d['n'])):>14}"
         for q in ("p50", "p99"):
             x = d[q]
-            row += (f"{f(x['base']):>11}{f(x['candidate']):>11}{f(x['change']):>10}"
-                    f"{'[' + f(x['ci95'][0]) + ', ' + f(x['ci95'][1]) + ']':>22}") if x else f"{'-':>54}"
+            ci = ("[" + f(x["ci95"][0]) + ", " + f(x["ci95"][1]) + "]") if x and x["ci95"] else "too few to judge"
+            row += (f"{f(x['base']):>11}{f(x['candidate']):>11}{f(x['change']):>10}{ci:>22}") if x else f"{'-':>54}"
         lines.append(row)
     return "\n".join(lines)
 

@@ -7,6 +7,15 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tools"))
 BUILD = Path(os.environ.get("PCC_BUILD_DIR", REPO / "build" / "release"))
+# Each test has a loopback port of its own, moved by PCC_TEST_PORT_OFFSET:
+# scripts/test.sh gives every concurrent run its own offset, so two test
+# commands on one machine never meet on the bus.
+PORT_OFFSET = int(os.environ.get("PCC_TEST_PORT_OFFSET", "0"))
+
+
+def lcm_url(port: int) -> str:
+    """The udpm:// URL of a test's own port (moved by PCC_TEST_PORT_OFFSET)."""
+    return f"udpm://239.255.76.67:{port + PORT_OFFSET}?ttl=0"
 
 
 @pytest.fixture

@@ -4,7 +4,7 @@ import sys
 
 import lcm
 
-from conftest import REPO, BUILD
+from conftest import BUILD, REPO, lcm_url
 from pcc_replay.lcmtypes import status_t
 
 
@@ -43,13 +43,13 @@ def test_log_without_the_target_channel_and_fingerprint_mismatch(tmp_path):
 def test_a_daemon_that_does_not_answer(tmp_path):
     (tmp_path / "s.jsonl").write_text('{"time_s": 0, "position": [0, 0, 0.3], "orientation": [1, 0, 0, 0]}\n')
     p = run("play", str(tmp_path / "s.jsonl"), "--record", str(tmp_path / "r.lcm"),
-            "--lcm-url", "udpm://239.255.76.67:7694?ttl=0")
+            "--lcm-url", lcm_url(7694))
     assert p.returncode == 1 and "did not answer" in p.stderr
     p = run("run", "--daemon", str(tmp_path / "no-such-daemon"), "--out", str(tmp_path / "o"), "--duration", "0.1")
     assert p.returncode == 1 and "pcc-ikd not found" in p.stderr
     bad = tmp_path / "bad.yaml"
     bad.write_text((REPO / "config" / "default.yaml").read_text().replace("rate_hz: 1000", "rate_hz: -1"))
     p = run("run", "--config", str(bad), "--daemon", str(BUILD / "pcc-ikd"), "--out", str(tmp_path / "o"),
-            "--duration", "0.1", "--lcm-url", "udpm://239.255.76.67:7695?ttl=0")
+            "--duration", "0.1", "--lcm-url", lcm_url(7695))
     # Refused before anything starts, with the daemon's own message (config.load asks pcc-ikd).
     assert p.returncode == 1 and "'daemon.rate_hz' = -1 Hz is outside [1, 10000]" in p.stderr, p.stderr

@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from conftest import BUILD, REPO, no_motion_config
+from conftest import BUILD, REPO, lcm_url, no_motion_config
 from test_report import write_recording
 
 from pcc_replay import compare, report
@@ -112,7 +112,7 @@ def test_two_runs_of_the_same_build_pass(tmp_path):
             out = tmp_path / f"attempt{attempt}" / f"run{k}"
             p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(config),
                                 "--shape", "figure8", "--rate", "50",
-                                "--duration", "2", "--lcm-url", f"udpm://239.255.76.67:{7701 + k}?ttl=0",
+                                "--duration", "2", "--lcm-url", lcm_url(7701 + k),
                                 "--daemon", str(BUILD / "pcc-ikd"), "--out", str(out)],
                                capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
             assert p.returncode == 0, p.stdout + p.stderr
@@ -139,7 +139,7 @@ def test_with_the_shipped_motion_caps_two_runs_pass_and_a_planted_change_fails(t
     def run(config, out, port):
         p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(config),
                             "--shape", "circle", "--rate", "200", "--duration", "2",
-                            "--lcm-url", f"udpm://239.255.76.67:{port}?ttl=0",
+                            "--lcm-url", lcm_url(port),
                             "--daemon", str(BUILD / "pcc-ikd"), "--out", str(out)],
                            capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
         assert p.returncode in (0, 1), p.stdout + p.stderr  # 1: the planted robot refuses targets
@@ -155,3 +155,20 @@ def test_with_the_shipped_motion_caps_two_runs_pass_and_a_planted_change_fails(t
     # beyond the timing tolerance, or refuses targets.
     assert "pcc-replay: regression" in p.stderr
     assert r["largest_bending_difference_rad"]["value"] > 0.3 or r["status_changes"], r  # 10x the 0.03 rad tolerance
+
+
+def test_too_few_latency_samples_are_shown_but_not_judged():
+    """One answer a side (a capped stream that lands once) is no sample: the
+    change is shown, with no interval, and no gate fires on it; ten are."""
+    from pcc_replay import compare
+    few = compare.bootstrap_diff([42651.0], [84718.0], 99)
+    assert few["change"] == 84718.0 - 42651.0 and few["ci95"] is None
+    many = compare.bootstrap_diff([42651.0] * 10, [84718.0] * 10, 99)
+    assert many["ci95"] == [84718.0 - 42651.0] * 2
+    def report(d):
+        return {"largest_bending_difference_rad": {"value": 0.0, "seq": 0},
+                "largest_length_difference_m": {"value": 0.0, "seq": 0}, "status_changes": [],
+                "latency_us": {"end_to_end": {"p50": d, "p99": d, "n": [1, 1]}}}
+    assert compare.gates(report(few), 1e-9, 1e-9, 0, 20000, 20000) == []
+    assert len(compare.gates(report(many), 1e-9, 1e-9, 0, 20000, 20000)) == 2
+    assert "too few to judge" in compare.format_table({**report(few), "targets": {"base": 1, "candidate": 1, "common": 1}})

@@ -7,7 +7,7 @@ import sys
 import lcm
 import numpy as np
 
-from conftest import REPO, BUILD
+from conftest import BUILD, REPO, lcm_url
 from pcc_replay import generate
 from pcc_replay.kinematics import bending_vector
 from pcc_replay.lcmtypes import configuration_t
@@ -24,7 +24,7 @@ def test_run_answers_every_target_exactly_without_jumps(tmp_path):
     # times, even SCHED_FIFO threads; at higher rates a stall lets a newer target
     # supersede one, which is latest-wins working, not a loss).
     p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(config), "--shape", "figure8",
-                        "--rate", "10", "--duration", "5", "--lcm-url", "udpm://239.255.76.67:7696?ttl=0",
+                        "--rate", "10", "--duration", "5", "--lcm-url", lcm_url(7696),
                         "--daemon", str(BUILD / "pcc-ikd"), "--out", str(out), "--max-pose-error", "1e-9"],
                        capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
@@ -56,7 +56,7 @@ def test_run_enables_a_daemon_that_requires_it(tmp_path):
     config.write_text(text.replace("  rate_hz: 1000\n", "  rate_hz: 1000\n  require_enable: true\n", 1))
     out = tmp_path / "out"
     p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(config), "--shape", "circle",
-                        "--rate", "50", "--duration", "1", "--lcm-url", "udpm://239.255.76.67:7697?ttl=0",
+                        "--rate", "50", "--duration", "1", "--lcm-url", lcm_url(7697),
                         "--daemon", str(BUILD / "pcc-ikd"), "--out", str(out)],
                        capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr

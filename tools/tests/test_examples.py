@@ -6,11 +6,11 @@ import subprocess
 import sys
 import time
 
-from conftest import BUILD, REPO
+from conftest import BUILD, REPO, lcm_url
 from pcc_replay import generate
 from pcc_replay.kinematics import pose_error
 
-URL = "udpm://239.255.76.67:7697?ttl=0"  # a port of its own
+URL = lcm_url(7699)  # a port of its own
 
 
 def test_send_target_py_gets_an_ok_answer_from_the_daemon(tmp_path):
@@ -39,7 +39,7 @@ def test_send_target_py_pinned_to_the_daemon_ignores_a_fake_publisher(tmp_path):
     import lcm
 
     from pcc_replay.lcmtypes import configuration_t, status_t
-    url = "udpm://239.255.76.67:7698?ttl=0"
+    url = lcm_url(7698)
     log = open(tmp_path / "pcc-ikd.log", "w")
     daemon = subprocess.Popen([str(BUILD / "pcc-ikd"), "--config", str(REPO / "config" / "default.yaml"),
                                "--lcm-url", url], stderr=log)

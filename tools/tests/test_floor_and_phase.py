@@ -4,7 +4,7 @@ import json
 import subprocess
 import sys
 
-from conftest import BUILD, REPO, no_motion_config
+from conftest import BUILD, REPO, lcm_url, no_motion_config
 from pcc_replay import floor
 
 
@@ -24,7 +24,7 @@ def test_run_with_the_floor_and_both_tick_phases(tmp_path):
                         # 3 s: the phase moves 0.5 us a tick (0.05 % of a period), so reaching the
                         # margin from the far side takes up to 1 s of the run.
                         "--duration", "3", "--baseline", "--tick-phase", "both", "--daemon", str(BUILD / "pcc-ikd"),
-                        "--lcm-url", "udpm://239.255.76.67:7706?ttl=0", "--out", str(out)],
+                        "--lcm-url", lcm_url(7706), "--out", str(out)],
                        capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
     assert p.returncode == 0, p.stdout + p.stderr
     assert "== tick phase, side by side [us]" in p.stdout

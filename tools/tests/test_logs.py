@@ -9,7 +9,7 @@ import time
 
 import lcm
 
-from conftest import BUILD, REPO, no_motion_config
+from conftest import BUILD, REPO, lcm_url, no_motion_config
 from pcc_replay import generate, streams
 from pcc_replay.lcmtypes import configuration_t, target_pose_t
 
@@ -30,7 +30,7 @@ def stop_daemon(d):
 def test_lcm_logplayer_replays_a_generated_log_with_ok_answers(settings, tmp_path):
     log = tmp_path / "circle.lcm"
     generate.write(generate.generate(settings, "circle", 200.0, 1.0, 0), log, settings)  # stamps from 2001
-    url = "udpm://239.255.76.67:7703?ttl=0"
+    url = lcm_url(7703)
     d = start_daemon(url, tmp_path / "d.log", no_motion_config(tmp_path))  # staleness, not slewing, is tested
     lc = lcm.LCM(url)
     got = []
@@ -66,7 +66,7 @@ def test_play_takes_any_lcm_logger_log_with_a_channel_map_window_and_loops(setti
     log.close()
     assert len(streams.read(str(tmp_path / "robot.lcm"), "ARM_GOAL")) == 100
     assert len(streams.window(streams.read(str(tmp_path / "robot.lcm"), "ARM_GOAL"), 0.25, 0.5)) == 26
-    url = "udpm://239.255.76.67:7704?ttl=0"
+    url = lcm_url(7704)
     d = start_daemon(url, tmp_path / "d.log", REPO / "config" / "default.yaml")
     try:
         p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "play", str(tmp_path / "robot.lcm"),

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import ruckig
 
-from conftest import BUILD, REPO
+from conftest import BUILD, REPO, lcm_url
 from pcc_replay.kinematics import bending_vector, forward_kinematics, pose_error, quaternion_from_matrix
 from pcc_replay.lcmtypes import actuator_command_t, configuration_t, status_t, target_pose_t
 
@@ -41,7 +41,7 @@ class Daemon:
     """pcc-ikd on its own port, and everything it publishes, decoded."""
 
     def __init__(self, config, port, tmp_path):
-        self.url = f"udpm://239.255.76.67:{port}?ttl=0"
+        self.url = lcm_url(port)
         self.log = open(tmp_path / f"pcc-ikd-{port}.log", "w")
         self.proc = subprocess.Popen([str(BUILD / "pcc-ikd"), "--config", str(config), "--lcm-url", self.url],
                                      stdout=self.log, stderr=subprocess.STDOUT)

@@ -14,7 +14,7 @@ import lcm
 import numpy as np
 import pytest
 
-from conftest import BUILD, REPO
+from conftest import BUILD, REPO, lcm_url
 from pcc_replay import config as config_mod
 from pcc_replay.kinematics import forward_kinematics, quaternion_from_matrix
 from pcc_replay.lcmtypes import actuator_command_t, configuration_t, status_t, target_pose_t
@@ -262,7 +262,7 @@ def test_view_live_from_the_bus(tmp_path, tendon):
     published on the bus while it runs (here a stand-in for pcc-ikd)."""
     pytest.importorskip("rerun")
     from rerun.chunk import RrdReader
-    url = "udpm://239.255.76.67:7745?ttl=0"
+    url = lcm_url(7745)
     rrd = tmp_path / "live.rrd"
     proc = subprocess.Popen([sys.executable, "-m", "pcc_replay.cli", "view", "--config",
                              str(REPO / "config" / "tendon.yaml"), "--lcm-url", url, "--save", str(rrd),
