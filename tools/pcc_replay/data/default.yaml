@@ -9,6 +9,11 @@ robot:
 solver:
   # J = sum_i bending * |b_i - b'_i|^2 + length * ((L_i - L'_i) / length_nominal_i)^2
   weights: {bending: 1.0, length: 1.0}
+  # Plus weight * J(q; configuration): a pull toward a preferred pose, so that a
+  # periodic target path gives a periodic configuration path instead of pure
+  # least change wandering onto the limits (docs/design.md). At 1 kHz the pull
+  # settles in about 1 / weight = 50 solves; weight 0 turns it off.
+  posture: {weight: 0.02, configuration: straight}   # straight: at nominal lengths
 daemon:                     # every key may be omitted (defaults shown)
   rate_hz: 1000
   lcm_url: ""               # "" = LCM's default ($LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)
