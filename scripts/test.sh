@@ -12,10 +12,12 @@
 # with its time. docs/testing.md says what each covers and how long it takes.
 # Safe to run again.
 # Usage: scripts/test.sh [--quick] [--no-sanitize] [--cases N] [--fuzz-seconds S]
-#   --quick   ctest (release, 200 cases), pytest (tools) and the Python package
-#             (its virtualenv kept when there is one): the inner loop
+#   --quick   ctest (release, 200 cases), pytest (tools, without the tests
+#             marked slow) and the Python package (its virtualenv kept when
+#             there is one): the inner loop
 #   N random cases per property (default 2000; the sanitizer build gets N/10,
-#   at least 100); S seconds per libFuzzer target (default: no timed run)
+#   at least 100); S seconds per libFuzzer target (default: no timed run).
+#   Builds go through ccache when it is installed (PCC_NO_CCACHE=1: not).
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SANITIZE=1
@@ -28,7 +30,7 @@ while (($#)); do
     --no-sanitize) SANITIZE=0 ;;
     --cases) CASES="${2:?--cases needs a number}"; shift ;;
     --fuzz-seconds) FUZZ_SECONDS="${2:?--fuzz-seconds needs a number}"; shift ;;
-    -h|--help) sed -n 2,19p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,20p "$0"; exit 0 ;;
     *) echo "scripts/test.sh: unknown option '$1'" >&2; exit 2 ;;
   esac
   shift
@@ -101,7 +103,9 @@ ctest_preset() {
 SANITIZE_CASES=$(( CASES / 10 > 100 ? CASES / 10 : 100 ))
 
 suite ctest-release ctest ctest_preset release "$CASES"
-suite pytest pytest env PCC_BUILD_DIR="$ROOT/build/release" .venv/bin/python -m pytest -q tools/tests
+# --quick leaves out the tests marked slow (fresh venvs, chromium, pairs of real runs).
+PYTEST_MARK=(); [ "$QUICK" = 1 ] && PYTEST_MARK=(-m "not slow")
+suite pytest pytest env PCC_BUILD_DIR="$ROOT/build/release" .venv/bin/python -m pytest -q "${PYTEST_MARK[@]}" tools/tests
 suite python pytest env PCC_KEEP_VENV="$QUICK" bash scripts/python_suite.sh "$ROOT/build/release"
 if [ "$QUICK" = 0 ]; then
   suite install plain bash tests/install/check_install.sh "$ROOT/build/release"

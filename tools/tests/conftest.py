@@ -18,6 +18,12 @@ def lcm_url(port: int) -> str:
     return f"udpm://239.255.76.67:{port + PORT_OFFSET}?ttl=0"
 
 
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "slow: over about 10 s each (fresh venvs, chromium, pairs of real runs); "
+                   "scripts/test.sh --quick leaves them out (-m 'not slow'), the full run has them")
+
+
 @pytest.fixture
 def settings():
     from pcc_replay import config

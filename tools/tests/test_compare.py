@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from conftest import BUILD, REPO, lcm_url, no_motion_config
 from test_report import write_recording
 
@@ -87,6 +89,7 @@ def compare_without_timing_events(pair, config, tmp_path, attempts=3):
     raise AssertionError(f"a timing event (lost target or deadline change) in every attempt: {timing}")
 
 
+@pytest.mark.slow
 def test_two_runs_of_the_same_build_pass(tmp_path):
     # 50 targets a second: every target gets its own ticks, so both runs answer
     # each from the same previous answer, and the answers must agree exactly.
@@ -122,6 +125,7 @@ def test_two_runs_of_the_same_build_pass(tmp_path):
     assert "matched by seq 100" in p.stdout
 
 
+@pytest.mark.slow
 def test_with_the_shipped_motion_caps_two_runs_pass_and_a_planted_change_fails(tmp_path):
     """Issue #20: on config/tendon.yaml (rate and acceleration caps) the slewed
     path depends on when each target lands within a tick, so compare judges

@@ -6,6 +6,7 @@ import sys
 
 import lcm
 import numpy as np
+import pytest
 
 from conftest import BUILD, REPO, lcm_url
 from pcc_replay import generate
@@ -13,6 +14,7 @@ from pcc_replay.kinematics import bending_vector
 from pcc_replay.lcmtypes import configuration_t
 
 
+@pytest.mark.slow
 def test_run_answers_every_target_exactly_without_jumps(tmp_path):
     out = tmp_path / "out"
     config = REPO / "config" / "default.yaml"

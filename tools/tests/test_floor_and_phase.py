@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from conftest import BUILD, REPO, lcm_url, no_motion_config
 from pcc_replay import floor
 
@@ -17,6 +19,7 @@ def test_the_timer_floor_tool_measures_wake_up_lateness(monkeypatch):
     assert lat["n"] == 300 and 0 <= lat["p50"] <= lat["p99"] <= lat["max"]
 
 
+@pytest.mark.slow
 def test_run_with_the_floor_and_both_tick_phases(tmp_path):
     out = tmp_path / "out"
     p = subprocess.run([sys.executable, "-m", "pcc_replay.cli", "run", "--config", str(no_motion_config(tmp_path)),

@@ -40,6 +40,7 @@ def test_types_decode_what_the_cpp_side_encodes(tmp_path):
         assert msg.encode() == (tmp_path / f"{cls.__name__}.bin").read_bytes()
 
 
+@pytest.mark.slow
 def test_pip_install_into_a_fresh_venv_works_without_a_build_tree(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)

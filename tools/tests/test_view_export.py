@@ -172,6 +172,7 @@ def _free_port():
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 def test_view_web_loads_in_chromium_without_console_errors(tmp_path, tendon):
     pytest.importorskip("rerun")
     chromium = shutil.which("chromium")
