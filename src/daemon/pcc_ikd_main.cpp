@@ -240,6 +240,18 @@ int main(int argc, char** argv) {
   } else {
     std::cerr << "pcc-ikd: motion: no caps (no daemon.motion section): every answer is published at once\n";
   }
+  if (cfg.solver.posture.weight > 0.0) {
+    bool straight = true;
+    if (cfg.solver.posture.configuration)
+      for (int i = 0; i < pcc::kNumSegments; ++i)
+        straight = straight && (*cfg.solver.posture.configuration)[i].theta == 0.0 &&
+                   (*cfg.solver.posture.configuration)[i].length == cfg.robot.segments[i].length_nominal;
+    std::cerr << "pcc-ikd: solver: least change plus a pull toward "
+              << (straight ? "straight at nominal lengths" : "solver.posture.configuration")
+              << " (solver.posture.weight " << cfg.solver.posture.weight << ")\n";
+  } else {
+    std::cerr << "pcc-ikd: solver: least change (no posture)\n";
+  }
   std::cerr << "pcc-ikd: modes: start from " << (cfg.initial_measured ? "the measured state" : "robot.initial")
             << (cfg.initial_measured ? " (" + d.channel_actuator_state + ")" : std::string()) << ", "
             << (d.require_enable ? "DISABLED until ENABLE" : "running at start (daemon.require_enable: false)")
