@@ -67,7 +67,7 @@ def parser():
     c.add_argument("--timing-ticks", type=float, default=3.0,
                    help="with daemon.motion rate caps, where a target lands within a tick decides where the arm "
                         "is when the next is solved: answers may differ by what the caps allow in this many ticks "
-                        "(default 3)")
+                        "(default 3) plus the largest difference of the two runs' target timing")
     c.add_argument("--max-status-changes", type=int, default=0, help="(default 0)")
     c.add_argument("--max-deadline-changes", type=int, default=0,
                    help="answers that are BUDGET_EXCEEDED in one recording only (default 0)")
@@ -274,12 +274,14 @@ def main(argv=None):
             moving = any(c.status == configuration_t.MOVING for rec in (base, cand) for _, c in rec[1])
             if moving and (settings.max_bending_rate or settings.max_length_rate):
                 # The slewed path depends on when each target lands within a
-                # tick: compare what was decided within the caps' timing tolerance.
-                span = args.timing_ticks / settings.rate_hz
+                # tick: compare what was decided within the caps' timing
+                # tolerance, plus the runs' own difference in target timing.
+                late = compare.target_timing_difference_s(base, cand)
+                span = args.timing_ticks / settings.rate_hz + late
                 max_b = max(max_b, settings.max_bending_rate * span)
                 max_l = max(max_l, settings.max_length_rate * span)
                 print(f"motion caps: answers compared within {args.timing_ticks:g} ticks of motion "
-                      f"({max_b:.3g} rad, {max_l:.3g} m)")
+                      f"plus the runs' target timing difference of {late * 1e3:.2f} ms ({max_b:.3g} rad, {max_l:.3g} m)")
             failures = compare.gates(r, max_b, max_l, args.max_status_changes,
                                      args.max_p50_increase_us, args.max_p99_increase_us, args.max_deadline_changes)
             for f in failures:

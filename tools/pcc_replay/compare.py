@@ -45,6 +45,20 @@ def bootstrap_diff(a, b, q, rounds=1000, seed=0):
             "change": float(np.percentile(b, q) - np.percentile(a, q)), "ci95": [float(lo), float(hi)]}
 
 
+def target_timing_difference_s(base, cand) -> float:
+    """[s] The largest difference between the two recordings' target timing:
+    each common target's send time from the first common one, baseline minus
+    candidate. With motion caps an answer depends on where the arm was when
+    its target came, so this is how far apart the two runs' paths may be by
+    timing alone (a busy machine delays a sender by milliseconds)."""
+    common = sorted(set(base[0]) & set(cand[0]))
+    if len(common) < 2:
+        return 0.0
+    ta = np.array([base[0][k][0] for k in common], dtype=float)
+    tb = np.array([cand[0][k][0] for k in common], dtype=float)
+    return float(np.max(np.abs((ta - ta[0]) - (tb - tb[0])))) * 1e-6
+
+
 def _config_diff(a, b, limits):
     db, dl = 0.0, 0.0
     for i in range(3):
