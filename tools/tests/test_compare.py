@@ -176,3 +176,11 @@ def test_too_few_latency_samples_are_shown_but_not_judged():
     assert compare.gates(report(few), 1e-9, 1e-9, 0, 20000, 20000) == []
     assert len(compare.gates(report(many), 1e-9, 1e-9, 0, 20000, 20000)) == 2
     assert "too few to judge" in compare.format_table({**report(few), "targets": {"base": 1, "candidate": 1, "common": 1}})
+
+
+def test_the_timing_difference_of_two_runs_is_their_largest_relative_delay():
+    from pcc_replay import compare
+    base = ({0: (1000, None), 1: (6000, None), 2: (11000, None)}, [], [], None)
+    cand = ({0: (50000, None), 1: (58000, None), 2: (60000, None), 3: (65000, None)}, [], [], None)  # seq 1 came 3 ms late
+    assert abs(compare.target_timing_difference_s(base, cand) - 0.003) < 1e-12
+    assert compare.target_timing_difference_s(base, ({0: (7, None)}, [], [], None)) == 0.0
