@@ -561,6 +561,39 @@ TEST(Motion, AFarTargetIsRefusedAndANearOneAfterItIsTaken) {
   EXPECT_NE(h.rec.statuses.back().last_error.find("max_goal_distance"), std::string::npos);
 }
 
+// A target refused while the arm moves to an earlier one: that goal is
+// completed, and on arrival the refusal stands (OUT_OF_REACH), not OK, which
+// would say the newest target was answered.
+TEST(Motion, ARefusalWhileMovingStandsOnceTheEarlierGoalIsReached) {
+  Harness h(kUrl, capped_config(10.0, 0.5), false);
+  std::mt19937_64 g(33);
+  const Configuration goal = nearby(g, h.cfg.robot, h.cfg.robot.initial, 0.5, 0.02);
+  h.send(target_of(goal), 1);
+  h.pump();
+  configuration_t c = h.tick();
+  ASSERT_EQ(int(c.status), int(configuration_t::MOVING));
+  TargetPose far;
+  far.p_BT = Vec3(0, 0, 2.0);  // beyond the reach
+  h.send(far, 2);
+  h.pump();
+  c = h.tick();
+  EXPECT_EQ(int(c.status), int(configuration_t::OUT_OF_REACH));
+  int moving = 0;
+  for (int k = 0; k < 1000; ++k) {
+    c = h.tick();
+    if (c.status != configuration_t::MOVING) break;
+    ++moving;
+  }
+  EXPECT_GT(moving, 0) << "the earlier goal is still moved to";
+  EXPECT_EQ(int(c.status), int(configuration_t::OUT_OF_REACH)) << "on arrival";
+  EXPECT_EQ(c.target_seq, 2);
+  EXPECT_TRUE(reaches(configuration_of(c), target_of(goal)));  // the accepted goal, exactly
+  h.send(target_of(goal), 3);  // accepted again: OK
+  h.pump();
+  c = h.tick();
+  EXPECT_EQ(int(c.status), int(configuration_t::OK));
+}
+
 TEST(Motion, SlewStepIsTheStraightLineInBendingCoordinates) {
   auto g = rng(33);
   const RobotModel& m = default_config(kUrl).robot;

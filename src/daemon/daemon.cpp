@@ -709,6 +709,7 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_
       handle_configuration_target(home);
     else
       handle_target(now_ns);
+    if (refused_now_) newest_refused_ = out_.status;
   } else {
     ReceivedTarget ignored;  // targets are not acted on in this mode, nor later
     while (mailbox_.read(&ignored)) {
@@ -718,6 +719,7 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_
     }
     have_target_ = false;
     moving_ = false;  // DISABLE, ESTOP, FAULT: hold at once (the driver's stop, not a motion)
+    newest_refused_ = kNoRefusal;
     out_.status = mode_status(mode_);
   }
   const MotionLimits& motion = config_.daemon.motion;
@@ -748,8 +750,10 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_
   if (mode_ != Mode::kRunning) have_stream_goal_ = false;
   if (mode_ == Mode::kRunning && !refused_now_ && (stepped || out_.status == configuration_t::MOVING)) {
     // OK once the published configuration is the goal (also while moving on
-    // with a stream's rate), MOVING on the way.
-    out_.status = at_goal || !moving_ ? configuration_t::OK : configuration_t::MOVING;
+    // with a stream's rate), MOVING on the way; but when the newest target
+    // was refused, its refusal stands on arrival (an earlier goal was reached).
+    const std::int8_t arrived = newest_refused_ != kNoRefusal ? newest_refused_ : configuration_t::OK;
+    out_.status = at_goal || !moving_ ? arrived : configuration_t::MOVING;
     hold(current_pose_);  // the errors of what is published
   }
   // The pose stream stopped: an accepted goal is still completed; then hold,
@@ -815,6 +819,7 @@ void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) n
   current_pose_.q_BT = Eigen::Quaterniond(tips[kNumSegments].R);
   have_last_solve_ = have_second_solve_ = false;
   have_stream_goal_ = false;  // a configuration goal is at rest
+  newest_refused_ = kNoRefusal;
   if (config_.daemon.motion.any_cap()) {
     goal_ = q;
     moving_ = true;  // slewed below, within the caps
@@ -892,6 +897,7 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
             // command path all the same: an answer outside them is never sent.
             refuse(configuration_t::NO_SOLUTION_IN_LIMITS, &counters_.targets_unreachable, why);
           } else if (!motion.any_cap()) {
+            newest_refused_ = kNoRefusal;
             held_ = r.configuration;
             moving_ = false;
             out_.status = configuration_t::OK;
@@ -907,6 +913,7 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
               goal_rate_ = configuration_rate(goal_, r.configuration, motion_time_s_ - stream_goal_time_s_);
             goal_ = r.configuration;
             accepted_now_ = true;
+            newest_refused_ = kNoRefusal;
             have_stream_goal_ = true;
             stream_goal_tick_ = counters_.ticks;
             stream_goal_time_s_ = motion_time_s_;

@@ -321,6 +321,11 @@ class Daemon {
   static constexpr std::int64_t kStreamGoalTicks = 3;
   ConfigurationRate goal_rate_ = ConfigurationRate::Zero();  // of the last stream goal
   bool accepted_now_ = false;  // this tick accepted a pose goal
+  // The status of the newest target when it was refused (kNoRefusal when it
+  // was accepted): once the arm arrives at an earlier accepted goal, that
+  // refusal stands instead of OK, which would claim the newest was answered.
+  static constexpr std::int8_t kNoRefusal = -1;
+  std::int8_t newest_refused_ = kNoRefusal;
   bool have_stream_goal_ = false;
   std::int64_t stream_goal_tick_ = 0;
   double stream_goal_time_s_ = 0.0;
