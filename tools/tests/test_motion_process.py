@@ -178,6 +178,8 @@ def test_a_far_step_is_the_time_optimal_motion_of_ruckig_and_is_reached_exactly(
     d = daemons(config_with(tmp_path, "tendon.yaml", caps), 7741)
     p, q = pose_of(far_configuration())
     d.wait_for(lambda: d.configs, 5.0, "no configuration")
+    with d.lock:
+        before = d.statuses[-1]  # the last heartbeat before the target: missed ticks are counted from it
     d.send(p, q, 1)
     settle(d, 1)
     time.sleep(0.05)
@@ -205,7 +207,7 @@ def test_a_far_step_is_the_time_optimal_motion_of_ruckig_and_is_reached_exactly(
     vmax = [caps["max_bending_rate"]] * 3 + [caps["max_length_rate"]] * 3 + [caps["max_actuator_rate"]] * nact
     amax = [caps["max_bending_accel"]] * 3 + [caps["max_length_accel"]] * 3 + [caps["max_actuator_accel"]] * nact
     T = ruckig_duration(dist, vmax, amax)
-    missed = statuses[-1].missed_ticks - next(s for s in reversed(statuses) if s.utime <= start.utime).missed_ticks
+    missed = statuses[-1].missed_ticks - before.missed_ticks
     duration = (arrived.tick - start.tick + missed) * PERIOD_S
     print(f"far step: ruckig {T * 1e3:.2f} ms, pcc-ikd {duration * 1e3:.0f} ms ({missed} missed deadlines)")
     assert abs(duration - T) <= PERIOD_S * (1 + 1e-9) + missed * PERIOD_S, (duration, T)

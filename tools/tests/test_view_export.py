@@ -267,10 +267,18 @@ def test_view_live_from_the_bus(tmp_path, tendon):
     rrd = tmp_path / "live.rrd"
     proc = subprocess.Popen([sys.executable, "-m", "pcc_replay.cli", "view", "--config",
                              str(REPO / "config" / "tendon.yaml"), "--lcm-url", url, "--save", str(rrd),
-                             "--duration", "3"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                             "--duration", "8"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             cwd=str(REPO / "tools"))
     lc = lcm.LCM(url)
-    time.sleep(1.5)  # the view imports Rerun and subscribes
+    # The view says "live from" once Rerun is imported, just before it
+    # subscribes (a busy machine takes seconds to import it): publish after
+    # that, well inside its 8 s.
+    head = []
+    while not any("live from" in line for line in head):
+        line = proc.stdout.readline()
+        assert line, "".join(head)  # the view ended before it went live
+        head.append(line)
+    time.sleep(0.2)
     c = configuration_t()
     c.theta, c.phi, c.length, c.target_seq = [0.5, 0.4, 0.2], [0.3, 2.0, -1.0], [0.12, 0.12, 0.09], 1
     for k in range(500):  # 0.5 s at 1 kHz
@@ -278,6 +286,7 @@ def test_view_live_from_the_bus(tmp_path, tendon):
         lc.publish(tendon.channel_configuration, c.encode())
         time.sleep(0.001)
     out, _ = proc.communicate(timeout=60)
+    out = "".join(head) + out
     assert proc.returncode == 0, out
     assert "live from " + url in out
     configs = int(out.split("pcc-replay view: ")[-1].split(" configurations")[0])
