@@ -38,3 +38,19 @@ def no_motion_config(tmp_path):
     path = tmp_path / "no-motion.yaml"
     path.write_text(text[:text.index("  motion:")] + text[text.index("  realtime:"):])
     return path
+
+
+def wait_for_daemon(url: str, timeout_s: float = 10.0) -> None:
+    """Until pcc-ikd publishes on `url` (its first configuration): it is then
+    subscribed. A fixed sleep is not enough on a busy machine."""
+    import time
+
+    import lcm
+    lc = lcm.LCM(url)
+    got = []
+    sub = lc.subscribe("PCC_CONFIGURATION", lambda channel, data: got.append(1))
+    end = time.monotonic() + timeout_s
+    while not got and time.monotonic() < end:
+        lc.handle_timeout(20)
+    lc.unsubscribe(sub)
+    assert got, f"pcc-ikd did not publish on {url} within {timeout_s} s"

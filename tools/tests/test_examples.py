@@ -6,7 +6,7 @@ import subprocess
 import sys
 import time
 
-from conftest import BUILD, REPO, lcm_url
+from conftest import BUILD, REPO, lcm_url, wait_for_daemon
 from pcc_replay import generate
 from pcc_replay.kinematics import pose_error
 
@@ -18,7 +18,7 @@ def test_send_target_py_gets_an_ok_answer_from_the_daemon(tmp_path):
     daemon = subprocess.Popen([str(BUILD / "pcc-ikd"), "--config", str(REPO / "config" / "default.yaml"),
                                "--lcm-url", URL], stderr=log)
     try:
-        time.sleep(0.3)
+        wait_for_daemon(URL)
         p = subprocess.run([sys.executable, str(REPO / "examples" / "send_target.py"), "--lcm-url", URL],
                            capture_output=True, text=True, timeout=30)
     finally:

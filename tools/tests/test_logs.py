@@ -9,7 +9,7 @@ import time
 
 import lcm
 
-from conftest import BUILD, REPO, lcm_url, no_motion_config
+from conftest import BUILD, REPO, lcm_url, no_motion_config, wait_for_daemon
 from pcc_replay import generate, streams
 from pcc_replay.lcmtypes import configuration_t, target_pose_t
 
@@ -18,7 +18,7 @@ VENV_BIN = os.path.dirname(sys.executable)
 
 def start_daemon(url, log_path, config):
     d = subprocess.Popen([str(BUILD / "pcc-ikd"), "--config", str(config), "--lcm-url", url], stderr=open(log_path, "w"))
-    time.sleep(0.4)
+    wait_for_daemon(url)
     return d
 
 
