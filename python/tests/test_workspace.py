@@ -98,7 +98,7 @@ def test_dask_gives_the_same_map_for_two_chunkings(default_config, tmp_path):
 
     P = positions(max(40, cases() // 5), seed=2)
     single = pcc_ik.workspace(default_config, P, 8, seed=6)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster) as client:
         assert len(client.scheduler_info()["workers"]) == 2
         a = pcc_ik.dask.workspace(default_config, P, 8, seed=6, client=client, chunk=7)
