@@ -510,5 +510,50 @@ TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
   EXPECT_GE(no_costlier, total * 95 / 100);
 }
 
+
+// Targets whose only in-limit solutions are corner slivers (two or three
+// segments at or near theta_max; issue #22's false refusals): FK of a
+// configuration within every limit, from a random or straight previous one.
+// The family samples miss the sliver; the walk-in clamped onto the limits
+// it crosses (Run::kFromLimits) finds it. Seeded cases of a 3 000-target
+// study on config/default.yaml in which 10 were refused; these 6 are solved
+// now (the other 4 still are not: issue #22 item 1 stays open).
+TEST(SolverGlobal, CornerSliversWithinTheLimitsAreFound) {
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  struct Case {
+    std::array<double, 9> gen, prev;  // (theta, phi, length) per segment
+  };
+  const std::vector<Case> cases = {
+      {{3.14159, 0.5080855216114446, 0.09609398064984473, 3.0832983245066305, 2.283555128226455, 0.11047385260657518, 3.14159, -2.43562127123974, 0.07490829510843526},
+       {0.0, 0.0, 0.12, 0.0, 0.0, 0.12, 0.0, 0.0, 0.09}},
+      {{3.14159, -2.5709498612206314, 0.1386828152427169, 2.060749753051966, -1.5985149313256968, 0.08, 3.14159, -1.2566064579473306, 0.07634128226852253},
+       {0.0, 0.0, 0.12, 0.0, 0.0, 0.12, 0.0, 0.0, 0.09}},
+      {{2.4467146967860325, -2.508757078314634, 0.15302721731026592, 3.14159, -0.19179050374752515, 0.08, 0.24557623531169187, -0.6140491502812391, 0.08461087719204698},
+       {3.14159, 0.2947881931592149, 0.11644583807308032, 2.3878392733430407, -0.9885059954531235, 0.0965832567988767, 2.6372744597663145, -0.09579689509289446, 0.08356031343932757}},
+      {{3.14159, -2.2477069032579493, 0.11997681523325798, 0.684305069034596, -3.0628528528677883, 0.15835165557311942, 2.4435849127823155, -1.6970848977943864, 0.10714688959869753},
+       {0.0, 0.0, 0.12, 0.0, 0.0, 0.12, 0.0, 0.0, 0.09}},
+      {{3.14159, -2.379241661900615, 0.16, 0.0, -0.8182469426653798, 0.16, 3.14159, -0.32224493069774063, 0.08503330358726716},
+       {0.0, 0.0, 0.12, 0.0, 0.0, 0.12, 0.0, 0.0, 0.09}},
+      {{3.14159, -1.5883412085231485, 0.08, 1.6167027602527044, -0.7249711227612292, 0.15851954315083386, 2.7247213049515113, -2.53304750380009, 0.06293549877730893},
+       {2.466252801459681, 0.3362133333978967, 0.16, 2.29607355510364, 2.461540276255641, 0.13507989775328927, 1.5117573526451666, 1.035699312644227, 0.10728083579663111}},
+  };
+  auto config = [](const std::array<double, 9>& v) {
+    Configuration q;
+    for (int i = 0; i < kNumSegments; ++i) q[i] = SegmentParams{v[3 * i], v[3 * i + 1], v[3 * i + 2]};
+    return q;
+  };
+  for (std::size_t k = 0; k < cases.size(); ++k) {
+    const Configuration gen = config(cases[k].gen), prev = config(cases[k].prev);
+    ASSERT_TRUE(within_limits(m, gen)) << k;
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, prev);
+    ASSERT_EQ(r.status, SolveStatus::kOk) << "case " << k << ": " << r.reason;
+    EXPECT_TRUE(reaches(r.configuration, t)) << k;
+    EXPECT_TRUE(within_limits(m, r.configuration)) << k;
+    EXPECT_LE(r.cost, solver.cost(gen, prev) * (1 + 1e-9) + 1e-12) << k;
+  }
+}
+
 }  // namespace
 }  // namespace pcc::test

@@ -304,13 +304,13 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
 
   // An SQP run from a candidate of the global stage (max_iterations times
   // `runs` iterations), kept when it is better.
-  auto polish = [&](const Vec9& x0, Pull pull, int runs) {
+  auto polish = [&](const Vec9& x0, Pull pull, int runs, detail::Run run = detail::Run::kSearch) {
     const int n = cap(runs * p.max_iterations);
     if (n <= 0) {
       out_of_iterations = true;
       return;
     }
-    const Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, pull, n, deadline);
+    const Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, pull, n, deadline, run);
     res.iterations += a.iterations;
     ++res.seeds_tried;
     keep_better(a, &best);
@@ -433,6 +433,10 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       // walks in from outside would only slow the no-solution verdict.)
       for (int k = more_from; best.feasible && k < outside_more.count && !out_of_time() && !out_of_iterations; ++k)
         polish(outside_more.x[k], Pull::kOnceFeasible, 2);
+      // Still nothing within the limits: the nearest members outside again,
+      // each clamped onto the limits it crosses and walked in along them.
+      for (int k = 0; !best.feasible && k < outside_more.count && !out_of_time() && !out_of_iterations; ++k)
+        polish(outside_more.x[k], Pull::kOnceFeasible, 2, detail::Run::kFromLimits);
     }
   }
 

@@ -151,6 +151,10 @@ enum class Run : std::uint8_t {
   // pass), and stopping them at the first certifiable point measurably
   // skipped better minima on far jumps.
   kSearch,
+  // A walk in from outside, clamped onto the limits it crossed: a search
+  // run whose active set starts with the limits x0 sits on, so it slides
+  // along them (a family member whose in-limit part is a corner sliver).
+  kFromLimits,
 };
 
 /// Active-set SQP from x0 towards min J(x; x_prev) s.t. FK(x) = target within

@@ -517,7 +517,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
   // step along a limit keeps it: no pass to re-add it each solve); one whose
   // multiplier has the wrong sign is released by the first pass.
   ActiveSet as;
-  if (run == Run::kWarmStart) {
+  if (run == Run::kWarmStart || run == Run::kFromLimits) {
     as = active_set_at(p, a.x);
   } else {
     for (int i = 0; i < kNumSegments; ++i)
