@@ -6,6 +6,7 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <functional>
@@ -25,6 +26,13 @@
 
 namespace {
 
+/// A configuration as JSON: 3 x {theta, phi, length}, base to tip.
+nlohmann::json configuration_json(const pcc::Configuration& q) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const pcc::SegmentParams& s : q) a.push_back({{"theta", s.theta}, {"phi", s.phi}, {"length", s.length}});
+  return a;
+}
+
 /// --check-config --json: the configuration in force, every default filled
 /// in (what the tools read instead of keeping a copy of the defaults).
 /// Angles [rad], lengths [m], rates [Hz], times [s].
@@ -32,24 +40,18 @@ nlohmann::json effective_json(const pcc::Config& c) {
   const pcc::DaemonConfig& d = c.daemon;
   nlohmann::json j;
   j["version"] = PCC_VERSION;
-  nlohmann::json segs = nlohmann::json::array(), initial = nlohmann::json::array();
-  for (int i = 0; i < pcc::kNumSegments; ++i) {
-    const pcc::SegmentLimits& l = c.robot.segments[i];
+  nlohmann::json segs = nlohmann::json::array();
+  for (const pcc::SegmentLimits& l : c.robot.segments)
     segs.push_back({{"length_min", l.length_min}, {"length_max", l.length_max}, {"length_nominal", l.length_nominal},
                     {"theta_max", l.theta_max}});
-    initial.push_back({{"theta", c.robot.initial[i].theta}, {"phi", c.robot.initial[i].phi},
-                       {"length", c.robot.initial[i].length}});
-  }
-  j["robot"] = {{"segments", segs}, {"initial", c.initial_measured ? nlohmann::json("measured") : initial}};
+  j["robot"] = {{"segments", segs},
+                {"initial", c.initial_measured ? nlohmann::json("measured") : configuration_json(c.robot.initial)}};
   const pcc::SolverOptions& s = c.solver;
   const pcc::Configuration posture = s.posture.configuration.value_or(pcc::straight_configuration(c.robot));
-  nlohmann::json posture_q = nlohmann::json::array();
-  for (const pcc::SegmentParams& q : posture)
-    posture_q.push_back({{"theta", q.theta}, {"phi", q.phi}, {"length", q.length}});
   j["solver"] = {{"weights", {{"bending", s.weights.bending}, {"length", s.weights.length}}},
                  {"max_iterations", s.max_iterations},
                  {"budget_us", static_cast<double>(s.time_budget_ns) * 1e-3},
-                 {"posture", {{"weight", s.posture.weight}, {"configuration", posture_q}}}};
+                 {"posture", {{"weight", s.posture.weight}, {"configuration", configuration_json(posture)}}}};
   const pcc::MotionLimits& m = d.motion;
   j["daemon"] = {
       {"rate_hz", d.rate_hz}, {"status_rate_hz", d.status_rate_hz}, {"target_timeout_s", d.target_timeout_s},
@@ -241,11 +243,11 @@ int main(int argc, char** argv) {
     std::cerr << "pcc-ikd: motion: no caps (no daemon.motion section): every answer is published at once\n";
   }
   if (cfg.solver.posture.weight > 0.0) {
-    bool straight = true;
-    if (cfg.solver.posture.configuration)
-      for (int i = 0; i < pcc::kNumSegments; ++i)
-        straight = straight && (*cfg.solver.posture.configuration)[i].theta == 0.0 &&
-                   (*cfg.solver.posture.configuration)[i].length == cfg.robot.segments[i].length_nominal;
+    const pcc::Configuration straight_q = pcc::straight_configuration(cfg.robot);
+    const pcc::Configuration posture = cfg.solver.posture.configuration.value_or(straight_q);
+    const bool straight = std::equal(posture.begin(), posture.end(), straight_q.begin(), [](const auto& a, const auto& b) {
+      return a.theta == b.theta && a.length == b.length;  // phi is moot at theta = 0
+    });
     std::cerr << "pcc-ikd: solver: least change plus a pull toward "
               << (straight ? "straight at nominal lengths" : "solver.posture.configuration")
               << " (solver.posture.weight " << cfg.solver.posture.weight << ")\n";

@@ -27,9 +27,10 @@ def bootstrap_diff(a, b, q, rounds=1000, seed=0):
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.size == 0 or b.size == 0:
         return None
+    pa, pb = float(np.percentile(a, q)), float(np.percentile(b, q))
+    out = {"base": pa, "candidate": pb, "change": pb - pa, "ci95": None}
     if min(a.size, b.size) < MIN_LATENCY_SAMPLES:
-        return {"base": float(np.percentile(a, q)), "candidate": float(np.percentile(b, q)),
-                "change": float(np.percentile(b, q) - np.percentile(a, q)), "ci95": None}
+        return out
     rng = np.random.default_rng(seed)
     # In chunks of rounds: at most about 2^23 indices at once (64 MB), not
     # rounds x n (4.8 GB for a 10-minute 1 kHz run).
@@ -41,8 +42,8 @@ def bootstrap_diff(a, b, q, rounds=1000, seed=0):
         ib = rng.integers(0, b.size, (r, b.size))
         d[k:k + r] = np.percentile(b[ib], q, axis=1) - np.percentile(a[ia], q, axis=1)
     lo, hi = np.percentile(d, [2.5, 97.5])
-    return {"base": float(np.percentile(a, q)), "candidate": float(np.percentile(b, q)),
-            "change": float(np.percentile(b, q) - np.percentile(a, q)), "ci95": [float(lo), float(hi)]}
+    out["ci95"] = [float(lo), float(hi)]
+    return out
 
 
 def target_timing_difference_s(base, cand) -> float:
