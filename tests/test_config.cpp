@@ -136,6 +136,15 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
       {kValid + "solver:\n  max_iterations: 2.5\n", {"solver.max_iterations", "integer"}},
       {kValid + "solver:\n  budget_us: -5\n", {"solver.budget_us", "outside"}},
       {kValid + "solver:\n  budget_ms: 1\n", {"solver.budget_ms", "not a known key"}},
+      // Issue #22: solver.posture.
+      {kValid + "solver:\n  posture: {configuration: straight}\n", {"solver.posture.weight", "is missing"}},
+      {kValid + "solver:\n  posture: {weight: 2}\n", {"solver.posture.weight", "outside [0, 1]"}},
+      {kValid + "solver:\n  posture: {weight: 0.1, weigth: 1}\n", {"solver.posture.weigth", "not a known key"}},
+      {kValid + "solver:\n  posture: {weight: 0.1, configuration: bent}\n",
+       {"solver.posture.configuration", "must be 'straight' or a list of 3"}},
+      {kValid + "solver:\n  posture: {weight: 0.1, configuration: [{theta: 4, phi: 0, length: 0.12}, "
+                "{theta: 0, phi: 0, length: 0.12}, {theta: 0, phi: 0, length: 0.09}]}\n",
+       {"solver.posture.configuration[0].theta", "outside [0, theta_max"}},
       {"robot: [1, 2]\n", {"'robot'", "mapping"}},
       {"", {"empty"}},
       {"robot: {segments: [\n", {"not valid YAML"}},

@@ -477,10 +477,19 @@ TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
   auto g = rng(92);
   const RobotModel m = default_model();
   const Solver solver(m);
+  SolverOptions pulled;
+  pulled.posture.weight = 0.02;  // the bundled configs': answers pulled toward straight are exact too
+  const Solver posture(m, pulled);
   const int n = std::max(30, cases() / 40);
-  int solved = 0, no_costlier = 0, total = 0;
+  int solved = 0, no_costlier = 0, total = 0, posture_solved = 0;
   auto check = [&](const Configuration& gen, const Configuration& prev, const char* kind) {
     const TargetPose t = target_of(gen);
+    const SolveResult rp = posture.solve(t, prev);
+    if (rp.status == SolveStatus::kOk) {
+      ++posture_solved;
+      EXPECT_TRUE(reaches(rp.configuration, t)) << kind << " (posture)";
+      EXPECT_TRUE(within_limits(m, rp.configuration)) << kind << " (posture)";
+    }
     const SolveResult r = solver.solve(t, prev);
     ++total;
     if (r.status != SolveStatus::kOk) {
@@ -505,8 +514,9 @@ TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
     check(straight_configuration(m), random_configuration(g, m, 0.8), "straight");
   }
   std::cout << "[pcc] degenerate far targets: solved " << solved << " / " << total << ", no costlier than the generator "
-            << no_costlier << "\n";
+            << no_costlier << "; with the posture solved " << posture_solved << "\n";
   EXPECT_GE(solved, total * 99 / 100);
+  EXPECT_GE(posture_solved, total * 99 / 100);
   EXPECT_GE(no_costlier, total * 95 / 100);
 }
 
