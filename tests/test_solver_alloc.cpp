@@ -107,6 +107,14 @@ TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
                     random_configuration(g, stiff_lengths, 0.9)});
     jobs.push_back({&unpolished, target_of(random_configuration(g, m, 0.9)), random_configuration(g, m, 0.9)});
   }
+  // A corner sliver (SolverGlobal.CornerSliversWithinTheLimitsAreFound's
+  // first case): the family search finds nothing within the limits and the
+  // walk-in clamped onto them (Run::kFromLimits) answers.
+  Configuration sliver = straight_configuration(m);
+  sliver[0] = {3.14159, 0.5080855216114446, 0.09609398064984473};
+  sliver[1] = {3.0832983245066305, 2.283555128226455, 0.11047385260657518};
+  sliver[2] = {3.14159, -2.43562127123974, 0.07490829510843526};
+  jobs.push_back({&solver_of(m), target_of(sliver), straight_configuration(m)});
   int ok = 0, seen_global = 0;
   const long before = allocations();
   for (const Job& j : jobs) {
