@@ -14,16 +14,25 @@ namespace {
 TEST(Mailbox, TheLatestTargetIsNeverTornNorOlder) {
   LatestTarget box;
   const std::int64_t n = std::max<std::int64_t>(200000, cases() * 100);
+  // The writer goes on past n until the reader has read often enough: on a
+  // busy machine the writer's n writes can all pass before the reader's first
+  // read, and then nothing concurrent was checked.
+  constexpr std::int64_t kMinReads = 100;
+  std::atomic<std::int64_t> reads_seen{0}, written{0};
   std::atomic<bool> done{false};
   std::thread writer([&] {
-    for (std::int64_t k = 1; k <= n; ++k) {
+    std::int64_t k = 0;
+    while (k < n || reads_seen.load(std::memory_order_relaxed) < kMinReads) {
+      ++k;
       ReceivedTarget t;
       t.seq = k;
       t.utime = 3 * k;
       for (int i = 0; i < 3; ++i) t.position[i] = double(k) + i;
       for (int i = 0; i < 4; ++i) t.orientation[i] = double(k) * (i + 1);
       box.write(t);
+      if (k >= n) std::this_thread::yield();
     }
+    written = k;
     done = true;
   });
   std::int64_t last = 0, reads = 0, torn = 0, backwards = 0;
@@ -32,6 +41,7 @@ TEST(Mailbox, TheLatestTargetIsNeverTornNorOlder) {
     ReceivedTarget t;
     while (box.read(&t)) {
       ++reads;
+      reads_seen.store(reads, std::memory_order_relaxed);
       bool whole = t.utime == 3 * t.seq;
       for (int i = 0; i < 3; ++i) whole = whole && t.position[i] == double(t.seq) + i;
       for (int i = 0; i < 4; ++i) whole = whole && t.orientation[i] == double(t.seq) * (i + 1);
@@ -44,9 +54,9 @@ TEST(Mailbox, TheLatestTargetIsNeverTornNorOlder) {
   writer.join();
   EXPECT_EQ(torn, 0);
   EXPECT_EQ(backwards, 0);
-  EXPECT_EQ(last, n) << "the newest target was not read last";
-  EXPECT_GT(reads, 1);
-  std::cout << "[pcc] mailbox: " << n << " written, " << reads << " read, none torn or older\n";
+  EXPECT_EQ(last, written.load()) << "the newest target was not read last";
+  EXPECT_GE(reads, kMinReads);
+  std::cout << "[pcc] mailbox: " << written.load() << " written, " << reads << " read, none torn or older\n";
 }
 
 TEST(Mailbox, EveryCommandOnceAndInOrder) {
