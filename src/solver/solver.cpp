@@ -310,10 +310,12 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
       out_of_iterations = true;
       return;
     }
-    const Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, pull, n, deadline, run);
+    // A run that arrives at the best converged answer stops there.
+    const Vec9* known = best.feasible && best.converged ? &best.x : nullptr;
+    const Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, pull, n, deadline, run, known);
     res.iterations += a.iterations;
     ++res.seeds_tried;
-    keep_better(a, &best);
+    if (!a.arrived) keep_better(a, &best);
   };
   // An exact, in-limit point of the global stage taken as it is, without a
   // polish (the budget is spent): certify() gives its certificate.

@@ -67,6 +67,11 @@ constexpr int kInextensibleSeeds = 6;           // roots tried per solve (all-in
 // found 267 of the 269 roots of 100 targets (every one within the limits).
 constexpr int kWalkIterations = 10;
 constexpr int kInextensibleSeedsAll = 160;
+// A search run whose iterate comes this close (trust-region units, max-norm)
+// to the answer a run before it converged to stops: it is in that answer's
+// basin and would only reach it again, with the full tail of a linearly
+// converging walk (most far-jump polishes end at the warm start's answer).
+constexpr double kSameAnswer = 2e-2;
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
 constexpr double kSeedResidual = 1e-6;          // a closed-form member is usable as a seed below this [m, rad]
 }  // namespace tuning
@@ -128,6 +133,7 @@ struct Attempt {
   int iterations = 0;
   bool feasible = false;       // exact to the acceptance bar, within limits
   bool converged = false;      // stopped by the KKT test, not by a cap or the deadline
+  bool arrived = false;        // stopped on reaching the known answer's neighbourhood (see sqp_solve)
   LimitRef blocking{};         // the limit most recently hit (for the reason when infeasible)
   bool has_certificate = false;  // stopped by the KKT test: certificate and binding are of the answer
   // Run::kWarmStart: the last, tiny step was taken without an FK; ev
@@ -159,8 +165,12 @@ enum class Run : std::uint8_t {
 
 /// Active-set SQP from x0 towards min J(x; x_prev) s.t. FK(x) = target within
 /// every limit. deadline_ns: CLOCK_MONOTONIC [ns] past which it stops (0: none).
+/// known: a KKT point found before (or null); a run whose iterate comes
+/// within tuning::kSameAnswer of it stops there (`arrived`): it would
+/// converge to the same answer.
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
-                  int max_iterations, std::int64_t deadline_ns, Run run = Run::kSearch) noexcept;
+                  int max_iterations, std::int64_t deadline_ns, Run run = Run::kSearch,
+                  const Vec9* known = nullptr) noexcept;
 
 double cost_x(const Problem& p, const Vec9& x, const Vec9& x_prev) noexcept;
 

@@ -506,7 +506,7 @@ bool certify_by_multipliers(const Problem& p, const ActiveSet& as, const QpStep&
 }  // namespace
 
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
-                  int max_iterations, std::int64_t deadline_ns, Run run) noexcept {
+                  int max_iterations, std::int64_t deadline_ns, Run run, const Vec9* known) noexcept {
   Attempt a;
   a.x = x0;
   clamp_to_box(p, &a.x);  // start inside the box limits
@@ -545,6 +545,10 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
   for (int it = 0; it < max_iterations; ++it) {
     if (deadline_ns != 0 && now_ns() > deadline_ns) break;  // the solve's time budget is spent
     a.iterations = it + 1;
+    if (known && it > 0 && (a.x - *known).cwiseProduct(p.step_scale).cwiseAbs().maxCoeff() <= tuning::kSameAnswer) {
+      a.arrived = true;
+      break;
+    }
     keep_if_feasible();
     const double res0 = scaled_residual(p, a.ev);
     const bool feasible_now = res0 <= feasible_bar;
