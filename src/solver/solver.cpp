@@ -197,292 +197,334 @@ void keep_better(const Attempt& a, Attempt* best) {
 
 }  // namespace
 
-SolveResult Solver::solve(const TargetPose& target, const Configuration& previous) const noexcept {
-  return solve(target, previous, nullptr, nullptr);
-}
+namespace {
 
-SolveResult Solver::solve(const TargetPose& target, const Configuration& previous,
-                          const Configuration* before_previous, const Configuration* before_that) const noexcept {
-  const detail::Problem& p = *problem_;
-  const std::int64_t t0 = detail::now_ns();
-  SolveResult res;
-  res.configuration = previous;
-  auto finish = [&](SolveStatus st) {
-    res.status = st;
-    res.solve_ns = detail::now_ns() - t0;
-    return res;
-  };
-
-  // ---- validate ----
-  if (!validate(target, previous, res.reason, sizeof res.reason)) return finish(SolveStatus::kInvalid);
-  const Frame goal{target.q_BT.normalized().toRotationMatrix(), target.p_BT};
-  // Out of reach: a chord is never longer than its arc.
-  const double distance = goal.p.norm();
-  if (distance > p.reach_max) {
-    std::snprintf(res.reason, sizeof res.reason,
-                  "target is %.6g m from the base, beyond the maximum reach %.6g m (sum of length_max)", distance,
-                  p.reach_max);
-    return finish(SolveStatus::kOutOfReach);
-  }
-  // The search stops kBudgetReserve before the budget ends: what runs after
-  // it (one SQP iteration or sample block in flight, the certificate, the
-  // published form and its FK check) fits in the rest, so the whole solve
-  // fits its budget.
-  const std::int64_t reserve = std::min<std::int64_t>(tuning::kBudgetReserve_ns, options_.time_budget_ns / 10);
-  const std::int64_t deadline = options_.time_budget_ns > 0 ? t0 + options_.time_budget_ns - reserve : 0;
-  auto out_of_time = [&] { return deadline != 0 && detail::now_ns() > deadline; };
-  Vec2 dir_prev[kNumSegments];  // (cos phi, sin phi) of previous, reused by the predictor
-  const Vec9 x_prev = bending_and_direction(previous, dir_prev);
+// The state of one solve, shared by its phases (below, in the order
+// Solver::solve runs them). Everything is on the stack: no allocation.
+struct Search {
+  Search(const detail::Problem& problem, const RobotModel& m, const SolverOptions& o, const ActuatorModel& a)
+      : p(problem), model(m), options(o), actuators(a) {}
+  const detail::Problem& p;
+  const RobotModel& model;
+  const SolverOptions& options;
+  const ActuatorModel& actuators;
+  std::int64_t t0 = 0;
+  std::int64_t deadline = 0;  // CLOCK_MONOTONIC [ns] past which the search stops; 0: no budget
+  Frame goal{};
+  Vec2 dir_prev[kNumSegments] = {};  // (cos phi, sin phi) of previous, reused by the predictor
+  Vec9 x_prev = Vec9::Zero();   // previous in bending coordinates
   // Every phase minimises J from x_anchor (x' itself without a posture) and
   // starts from x' as before.
-  const Vec9 x_anchor = objective_anchor(p, x_prev);
-  // The change from previous (the jump test, the published cost): J from x'.
-  auto step_cost = [&](const Attempt& a) { return p.posture_weight > 0.0 ? detail::cost_x(p, a.x, x_prev) : a.cost; };
-
-  // ---- warm_track: the SQP from the previous configuration ----
-  // It is not cut by the time budget: bounded by max_iterations (30, about
-  // 30-60 us here), it is the tracking path, and a budget below it (a slow
-  // host, a sanitizer build) must not turn every step into a hold. (Cutting
-  // it at half the budget after 5 iterations did: in the sanitizer build the
-  // daemon's first far target, and every tick after it, ended
-  // budget_exceeded.) The budget bounds the global stage.
-  // SolverOptions::max_total_iterations bounds the work of all phases (the
-  // time budget bounds its time): each SQP run gets what is left.
+  Vec9 x_anchor = Vec9::Zero();
+  SolveResult res;
+  Attempt best;               // the best answer so far: exact within limits first, then lower J
+  LimitRef blocking{};        // the limit that blocks, for a refusal
+  bool complete = true;       // the search saw everything it was meant to (not cut by the budget or the cap)
   bool out_of_iterations = false;
-  auto cap = [&](int wanted) { return std::min(wanted, p.max_total_iterations - res.iterations); };
-  // The predictor of a smooth stream, 2 x[k-1] - x[k-2] (first order) or
-  // 3 x[k-1] - 3 x[k-2] + x[k-3] (second order), when the caller passes the
-  // configurations before previous and their steps are near (stream steps,
-  // not jumps). J is still measured from previous, so it only shortens the
-  // walk to the same KKT point; if the run from it fails, previous is the
-  // start as without it.
-  Attempt best;
-  bool warm_done = false;
-  // The warm start leaves the FK after its last, tiny step to the check of
-  // the published form (Run::kWarmStart), which every answer passes
-  // anyway: done here once, and kept for the publish when this stays the
-  // answer. If it is not exact, the SQP goes on from it with its own checks.
+  // The warm start's published form, checked once (Run::kWarmStart leaves
+  // the FK of its last, tiny step to it) and kept for the publish when it
+  // stays the answer.
   Configuration q_checked{};
   Vec9 x_checked = Vec9::Constant(NAN);
   double position_checked = 0.0, orientation_checked = 0.0;
-  auto warm_start = [&](const Vec9& x0) {
-    Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, Pull::kFromStart, cap(p.max_iterations), 0,
-                                  detail::Run::kWarmStart);
-    res.iterations += a.iterations;
-    ++res.seeds_tried;
-    if (a.pose_unchecked) {
-      if (publishable(&model_, a.x, goal, &q_checked, &position_checked, &orientation_checked)) {
-        x_checked = a.x;
-        a.pose_unchecked = false;
-      } else {
-        a = detail::sqp_solve(p, x_anchor, a.x, goal, Pull::kFromStart, cap(p.max_iterations), 0);
-        res.iterations += a.iterations;
-      }
-    }
-    return a;
-  };
-  if (before_previous && finite_config(*before_previous)) {
-    Vec2 dir_before[kNumSegments];
-    const Vec9 x_before = bending_near(*before_previous, previous, dir_prev, dir_before);
-    if (detail::cost_x(p, x_before, x_prev) <= tuning::kPredictorCost) {
-      Vec9 x_pred = 2.0 * x_prev - x_before;
-      if (before_that && finite_config(*before_that)) {
-        Vec2 dir_third[kNumSegments];
-        const Vec9 x_third = bending_near(*before_that, *before_previous, dir_before, dir_third);
-        if (detail::cost_x(p, x_third, x_before) <= tuning::kPredictorCost)
-          x_pred = 3.0 * (x_prev - x_before) + x_third;  // second order
-      }
-      best = warm_start(x_pred);
-      warm_done = best.feasible && best.converged;
-    }
-  }
-  if (!warm_done) {
-    const Attempt a = warm_start(x_prev);
-    if (!best.feasible || (a.feasible && a.cost < best.cost)) best = a;
-  }
-  LimitRef blocking = best.blocking;
 
+  bool out_of_time() const { return deadline != 0 && detail::now_ns() > deadline; }
+  // SolverOptions::max_total_iterations bounds the work of all phases: each
+  // SQP run gets what is left.
+  int cap(int wanted) const { return std::min(wanted, p.max_total_iterations - res.iterations); }
+  // The change from previous (the jump test, the published cost): J from x'.
+  double step_cost(const Attempt& a) const { return p.posture_weight > 0.0 ? detail::cost_x(p, a.x, x_prev) : a.cost; }
+  SolveResult finish(SolveStatus st) {
+    res.status = st;
+    res.solve_ns = detail::now_ns() - t0;
+    return res;
+  }
   // An SQP run from a candidate of the global stage (max_iterations times
-  // `runs` iterations), kept when it is better.
-  auto polish = [&](const Vec9& x0, Pull pull, int runs, detail::Run run = detail::Run::kSearch) {
+  // `runs` iterations), kept when it is better. A run that arrives at the
+  // best converged answer stops there (it would only reach it again).
+  void polish(const Vec9& x0, Pull pull, int runs, detail::Run run = detail::Run::kSearch) {
     const int n = cap(runs * p.max_iterations);
     if (n <= 0) {
       out_of_iterations = true;
       return;
     }
-    // A run that arrives at the best converged answer stops there.
     const Vec9* known = best.feasible && best.converged ? &best.x : nullptr;
     const Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, pull, n, deadline, run, known);
     res.iterations += a.iterations;
     ++res.seeds_tried;
     if (!a.arrived) keep_better(a, &best);
-  };
+  }
   // An exact, in-limit point of the global stage taken as it is, without a
   // polish (the budget is spent): certify() gives its certificate.
-  auto take_unpolished = [&](const Vec9& x, double J) {
+  void take_unpolished(const Vec9& x, double J) {
     Attempt a;
     a.x = x;
     a.cost = J;
     a.feasible = true;
     keep_better(a, &best);
-  };
-  // ---- the global stage: when the warm start fails, or its answer is a
-  // jump (J beyond kFarJumpCost) that a nearby branch may have answered ----
-  bool searched_everything = true;
-  const bool need_global = !best.feasible || !best.converged || step_cost(best) > tuning::kFarJumpCost;
-  if (need_global && out_of_time()) {
-    searched_everything = false;  // the global stage was due and the budget left it no time
-  } else if (need_global) {
-    res.certificate.global_stage = true;
-    if (p.all_fixed) {
-      // ---- enumerate_inextensible ----
-      // A second, denser pass (the sample set continued to kDenserPass x
-      // family_samples, twice the seeds) when the first finds no root within
-      // the limits.
-      detail::Roots roots;
-      for (int pass = 0; pass < 2 && !out_of_time(); ++pass) {
-        bool in_limits = false;
-        for (int k = 0; k < roots.count; ++k) in_limits = in_limits || roots.within_limits[k];
-        if (pass == 1 && in_limits) break;
-        detail::enumerate_inextensible(p, x_anchor, goal, pass == 0 ? 0 : p.family_samples,
-                                       pass == 0 ? p.family_samples : (tuning::kDenserPass - 1) * p.family_samples,
-                                       pass == 0 ? tuning::kInextensibleSeeds : 2 * tuning::kInextensibleSeeds,
-                                       deadline, p.max_total_iterations, &roots, &res.iterations);
-      }
-      res.seeds_tried += roots.tried;
-      res.certificate.candidates = roots.seen;
-      res.certificate.solutions = roots.count;
-      searched_everything = roots.complete;
-      for (int k = 0; k < roots.count; ++k) {
-        if (!roots.within_limits[k]) continue;
-        // Polish within the limits (actuator limits included): a root is
-        // isolated, so this only confirms it under the real problem. Past
-        // the budget the root is taken as it is (exact and within every
-        // limit, checked by the enumeration; certify() gives its
-        // certificate), not polished.
-        if (!out_of_time())
-          polish(roots.x[k], Pull::kFromStart, 1);
-        else
-          take_unpolished(roots.x[k], detail::cost_x(p, roots.x[k], x_anchor));
-      }
-      if (!best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &blocking);
-      if (out_of_time() || out_of_iterations) searched_everything = false;
-    } else {
-      // ---- global_family_search, then polish ----
-      // A second, denser pass (the sample set continued to
-      // kDenserPass x family_samples) only when the first leaves no
-      // converged answer within the limits: a thin in-limit set, or polishes
-      // that stalled. (Running it also when the first pass saw fewer than two
-      // members within the limits found 1-2 % more least-change answers on
-      // far jumps but doubled their median time and, under a 250 us budget,
-      // left 46 of 200 certified minimal instead of 187.)
-      int first = 0;
-      decltype(detail::FamilyCandidates::outside) outside_more;  // a thin pass's nearest members outside
-      int more_from = 0;                                           // the first of them not yet polished
-      Vec9 member_x = x_anchor;  // the least-J member within the limits seen by any pass
-      double member_J = INFINITY;
-      for (int pass = 0; pass < 2 && !out_of_time(); ++pass) {
-        if (pass == 1 && best.feasible && best.converged) break;
-        const int n = pass == 0 ? p.family_samples : (tuning::kDenserPass - 1) * p.family_samples;
-        detail::FamilyCandidates fc;
-        // The first pass samples tip 2 around the arc between frame 1 and the
-        // goal; the denser one also on the rest of its circle.
-        detail::global_family_search(p, x_anchor, goal, first, n,
-                                     pass == 0 ? detail::TipTwo::kArc : detail::TipTwo::kArcAndCircle, deadline, &fc);
-        first += n;
-        if (fc.in_limits.count > 0 && fc.in_limits.score[0] < member_J) {
-          member_x = fc.in_limits.x[0];
-          member_J = fc.in_limits.score[0];
-        }
-        res.certificate.candidates += fc.seen;
-        searched_everything = fc.complete;
-        for (int k = 0; k < fc.in_limits.count && !out_of_time(); ++k) polish(fc.in_limits.x[k], Pull::kFromStart, 2);
-        // No member within limits at this resolution: the nearest ones
-        // outside are walked into the limits and onto the solution set (all
-        // of them: the first that arrives need not be the cheapest), also
-        // when the warm start answered (its answer is only the nearest
-        // branch's, and may not even be a KKT point).
-        const bool walk_in = !best.feasible || fc.in_limits.count == 0;
-        if (walk_in) {
-          const int n_base = std::min(fc.outside.count, tuning::kPolishInfeasible);
-          for (int k = 0; k < n_base && !out_of_time(); ++k) polish(fc.outside.x[k], Pull::kOnceFeasible, 2);
-        }
-        // A thin in-limit set (fewer members than polish slots): the nearest
-        // members outside get further polishes after the search.
-        if (fc.in_limits.count < fc.in_limits.kSize) {
-          outside_more = fc.outside;
-          more_from = walk_in ? tuning::kPolishInfeasible : 0;
-        }
-        if (fc.outside.count > 0) blocking = fc.blocking;
-      }
-      if (out_of_time() || out_of_iterations) searched_everything = false;
-      // The budget spent before any polish answered: the best member seen
-      // within the limits is an exact solution itself (the family is exact
-      // by construction; the FK of its published form checks it here), taken
-      // unpolished, as the inextensible search takes its roots.
-      if (!best.feasible && std::isfinite(member_J)) {
-        Configuration q_member;
-        double position_error, orientation_error;
-        if (publishable(&model_, member_x, goal, &q_member, &position_error, &orientation_error))
-          take_unpolished(member_x, member_J);
-      }
-      // Then, when there is an answer to improve, the last thin pass's
-      // members outside not yet polished (up to kPolishInfeasible +
-      // kPolishInfeasibleMore), nearest first, while the budget lasts. They
-      // can only lower J, so the certificate of the search above (its
-      // resolution, its polishes) stands when the budget cuts them short.
-      // (Without an answer, the denser pass has run and found none; more
-      // walks in from outside would only slow the no-solution verdict.)
-      for (int k = more_from; best.feasible && k < outside_more.count && !out_of_time() && !out_of_iterations; ++k)
-        polish(outside_more.x[k], Pull::kOnceFeasible, 2);
-      // Still nothing within the limits: the nearest members outside again,
-      // each clamped onto the limits it crosses and walked in along them.
-      for (int k = 0; !best.feasible && k < outside_more.count && !out_of_time() && !out_of_iterations; ++k)
-        polish(outside_more.x[k], Pull::kOnceFeasible, 2, detail::Run::kFromLimits);
-    }
   }
+};
 
-  if (!best.feasible) {
-    if (out_of_time()) {
-      std::snprintf(res.reason, sizeof res.reason,
-                    "time budget of %.0f us spent after %d iterations (%d seeds) without an exact answer",
-                    static_cast<double>(options_.time_budget_ns) * 1e-3, res.iterations, res.seeds_tried);
-      return finish(SolveStatus::kBudgetExceeded);
-    }
-    res.blocking = blocking;
-    // no_solution_in_limits only when the search was complete: one cut short
-    // has not proved it, and says so with its own status.
-    int n = searched_everything
-                ? std::snprintf(res.reason, sizeof res.reason,
-                                "no exact solution within the limits (%d exact members seen); blocked by ",
-                                res.certificate.candidates)
-                : std::snprintf(res.reason, sizeof res.reason,
-                                "search stopped at max_total_iterations (%d iterations, %d seeds) before it was "
-                                "complete: %d exact members seen, none within the limits; the nearest blocked by ",
-                                res.iterations, res.seeds_tried, res.certificate.candidates);
-    if (n > 0 && n < static_cast<int>(sizeof res.reason))
-      describe(blocking, model_, actuators_, res.reason + n, sizeof res.reason - n);
-    return finish(searched_everything ? SolveStatus::kNoSolutionInLimits : SolveStatus::kSearchStopped);
+// validate, then the reach: false with the status and reason set when the
+// solve ends here. Also sets the goal, the deadline and x', x_anchor.
+bool check_input(const TargetPose& target, const Configuration& previous, Search& s) {
+  if (!validate(target, previous, s.res.reason, sizeof s.res.reason)) {
+    s.res.status = SolveStatus::kInvalid;
+    return false;
   }
+  s.goal = Frame{target.q_BT.normalized().toRotationMatrix(), target.p_BT};
+  // Out of reach: a chord is never longer than its arc.
+  const double distance = s.goal.p.norm();
+  if (distance > s.p.reach_max) {
+    std::snprintf(s.res.reason, sizeof s.res.reason,
+                  "target is %.6g m from the base, beyond the maximum reach %.6g m (sum of length_max)", distance,
+                  s.p.reach_max);
+    s.res.status = SolveStatus::kOutOfReach;
+    return false;
+  }
+  // The search stops kBudgetReserve before the budget ends: what runs after
+  // it (one SQP iteration or sample block in flight, the certificate, the
+  // published form and its FK check) fits in the rest, so the whole solve
+  // fits its budget.
+  const std::int64_t budget = s.options.time_budget_ns;
+  const std::int64_t reserve = std::min<std::int64_t>(tuning::kBudgetReserve_ns, budget / 10);
+  s.deadline = budget > 0 ? s.t0 + budget - reserve : 0;
+  s.x_prev = bending_and_direction(previous, s.dir_prev);
+  s.x_anchor = objective_anchor(s.p, s.x_prev);
+  return true;
+}
 
-  // ---- certify and publish ----
+// One warm-start SQP run from x0 (Run::kWarmStart), its published form
+// checked here when the run left the FK of its last step to that check.
+Attempt warm_run(Search& s, const Vec9& x0) {
+  Attempt a = detail::sqp_solve(s.p, s.x_anchor, x0, s.goal, Pull::kFromStart, s.cap(s.p.max_iterations), 0,
+                                detail::Run::kWarmStart);
+  s.res.iterations += a.iterations;
+  ++s.res.seeds_tried;
+  if (!a.pose_unchecked) return a;
+  if (publishable(&s.model, a.x, s.goal, &s.q_checked, &s.position_checked, &s.orientation_checked)) {
+    s.x_checked = a.x;
+    a.pose_unchecked = false;
+  } else {  // not exact after all: the SQP goes on from it with its own checks
+    a = detail::sqp_solve(s.p, s.x_anchor, a.x, s.goal, Pull::kFromStart, s.cap(s.p.max_iterations), 0);
+    s.res.iterations += a.iterations;
+  }
+  return a;
+}
+
+// The predictor of a smooth stream, 2 x[k-1] - x[k-2] (first order) or
+// 3 x[k-1] - 3 x[k-2] + x[k-3] (second order), when the configurations
+// before previous are given and their steps were near (stream steps, not
+// jumps). False when there is no usable prediction.
+bool predict(const Search& s, const Configuration& previous, const Configuration* before_previous,
+             const Configuration* before_that, Vec9* x_pred) {
+  if (!before_previous || !finite_config(*before_previous)) return false;
+  Vec2 dir_before[kNumSegments];
+  const Vec9 x_before = bending_near(*before_previous, previous, s.dir_prev, dir_before);
+  if (detail::cost_x(s.p, x_before, s.x_prev) > tuning::kPredictorCost) return false;
+  *x_pred = 2.0 * s.x_prev - x_before;
+  if (before_that && finite_config(*before_that)) {
+    Vec2 dir_third[kNumSegments];
+    const Vec9 x_third = bending_near(*before_that, *before_previous, dir_before, dir_third);
+    if (detail::cost_x(s.p, x_third, x_before) <= tuning::kPredictorCost) *x_pred = 3.0 * (s.x_prev - x_before) + x_third;
+  }
+  return true;
+}
+
+// ---- warm_track: the SQP from the previous configuration (or its
+// prediction; J is still measured from previous, so the prediction only
+// shortens the walk to the same KKT point, and when the run from it fails,
+// previous is the start as without it).
+// It is not cut by the time budget: bounded by max_iterations (30, about
+// 30-60 us here), it is the tracking path, and a budget below it (a slow
+// host, a sanitizer build) must not turn every step into a hold. The budget
+// bounds the global stage (docs/benchmarks.md: cutting it at half the budget
+// held every tick in the sanitizer build).
+void warm_track(Search& s, const Configuration& previous, const Configuration* before_previous,
+                const Configuration* before_that) {
+  Vec9 x_pred;
+  bool done = false;
+  if (predict(s, previous, before_previous, before_that, &x_pred)) {
+    s.best = warm_run(s, x_pred);
+    done = s.best.feasible && s.best.converged;
+  }
+  if (!done) {
+    const Attempt a = warm_run(s, s.x_prev);
+    if (!s.best.feasible || (a.feasible && a.cost < s.best.cost)) s.best = a;
+  }
+  s.blocking = s.best.blocking;
+}
+
+// The global stage runs when the warm start fails, or its answer is a jump
+// (J beyond kFarJumpCost) that a nearby branch may have answered.
+bool needs_global_stage(const Search& s) {
+  return !s.best.feasible || !s.best.converged || s.step_cost(s.best) > tuning::kFarJumpCost;
+}
+
+// ---- enumerate_inextensible (every length fixed): the isolated roots, a
+// second, denser pass (the sample set continued to kDenserPass x
+// family_samples, twice the seeds) when the first finds none within the
+// limits; each root within them polished under the real problem (actuator
+// limits included; a root is isolated, so this only confirms it), or past
+// the budget taken as it is (exact and within every limit, checked by the
+// enumeration; certify() gives its certificate).
+void inextensible_stage(Search& s) {
+  const detail::Problem& p = s.p;
+  detail::Roots roots;
+  for (int pass = 0; pass < 2 && !s.out_of_time(); ++pass) {
+    bool in_limits = false;
+    for (int k = 0; k < roots.count; ++k) in_limits = in_limits || roots.within_limits[k];
+    if (pass == 1 && in_limits) break;
+    const int first = pass == 0 ? 0 : p.family_samples;
+    const int n = pass == 0 ? p.family_samples : (tuning::kDenserPass - 1) * p.family_samples;
+    const int seeds = pass == 0 ? tuning::kInextensibleSeeds : 2 * tuning::kInextensibleSeeds;
+    detail::enumerate_inextensible(p, s.x_anchor, s.goal, first, n, seeds, s.deadline, p.max_total_iterations, &roots,
+                                   &s.res.iterations);
+  }
+  s.res.seeds_tried += roots.tried;
+  s.res.certificate.candidates = roots.seen;
+  s.res.certificate.solutions = roots.count;
+  s.complete = roots.complete;
+  for (int k = 0; k < roots.count; ++k) {
+    if (!roots.within_limits[k]) continue;
+    if (!s.out_of_time())
+      s.polish(roots.x[k], Pull::kFromStart, 1);
+    else
+      s.take_unpolished(roots.x[k], detail::cost_x(p, roots.x[k], s.x_anchor));
+  }
+  if (!s.best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &s.blocking);
+  if (s.out_of_time() || s.out_of_iterations) s.complete = false;
+}
+
+// What the family passes leave for after them.
+struct FamilyLeftovers {
+  decltype(detail::FamilyCandidates::outside) outside_more;  // a thin pass's nearest members outside
+  int more_from = 0;                                          // the first of them not yet polished
+  Vec9 member_x = Vec9::Zero();  // the least-J member within the limits seen by any pass
+  double member_J = INFINITY;
+};
+
+// One pass of global_family_search, members [first, first + n): the best
+// members within the limits polished; with none within them at this
+// resolution, the nearest ones outside walked into the limits and onto the
+// solution set (all of them: the first that arrives need not be the
+// cheapest), also when the warm start answered (its answer is only the
+// nearest branch's, and may not even be a KKT point).
+void family_pass(Search& s, int first, int n, detail::TipTwo tip2, FamilyLeftovers* left) {
+  detail::FamilyCandidates fc;
+  detail::global_family_search(s.p, s.x_anchor, s.goal, first, n, tip2, s.deadline, &fc);
+  if (fc.in_limits.count > 0 && fc.in_limits.score[0] < left->member_J) {
+    left->member_x = fc.in_limits.x[0];
+    left->member_J = fc.in_limits.score[0];
+  }
+  s.res.certificate.candidates += fc.seen;
+  s.complete = fc.complete;
+  for (int k = 0; k < fc.in_limits.count && !s.out_of_time(); ++k) s.polish(fc.in_limits.x[k], Pull::kFromStart, 2);
+  const bool walk_in = !s.best.feasible || fc.in_limits.count == 0;
+  const int n_walks = walk_in ? std::min(fc.outside.count, tuning::kPolishInfeasible) : 0;
+  for (int k = 0; k < n_walks && !s.out_of_time(); ++k) s.polish(fc.outside.x[k], Pull::kOnceFeasible, 2);
+  // A thin in-limit set (fewer members than polish slots): the nearest
+  // members outside get further polishes after the search.
+  if (fc.in_limits.count < fc.in_limits.kSize) {
+    left->outside_more = fc.outside;
+    left->more_from = walk_in ? tuning::kPolishInfeasible : 0;
+  }
+  if (fc.outside.count > 0) s.blocking = fc.blocking;
+}
+
+// ---- global_family_search, then polish (extensible robots) ----
+// A second, denser pass (the sample set continued to kDenserPass x
+// family_samples, tip 2 also on the rest of its circle) only when the first
+// leaves no converged answer within the limits: a thin in-limit set, or
+// polishes that stalled (docs/benchmarks.md: running it more often cost
+// twice the median time for 1-2 % more least-change answers).
+void family_stage(Search& s) {
+  FamilyLeftovers left;
+  left.member_x = s.x_anchor;
+  int first = 0;
+  for (int pass = 0; pass < 2 && !s.out_of_time(); ++pass) {
+    if (pass == 1 && s.best.feasible && s.best.converged) break;
+    const int n = pass == 0 ? s.p.family_samples : (tuning::kDenserPass - 1) * s.p.family_samples;
+    family_pass(s, first, n, pass == 0 ? detail::TipTwo::kArc : detail::TipTwo::kArcAndCircle, &left);
+    first += n;
+  }
+  if (s.out_of_time() || s.out_of_iterations) s.complete = false;
+  // The budget spent before any polish answered: the best member seen within
+  // the limits is an exact solution itself (the family is exact by
+  // construction; the FK of its published form checks it here), taken
+  // unpolished, as the inextensible search takes its roots.
+  if (!s.best.feasible && std::isfinite(left.member_J)) {
+    Configuration q_member;
+    double position_error, orientation_error;
+    if (publishable(&s.model, left.member_x, s.goal, &q_member, &position_error, &orientation_error))
+      s.take_unpolished(left.member_x, left.member_J);
+  }
+  auto more_allowed = [&] { return !s.out_of_time() && !s.out_of_iterations; };
+  // With an answer to improve: the last thin pass's members outside not yet
+  // polished, nearest first, while the budget lasts. They can only lower J,
+  // so the search's certificate stands when the budget cuts them short.
+  // (Without an answer, the denser pass has run and found none; more walks
+  // from outside would only slow the no-solution verdict.)
+  for (int k = left.more_from; s.best.feasible && k < left.outside_more.count && more_allowed(); ++k)
+    s.polish(left.outside_more.x[k], Pull::kOnceFeasible, 2);
+  // Still nothing within the limits: the nearest members outside again, each
+  // clamped onto the limits it crosses and walked in along them.
+  for (int k = 0; !s.best.feasible && k < left.outside_more.count && more_allowed(); ++k)
+    s.polish(left.outside_more.x[k], Pull::kOnceFeasible, 2, detail::Run::kFromLimits);
+}
+
+// ---- no exact answer within the limits: which status, and why ----
+SolveResult refuse(Search& s) {
+  SolveResult& res = s.res;
+  if (s.out_of_time()) {
+    std::snprintf(res.reason, sizeof res.reason,
+                  "time budget of %.0f us spent after %d iterations (%d seeds) without an exact answer",
+                  static_cast<double>(s.options.time_budget_ns) * 1e-3, res.iterations, res.seeds_tried);
+    return s.finish(SolveStatus::kBudgetExceeded);
+  }
+  res.blocking = s.blocking;
+  // no_solution_in_limits only when the search was complete: one cut short
+  // has not proved it, and says so with its own status.
+  const int n = s.complete
+                    ? std::snprintf(res.reason, sizeof res.reason,
+                                    "no exact solution within the limits (%d exact members seen); blocked by ",
+                                    res.certificate.candidates)
+                    : std::snprintf(res.reason, sizeof res.reason,
+                                    "search stopped at max_total_iterations (%d iterations, %d seeds) before it was "
+                                    "complete: %d exact members seen, none within the limits; the nearest blocked by ",
+                                    res.iterations, res.seeds_tried, res.certificate.candidates);
+  if (n > 0 && n < static_cast<int>(sizeof res.reason))
+    describe(s.blocking, s.model, s.actuators, res.reason + n, sizeof res.reason - n);
+  return s.finish(s.complete ? SolveStatus::kNoSolutionInLimits : SolveStatus::kSearchStopped);
+}
+
+// The solver's own failure (validate() passed the input): previous is
+// returned (res.configuration, set at the start).
+SolveResult internal_error(Search& s) {
+  s.res.position_error = s.res.orientation_error = 0.0;
+  return s.finish(SolveStatus::kInternalError);
+}
+
+// ---- certify and publish: the published form of the best answer, checked
+// by the library's FK, with its certificate ----
+SolveResult publish(Search& s) {
+  SolveResult& res = s.res;
+  const Attempt& best = s.best;
   Configuration q;
-  if (best.x == x_checked) {  // the warm start's answer, checked above
-    q = q_checked;
-    res.position_error = position_checked;
-    res.orientation_error = orientation_checked;
-  } else if (!publishable(&model_, best.x, goal, &q, &res.position_error, &res.orientation_error)) {
+  if (best.x == s.x_checked) {  // the warm start's answer, checked in warm_run
+    q = s.q_checked;
+    res.position_error = s.position_checked;
+    res.orientation_error = s.orientation_checked;
+  } else if (!publishable(&s.model, best.x, s.goal, &q, &res.position_error, &res.orientation_error)) {
     std::snprintf(res.reason, sizeof res.reason,
                   "internal error: the solution lost accuracy in conversion (%.3g m, %.3g rad); please report it",
                   res.position_error, res.orientation_error);
-    res.position_error = res.orientation_error = 0.0;
-    return finish(SolveStatus::kInternalError);
+    return internal_error(s);
   }
-  if (!std::isfinite(best.cost)) {  // validate() passed the previous configuration: the solver's own failure
+  if (!std::isfinite(best.cost)) {
     std::snprintf(res.reason, sizeof res.reason,
                   "internal error: the change from the previous configuration is not finite; please report it");
-    res.position_error = res.orientation_error = 0.0;
-    return finish(SolveStatus::kInternalError);
+    return internal_error(s);
   }
   const Certificate search = res.certificate;  // what the global stage recorded
   if (best.has_certificate) {  // the KKT test of its last linearisation: no second evaluation needed
@@ -490,15 +532,43 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
     res.certificate.kkt = best.feasible && res.certificate.stationarity <= tuning::kStationarityTolerance;
     res.binding = best.binding;
   } else {
-    detail::certify(p, best.x, x_anchor, goal, &res.certificate, &res.binding);
+    detail::certify(s.p, best.x, s.x_anchor, s.goal, &res.certificate, &res.binding);
   }
   res.certificate.global_stage = search.global_stage;
   res.certificate.candidates = search.candidates;
   res.certificate.solutions = search.solutions;
-  res.certificate.minimal = res.certificate.kkt && searched_everything;
+  res.certificate.minimal = res.certificate.kkt && s.complete;
   res.configuration = q;
-  res.cost = step_cost(best);  // J from previous in the solver's coordinates, cost(q, previous) up to rounding
-  return finish(SolveStatus::kOk);
+  res.cost = s.step_cost(best);  // J from previous in the solver's coordinates, cost(q, previous) up to rounding
+  return s.finish(SolveStatus::kOk);
+}
+
+}  // namespace
+
+SolveResult Solver::solve(const TargetPose& target, const Configuration& previous) const noexcept {
+  return solve(target, previous, nullptr, nullptr);
+}
+
+// The phases of solver.hpp in order; each is a function above.
+SolveResult Solver::solve(const TargetPose& target, const Configuration& previous,
+                          const Configuration* before_previous, const Configuration* before_that) const noexcept {
+  Search s(*problem_, model_, options_, actuators_);
+  s.t0 = detail::now_ns();
+  s.res.configuration = previous;
+  if (!check_input(target, previous, s)) return s.finish(s.res.status);
+  warm_track(s, previous, before_previous, before_that);
+  if (needs_global_stage(s)) {
+    if (s.out_of_time()) {
+      s.complete = false;  // the global stage was due and the budget left it no time
+    } else {
+      s.res.certificate.global_stage = true;
+      if (s.p.all_fixed)
+        inextensible_stage(s);
+      else
+        family_stage(s);
+    }
+  }
+  return s.best.feasible ? publish(s) : refuse(s);
 }
 
 AllSolutions Solver::solve_all(const TargetPose& target, const Configuration& previous) const noexcept {
