@@ -140,11 +140,17 @@ double violation(const Problem& p, const Vec9& x, LimitRef* worst) noexcept {
 
 namespace {
 
-// The active set of one SQP run: held lengths (side +1 at length_max, -1 at
-// length_min, 2 inextensible) and general rows (theta_max tangents, actuator
-// limits).
+// How an active set holds a segment's length.
+enum class Held : std::int8_t { kFree = 0, kAtMax = 1, kAtMin = -1, kFixed = 2 /* inextensible */ };
+// At a bound (not fixed by the robot): its multiplier is signed.
+bool at_bound(Held h) { return h == Held::kAtMax || h == Held::kAtMin; }
+// +1 at length_max, -1 at length_min: the sign of the bound's multiplier.
+double side_sign(Held h) { return h == Held::kAtMax ? 1.0 : h == Held::kAtMin ? -1.0 : 0.0; }
+
+// The active set of one SQP run: held lengths and general rows (theta_max
+// tangents, actuator limits).
 struct ActiveSet {
-  int length_side[kNumSegments] = {0, 0, 0};
+  Held length_side[kNumSegments] = {Held::kFree, Held::kFree, Held::kFree};
   double length_bound[kNumSegments] = {0, 0, 0};  // [m] where a held length is held (the step moves it there)
   struct Row {
     Row9 g = Row9::Zero();
@@ -154,7 +160,9 @@ struct ActiveSet {
   };
   int n_rows = 0;
   std::array<Row, tuning::kMaxRows - 6> rows{};
-  int held() const { return (length_side[0] != 0) + (length_side[1] != 0) + (length_side[2] != 0); }
+  int held() const {
+    return (length_side[0] != Held::kFree) + (length_side[1] != Held::kFree) + (length_side[2] != Held::kFree);
+  }
   bool has(const LimitRef& ref) const {
     for (int k = 0; k < n_rows; ++k)
       if (rows[k].ref.kind == ref.kind && rows[k].ref.index == ref.index) return true;
@@ -282,7 +290,7 @@ QpStep solve_qp_n(const Eigen::Matrix<double, 9, N>& Ct, const Eigen::Matrix<dou
 Vec9 free_metric(const Problem& p, const ActiveSet& as) {
   Vec9 D = p.w_inv;
   for (int i = 0; i < kNumSegments; ++i)
-    if (as.length_side[i] != 0) D(3 * i + 2) = 0.0;
+    if (as.length_side[i] != Held::kFree) D(3 * i + 2) = 0.0;
   return D;
 }
 
@@ -296,7 +304,7 @@ QpStep solve_qp(const Problem& p, const Mat69& A_scaled, const Vec6& r_scaled, c
   Vec9 delta = Vec9::Zero();
   bool moved = false;
   for (int i = 0; i < kNumSegments; ++i)
-    if (as.length_side[i] != 0) {
+    if (as.length_side[i] != Held::kFree) {
       delta(3 * i + 2) = as.length_bound[i] - x(3 * i + 2);
       moved = moved || delta(3 * i + 2) != 0.0;
     }
@@ -360,7 +368,7 @@ void scaled_rows(const Problem& p, const Evaluation& ev, Mat69* A, Vec6* r) {
 Vec9 free_pull(const ActiveSet& as, const Vec9& x, const Vec9& x_prev) {
   Vec9 y = x - x_prev;
   for (int i = 0; i < kNumSegments; ++i)
-    if (as.length_side[i] != 0) y(3 * i + 2) = 0.0;
+    if (as.length_side[i] != Held::kFree) y(3 * i + 2) = 0.0;
   return y;
 }
 
@@ -378,11 +386,11 @@ void relinearise_theta_rows(const Problem& p, const Vec9& x, ActiveSet* as) {
 }
 
 // The multiplier mu >= 0 (at a KKT point) of the bound segment i's length is
-// held at (side +1 or -1), from the QP's C^T lambda and the pull term W y_k.
+// held at (kAtMax or kAtMin), from the QP's C^T lambda and the pull term W y_k.
 double held_length_multiplier(const Problem& p, const ActiveSet& as, const QpStep& qp, int i, const Vec9& x_prev,
                               bool with_pull) {
   const double pull_term = with_pull ? p.w(3 * i + 2) * (as.length_bound[i] - x_prev(3 * i + 2)) : 0.0;
-  return as.length_side[i] * (qp.CtLambda(3 * i + 2) - pull_term);
+  return side_sign(as.length_side[i]) * (qp.CtLambda(3 * i + 2) - pull_term);
 }
 
 // How many limits an active set holds (held lengths at a bound, then its
@@ -391,9 +399,9 @@ int count_active(const ActiveSet& as, LimitRef* first) {
   *first = LimitRef{};
   int held = 0;
   for (int i = 0; i < kNumSegments; ++i) {
-    const int side = as.length_side[i];
-    if (side != 1 && side != -1) continue;
-    if (held++ == 0) *first = LimitRef{side > 0 ? LimitRef::Kind::kLengthMax : LimitRef::Kind::kLengthMin, i};
+    const Held side = as.length_side[i];
+    if (!at_bound(side)) continue;
+    if (held++ == 0) *first = LimitRef{side == Held::kAtMax ? LimitRef::Kind::kLengthMax : LimitRef::Kind::kLengthMin, i};
   }
   if (held == 0 && as.n_rows > 0) *first = as.rows[0].ref;
   return held + as.n_rows;
@@ -408,11 +416,11 @@ ActiveSet active_set_at(const Problem& p, const Vec9& x) {
     const double L = x(3 * i + 2);
     as.length_bound[i] = L;
     if (p.fixed_length[i]) {
-      as.length_side[i] = 2;
+      as.length_side[i] = Held::kFixed;
     } else if (L >= l.length_max - tuning::kActiveTolerance) {
-      as.length_side[i] = 1;
+      as.length_side[i] = Held::kAtMax;
     } else if (L <= l.length_min + tuning::kActiveTolerance) {
-      as.length_side[i] = -1;
+      as.length_side[i] = Held::kAtMin;
     }
   }
   for (int i = 0; i < kNumSegments; ++i) {
@@ -447,8 +455,7 @@ void fill_certificate(const Problem& p, const ActiveSet& as, const QpStep& qp, c
   c->active_limits = count_active(as, binding);
   double worst = INFINITY;
   for (int i = 0; i < kNumSegments; ++i)
-    if (as.length_side[i] == 1 || as.length_side[i] == -1)
-      worst = std::min(worst, held_length_multiplier(p, as, qp, i, x_prev, true));
+    if (at_bound(as.length_side[i])) worst = std::min(worst, held_length_multiplier(p, as, qp, i, x_prev, true));
   for (int k = 0; k < as.n_rows; ++k) worst = std::min(worst, -qp.lambda(6 + k));
   c->worst_multiplier = std::isfinite(worst) ? worst : 0.0;  // 0 with no active limit
 }
@@ -487,10 +494,10 @@ bool certify_by_multipliers(const Problem& p, const ActiveSet& as, const QpStep&
     worst = std::min(worst, -qp.lambda(6 + k));
   }
   for (int i = 0; i < kNumSegments; ++i) {
-    const int side = as.length_side[i];
-    if (side != 1 && side != -1) continue;
+    const Held side = as.length_side[i];
+    if (!at_bound(side)) continue;
     if (!(std::abs(x(3 * i + 2) - as.length_bound[i]) <= tuning::kActiveTolerance)) return false;
-    worst = std::min(worst, side * (CtLambda(3 * i + 2) - p.w(3 * i + 2) * (as.length_bound[i] - x_prev(3 * i + 2))));
+    worst = std::min(worst, side_sign(side) * (CtLambda(3 * i + 2) - p.w(3 * i + 2) * (as.length_bound[i] - x_prev(3 * i + 2))));
   }
   if (std::isfinite(worst) && worst < -tuning::kMultiplierTolerance) return false;
   const Vec9 d = free_metric(p, as).cwiseProduct(CtLambda) - free_pull(as, x, x_prev);
@@ -505,354 +512,459 @@ bool certify_by_multipliers(const Problem& p, const ActiveSet& as, const QpStep&
 
 }  // namespace
 
-Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
-                  int max_iterations, std::int64_t deadline_ns, Run run, const Vec9* known) noexcept {
-  Attempt a;
-  a.x = x0;
-  clamp_to_box(p, &a.x);  // start inside the box limits
-  const double floor = 0.5 * (p.tol_position * p.row_scale + p.tol_orientation);
-  const double feasible_bar = 0.1 * (tuning::kAcceptPosition_m * p.row_scale + tuning::kAcceptOrientation_rad);
+namespace {
 
-  // A warm start's active set starts with the limits x0 sits on (a tracking
-  // step along a limit keeps it: no pass to re-add it each solve); one whose
-  // multiplier has the wrong sign is released by the first pass.
+bool exact_at(const Evaluation& ev, double tol_position, double tol_orientation) {
+  return ev.position_error <= tol_position && ev.orientation_error <= tol_orientation;
+}
+
+// The trust region: the max-norm of d in units of the largest step per
+// coordinate (kMaxStepBending_rad, kMaxStepLengthRel).
+double trust_units(const Problem& p, const Vec9& d) { return d.cwiseProduct(p.step_scale).cwiseAbs().maxCoeff(); }
+
+// The active set a run starts with: a warm start's, and a walk in clamped
+// onto the limits, the limits x0 sits on (a tracking step along a limit
+// keeps it: no pass to re-add it each solve; one whose multiplier has the
+// wrong sign is released by the first pass); a search run's, only the
+// robot's fixed lengths. Held lengths are held exactly at their bound.
+ActiveSet initial_active_set(const Problem& p, const Vec9& x0, Run run) {
   ActiveSet as;
   if (run == Run::kWarmStart || run == Run::kFromLimits) {
-    as = active_set_at(p, a.x);
+    as = active_set_at(p, x0);
   } else {
     for (int i = 0; i < kNumSegments; ++i)
-      if (p.fixed_length[i]) as.length_side[i] = 2;
+      if (p.fixed_length[i]) as.length_side[i] = Held::kFixed;
   }
-  for (int i = 0; i < kNumSegments; ++i) {  // held exactly at the bound (x0 is within kActiveTolerance)
-    const int side = as.length_side[i];
-    if (side != 0) as.length_bound[i] = side == 1 ? p.seg[i].length_max : p.seg[i].length_min;
+  for (int i = 0; i < kNumSegments; ++i) {
+    const Held side = as.length_side[i];
+    if (side != Held::kFree) as.length_bound[i] = side == Held::kAtMax ? p.seg[i].length_max : p.seg[i].length_min;
   }
+  return as;
+}
 
-  evaluate(a.x, target, &a.ev, true);
+// The least-J iterate that was exact within the limits: an SQP run that
+// stalls or is cut after leaving the solution set (a polish from an exact
+// member, a restart) answers with it rather than with nothing.
+struct KeptIterate {
+  Vec9 x = Vec9::Zero();
+  Evaluation ev{};
+  double J = INFINITY;
+  void offer(const Problem& p, const Vec9& xk, const Evaluation& evk, const Vec9& x_prev) {
+    if (!exact_at(evk, tuning::kAcceptPosition_m, tuning::kAcceptOrientation_rad)) return;
+    const double Jk = cost_x(p, xk, x_prev);
+    if (Jk < J && violation(p, xk) <= 1e-12) x = xk, ev = evk, J = Jk;
+  }
+};
+
+// Which active limit a pass releases (the most negative multiplier).
+enum class Release : std::uint8_t { kNone, kHeldLength, kRow };
+// Which kind of limit a step crosses most (the pass adds it).
+enum class Crossing : std::uint8_t { kNone, kLength, kTheta, kLinear };
+
+struct CrossedLimit {
+  Crossing kind = Crossing::kNone;
+  int index = 0;             // segment (kLength, kTheta) or linear limit (kLinear)
+  Held side = Held::kFree;   // kLength: the bound it crosses
+  double amount = 0.0;       // by how much, each limit scaled to its size
+};
+
+// The limit not yet active that x + delta crosses most.
+CrossedLimit worst_crossing(const Problem& p, const ActiveSet& as, const Vec9& x, const Vec9& delta) {
+  CrossedLimit c;
+  for (int i = 0; i < kNumSegments; ++i) {
+    const SegmentLimits& l = p.seg[i];
+    if (as.length_side[i] == Held::kFree) {
+      const double Ln = x(3 * i + 2) + delta(3 * i + 2);
+      const double v = std::max(l.length_min - Ln, Ln - l.length_max) / l.length_nominal;
+      if (v > c.amount) c = CrossedLimit{Crossing::kLength, i, Ln < l.length_min ? Held::kAtMin : Held::kAtMax, v};
+    }
+    if (!as.has(LimitRef{LimitRef::Kind::kThetaMax, i})) {
+      const double v = (x.segment<2>(3 * i) + delta.segment<2>(3 * i)).norm() - l.theta_max;
+      if (v > c.amount) c = CrossedLimit{Crossing::kTheta, i, Held::kFree, v};
+    }
+  }
+  for (int j = 0; j < p.n_linear; ++j) {
+    if (as.has(p.linear[j].ref)) continue;
+    const double v = (p.linear[j].g.dot(x + delta) - p.linear[j].upper) * p.row_scale;
+    if (v > c.amount) c = CrossedLimit{Crossing::kLinear, j, Held::kFree, v};
+  }
+  return c;
+}
+
+// The ratio test: the share t in [0, 1] of delta that stays within the free
+// lengths' bounds and the linear limits not in the active set.
+double ratio_to_limits(const Problem& p, const ActiveSet& as, const Vec9& x, const Vec9& delta) {
+  double t = 1.0;
+  for (int i = 0; i < kNumSegments; ++i) {
+    const SegmentLimits& l = p.seg[i];
+    if (as.length_side[i] != Held::kFree || delta(3 * i + 2) == 0.0) continue;
+    const double L = x(3 * i + 2), dL = delta(3 * i + 2);
+    if (L + dL > l.length_max) t = std::min(t, std::max(0.0, (l.length_max - L) / dL));
+    if (L + dL < l.length_min) t = std::min(t, std::max(0.0, (l.length_min - L) / dL));
+  }
+  for (int j = 0; j < p.n_linear; ++j) {
+    const double gd = p.linear[j].g.dot(delta), slack = p.linear[j].upper - p.linear[j].g.dot(x);
+    if (gd > 0.0 && gd > slack) t = std::min(t, std::max(0.0, slack / gd));
+  }
+  return t;
+}
+
+// The row of a crossed theta_max (the tangent of its circle where the
+// segment is on it, else where the step meets it) or linear limit.
+ActiveSet::Row crossed_row(const Problem& p, const CrossedLimit& c, const Vec9& x, const Vec9& delta) {
+  ActiveSet::Row row;
+  if (c.kind == Crossing::kTheta) {
+    const int i = c.index;
+    const Vec2 b = x.segment<2>(3 * i);
+    const Vec2 u = b.norm() >= p.seg[i].theta_max * (1.0 - 1e-12) ? b.normalized()
+                                                                  : (b + delta.segment<2>(3 * i)).normalized();
+    row.g.segment<2>(3 * i) = u.transpose();
+    row.upper = p.seg[i].theta_max;
+    row.ref = LimitRef{LimitRef::Kind::kThetaMax, i};
+    row.theta_segment = i;
+  } else {
+    row.g = p.linear[c.index].g;
+    row.upper = p.linear[c.index].upper;
+    row.ref = p.linear[c.index].ref;
+  }
+  return row;
+}
+
+// The active limit whose multiplier is most negative (below
+// -kMultiplierTolerance) and not released before in this iteration.
+Release worst_multiplier(const Problem& p, const ActiveSet& as, const QpStep& qp, const Vec9& x_prev, bool with_pull,
+                         const bool* released, int* index) {
+  double worst_mu = -tuning::kMultiplierTolerance;
+  Release which = Release::kNone;
+  for (int i = 0; i < kNumSegments; ++i) {
+    if (!at_bound(as.length_side[i])) continue;
+    const double mu = held_length_multiplier(p, as, qp, i, x_prev, with_pull);
+    if (mu < worst_mu && !released[i]) worst_mu = mu, which = Release::kHeldLength, *index = i;
+  }
+  for (int k = 0; k < as.n_rows; ++k) {
+    const double mu = -qp.lambda(6 + k);
+    if (mu < worst_mu && !released[kNumSegments + k]) worst_mu = mu, which = Release::kRow, *index = k;
+  }
+  return which;
+}
+
+// One iteration's step and the active set it ends with.
+struct Step {
+  QpStep qp;
+  Vec9 delta = Vec9::Zero();  // d_feas, plus d_opt with the pull
+  bool released_any = false;
+};
+
+// ---- sqp_step: the QP of the current active set, releasing limits whose
+// multiplier has the wrong sign and adding the limit a step crosses most,
+// until the step crosses none (or a pass cap, or no room for another
+// equality: then the step is shortened to the first limit it meets) ----
+Step active_set_step(const Problem& p, const Mat69& A, const Vec6& r, const Vec9& x, const Vec9& x_prev,
+                     bool with_pull, ActiveSet* as, LimitRef* blocking) {
+  Step st;
+  bool released[kNumSegments + tuning::kMaxRows] = {false};  // per-iteration anti-cycling
+  for (int pass = 0; pass < tuning::kActiveSetPasses; ++pass) {
+    relinearise_theta_rows(p, x, as);
+    st.qp = solve_qp(p, A, r, *as, x, free_pull(*as, x, x_prev), 0.0, with_pull);
+    if (!st.qp.ok) return st;
+    int index = 0;
+    const Release release = worst_multiplier(p, *as, st.qp, x_prev, with_pull, released, &index);
+    if (release != Release::kNone) {
+      if (release == Release::kHeldLength) as->length_side[index] = Held::kFree;
+      if (release == Release::kRow) as->remove_row(index);
+      released[release == Release::kHeldLength ? index : kNumSegments + index] = true;
+      st.released_any = true;
+      continue;
+    }
+    st.delta = st.qp.d_feas + (with_pull ? st.qp.d_opt : Vec9::Zero());
+    const double tr = trust_units(p, st.delta);
+    if (tr > 1.0) {
+      st.qp.d_feas /= tr;
+      st.qp.d_opt /= tr;
+      st.delta /= tr;
+    }
+    const CrossedLimit c = worst_crossing(p, *as, x, st.delta);
+    if (c.kind == Crossing::kNone || c.amount <= 1e-15) return st;
+    const bool room = 6 + as->n_rows + as->held() < 9;  // a tenth equality would over-determine the step
+    if (c.kind == Crossing::kLength && room) {
+      const SegmentLimits& l = p.seg[c.index];
+      as->length_bound[c.index] = c.side == Held::kAtMin ? l.length_min : l.length_max;  // the step ends on it
+      as->length_side[c.index] = c.side;
+      *blocking = LimitRef{c.side == Held::kAtMin ? LimitRef::Kind::kLengthMin : LimitRef::Kind::kLengthMax, c.index};
+      continue;
+    }
+    if (!room || as->n_rows >= tuning::kMaxRows - 6) {
+      const double t = ratio_to_limits(p, *as, x, st.delta);
+      st.qp.d_feas *= t;
+      st.qp.d_opt *= t;
+      st.delta *= t;
+      return st;
+    }
+    const ActiveSet::Row row = crossed_row(p, c, x, st.delta);
+    *blocking = row.ref;
+    as->rows[as->n_rows++] = row;
+  }
+  return st;
+}
+
+// What one SQP run carries from iteration to iteration.
+struct RunContext {
+  const Problem& p;
+  const Vec9& x_prev;
+  const Frame& target;
+  std::int64_t deadline_ns;
+  Run run;
+  double floor;         // the convergence target (half the tolerances), scaled like the residual
+  double feasible_bar;  // a tenth of the acceptance bar, scaled like the residual
+  bool past_deadline() const { return deadline_ns != 0 && now_ns() > deadline_ns; }
+};
+
+// The KKT test of this linearisation, when the step to the KKT point is
+// below kConvergedStep (the distance to it is of the step's order): exact
+// already, stop; otherwise take the step (within the active set's limits by
+// construction) and stop when the result is exact (the next step would be of
+// its square in the pose and a small multiple of it in J): one FK without a
+// Jacobian and no further QP. The certificate is this linearisation's (what
+// certify() would recompute): no multiplier was released in this pass, so
+// all are signed right. True when the run has converged (a is final).
+bool converged_at_step(const RunContext& R, const ActiveSet& as, const Step& st, double res0, bool exact_now, Attempt* a) {
+  Certificate c;
+  LimitRef binding;
+  fill_certificate(R.p, as, st.qp, a->x, R.x_prev, &c, &binding);
+  // Only when this linearisation certifies (a step below the bar can still
+  // be large against a small |x - x'|: then iterate on).
+  if (!(c.stationarity <= tuning::kStationarityTolerance)) return false;
+  bool done = exact_now;
+  if (!done) {
+    // The certificate is then an upper estimate for the point one tiny step on.
+    Vec9 x_last = a->x + st.delta;
+    clamp_to_box(R.p, &x_last);
+    // Deferred only where the linearisation is consistent: a step this small
+    // can only close a residual of its order (a larger one with a vanishing
+    // step is a limit blocking the pose, not convergence).
+    if (R.run == Run::kWarmStart && res0 <= 10.0 * tuning::kConvergedStep) {
+      a->x = x_last;
+      a->pose_unchecked = true;
+      done = true;
+    } else {
+      Evaluation last;
+      evaluate(x_last, R.target, &last, false);
+      done = exact_at(last, R.p.tol_position, R.p.tol_orientation);
+      if (done) a->x = x_last, a->ev = last;
+    }
+  }
+  if (!done) return false;
+  a->converged = true;
+  a->certificate = c;
+  a->binding = binding;
+  a->has_certificate = true;
+  return true;
+}
+
+// Restores a trial a long tangent step took off the curved solution set
+// with at most kRestoreSteps minimum-norm Newton steps at the fixed active
+// set (held lengths stay where the trial put them: a short trial stops them
+// short of their bounds; theta_max rows are re-linearised at the trial, so
+// it is Newton on |b| = theta_max, not on the old tangent). Returns the
+// trial's scaled residual.
+double restore(const RunContext& R, const ActiveSet& as, double res, Vec9* x_try, Evaluation* trial) {
+  for (int k = 0; k < tuning::kRestoreSteps && res > R.feasible_bar; ++k) {
+    if (R.past_deadline()) break;
+    if (!trial->has_jacobian) evaluate(*x_try, R.target, trial, true);
+    Mat69 At;
+    Vec6 rt;
+    scaled_rows(R.p, *trial, &At, &rt);
+    ActiveSet as_fix = as;
+    for (int i = 0; i < kNumSegments; ++i)
+      if (at_bound(as_fix.length_side[i])) as_fix.length_bound[i] = (*x_try)(3 * i + 2);
+    relinearise_theta_rows(R.p, *x_try, &as_fix);
+    const QpStep fix = solve_qp(R.p, At, rt, as_fix, *x_try, Vec9::Zero(), 0.0, false);
+    if (!fix.ok) break;
+    *x_try += fix.d_feas;
+    clamp_to_box(R.p, x_try);
+    evaluate(*x_try, R.target, trial, true);
+    res = scaled_residual(R.p, *trial);
+  }
+  return res;
+}
+
+// The point an iteration moves to.
+struct Trial {
+  Vec9 x = Vec9::Zero();
+  Evaluation ev{};
+  double res = INFINITY;    // its scaled residual
+  bool moved = false;       // a trial met the bar (or restored with lower J)
+  bool taken_full = false;  // the full step (alpha = 1) was taken
+};
+
+// ---- globalise: the full step (alpha = 1) on ordinary tracking steps.
+// Otherwise the pull is halved until a trial meets the residual bar or, from
+// a feasible point, restores to the solution set with lower J (a feasible
+// descent, which converges where the plain Gauss-Newton projection
+// overshoots); if no pull helps, the pure feasibility step is damped
+// Levenberg-Marquardt style (near the straight pose, where A loses rank).
+// Trials after the first skip the Jacobian; the caller computes it once for
+// the trial kept. ----
+Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const Mat69& A, const Vec6& r, const Attempt& a,
+                double res0, bool feasible_now, bool with_pull) {
+  const Problem& p = R.p;
+  const double accept = feasible_now ? R.feasible_bar : 0.9 * res0;
+  const double J0 = cost_x(p, a.x, R.x_prev);
+  Trial best{a.x, a.ev, res0, false, false};
   Evaluation trial;
-  // The least-J iterate that was exact within the limits: an SQP run that
-  // stalls or is cut after leaving the solution set (a polish from an exact
-  // member, a restart) answers with it rather than with nothing.
-  Vec9 x_kept = a.x;
-  Evaluation ev_kept;
-  double J_kept = INFINITY;
-  auto keep_if_feasible = [&] {
-    if (!(a.ev.position_error <= tuning::kAcceptPosition_m && a.ev.orientation_error <= tuning::kAcceptOrientation_rad))
-      return;
-    const double J = cost_x(p, a.x, x_prev);
-    if (J < J_kept && violation(p, a.x) <= 1e-12) x_kept = a.x, ev_kept = a.ev, J_kept = J;
-  };
-  for (int it = 0; it < max_iterations; ++it) {
-    if (deadline_ns != 0 && now_ns() > deadline_ns) break;  // the solve's time budget is spent
-    a.iterations = it + 1;
-    if (known && it > 0 && (a.x - *known).cwiseProduct(p.step_scale).cwiseAbs().maxCoeff() <= tuning::kSameAnswer) {
-      a.arrived = true;
-      break;
-    }
-    keep_if_feasible();
-    const double res0 = scaled_residual(p, a.ev);
-    const bool feasible_now = res0 <= feasible_bar;
-    const bool exact_now = a.ev.position_error <= p.tol_position && a.ev.orientation_error <= p.tol_orientation;
-    if (exact_now && it == 0 && a.x == x_prev) {  // holding: x' itself is exact and J = 0
-      // J = 0 is the global minimum: stationary with every multiplier zero.
-      a.converged = true;
-      a.certificate.stationarity = 0.0;
-      a.certificate.worst_multiplier = 0.0;
-      a.certificate.active_limits = count_active(active_set_at(p, a.x), &a.binding);
-      a.has_certificate = true;
-      break;
-    }
-    const bool with_pull = feasible_now || pull == Pull::kFromStart;
-
-    Mat69 A;
-    Vec6 r;
-    scaled_rows(p, a.ev, &A, &r);
-
-    // ---- sqp_step: the QP of the current active set, adding limits a step
-    // crosses and releasing limits whose multiplier has the wrong sign ----
-    QpStep qp;
-    Vec9 delta = Vec9::Zero();
-    bool released[kNumSegments + tuning::kMaxRows] = {false};  // per-iteration anti-cycling
-    bool released_any = false;
-    for (int pass = 0; pass < tuning::kActiveSetPasses; ++pass) {
-      relinearise_theta_rows(p, a.x, &as);
-      qp = solve_qp(p, A, r, as, a.x, free_pull(as, a.x, x_prev), 0.0, with_pull);
-      if (!qp.ok) break;
-      // Multipliers of the active inequalities: mu >= 0 at a KKT point.
-      double worst_mu = -tuning::kMultiplierTolerance;
-      int worst_kind = -1, worst_index = -1;  // 0: held length (segment), 1: row (index)
-      for (int i = 0; i < kNumSegments; ++i) {
-        if (as.length_side[i] != 1 && as.length_side[i] != -1) continue;
-        const double mu = held_length_multiplier(p, as, qp, i, x_prev, with_pull);
-        if (mu < worst_mu && !released[i]) worst_mu = mu, worst_kind = 0, worst_index = i;
-      }
-      for (int k = 0; k < as.n_rows; ++k) {
-        const double mu = -qp.lambda(6 + k);
-        if (mu < worst_mu && !released[kNumSegments + k]) worst_mu = mu, worst_kind = 1, worst_index = k;
-      }
-      if (worst_kind == 0) {
-        as.length_side[worst_index] = 0;
-        released[worst_index] = true;
-        released_any = true;
-        continue;
-      }
-      if (worst_kind == 1) {
-        as.remove_row(worst_index);
-        released[kNumSegments + worst_index] = true;
-        released_any = true;
-        continue;
-      }
-      delta = qp.d_feas + (with_pull ? qp.d_opt : Vec9::Zero());
-      const double tr = delta.cwiseProduct(p.step_scale).cwiseAbs().maxCoeff();  // trust region
-      if (tr > 1.0) {
-        qp.d_feas /= tr;
-        qp.d_opt /= tr;
-        delta /= tr;
-      }
-      // Limits crossed by this step: the worst one is added.
-      double worst_v = 0.0;
-      int add_kind = -1, add_index = 0;  // 0: length, 1: theta, 2: linear
-      double add_bound = 0.0;
-      for (int i = 0; i < kNumSegments; ++i) {
-        const SegmentLimits& l = p.seg[i];
-        if (as.length_side[i] == 0) {
-          const double Ln = a.x(3 * i + 2) + delta(3 * i + 2);
-          const double v = std::max(l.length_min - Ln, Ln - l.length_max) / l.length_nominal;
-          if (v > worst_v) worst_v = v, add_kind = 0, add_index = i, add_bound = Ln < l.length_min ? -1 : 1;
-        }
-        if (!as.has(LimitRef{LimitRef::Kind::kThetaMax, i})) {
-          const double v = (a.x.segment<2>(3 * i) + delta.segment<2>(3 * i)).norm() - l.theta_max;
-          if (v > worst_v) worst_v = v, add_kind = 1, add_index = i;
-        }
-      }
-      for (int j = 0; j < p.n_linear; ++j) {
-        if (as.has(p.linear[j].ref)) continue;
-        const double v = (p.linear[j].g.dot(a.x + delta) - p.linear[j].upper) * p.row_scale;
-        if (v > worst_v) worst_v = v, add_kind = 2, add_index = j;
-      }
-      if (add_kind < 0 || worst_v <= 1e-15) break;
-      const bool room = 6 + as.n_rows + as.held() < 9;  // a tenth equality would over-determine the step
-      if (add_kind == 0 && room) {
-        const SegmentLimits& l = p.seg[add_index];
-        as.length_bound[add_index] = add_bound < 0 ? l.length_min : l.length_max;  // the step ends on it
-        as.length_side[add_index] = add_bound < 0 ? -1 : 1;
-        a.blocking = LimitRef{add_bound < 0 ? LimitRef::Kind::kLengthMin : LimitRef::Kind::kLengthMax, add_index};
-        continue;
-      }
-      if (!room || as.n_rows >= tuning::kMaxRows - 6) {
-        // No room for another equality: shorten the step to where it meets
-        // the limit (a ratio test) and take it.
-        double t = 1.0;
-        for (int i = 0; i < kNumSegments; ++i) {
-          const SegmentLimits& l = p.seg[i];
-          if (as.length_side[i] != 0 || delta(3 * i + 2) == 0.0) continue;
-          const double L = a.x(3 * i + 2), dL = delta(3 * i + 2);
-          if (L + dL > l.length_max) t = std::min(t, std::max(0.0, (l.length_max - L) / dL));
-          if (L + dL < l.length_min) t = std::min(t, std::max(0.0, (l.length_min - L) / dL));
-        }
-        for (int j = 0; j < p.n_linear; ++j) {
-          const double gd = p.linear[j].g.dot(delta), slack = p.linear[j].upper - p.linear[j].g.dot(a.x);
-          if (gd > 0.0 && gd > slack) t = std::min(t, std::max(0.0, slack / gd));
-        }
-        qp.d_feas *= t;
-        qp.d_opt *= t;
-        delta *= t;
-        break;
-      }
-      ActiveSet::Row row;
-      if (add_kind == 1) {
-        const int i = add_index;
-        const Vec2 b = a.x.segment<2>(3 * i);
-        const Vec2 u = b.norm() >= p.seg[i].theta_max * (1.0 - 1e-12) ? b.normalized()
-                                                                      : (b + delta.segment<2>(3 * i)).normalized();
-        row.g.segment<2>(3 * i) = u.transpose();
-        row.upper = p.seg[i].theta_max;
-        row.ref = LimitRef{LimitRef::Kind::kThetaMax, i};
-        row.theta_segment = i;
-      } else {
-        row.g = p.linear[add_index].g;
-        row.upper = p.linear[add_index].upper;
-        row.ref = p.linear[add_index].ref;
-      }
-      a.blocking = row.ref;
-      as.rows[as.n_rows++] = row;
-    }
-    if (!qp.ok) break;
-
-    // KKT test of this linearisation: exact, and the step to the KKT point
-    // is below kConvergedStep (the distance to it is of the step's order).
-    const double step_size = delta.cwiseProduct(p.step_scale).cwiseAbs().maxCoeff();
-#ifdef PCC_SOLVER_TRACE
-    std::fprintf(stderr, "it %d res %.3e step %.3e rows %d held %d rel %d pull %d J %.6g\n", it, res0, step_size, as.n_rows,
-                 as.held(), released_any, with_pull, cost_x(p, a.x, x_prev));
-#endif
-    if (with_pull && !released_any && step_size < tuning::kConvergedStep) {
-      // The step to the KKT point is below kConvergedStep. Exact already:
-      // stop. Otherwise take it (it is within the active set's limits by
-      // construction) and stop when the result is exact: the next step would
-      // be of its square in the pose and a small multiple of it in J. One FK
-      // without a Jacobian and no further QP. The certificate is this
-      // linearisation's (what certify() would recompute): no active
-      // multiplier was released in this pass, so all are signed right.
-      Certificate c;
-      LimitRef binding;
-      fill_certificate(p, as, qp, a.x, x_prev, &c, &binding);
-      // Only when this linearisation certifies (a step below the bar can
-      // still be large against a small |x - x'|: then iterate on).
-      const bool stationary = c.stationarity <= tuning::kStationarityTolerance;
-      bool done = exact_now && stationary;  // exact already: stop here
-      if (!done && stationary) {
-        // The certificate is then an upper estimate for the point one tiny
-        // step on.
-        Vec9 x_last = a.x + delta;
-        clamp_to_box(p, &x_last);
-        // Deferred only where the linearisation is consistent: a step this
-        // small can only close a residual of its order (a larger one with a
-        // vanishing step is a limit blocking the pose, not convergence).
-        if (run == Run::kWarmStart && res0 <= 10.0 * tuning::kConvergedStep) {
-          a.x = x_last;
-          a.pose_unchecked = true;
-          done = true;
-        } else {
-          evaluate(x_last, target, &trial, false);
-          done = trial.position_error <= p.tol_position && trial.orientation_error <= p.tol_orientation;
-          if (done) a.x = x_last, a.ev = trial;
-        }
-      }
-      if (done) {
-        a.converged = true;
-        a.certificate = c;
-        a.binding = binding;
-        a.has_certificate = true;
-        break;
-      }
-    }
-
-    // ---- globalise: the full step (alpha = 1) on ordinary tracking steps.
-    // Otherwise the pull is halved until a trial meets the residual bar or,
-    // from a feasible point, restores to the solution set with lower J (see
-    // below); if no pull helps, the pure feasibility step is damped
-    // Levenberg-Marquardt style (near the straight pose, where A loses rank).
-    // Trials after the first skip the Jacobian; it is computed once for the
-    // trial kept. ----
-    const double accept = feasible_now ? feasible_bar : 0.9 * res0;
-    const double J0 = cost_x(p, a.x, x_prev);
-    Vec9 x_best = a.x;
-    Evaluation ev_best = a.ev;
-    double res_best = res0;
-    bool taken_full = false, moved = false;
-    double alpha = 1.0;
-    for (int ls = 0; with_pull && ls < tuning::kPullTrials; ++ls, alpha *= 0.5) {
-      // A trial with restoration costs up to kRestoreSteps evaluations and
-      // QPs: the budget is checked between trials, not only per iteration.
-      if (ls > 0 && deadline_ns != 0 && now_ns() > deadline_ns) break;
-      // From a feasible point d_feas is the move of newly held lengths to
-      // their bounds (the rest of it is ~0): it is scaled with the pull, or a
-      // short trial would still carry the whole move and never restore.
-      Vec9 x_try = feasible_now ? Vec9(a.x + alpha * (qp.d_feas + qp.d_opt)) : Vec9(a.x + qp.d_feas + alpha * qp.d_opt);
-      clamp_to_box(p, &x_try);
-      evaluate(x_try, target, &trial, ls == 0);
-      double res = scaled_residual(p, trial);
-      if (res <= std::max(accept, floor)) {
-        x_best = x_try, ev_best = trial, res_best = res, moved = true;
-        taken_full = ls == 0;
-        break;
-      }
-      // From a feasible point (a polish): a long tangent step leaves the
-      // curved solution set at second order. Restore feasibility with a few
-      // minimum-norm Newton steps at fixed active set, and take the result if
-      // it lowers J (a feasible descent, which converges where the plain
-      // Gauss-Newton projection overshoots).
-      if (feasible_now && res <= tuning::kRestoreFrom) {
-        for (int k = 0; k < tuning::kRestoreSteps && res > feasible_bar; ++k) {
-          if (deadline_ns != 0 && now_ns() > deadline_ns) break;
-          if (!trial.has_jacobian) evaluate(x_try, target, &trial, true);
-          Mat69 At;
-          Vec6 rt;
-          scaled_rows(p, trial, &At, &rt);
-          // Held lengths stay where the trial put them (a short trial stops
-          // them short of their bounds); theta_max rows are re-linearised at
-          // the trial (Newton on |b| = theta_max, not on the old tangent).
-          ActiveSet as_fix = as;
-          for (int i = 0; i < kNumSegments; ++i)
-            if (as_fix.length_side[i] == 1 || as_fix.length_side[i] == -1) as_fix.length_bound[i] = x_try(3 * i + 2);
-          relinearise_theta_rows(p, x_try, &as_fix);
-          const QpStep fix = solve_qp(p, At, rt, as_fix, x_try, Vec9::Zero(), 0.0, false);
-          if (!fix.ok) break;
-          x_try += fix.d_feas;
-          clamp_to_box(p, &x_try);
-          evaluate(x_try, target, &trial, true);
-          res = scaled_residual(p, trial);
-        }
-        if (res <= feasible_bar && cost_x(p, x_try, x_prev) < J0 * (1.0 - 1e-12)) {
-          x_best = x_try, ev_best = trial, res_best = res, moved = true;
-          break;
-        }
-      }
-    }
-    double damping = tuning::kRegularisationFallback;
-    for (int ls = 0; !moved && ls < tuning::kDampedTrials; ++ls, damping *= 100.0) {
-      if (ls > 0 && deadline_ns != 0 && now_ns() > deadline_ns) break;
-      const QpStep damped = ls == 0 && !with_pull ? qp : solve_qp(p, A, r, as, a.x, Vec9::Zero(), damping, false);
-      if (!damped.ok) continue;
-      Vec9 d = damped.d_feas;
-      const double tr = d.cwiseProduct(p.step_scale).cwiseAbs().maxCoeff();
-      if (tr > 1.0) d /= tr;
-      Vec9 x_try = a.x + d;
-      clamp_to_box(p, &x_try);
-      evaluate(x_try, target, &trial, false);
-      const double res = scaled_residual(p, trial);
-      if (res < res_best) x_best = x_try, ev_best = trial, res_best = res;
-      if (res <= std::max(accept, floor)) moved = true;
-    }
-    if (!moved && !(res_best < res0)) break;  // stalled: no trial helps (a cap, not convergence)
-    if (!ev_best.has_jacobian) evaluate(x_best, target, &ev_best, true);
-    const double taken = (x_best - a.x).cwiseProduct(p.step_scale).cwiseAbs().maxCoeff();
-    a.x = x_best;
-    a.ev = ev_best;
-    // A warm start exact after the step: certified by this iteration's
-    // multipliers, the next QP is not needed (after a predictor that was a
-    // little off, this saves the second iteration).
-    if (run == Run::kWarmStart && with_pull && a.ev.position_error <= p.tol_position &&
-        a.ev.orientation_error <= p.tol_orientation) {
-      Certificate c;
-      LimitRef binding;
-      if (certify_by_multipliers(p, as, qp, a.x, a.ev, x_prev, &c, &binding)) {
-        a.iterations = it + 1;
-        a.converged = true;
-        a.certificate = c;
-        a.binding = binding;
-        a.has_certificate = true;
-        break;
-      }
-    }
-    // The full step, this small, from an exact point: converged (the next
-    // one would be of its square).
-    if (taken_full && taken < tuning::kConvergedStep * 1e-3 && a.ev.position_error <= p.tol_position &&
-        a.ev.orientation_error <= p.tol_orientation) {
-      a.converged = true;
-      break;
+  double alpha = 1.0;
+  for (int ls = 0; with_pull && ls < tuning::kPullTrials; ++ls, alpha *= 0.5) {
+    // A trial with restoration costs up to kRestoreSteps evaluations and
+    // QPs: the budget is checked between trials, not only per iteration.
+    if (ls > 0 && R.past_deadline()) break;
+    // From a feasible point d_feas is the move of newly held lengths to their
+    // bounds (the rest of it is ~0): it is scaled with the pull, or a short
+    // trial would still carry the whole move and never restore.
+    Vec9 x_try = feasible_now ? Vec9(a.x + alpha * (st.qp.d_feas + st.qp.d_opt))
+                              : Vec9(a.x + st.qp.d_feas + alpha * st.qp.d_opt);
+    clamp_to_box(p, &x_try);
+    evaluate(x_try, R.target, &trial, ls == 0);
+    double res = scaled_residual(p, trial);
+    if (res <= std::max(accept, R.floor)) return Trial{x_try, trial, res, true, ls == 0};
+    if (feasible_now && res <= tuning::kRestoreFrom) {
+      res = restore(R, as, res, &x_try, &trial);
+      if (res <= R.feasible_bar && cost_x(p, x_try, R.x_prev) < J0 * (1.0 - 1e-12))
+        return Trial{x_try, trial, res, true, false};
     }
   }
-  a.feasible = (a.pose_unchecked || (a.ev.position_error <= tuning::kAcceptPosition_m &&
-                                      a.ev.orientation_error <= tuning::kAcceptOrientation_rad)) &&
-               violation(p, a.x) <= 1e-12;
-  a.cost = cost_x(p, a.x, x_prev);
-  if (!a.feasible && J_kept < INFINITY) {
-    a.pose_unchecked = false;
-    // Ended outside: the best exact in-limit iterate seen (no certificate).
-    a.x = x_kept;
-    a.ev = ev_kept;
-    a.cost = J_kept;
-    a.feasible = true;
-    a.has_certificate = false;
+  double damping = tuning::kRegularisationFallback;
+  for (int ls = 0; ls < tuning::kDampedTrials; ++ls, damping *= 100.0) {
+    if (ls > 0 && R.past_deadline()) break;
+    const QpStep damped = ls == 0 && !with_pull ? st.qp : solve_qp(p, A, r, as, a.x, Vec9::Zero(), damping, false);
+    if (!damped.ok) continue;
+    Vec9 d = damped.d_feas;
+    const double tr = trust_units(p, d);
+    if (tr > 1.0) d /= tr;
+    Vec9 x_try = a.x + d;
+    clamp_to_box(p, &x_try);
+    evaluate(x_try, R.target, &trial, false);
+    const double res = scaled_residual(p, trial);
+    if (res < best.res) best.x = x_try, best.ev = trial, best.res = res;
+    if (res <= std::max(accept, R.floor)) {
+      best.moved = true;
+      return best;
+    }
+  }
+  return best;
+}
+
+// After the step: a warm start exact after it is certified by this
+// iteration's multipliers, the next QP is not needed (after a predictor that
+// was a little off, this saves the second iteration); the full step, this
+// small, from an exact point has converged (the next one would be of its
+// square). True when the run has converged.
+bool converged_after_step(const RunContext& R, const ActiveSet& as, const Step& st, const Trial& t, double taken,
+                          bool with_pull, Attempt* a) {
+  const bool exact = exact_at(a->ev, R.p.tol_position, R.p.tol_orientation);
+  if (R.run == Run::kWarmStart && with_pull && exact) {
+    Certificate c;
+    LimitRef binding;
+    if (certify_by_multipliers(R.p, as, st.qp, a->x, a->ev, R.x_prev, &c, &binding)) {
+      a->converged = true;
+      a->certificate = c;
+      a->binding = binding;
+      a->has_certificate = true;
+      return true;
+    }
+  }
+  if (t.taken_full && taken < tuning::kConvergedStep * 1e-3 && exact) {
+    a->converged = true;
+    return true;
+  }
+  return false;
+}
+
+// The end of a run: feasible (exact to the acceptance bar, within limits),
+// its J, or, ended outside, the best exact in-limit iterate seen (no
+// certificate).
+void finish_run(const RunContext& R, const KeptIterate& kept, Attempt* a) {
+  a->feasible = (a->pose_unchecked || exact_at(a->ev, tuning::kAcceptPosition_m, tuning::kAcceptOrientation_rad)) &&
+                violation(R.p, a->x) <= 1e-12;
+  a->cost = cost_x(R.p, a->x, R.x_prev);
+  if (!a->feasible && kept.J < INFINITY) {
+    a->pose_unchecked = false;
+    a->x = kept.x;
+    a->ev = kept.ev;
+    a->cost = kept.J;
+    a->feasible = true;
+    a->has_certificate = false;
   }
 #ifdef PCC_SOLVER_TRACE
   LimitRef w;
-  const double v = violation(p, a.x, &w);
-  std::fprintf(stderr, "end: feasible %d converged %d pos %.3e ori %.3e violation %.3e (%s %d) J %.6g\n", a.feasible,
-               a.converged, a.ev.position_error, a.ev.orientation_error, v, to_string(w.kind), w.index, a.cost);
+  const double v = violation(R.p, a->x, &w);
+  std::fprintf(stderr, "end: feasible %d converged %d pos %.3e ori %.3e violation %.3e (%s %d) J %.6g\n", a->feasible,
+               a->converged, a->ev.position_error, a->ev.orientation_error, v, to_string(w.kind), w.index, a->cost);
 #endif
+}
+
+// Holding: x' itself is exact and J = 0, the global minimum: stationary with
+// every multiplier zero.
+void certify_hold(const Problem& p, Attempt* a) {
+  a->converged = true;
+  a->certificate.stationarity = 0.0;
+  a->certificate.worst_multiplier = 0.0;
+  a->certificate.active_limits = count_active(active_set_at(p, a->x), &a->binding);
+  a->has_certificate = true;
+}
+
+}  // namespace
+
+Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
+                  int max_iterations, std::int64_t deadline_ns, Run run, const Vec9* known) noexcept {
+  const RunContext R{p, x_prev, target, deadline_ns, run, 0.5 * (p.tol_position * p.row_scale + p.tol_orientation),
+               0.1 * (tuning::kAcceptPosition_m * p.row_scale + tuning::kAcceptOrientation_rad)};
+  Attempt a;
+  a.x = x0;
+  clamp_to_box(p, &a.x);  // start inside the box limits
+  ActiveSet as = initial_active_set(p, a.x, run);
+  evaluate(a.x, target, &a.ev, true);
+  KeptIterate kept;
+  for (int it = 0; it < max_iterations; ++it) {
+    if (R.past_deadline()) break;  // the solve's time budget is spent
+    a.iterations = it + 1;
+    if (known && it > 0 && trust_units(p, a.x - *known) <= tuning::kSameAnswer) {
+      a.arrived = true;
+      break;
+    }
+    kept.offer(p, a.x, a.ev, x_prev);
+    const double res0 = scaled_residual(p, a.ev);
+    const bool feasible_now = res0 <= R.feasible_bar;
+    const bool exact_now = exact_at(a.ev, p.tol_position, p.tol_orientation);
+    if (exact_now && it == 0 && a.x == x_prev) {
+      certify_hold(p, &a);
+      break;
+    }
+    const bool with_pull = feasible_now || pull == Pull::kFromStart;
+    Mat69 A;
+    Vec6 r;
+    scaled_rows(p, a.ev, &A, &r);
+    const Step st = active_set_step(p, A, r, a.x, x_prev, with_pull, &as, &a.blocking);
+    if (!st.qp.ok) break;
+    const double step_size = trust_units(p, st.delta);
+#ifdef PCC_SOLVER_TRACE
+    std::fprintf(stderr, "it %d res %.3e step %.3e rows %d held %d rel %d pull %d J %.6g\n", it, res0, step_size,
+                 as.n_rows, as.held(), st.released_any, with_pull, cost_x(p, a.x, x_prev));
+#endif
+    if (with_pull && !st.released_any && step_size < tuning::kConvergedStep &&
+        converged_at_step(R, as, st, res0, exact_now, &a))
+      break;
+    Trial t = globalise(R, as, st, A, r, a, res0, feasible_now, with_pull);
+    if (!t.moved && !(t.res < res0)) break;  // stalled: no trial helps (a cap, not convergence)
+    if (!t.ev.has_jacobian) evaluate(t.x, target, &t.ev, true);
+    const double taken = trust_units(p, t.x - a.x);
+    a.x = t.x;
+    a.ev = t.ev;
+    if (converged_after_step(R, as, st, t, taken, with_pull, &a)) {
+      a.iterations = it + 1;
+      break;
+    }
+  }
+  finish_run(R, kept, &a);
   return a;
 }
 
