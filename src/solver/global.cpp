@@ -196,7 +196,7 @@ void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goa
     } else {
       // Outside: nearest to the limits first, J as a tie-break.
       if (out->outside.count == 0 || v < out->outside.score[0]) out->blocking = worst;
-      out->outside.offer(x, v + 1e-6 * cost_x(p, x, x_prev));
+      out->outside.offer(x, v + tuning::kOutsideTieBreak * cost_x(p, x, x_prev));
     }
   });
 }
@@ -209,18 +209,18 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   // Root finding ignores theta_max (a root beyond it is a solution outside
   // the limits, and Newton may pass there on its way to one inside).
   Problem relaxed = p;
-  for (auto& l : relaxed.seg) l.theta_max = 2.0 * M_PI - 1e-6;
+  for (auto& l : relaxed.seg) l.theta_max = tuning::kRelaxedThetaMax;
   relaxed.n_linear = 0;
   // The walker: the same robot with free lengths (0.3x to 3x nominal), a
   // metric that weighs lengths far above bending, and no limits but those.
   Problem walker = relaxed;
   for (int i = 0; i < kNumSegments; ++i) {
     SegmentLimits& l = walker.seg[i];
-    l.length_min = 0.3 * l.length_nominal;
-    l.length_max = 3.0 * l.length_nominal;
+    l.length_min = tuning::kWalkLengthMin * l.length_nominal;
+    l.length_max = tuning::kWalkLengthMax * l.length_nominal;
     walker.fixed_length[i] = false;
-    walker.w(3 * i) = walker.w(3 * i + 1) = 1e-3;
-    walker.w(3 * i + 2) = 1e3 / (l.length_nominal * l.length_nominal);
+    walker.w(3 * i) = walker.w(3 * i + 1) = tuning::kWalkBendingWeight;
+    walker.w(3 * i + 2) = tuning::kWalkLengthWeight / (l.length_nominal * l.length_nominal);
   }
   walker.all_fixed = false;
   walker.w_inv = walker.w.cwiseInverse();
@@ -274,7 +274,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
       known = (roots->x[m] - a.x).cwiseAbs().maxCoeff() < tuning::kSameSolution;
     if (known || roots->count >= kMaxInextensibleSolutions) continue;
     roots->x[roots->count] = a.x;
-    roots->within_limits[roots->count] = violation(p, a.x) <= 1e-12;
+    roots->within_limits[roots->count] = violation(p, a.x) <= tuning::kWithinLimits;
     ++roots->count;
   }
 }

@@ -97,8 +97,9 @@ bool validate(const TargetPose& target, const Configuration& previous, char* rea
     return false;
   }
   const double qn = target.q_BT.norm();
-  if (!(std::abs(qn - 1.0) <= 1e-3)) {
-    std::snprintf(reason, size, "orientation quaternion has norm %.6g (must be within 1e-3 of 1)", qn);
+  if (!(std::abs(qn - 1.0) <= tuning::kQuaternionNorm)) {
+    std::snprintf(reason, size, "orientation quaternion has norm %.6g (must be within %g of 1)", qn,
+                  tuning::kQuaternionNorm);
     return false;
   }
   if (!finite_config(previous)) {
@@ -529,7 +530,8 @@ SolveResult publish(Search& s) {
   const Certificate search = res.certificate;  // what the global stage recorded
   if (best.has_certificate) {  // the KKT test of its last linearisation: no second evaluation needed
     res.certificate = best.certificate;
-    res.certificate.kkt = best.feasible && res.certificate.stationarity <= tuning::kStationarityTolerance;
+    res.certificate.kkt = best.feasible && detail::is_kkt_point(res.certificate.stationarity,
+                                                                res.certificate.worst_multiplier);
     res.binding = best.binding;
   } else {
     detail::certify(s.p, best.x, s.x_anchor, s.goal, &res.certificate, &res.binding);

@@ -5,6 +5,7 @@
 #include <pcc/solver.hpp>
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 
 namespace pcc::detail {
@@ -30,6 +31,10 @@ constexpr double kRestoreFrom = 1e-2;           // a polish trial this close (sc
 constexpr int kRestoreSteps = 4;                // ... by at most this many Newton steps
 constexpr double kRegularisation = 1e-14;       // relative to trace: keeps the straight pose's rank-5 A solvable
 constexpr double kRegularisationFallback = 1e-8;
+// The one definition of a KKT point (is_kkt_point below): stationary to
+// kStationarityTolerance and every active multiplier above
+// -kMultiplierTolerance. The active set releases a limit by the same bar, so
+// a run that stops on its KKT test and certify() agree.
 constexpr double kMultiplierTolerance = 1e-9;   // a multiplier above -this counts as signed right [J units]
 constexpr double kActiveTolerance = 1e-10;      // a limit within this is active [m, rad]
 constexpr double kStationarityTolerance = 1e-6; // relative, for the KKT certificate
@@ -43,8 +48,7 @@ constexpr double kPredictorCost = 1e-2;
 // The anytime search under SolverOptions::time_budget_ns stops this long (at
 // most a tenth of the budget) before the budget ends [ns]: the work in flight
 // (one SQP iteration's line search) and the final certificate and FK check
-// fit in it (measured overruns without it: 14 us extensible, up to 70 us
-// inextensible at a 500 us budget).
+// fit in it (the overruns it absorbs: docs/benchmarks.md).
 constexpr std::int64_t kBudgetReserve_ns = 50000;
 constexpr int kFamilySamplesAll = 4096;         // solve_all's denser set
 constexpr double kTauLow = -0.25, kTauHigh = 1.25;  // tip-2 position on its circle (chord-scaled)
@@ -54,17 +58,13 @@ constexpr int kPolishInfeasible = 2;            // least-violation members polis
 // ... and, after the search and while the budget lasts, this many more
 // whenever the in-limit members do not fill their kPolishCandidates slots:
 // where under 1 % of the family is within the limits (far jumps of the
-// default robot) the least-change branch is often reached only from outside.
-// Far-jump tests (full and half-far, seeds 20240301/1/2/3, 800 cases),
-// least-change within 1e-4 of the fine search: 791 without them, 800 with
-// them; far-jump p50 without a budget 2.3x (docs/benchmarks.md).
+// default robot) the least-change branch is often reached only from outside
+// (what they buy and cost: docs/benchmarks.md).
 constexpr int kPolishInfeasibleMore = 6;
 constexpr int kInextensibleSeeds = 6;           // roots tried per solve (all-inextensible robots)
 // Iterations of the walk along the family that brings a seed's lengths near
-// the fixed ones before Newton. 200 inextensible far jumps: with 30 the walks
-// were half of all iterations (19 per walk) and p50 0.92 ms; with 10 p50
-// 0.52 ms, every jump still solved and certified minimal, and solve_all
-// found 267 of the 269 roots of 100 targets (every one within the limits).
+// the fixed ones before Newton: Newton needs only a nearby start
+// (docs/benchmarks.md: 30 made the walks half of all iterations).
 constexpr int kWalkIterations = 10;
 constexpr int kInextensibleSeedsAll = 160;
 // A search run whose iterate comes this close (trust-region units, max-norm)
@@ -74,6 +74,31 @@ constexpr int kInextensibleSeedsAll = 160;
 constexpr double kSameAnswer = 2e-2;
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
 constexpr double kSeedResidual = 1e-6;          // a closed-form member is usable as a seed below this [m, rad]
+// ---- the bars inside an SQP run (scaled residual: |p error| / reach + |angle|) ----
+constexpr double kFloorShare = 0.5;             // converged below this share of the convergence tolerances
+constexpr double kFeasibleShare = 0.1;          // "on the solution set" below this share of the acceptance bar,
+                                                // so an answer from there passes it with room to spare
+constexpr double kResidualDecrease = 0.9;       // a trial from off the solution set must cut the residual to this
+                                                // share (a sufficient decrease, not any decrease)
+constexpr double kDeferredResidual = 10.0;      // a warm start defers its last FK only below this times
+                                                // kConvergedStep: a residual of the step's order, not a blocked pose
+constexpr double kTinyFullStep = 1e-3;          // a full step below this times kConvergedStep from an exact point:
+                                                // converged (the next one is of its square)
+constexpr double kFeasibleDescent = 1e-12;      // a restored trial must lower J by this share: no descent on rounding
+constexpr double kWithinLimits = 1e-12;         // a violation (scaled to each limit's size) below this is none:
+                                                // the rounding of a point projected onto the limits
+constexpr double kCrossingNoise = 1e-15;        // a limit crossed by less than this is not added (rounding)
+constexpr double kThetaTangentFrom = 0.5;       // theta_max rows are re-linearised only where |b| is above this
+                                                // share of theta_max: below it the direction is poorly defined
+constexpr double kOnThetaMax = 1e-12;           // |b| within this share of theta_max is on it (use its tangent)
+constexpr double kOutsideTieBreak = 1e-6;       // J's weight against the violation when ranking members outside
+// ---- the inextensible enumeration's root finding and walk ----
+constexpr double kRelaxedThetaMax = 2.0 * M_PI - 1e-6;  // roots are found with theta_max this open: a root
+                                                         // beyond the real one is a solution outside the limits
+constexpr double kWalkLengthMin = 0.3, kWalkLengthMax = 3.0;  // the walker's free lengths, x nominal
+constexpr double kWalkBendingWeight = 1e-3;   // the walker's metric: bending nearly free ...
+constexpr double kWalkLengthWeight = 1e3;     // ... lengths held hard (per nominal length squared)
+constexpr double kQuaternionNorm = 1e-3;      // a target quaternion's norm must be within this of 1
 }  // namespace tuning
 
 /// A limit in the solver's coordinates x = (b_1, L_1, b_2, L_2, b_3, L_3):
@@ -180,6 +205,12 @@ double violation(const Problem& p, const Vec9& x, LimitRef* worst = nullptr) noe
 
 /// Clamp lengths and |b| into their limits (actuator limits are not projected).
 void clamp_to_box(const Problem& p, Vec9* x) noexcept;
+
+/// A KKT point: stationary, and every active limit's multiplier signed right
+/// (both within tuning's one pair of tolerances).
+inline bool is_kkt_point(double stationarity, double worst_multiplier) noexcept {
+  return stationarity <= tuning::kStationarityTolerance && worst_multiplier >= -tuning::kMultiplierTolerance;
+}
 
 /// The KKT certificate of x (feasible or not) against x_prev.
 void certify(const Problem& p, const Vec9& x, const Vec9& x_prev, const Frame& target, Certificate* c,

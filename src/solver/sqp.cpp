@@ -381,7 +381,7 @@ void relinearise_theta_rows(const Problem& p, const Vec9& x, ActiveSet* as) {
     const int i = as->rows[k].theta_segment;
     if (i < 0) continue;
     const Vec2 b = x.segment<2>(3 * i);
-    if (b.norm() > 0.5 * p.seg[i].theta_max) as->rows[k].g.segment<2>(3 * i) = b.normalized().transpose();
+    if (b.norm() > tuning::kThetaTangentFrom * p.seg[i].theta_max) as->rows[k].g.segment<2>(3 * i) = b.normalized().transpose();
   }
 }
 
@@ -552,7 +552,7 @@ struct KeptIterate {
   void offer(const Problem& p, const Vec9& xk, const Evaluation& evk, const Vec9& x_prev) {
     if (!exact_at(evk, tuning::kAcceptPosition_m, tuning::kAcceptOrientation_rad)) return;
     const double Jk = cost_x(p, xk, x_prev);
-    if (Jk < J && violation(p, xk) <= 1e-12) x = xk, ev = evk, J = Jk;
+    if (Jk < J && violation(p, xk) <= tuning::kWithinLimits) x = xk, ev = evk, J = Jk;
   }
 };
 
@@ -616,7 +616,7 @@ ActiveSet::Row crossed_row(const Problem& p, const CrossedLimit& c, const Vec9& 
   if (c.kind == Crossing::kTheta) {
     const int i = c.index;
     const Vec2 b = x.segment<2>(3 * i);
-    const Vec2 u = b.norm() >= p.seg[i].theta_max * (1.0 - 1e-12) ? b.normalized()
+    const Vec2 u = b.norm() >= p.seg[i].theta_max * (1.0 - tuning::kOnThetaMax) ? b.normalized()
                                                                   : (b + delta.segment<2>(3 * i)).normalized();
     row.g.segment<2>(3 * i) = u.transpose();
     row.upper = p.seg[i].theta_max;
@@ -684,7 +684,7 @@ Step active_set_step(const Problem& p, const Mat69& A, const Vec6& r, const Vec9
       st.delta /= tr;
     }
     const CrossedLimit c = worst_crossing(p, *as, x, st.delta);
-    if (c.kind == Crossing::kNone || c.amount <= 1e-15) return st;
+    if (c.kind == Crossing::kNone || c.amount <= tuning::kCrossingNoise) return st;
     const bool room = 6 + as->n_rows + as->held() < 9;  // a tenth equality would over-determine the step
     if (c.kind == Crossing::kLength && room) {
       const SegmentLimits& l = p.seg[c.index];
@@ -742,7 +742,7 @@ bool converged_at_step(const RunContext& R, const ActiveSet& as, const Step& st,
     // Deferred only where the linearisation is consistent: a step this small
     // can only close a residual of its order (a larger one with a vanishing
     // step is a limit blocking the pose, not convergence).
-    if (R.run == Run::kWarmStart && res0 <= 10.0 * tuning::kConvergedStep) {
+    if (R.run == Run::kWarmStart && res0 <= tuning::kDeferredResidual * tuning::kConvergedStep) {
       a->x = x_last;
       a->pose_unchecked = true;
       done = true;
@@ -808,7 +808,7 @@ struct Trial {
 Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const Mat69& A, const Vec6& r, const Attempt& a,
                 double res0, bool feasible_now, bool with_pull) {
   const Problem& p = R.p;
-  const double accept = feasible_now ? R.feasible_bar : 0.9 * res0;
+  const double accept = feasible_now ? R.feasible_bar : tuning::kResidualDecrease * res0;
   const double J0 = cost_x(p, a.x, R.x_prev);
   Trial best{a.x, a.ev, res0, false, false};
   Evaluation trial;
@@ -828,7 +828,7 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
     if (res <= std::max(accept, R.floor)) return Trial{x_try, trial, res, true, ls == 0};
     if (feasible_now && res <= tuning::kRestoreFrom) {
       res = restore(R, as, res, &x_try, &trial);
-      if (res <= R.feasible_bar && cost_x(p, x_try, R.x_prev) < J0 * (1.0 - 1e-12))
+      if (res <= R.feasible_bar && cost_x(p, x_try, R.x_prev) < J0 * (1.0 - tuning::kFeasibleDescent))
         return Trial{x_try, trial, res, true, false};
     }
   }
@@ -872,7 +872,7 @@ bool converged_after_step(const RunContext& R, const ActiveSet& as, const Step& 
       return true;
     }
   }
-  if (t.taken_full && taken < tuning::kConvergedStep * 1e-3 && exact) {
+  if (t.taken_full && taken < tuning::kConvergedStep * tuning::kTinyFullStep && exact) {
     a->converged = true;
     return true;
   }
@@ -884,7 +884,7 @@ bool converged_after_step(const RunContext& R, const ActiveSet& as, const Step& 
 // certificate).
 void finish_run(const RunContext& R, const KeptIterate& kept, Attempt* a) {
   a->feasible = (a->pose_unchecked || exact_at(a->ev, tuning::kAcceptPosition_m, tuning::kAcceptOrientation_rad)) &&
-                violation(R.p, a->x) <= 1e-12;
+                violation(R.p, a->x) <= tuning::kWithinLimits;
   a->cost = cost_x(R.p, a->x, R.x_prev);
   if (!a->feasible && kept.J < INFINITY) {
     a->pose_unchecked = false;
@@ -916,8 +916,9 @@ void certify_hold(const Problem& p, Attempt* a) {
 
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
                   int max_iterations, std::int64_t deadline_ns, Run run, const Vec9* known) noexcept {
-  const RunContext R{p, x_prev, target, deadline_ns, run, 0.5 * (p.tol_position * p.row_scale + p.tol_orientation),
-               0.1 * (tuning::kAcceptPosition_m * p.row_scale + tuning::kAcceptOrientation_rad)};
+  const RunContext R{p, x_prev, target, deadline_ns, run,
+                     tuning::kFloorShare * (p.tol_position * p.row_scale + p.tol_orientation),
+                     tuning::kFeasibleShare * (tuning::kAcceptPosition_m * p.row_scale + tuning::kAcceptOrientation_rad)};
   Attempt a;
   a.x = x0;
   clamp_to_box(p, &a.x);  // start inside the box limits
@@ -978,11 +979,8 @@ void certify(const Problem& p, const Vec9& x, const Vec9& x_prev, const Frame& t
   const ActiveSet as = active_set_at(p, x);
   const QpStep qp = solve_qp(p, A, r, as, x, free_pull(as, x, x_prev), 0.0, true);
   fill_certificate(p, as, qp, x, x_prev, c, binding);
-  const Vec9 grad = p.w.cwiseProduct(x - x_prev);  // half the gradient of J
-  const double mu_tol = 1e-6 * (grad.cwiseAbs().maxCoeff() + 1e-9);
   const bool exact = ev.position_error <= tuning::kAcceptPosition_m && ev.orientation_error <= tuning::kAcceptOrientation_rad;
-  c->kkt = qp.ok && exact && violation(p, x) <= 1e-12 && c->stationarity <= tuning::kStationarityTolerance &&
-           c->worst_multiplier >= -mu_tol;
+  c->kkt = qp.ok && exact && violation(p, x) <= tuning::kWithinLimits && is_kkt_point(c->stationarity, c->worst_multiplier);
 }
 
 }  // namespace pcc::detail
