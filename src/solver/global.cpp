@@ -211,6 +211,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   Problem relaxed = p;
   for (auto& l : relaxed.seg) l.theta_max = tuning::kRelaxedThetaMax;
   relaxed.n_linear = 0;
+  build_limits(&relaxed);
   // The walker: the same robot with free lengths (0.3x to 3x nominal), a
   // metric that weighs lengths far above bending, and no limits but those.
   Problem walker = relaxed;
@@ -224,6 +225,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   }
   walker.all_fixed = false;
   walker.w_inv = walker.w.cwiseInverse();
+  build_limits(&walker);
   // Seeds: the members whose lengths are nearest the fixed ones.
   SeedSet seeds;
   seeds.cap = std::clamp(n_seeds, 1, SeedSet::kSize);
@@ -234,6 +236,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   Problem sampler = relaxed;
   sampler.seg[1].length_max = walker.seg[1].length_max;
   sampler.seg[2].length_max = walker.seg[2].length_max;
+  build_limits(&sampler);
   roots->complete = for_each_member(sampler, goal, first, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
     ++roots->seen;
     double miss = 0.0;

@@ -109,22 +109,14 @@ bool validate(const TargetPose& target, const Configuration& previous, char* rea
   return true;
 }
 
-// "segment 2 theta_max (3.14159 rad)", "actuator t2.1 displacement_min (-0.01 m)".
-int describe(const LimitRef& ref, const RobotModel& m, const ActuatorModel& act, char* out, std::size_t size) {
-  const int i = ref.index;
-  switch (ref.kind) {
-    case LimitRef::Kind::kNone: return std::snprintf(out, size, "none");
-    case LimitRef::Kind::kLengthMin: return std::snprintf(out, size, "segment %d length_min (%.6g m)", i + 1, m.segments[i].length_min);
-    case LimitRef::Kind::kLengthMax: return std::snprintf(out, size, "segment %d length_max (%.6g m)", i + 1, m.segments[i].length_max);
-    case LimitRef::Kind::kThetaMax: return std::snprintf(out, size, "segment %d theta_max (%.6g rad)", i + 1, m.segments[i].theta_max);
-    case LimitRef::Kind::kActuatorMin:
-      return std::snprintf(out, size, "actuator %s displacement_min (%.6g m)", act.actuators[i].name.data(),
-                           act.actuators[i].displacement_min);
-    case LimitRef::Kind::kActuatorMax:
-      return std::snprintf(out, size, "actuator %s displacement_max (%.6g m)", act.actuators[i].name.data(),
-                           act.actuators[i].displacement_max);
-  }
-  return 0;
+// "segment 2 theta_max (3.14159 rad)", "actuator t2.1 displacement_min (-0.01 m)":
+// the description of the limit `ref` names, by its object.
+int describe(const LimitRef& ref, const detail::Problem& p, const ActuatorModel& act, char* out, std::size_t size) {
+  int n = -1;
+  p.limits.for_each([&](const auto& l, int) {
+    if (n < 0 && l.ref().kind == ref.kind && l.ref().index == ref.index) n = l.describe(act, out, size);
+  });
+  return n >= 0 ? n : std::snprintf(out, size, "none");
 }
 
 // The published form of a solution x: (theta, phi, L), kept within the limits
@@ -495,7 +487,7 @@ SolveResult refuse(Search& s) {
                                     "complete: %d exact members seen, none within the limits; the nearest blocked by ",
                                     res.iterations, res.seeds_tried, res.certificate.candidates);
   if (n > 0 && n < static_cast<int>(sizeof res.reason))
-    describe(s.blocking, s.model, s.actuators, res.reason + n, sizeof res.reason - n);
+    describe(s.blocking, s.p, s.actuators, res.reason + n, sizeof res.reason - n);
   return s.finish(s.complete ? SolveStatus::kNoSolutionInLimits : SolveStatus::kSearchStopped);
 }
 

@@ -4,6 +4,8 @@
 #include <pcc/jacobian.hpp>
 #include <pcc/solver.hpp>
 
+#include "limits.hpp"
+
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -11,9 +13,7 @@
 namespace pcc::detail {
 
 using Vec6 = Eigen::Matrix<double, 6, 1>;
-using Vec9 = BendingVector9;
 using Mat69 = Jacobian69;
-using Row9 = Eigen::Matrix<double, 1, 9>;
 
 // ---- tuning: every number the solver's behaviour depends on ----------------
 namespace tuning {
@@ -108,6 +108,7 @@ struct LinearLimit {
   Row9 g = Row9::Zero();
   double upper = 0.0;
   LimitRef ref{};
+  double displacement = 0.0;  // the actuator's displacement limit [m] (upper in its own terms)
 };
 
 /// The read-only problem data of a Solver, derived once.
@@ -128,8 +129,12 @@ struct Problem {
   int family_samples = 64;
   double posture_weight = 0.0;       // solver.posture.weight; 0: off
   Vec9 x_posture = Vec9::Zero();     // solver.posture.configuration in bending coordinates
+  LimitList limits;  // seg's and linear's limits as objects: build_limits() after changing either (last: it is
+                     // large, and the fields above are read on every iteration)
 };
 Problem make_problem(const RobotModel& m, const SolverOptions& o, const ActuatorModel& a);
+/// Problem::limits from seg, linear and row_scale.
+void build_limits(Problem* p) noexcept;
 
 /// FK of x, the residual r = (p - p*, log(R R*^T)) and (when asked) its
 /// Jacobian A (spatial).

@@ -86,10 +86,13 @@ Problem make_problem(const RobotModel& m, const SolverOptions& o, const Actuator
     const Row9 g = actuator_row(a);
     const double l0 = actuator_straight_length(a, m);  // displacement is measured from it
     if (std::isfinite(a.displacement_max))
-      p.linear[p.n_linear++] = LinearLimit{g, l0 + a.displacement_max, LimitRef{LimitRef::Kind::kActuatorMax, j}};
+      p.linear[p.n_linear++] =
+          LinearLimit{g, l0 + a.displacement_max, LimitRef{LimitRef::Kind::kActuatorMax, j}, a.displacement_max};
     if (std::isfinite(a.displacement_min))
-      p.linear[p.n_linear++] = LinearLimit{-g, -(l0 + a.displacement_min), LimitRef{LimitRef::Kind::kActuatorMin, j}};
+      p.linear[p.n_linear++] =
+          LinearLimit{-g, -(l0 + a.displacement_min), LimitRef{LimitRef::Kind::kActuatorMin, j}, a.displacement_min};
   }
+  build_limits(&p);
   p.tol_position = o.tolerance_position;
   p.tol_orientation = o.tolerance_orientation;
   p.max_iterations = o.max_iterations;
@@ -100,48 +103,46 @@ Problem make_problem(const RobotModel& m, const SolverOptions& o, const Actuator
   return p;
 }
 
+void build_limits(Problem* p) noexcept {
+  LimitList& L = p->limits;
+  for (int i = 0; i < kNumSegments; ++i) {
+    const SegmentLimits& l = p->seg[i];
+    L.length_min[i] = LengthMin{i, l.length_min, l.length_nominal};
+    L.length_max[i] = LengthMax{i, l.length_max, l.length_nominal};
+    L.theta[i] = ThetaNorm{i, l.theta_max};
+  }
+  L.n_rows = p->n_linear;
+  for (int j = 0; j < p->n_linear; ++j) {
+    const LinearLimit& c = p->linear[j];
+    L.row[j] = LinearRow{c.g, c.upper, c.ref, p->row_scale, c.displacement};
+  }
+}
+
 double cost_x(const Problem& p, const Vec9& x, const Vec9& x_prev) noexcept {
   const Vec9 y = x - x_prev;
   return y.cwiseProduct(y).dot(p.w);
 }
 
 void clamp_to_box(const Problem& p, Vec9* x) noexcept {
-  for (int i = 0; i < kNumSegments; ++i) {
-    const SegmentLimits& l = p.seg[i];
-    (*x)(3 * i + 2) = std::clamp((*x)(3 * i + 2), l.length_min, l.length_max);
-    const double th = x->segment<2>(3 * i).norm();
-    if (th > l.theta_max) x->segment<2>(3 * i) *= l.theta_max / th;
-  }
+  p.limits.for_each([&](const auto& l, int) { l.project(x); });
 }
 
 double violation(const Problem& p, const Vec9& x, LimitRef* worst) noexcept {
   double sum = 0.0, top = 0.0;
-  auto note = [&](double v, LimitRef::Kind k, int index) {
+  auto note = [&](double v, const LimitRef& ref) {
     if (!(v > 0.0)) return;
     sum += v;
     if (v > top) {
       top = v;
-      if (worst) *worst = LimitRef{k, index};
+      if (worst) *worst = ref;
     }
   };
-  for (int i = 0; i < kNumSegments; ++i) {
-    const SegmentLimits& l = p.seg[i];
-    const double L = x(3 * i + 2);
-    note((l.length_min - L) / l.length_nominal, LimitRef::Kind::kLengthMin, i);
-    note((L - l.length_max) / l.length_nominal, LimitRef::Kind::kLengthMax, i);
-    note(x.segment<2>(3 * i).norm() - l.theta_max, LimitRef::Kind::kThetaMax, i);
-  }
-  for (int j = 0; j < p.n_linear; ++j) {
-    const LinearLimit& c = p.linear[j];
-    note((c.g.dot(x) - c.upper) * p.row_scale, c.ref.kind, c.ref.index);  // [m] over the nominal reach
-  }
+  p.limits.for_each([&](const auto& l, int) { note(l.scaled(x), l.ref()); });
   return sum;
 }
 
 namespace {
 
-// How an active set holds a segment's length.
-enum class Held : std::int8_t { kFree = 0, kAtMax = 1, kAtMin = -1, kFixed = 2 /* inextensible */ };
 // At a bound (not fixed by the robot): its multiplier is signed.
 bool at_bound(Held h) { return h == Held::kAtMax || h == Held::kAtMin; }
 // +1 at length_max, -1 at length_min: the sign of the bound's multiplier.
@@ -152,12 +153,7 @@ double side_sign(Held h) { return h == Held::kAtMax ? 1.0 : h == Held::kAtMin ? 
 struct ActiveSet {
   Held length_side[kNumSegments] = {Held::kFree, Held::kFree, Held::kFree};
   double length_bound[kNumSegments] = {0, 0, 0};  // [m] where a held length is held (the step moves it there)
-  struct Row {
-    Row9 g = Row9::Zero();
-    double upper = 0.0;
-    LimitRef ref{};
-    int theta_segment = -1;  // >= 0: a theta_max row, re-linearised each iteration
-  };
+  using Row = LimitRow;
   int n_rows = 0;
   std::array<Row, tuning::kMaxRows - 6> rows{};
   int held() const {
@@ -373,15 +369,16 @@ Vec9 free_pull(const ActiveSet& as, const Vec9& x, const Vec9& x_prev) {
 }
 
 
-// theta_max rows re-linearised at x: u = b / |b| (kept where |b| is below
-// half of theta_max, where the direction is poorly defined); actuator rows
-// are linear and stay.
+// The active rows re-linearised at x by their limits (theta_max: u = b / |b|
+// where |b| is above kThetaTangentFrom of theta_max; actuator rows are
+// linear and stay).
 void relinearise_theta_rows(const Problem& p, const Vec9& x, ActiveSet* as) {
   for (int k = 0; k < as->n_rows; ++k) {
-    const int i = as->rows[k].theta_segment;
-    if (i < 0) continue;
-    const Vec2 b = x.segment<2>(3 * i);
-    if (b.norm() > tuning::kThetaTangentFrom * p.seg[i].theta_max) as->rows[k].g.segment<2>(3 * i) = b.normalized().transpose();
+    LimitRow& row = as->rows[k];
+    if (row.limit < 0) continue;
+    p.limits.visit(row.limit, [&](const auto& l) {
+      if constexpr (!std::decay_t<decltype(l)>::kSimpleBound) l.relinearise(x, tuning::kThetaTangentFrom, &row);
+    });
   }
 }
 
@@ -412,34 +409,21 @@ int count_active(const ActiveSet& as, LimitRef* first) {
 ActiveSet active_set_at(const Problem& p, const Vec9& x) {
   ActiveSet as;
   for (int i = 0; i < kNumSegments; ++i) {
-    const SegmentLimits& l = p.seg[i];
-    const double L = x(3 * i + 2);
-    as.length_bound[i] = L;
-    if (p.fixed_length[i]) {
-      as.length_side[i] = Held::kFixed;
-    } else if (L >= l.length_max - tuning::kActiveTolerance) {
-      as.length_side[i] = Held::kAtMax;
-    } else if (L <= l.length_min + tuning::kActiveTolerance) {
-      as.length_side[i] = Held::kAtMin;
-    }
+    as.length_bound[i] = x(3 * i + 2);
+    if (p.fixed_length[i]) as.length_side[i] = Held::kFixed;
   }
-  for (int i = 0; i < kNumSegments; ++i) {
-    const Vec2 b = x.segment<2>(3 * i);
-    if (b.norm() >= p.seg[i].theta_max - tuning::kActiveTolerance && as.n_rows < tuning::kMaxRows - 6) {
-      ActiveSet::Row row;
-      row.g.segment<2>(3 * i) = b.normalized().transpose();
-      row.upper = p.seg[i].theta_max;
-      row.ref = LimitRef{LimitRef::Kind::kThetaMax, i};
-      row.theta_segment = i;
-      as.rows[as.n_rows++] = row;
-    }
-  }
-  for (int j = 0; j < p.n_linear; ++j) {
-    const LinearLimit& l = p.linear[j];
-    if (l.g.dot(x) >= l.upper - tuning::kActiveTolerance && as.n_rows < tuning::kMaxRows - 6) {
-      as.rows[as.n_rows++] = ActiveSet::Row{l.g, l.upper, l.ref, -1};
-    }
-  }
+  p.limits.for_each([&](const auto& l, int k) {
+      using L = std::decay_t<decltype(l)>;
+      if (!l.on(x, tuning::kActiveTolerance)) return;
+      if constexpr (L::kSimpleBound) {
+        Held& side = as.length_side[l.segment];
+        if (side == Held::kFree || (side == Held::kAtMin && l.side == Held::kAtMax)) side = l.side;  // max first
+      } else if (as.n_rows < tuning::kMaxRows - 6) {
+        LimitRow row = l.active_row(x);
+        row.limit = k;
+        as.rows[as.n_rows++] = row;
+      }
+  });
   return as;
 }
 
@@ -478,16 +462,15 @@ bool certify_by_multipliers(const Problem& p, const ActiveSet& as, const QpStep&
   for (int k = 0; k < as.n_rows; ++k) {
     const ActiveSet::Row& row = as.rows[k];
     Row9 g = row.g;
-    double slack;
-    if (row.theta_segment >= 0) {  // the tangent of the theta_max circle at x
-      const int i = row.theta_segment;
-      const Vec2 b = x.segment<2>(3 * i);
-      const double th = b.norm();
-      if (!(th > 0.0)) return false;
-      g.segment<2>(3 * i) = (b / th).transpose();
-      slack = row.upper - th;
-    } else {
-      slack = row.upper - g.dot(x);
+    double slack = row.upper - g.dot(x);
+    if (row.limit >= 0) {  // its limit's row at x (theta_max: the tangent of its circle there)
+      const bool ok = p.limits.visit(row.limit, [&](const auto& l) {
+        if constexpr (std::decay_t<decltype(l)>::kSimpleBound)
+          return true;
+        else
+          return l.row_at(x, &g, &slack);
+      });
+      if (!ok) return false;
     }
     if (!(std::abs(slack) <= tuning::kActiveTolerance)) return false;
     CtLambda += qp.lambda(6 + k) * g.transpose();
@@ -558,76 +541,44 @@ struct KeptIterate {
 
 // Which active limit a pass releases (the most negative multiplier).
 enum class Release : std::uint8_t { kNone, kHeldLength, kRow };
-// Which kind of limit a step crosses most (the pass adds it).
-enum class Crossing : std::uint8_t { kNone, kLength, kTheta, kLinear };
-
+// The limit a step crosses most (the pass adds it).
 struct CrossedLimit {
-  Crossing kind = Crossing::kNone;
-  int index = 0;             // segment (kLength, kTheta) or linear limit (kLinear)
-  Held side = Held::kFree;   // kLength: the bound it crosses
-  double amount = 0.0;       // by how much, each limit scaled to its size
+  int limit = -1;        // its object in Problem::limits; -1: none
+  double amount = 0.0;   // by how much, scaled to its size
 };
+
+// Whether limit l is in the active set already (a held length, or a row).
+template <typename L>
+bool is_active(const L& l, const ActiveSet& as) {
+  if constexpr (L::kSimpleBound)
+    return as.length_side[l.segment] != Held::kFree;
+  else
+    return as.has(l.ref());
+}
 
 // The limit not yet active that x + delta crosses most.
 CrossedLimit worst_crossing(const Problem& p, const ActiveSet& as, const Vec9& x, const Vec9& delta) {
   CrossedLimit c;
-  for (int i = 0; i < kNumSegments; ++i) {
-    const SegmentLimits& l = p.seg[i];
-    if (as.length_side[i] == Held::kFree) {
-      const double Ln = x(3 * i + 2) + delta(3 * i + 2);
-      const double v = std::max(l.length_min - Ln, Ln - l.length_max) / l.length_nominal;
-      if (v > c.amount) c = CrossedLimit{Crossing::kLength, i, Ln < l.length_min ? Held::kAtMin : Held::kAtMax, v};
-    }
-    if (!as.has(LimitRef{LimitRef::Kind::kThetaMax, i})) {
-      const double v = (x.segment<2>(3 * i) + delta.segment<2>(3 * i)).norm() - l.theta_max;
-      if (v > c.amount) c = CrossedLimit{Crossing::kTheta, i, Held::kFree, v};
-    }
-  }
-  for (int j = 0; j < p.n_linear; ++j) {
-    if (as.has(p.linear[j].ref)) continue;
-    const double v = (p.linear[j].g.dot(x + delta) - p.linear[j].upper) * p.row_scale;
-    if (v > c.amount) c = CrossedLimit{Crossing::kLinear, j, Held::kFree, v};
-  }
+  const Vec9 x_next = x + delta;
+  p.limits.for_each([&](const auto& l, int k) {
+    if (is_active(l, as)) return;
+    const double v = l.scaled(x_next);
+    if (v > c.amount) c = CrossedLimit{k, v};
+  });
   return c;
 }
 
 // The ratio test: the share t in [0, 1] of delta that stays within the free
-// lengths' bounds and the linear limits not in the active set.
+// lengths' bounds and the linear limits.
 double ratio_to_limits(const Problem& p, const ActiveSet& as, const Vec9& x, const Vec9& delta) {
   double t = 1.0;
-  for (int i = 0; i < kNumSegments; ++i) {
-    const SegmentLimits& l = p.seg[i];
-    if (as.length_side[i] != Held::kFree || delta(3 * i + 2) == 0.0) continue;
-    const double L = x(3 * i + 2), dL = delta(3 * i + 2);
-    if (L + dL > l.length_max) t = std::min(t, std::max(0.0, (l.length_max - L) / dL));
-    if (L + dL < l.length_min) t = std::min(t, std::max(0.0, (l.length_min - L) / dL));
-  }
-  for (int j = 0; j < p.n_linear; ++j) {
-    const double gd = p.linear[j].g.dot(delta), slack = p.linear[j].upper - p.linear[j].g.dot(x);
-    if (gd > 0.0 && gd > slack) t = std::min(t, std::max(0.0, slack / gd));
-  }
+  p.limits.for_each([&](const auto& l, int) {
+    using L = std::decay_t<decltype(l)>;
+    if constexpr (L::kSimpleBound)
+      if (as.length_side[l.segment] != Held::kFree) return;
+    t = std::min(t, l.ratio(x, delta));
+  });
   return t;
-}
-
-// The row of a crossed theta_max (the tangent of its circle where the
-// segment is on it, else where the step meets it) or linear limit.
-ActiveSet::Row crossed_row(const Problem& p, const CrossedLimit& c, const Vec9& x, const Vec9& delta) {
-  ActiveSet::Row row;
-  if (c.kind == Crossing::kTheta) {
-    const int i = c.index;
-    const Vec2 b = x.segment<2>(3 * i);
-    const Vec2 u = b.norm() >= p.seg[i].theta_max * (1.0 - tuning::kOnThetaMax) ? b.normalized()
-                                                                  : (b + delta.segment<2>(3 * i)).normalized();
-    row.g.segment<2>(3 * i) = u.transpose();
-    row.upper = p.seg[i].theta_max;
-    row.ref = LimitRef{LimitRef::Kind::kThetaMax, i};
-    row.theta_segment = i;
-  } else {
-    row.g = p.linear[c.index].g;
-    row.upper = p.linear[c.index].upper;
-    row.ref = p.linear[c.index].ref;
-  }
-  return row;
 }
 
 // The active limit whose multiplier is most negative (below
@@ -684,15 +635,19 @@ Step active_set_step(const Problem& p, const Mat69& A, const Vec6& r, const Vec9
       st.delta /= tr;
     }
     const CrossedLimit c = worst_crossing(p, *as, x, st.delta);
-    if (c.kind == Crossing::kNone || c.amount <= tuning::kCrossingNoise) return st;
+    if (c.limit < 0 || c.amount <= tuning::kCrossingNoise) return st;
     const bool room = 6 + as->n_rows + as->held() < 9;  // a tenth equality would over-determine the step
-    if (c.kind == Crossing::kLength && room) {
-      const SegmentLimits& l = p.seg[c.index];
-      as->length_bound[c.index] = c.side == Held::kAtMin ? l.length_min : l.length_max;  // the step ends on it
-      as->length_side[c.index] = c.side;
-      *blocking = LimitRef{c.side == Held::kAtMin ? LimitRef::Kind::kLengthMin : LimitRef::Kind::kLengthMax, c.index};
-      continue;
-    }
+    const bool held = p.limits.visit(c.limit, [&](const auto& l) {
+      if constexpr (std::decay_t<decltype(l)>::kSimpleBound) {
+        if (!room) return false;
+        as->length_bound[l.segment] = l.bound;  // the step ends on it
+        as->length_side[l.segment] = l.side;
+        *blocking = l.ref();
+        return true;
+      }
+      return false;
+    });
+    if (held) continue;
     if (!room || as->n_rows >= tuning::kMaxRows - 6) {
       const double t = ratio_to_limits(p, *as, x, st.delta);
       st.qp.d_feas *= t;
@@ -700,7 +655,13 @@ Step active_set_step(const Problem& p, const Mat69& A, const Vec6& r, const Vec9
       st.delta *= t;
       return st;
     }
-    const ActiveSet::Row row = crossed_row(p, c, x, st.delta);
+    LimitRow row = p.limits.visit(c.limit, [&](const auto& l) {
+      if constexpr (std::decay_t<decltype(l)>::kSimpleBound)
+        return LimitRow{};  // held above
+      else
+        return l.crossing_row(x, st.delta, tuning::kOnThetaMax);
+    });
+    row.limit = c.limit;
     *blocking = row.ref;
     as->rows[as->n_rows++] = row;
   }
@@ -788,10 +749,12 @@ double restore(const RunContext& R, const ActiveSet& as, double res, Vec9* x_try
   return res;
 }
 
-// The point an iteration moves to.
+// The point an iteration moves to. Its evaluation is one of the run's two
+// trial buffers (an Evaluation is 600 bytes: trials are evaluated in place,
+// not copied around); null when it is the start itself.
 struct Trial {
   Vec9 x = Vec9::Zero();
-  Evaluation ev{};
+  Evaluation* ev = nullptr;
   double res = INFINITY;    // its scaled residual
   bool moved = false;       // a trial met the bar (or restored with lower J)
   bool taken_full = false;  // the full step (alpha = 1) was taken
@@ -806,12 +769,13 @@ struct Trial {
 // Trials after the first skip the Jacobian; the caller computes it once for
 // the trial kept. ----
 Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const Mat69& A, const Vec6& r, const Attempt& a,
-                double res0, bool feasible_now, bool with_pull) {
+                double res0, bool feasible_now, bool with_pull, Evaluation (&buffer)[2]) {
   const Problem& p = R.p;
   const double accept = feasible_now ? R.feasible_bar : tuning::kResidualDecrease * res0;
   const double J0 = cost_x(p, a.x, R.x_prev);
-  Trial best{a.x, a.ev, res0, false, false};
-  Evaluation trial;
+  Trial best{a.x, nullptr, res0, false, false};
+  int free_buffer = 0;  // the buffer the next trial is evaluated into (the other may hold the best)
+  Evaluation* trial = &buffer[free_buffer];
   double alpha = 1.0;
   for (int ls = 0; with_pull && ls < tuning::kPullTrials; ++ls, alpha *= 0.5) {
     // A trial with restoration costs up to kRestoreSteps evaluations and
@@ -823,11 +787,11 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
     Vec9 x_try = feasible_now ? Vec9(a.x + alpha * (st.qp.d_feas + st.qp.d_opt))
                               : Vec9(a.x + st.qp.d_feas + alpha * st.qp.d_opt);
     clamp_to_box(p, &x_try);
-    evaluate(x_try, R.target, &trial, ls == 0);
-    double res = scaled_residual(p, trial);
+    evaluate(x_try, R.target, trial, ls == 0);
+    double res = scaled_residual(p, *trial);
     if (res <= std::max(accept, R.floor)) return Trial{x_try, trial, res, true, ls == 0};
     if (feasible_now && res <= tuning::kRestoreFrom) {
-      res = restore(R, as, res, &x_try, &trial);
+      res = restore(R, as, res, &x_try, trial);
       if (res <= R.feasible_bar && cost_x(p, x_try, R.x_prev) < J0 * (1.0 - tuning::kFeasibleDescent))
         return Trial{x_try, trial, res, true, false};
     }
@@ -842,9 +806,13 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
     if (tr > 1.0) d /= tr;
     Vec9 x_try = a.x + d;
     clamp_to_box(p, &x_try);
-    evaluate(x_try, R.target, &trial, false);
-    const double res = scaled_residual(p, trial);
-    if (res < best.res) best.x = x_try, best.ev = trial, best.res = res;
+    evaluate(x_try, R.target, trial, false);
+    const double res = scaled_residual(p, *trial);
+    if (res < best.res) {  // kept: the next trial goes to the other buffer
+      best.x = x_try, best.ev = trial, best.res = res;
+      free_buffer ^= 1;
+      trial = &buffer[free_buffer];
+    }
     if (res <= std::max(accept, R.floor)) {
       best.moved = true;
       return best;
@@ -925,6 +893,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
   ActiveSet as = initial_active_set(p, a.x, run);
   evaluate(a.x, target, &a.ev, true);
   KeptIterate kept;
+  Evaluation trial_buffer[2];
   for (int it = 0; it < max_iterations; ++it) {
     if (R.past_deadline()) break;  // the solve's time budget is spent
     a.iterations = it + 1;
@@ -954,12 +923,14 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     if (with_pull && !st.released_any && step_size < tuning::kConvergedStep &&
         converged_at_step(R, as, st, res0, exact_now, &a))
       break;
-    Trial t = globalise(R, as, st, A, r, a, res0, feasible_now, with_pull);
+    const Trial t = globalise(R, as, st, A, r, a, res0, feasible_now, with_pull, trial_buffer);
     if (!t.moved && !(t.res < res0)) break;  // stalled: no trial helps (a cap, not convergence)
-    if (!t.ev.has_jacobian) evaluate(t.x, target, &t.ev, true);
     const double taken = trust_units(p, t.x - a.x);
-    a.x = t.x;
-    a.ev = t.ev;
+    if (t.ev) {  // else the start stays (a damped trial met a floor above the start's residual)
+      if (!t.ev->has_jacobian) evaluate(t.x, target, t.ev, true);
+      a.x = t.x;
+      a.ev = *t.ev;
+    }
     if (converged_after_step(R, as, st, t, taken, with_pull, &a)) {
       a.iterations = it + 1;
       break;
