@@ -6,10 +6,12 @@
 // bounded work (iteration caps, a fixed sample set, an optional time budget);
 // the result carries its own timing and a certificate of what it proved.
 //
-// Phases (src/solver/): validate -> warm_track (active-set SQP from the
-// previous configuration) -> global_family_search (the exact solution family
-// of the paper's Sec. V, Eqs. (43)-(46), sampled and polished) or, when every
-// length is fixed, enumerate_inextensible (all isolated solutions) -> certify.
+// Phases (src/solver/solver.cpp, one function each): check_input (validate,
+// reach) -> warm_track (active-set SQP from the previous configuration) ->
+// family_stage (the exact solution family of the paper's Sec. V, Eqs.
+// (43)-(46), sampled and polished) or, when every length is fixed,
+// inextensible_stage (all isolated solutions) -> publish (certify, the FK
+// check of the published form) or refuse.
 #pragma once
 
 #include <pcc/actuators.hpp>
