@@ -89,7 +89,7 @@ FamilyChart make_chart(const Problem& p, const Frame& goal) {
 bool tau_on_circle(const Problem& p, const Frame& frame1, const Frame& goal, double h, double* tau) {
   const RotationAxis ax = rotation_axis(frame1.R, goal.R);
   const double angle = ax.angle;
-  if (!(angle > 1e-9)) {
+  if (!(angle > tuning::kSameOrientation_rad)) {
     *tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * h;
     return true;
   }
@@ -169,7 +169,7 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
 }
 
 // Calls visit(x) for each exact member of samples [first, first + n_samples)
-// of the sample set, checking the deadline every 4 (about 5 us). Returns false when the deadline cut
+// of the sample set, checking the deadline every kMembersPerDeadlineCheck. Returns false when the deadline cut
 // the set short.
 template <typename Visit>
 bool for_each_member(const Problem& p, const Frame& goal, int first, int n_samples, TipTwo tip2, std::int64_t deadline_ns,
@@ -177,7 +177,8 @@ bool for_each_member(const Problem& p, const Frame& goal, int first, int n_sampl
   const FamilyChart chart = make_chart(p, goal);
   Vec9 x;
   for (int s = first; s < first + n_samples; ++s) {
-    if ((s & 3) == 3 && deadline_ns != 0 && now_ns() > deadline_ns) return false;
+    if (s % tuning::kMembersPerDeadlineCheck == tuning::kMembersPerDeadlineCheck - 1 && past_deadline(deadline_ns))
+      return false;
     if (family_member(p, chart, goal, s, tip2, &x)) visit(x);
   }
   return true;
@@ -246,7 +247,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   });
   const int n = std::min(seeds.count, n_seeds);
   for (int k = first == 0 ? -1 : 0; k < n; ++k) {  // a later pass: the previous configuration ran already
-    if ((deadline_ns != 0 && now_ns() > deadline_ns) || cap(1) <= 0) {
+    if (past_deadline(deadline_ns) || cap(1) <= 0) {
       roots->complete = false;
       break;
     }
@@ -270,7 +271,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
     const Attempt a = sqp_solve(relaxed, x_prev, x0, goal, Pull::kOnceFeasible, cap(2 * p.max_iterations), deadline_ns);
     *iterations += a.iterations;
     ++roots->tried;
-    if (!(a.ev.position_error <= tuning::kAcceptPosition_m && a.ev.orientation_error <= tuning::kAcceptOrientation_rad))
+    if (!exact_within(a.ev.position_error, a.ev.orientation_error))
       continue;
     bool known = false;
     for (int m = 0; m < roots->count && !known; ++m)

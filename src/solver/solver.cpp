@@ -135,7 +135,7 @@ bool publishable(const RobotModel* clamp_to, const Vec9& x, const Frame& goal, C
   forward_kinematics(q->data(), kNumSegments, tips.data());
   *position_error = (tips[kNumSegments].p - goal.p).norm();
   *orientation_error = detail::rotation_error(tips[kNumSegments].R, goal.R).norm();
-  return *position_error <= tuning::kAcceptPosition_m && *orientation_error <= tuning::kAcceptOrientation_rad;
+  return detail::exact_within(*position_error, *orientation_error);
 }
 
 // to_bending_vector(q), and each segment's (cos phi, sin phi).
@@ -221,7 +221,7 @@ struct Search {
   Vec9 x_checked = Vec9::Constant(NAN);
   double position_checked = 0.0, orientation_checked = 0.0;
 
-  bool out_of_time() const { return deadline != 0 && detail::now_ns() > deadline; }
+  bool out_of_time() const { return detail::past_deadline(deadline); }
   // SolverOptions::max_total_iterations bounds the work of all phases: each
   // SQP run gets what is left.
   int cap(int wanted) const { return std::min(wanted, p.max_total_iterations - res.iterations); }

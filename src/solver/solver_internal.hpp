@@ -98,6 +98,9 @@ constexpr double kRelaxedThetaMax = 2.0 * M_PI - 1e-6;  // roots are found with 
 constexpr double kWalkLengthMin = 0.3, kWalkLengthMax = 3.0;  // the walker's free lengths, x nominal
 constexpr double kWalkBendingWeight = 1e-3;   // the walker's metric: bending nearly free ...
 constexpr double kWalkLengthWeight = 1e3;     // ... lengths held hard (per nominal length squared)
+constexpr double kSameOrientation_rad = 1e-9;  // frame 1 and the goal this close: tip 2's circle is a line
+                                               // (Sec. VI-A), sampled in the chord-scaled window
+constexpr int kMembersPerDeadlineCheck = 4;     // family members between deadline checks (about 5 us)
 constexpr double kQuaternionNorm = 1e-3;      // a target quaternion's norm must be within this of 1
 }  // namespace tuning
 
@@ -243,6 +246,17 @@ struct Best {
 };
 
 std::int64_t now_ns() noexcept;
+
+/// The one deadline test: CLOCK_MONOTONIC is past deadline_ns (0: none).
+inline bool past_deadline(std::int64_t deadline_ns) noexcept { return deadline_ns != 0 && now_ns() > deadline_ns; }
+
+/// The one exactness test: errors within the project's acceptance bar
+/// (1e-9 m, 1e-9 rad), or within the given tolerances.
+inline bool exact_within(double position_error, double orientation_error,
+                         double tol_position = tuning::kAcceptPosition_m,
+                         double tol_orientation = tuning::kAcceptOrientation_rad) noexcept {
+  return position_error <= tol_position && orientation_error <= tol_orientation;
+}
 
 /// The i-th point of the Halton sequence in bases 2, 3, 5, in [0, 1)^3.
 Vec3 halton3(int i) noexcept;

@@ -498,7 +498,7 @@ bool certify_by_multipliers(const Problem& p, const ActiveSet& as, const QpStep&
 namespace {
 
 bool exact_at(const Evaluation& ev, double tol_position, double tol_orientation) {
-  return ev.position_error <= tol_position && ev.orientation_error <= tol_orientation;
+  return exact_within(ev.position_error, ev.orientation_error, tol_position, tol_orientation);
 }
 
 // The trust region: the max-norm of d in units of the largest step per
@@ -533,7 +533,7 @@ struct KeptIterate {
   Evaluation ev{};
   double J = INFINITY;
   void offer(const Problem& p, const Vec9& xk, const Evaluation& evk, const Vec9& x_prev) {
-    if (!exact_at(evk, tuning::kAcceptPosition_m, tuning::kAcceptOrientation_rad)) return;
+    if (!exact_within(evk.position_error, evk.orientation_error)) return;
     const double Jk = cost_x(p, xk, x_prev);
     if (Jk < J && violation(p, xk) <= tuning::kWithinLimits) x = xk, ev = evk, J = Jk;
   }
@@ -677,7 +677,7 @@ struct RunContext {
   Run run;
   double floor;         // the convergence target (half the tolerances), scaled like the residual
   double feasible_bar;  // a tenth of the acceptance bar, scaled like the residual
-  bool past_deadline() const { return deadline_ns != 0 && now_ns() > deadline_ns; }
+  bool past_deadline() const { return detail::past_deadline(deadline_ns); }
 };
 
 // The KKT test of this linearisation, when the step to the KKT point is
@@ -851,7 +851,7 @@ bool converged_after_step(const RunContext& R, const ActiveSet& as, const Step& 
 // its J, or, ended outside, the best exact in-limit iterate seen (no
 // certificate).
 void finish_run(const RunContext& R, const KeptIterate& kept, Attempt* a) {
-  a->feasible = (a->pose_unchecked || exact_at(a->ev, tuning::kAcceptPosition_m, tuning::kAcceptOrientation_rad)) &&
+  a->feasible = (a->pose_unchecked || exact_within(a->ev.position_error, a->ev.orientation_error)) &&
                 violation(R.p, a->x) <= tuning::kWithinLimits;
   a->cost = cost_x(R.p, a->x, R.x_prev);
   if (!a->feasible && kept.J < INFINITY) {
@@ -950,7 +950,7 @@ void certify(const Problem& p, const Vec9& x, const Vec9& x_prev, const Frame& t
   const ActiveSet as = active_set_at(p, x);
   const QpStep qp = solve_qp(p, A, r, as, x, free_pull(as, x, x_prev), 0.0, true);
   fill_certificate(p, as, qp, x, x_prev, c, binding);
-  const bool exact = ev.position_error <= tuning::kAcceptPosition_m && ev.orientation_error <= tuning::kAcceptOrientation_rad;
+  const bool exact = exact_within(ev.position_error, ev.orientation_error);
   c->kkt = qp.ok && exact && violation(p, x) <= tuning::kWithinLimits && is_kkt_point(c->stationarity, c->worst_multiplier);
 }
 
