@@ -245,8 +245,10 @@ Configuration path(double t) {
 TEST_F(DaemonProcess, TracksGoesStaleAndShutsDownCleanly) {
   const std::string url = url_for(7821), log = ::testing::TempDir() + "pcc_ikd_7821.log";
   // The bundled rate caps, without the acceleration caps: a path within the
-  // rate caps is then answered exactly on every tick that has a target,
-  // whatever the timing. (With acceleration caps the arm catches the stream
+  // rate caps is then answered exactly on every tick that has one new
+  // target. (A busy machine delays some sends, so that two land in one tick
+  // and the step between the answered ones may need a second tick: the count
+  // of exact answers below is a floor, half the targets, not a timing.) (With acceleration caps the arm catches the stream
   // over about 0.13 s and lands on a target only when one falls in every
   // tick: a busy machine or a sanitizer build decides how many. That motion
   // is tested in test_motion and tools/tests/test_motion_process.py.)
@@ -275,7 +277,7 @@ TEST_F(DaemonProcess, TracksGoesStaleAndShutsDownCleanly) {
     ASSERT_TRUE(reaches(configuration_of(m), sent[m.target_seq])) << m.target_seq;
     ++answered_ok;
   }
-  EXPECT_GT(answered_ok, 300);
+  EXPECT_GT(answered_ok, 200);  // CI saw 298 with another build beside it; 380-400 on a quiet machine
   // The daemon's own latency: from the start of the solve for a new target to
   // the publish of its answer (the wait for the tick excluded), first answers.
   std::vector<double> latency_us;

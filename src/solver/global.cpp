@@ -64,6 +64,7 @@ FamilyChart make_chart(const Problem& p, const Frame& goal) {
     c.radius = sphere.radius;
     if (sphere.radius < c.chord_max) {
       c.kind = FamilyChart::Kind::kDirections;  // a small sphere: every chord direction meets it near the base
+      basis(sphere.center.normalized());        // the hemisphere of directions that meet it
     } else {
       c.kind = FamilyChart::Kind::kCap;  // a large one (near-coplanar targets): only its cap near the base matters
       basis(sphere.center.normalized());
@@ -128,9 +129,21 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
       // The chord of segment 1 leaves the base at theta_1 / 2 from z (Eq. (11));
       // it meets the sphere again at c = 2 o . e (Eqs. (44), (46)).
       const double half = 0.5 * h(0) * p.seg[0].theta_max, phi = -M_PI + 2.0 * M_PI * h(1);
-      const Vec3 e(std::sin(half) * std::cos(phi), std::sin(half) * std::sin(phi), std::cos(half));
-      const double c = 2.0 * chart.center.dot(e);
-      if (!(c > 0.0)) return false;
+      Vec3 e(std::sin(half) * std::cos(phi), std::sin(half) * std::sin(phi), std::cos(half));
+      double c = 2.0 * chart.center.dot(e);
+      if (!(c > 0.0)) {
+        // Only directions towards the centre o meet the sphere again. Where
+        // it lies below the base (a curled target near it) they are a thin
+        // band of the cone theta_1 <= theta_max, which most samples miss: the
+        // sample is taken again, area-uniform on the hemisphere around o, and
+        // kept when it is within the cone.
+        const double cos_a = 1.0 - h(0), sin_a = std::sqrt(std::max(0.0, 1.0 - cos_a * cos_a));
+        const double beta = 2.0 * M_PI * h(1);
+        e = sin_a * (std::cos(beta) * chart.u1 + std::sin(beta) * chart.u2) + cos_a * chart.center.normalized();
+        if (!(e.z() >= std::cos(0.5 * p.seg[0].theta_max))) return false;  // theta_1 = 2 acos(e_z)
+        c = 2.0 * chart.center.dot(e);
+        if (!(c > 0.0)) return false;
+      }
       frame1.p = c * e;
       break;
     }

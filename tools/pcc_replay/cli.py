@@ -276,7 +276,10 @@ def main(argv=None):
                 # The slewed path depends on when each target lands within a
                 # tick: compare what was decided within the caps' timing
                 # tolerance, plus the runs' own difference in target timing.
-                late = compare.target_timing_difference_s(base, cand)
+                # Both the senders' timing and when each daemon took the
+                # target (a starved daemon takes it ticks late).
+                late = max(compare.target_timing_difference_s(base, cand),
+                           compare.decision_timing_difference_s(base, cand, settings.rate_hz))
                 span = args.timing_ticks / settings.rate_hz + late
                 max_b = max(max_b, settings.max_bending_rate * span)
                 max_l = max(max_l, settings.max_length_rate * span)

@@ -60,6 +60,27 @@ def target_timing_difference_s(base, cand) -> float:
     return float(np.max(np.abs((ta - ta[0]) - (tb - tb[0])))) * 1e-6
 
 
+def decision_timing_difference_s(base, cand, rate_hz) -> float:
+    """[s] The largest difference between the two recordings in when the
+    daemon took each common target: the tick of the first configuration that
+    names it, from the first common one's, as periods of `rate_hz`. A daemon
+    starved by a busy machine takes a target ticks later than its sender's
+    timing shows."""
+    def first_tick(rec):
+        out = {}
+        for _, c in rec[1]:
+            if c.target_seq >= 0 and c.target_seq not in out:
+                out[c.target_seq] = c.tick
+        return out
+    fa, fb = first_tick(base), first_tick(cand)
+    common = sorted(set(fa) & set(fb))
+    if len(common) < 2 or not rate_hz:
+        return 0.0
+    ta = np.array([fa[k] for k in common], dtype=float)
+    tb = np.array([fb[k] for k in common], dtype=float)
+    return float(np.max(np.abs((ta - ta[0]) - (tb - tb[0])))) / rate_hz
+
+
 def _config_diff(a, b, limits):
     db, dl = 0.0, 0.0
     for i in range(3):

@@ -184,3 +184,16 @@ def test_the_timing_difference_of_two_runs_is_their_largest_relative_delay():
     cand = ({0: (50000, None), 1: (58000, None), 2: (60000, None), 3: (65000, None)}, [], [], None)  # seq 1 came 3 ms late
     assert abs(compare.target_timing_difference_s(base, cand) - 0.003) < 1e-12
     assert compare.target_timing_difference_s(base, ({0: (7, None)}, [], [], None)) == 0.0
+
+
+def test_decision_timing_difference_is_when_each_daemon_took_a_target():
+    """A daemon starved by a busy machine takes a target ticks later than its
+    sender's timing shows: compare's motion-caps tolerance includes that."""
+    from types import SimpleNamespace as C
+    from pcc_replay import compare
+    def rec(ticks):  # (target_seq, tick) of the configurations published, in order
+        return ({}, [(0, C(target_seq=s, tick=t)) for s, t in ticks], [], None)
+    base = rec([(-1, 1), (0, 10), (0, 11), (1, 15), (2, 20)])
+    cand = rec([(0, 100), (1, 105), (1, 106), (2, 117)])  # seq 2 taken 7 ticks after seq 1 instead of 5
+    assert abs(compare.decision_timing_difference_s(base, cand, 1000.0) - 0.007) < 1e-12
+    assert compare.decision_timing_difference_s(base, rec([(0, 3)]), 1000.0) == 0.0
