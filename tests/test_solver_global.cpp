@@ -565,5 +565,37 @@ TEST(SolverGlobal, CornerSliversWithinTheLimitsAreFound) {
   }
 }
 
+// Curled targets near the base (every segment bent by 2-3 rad): the chord of
+// segment 1 meets the tip sphere again only in a thin band of directions, and
+// the family search saw 13-31 exact members of 256 and refused them, from
+// straight and from a random previous configuration alike (a held-out study
+// of 10 000 in-limit targets per config found them). Inputs from that study.
+TEST(SolverGlobal, CurledTargetsNearTheBaseAreFound) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
+  const Solver solver(c.robot, c.solver, c.actuators);  // as shipped: the posture on, no budget
+  ASSERT_EQ(c.solver.time_budget_ns, 0);
+  const std::vector<Configuration> gens = {
+      {{{3.0747892267345183, -2.1740347532206474, 0.092975529401787632},
+        {2.1625328035864211, -1.889382482608444, 0.16},
+        {2.7227694616387672, 2.7996249924646719, 0.064664694303905271}}},
+      {{{3.1415899999999999, 1.4647448076200238, 0.11102789444320726},
+        {2.8175282202990961, 1.8291953484396011, 0.14124854914258841},
+        {2.9539447478925256, 1.7054541611190581, 0.059999999999999998}}},
+      {{{3.0770396318352331, 0.10607446077898697, 0.15473689505332705},
+        {2.2824306937446601, -1.56649424245771, 0.081922640215033066},
+        {3.1415899999999999, -1.1784894454914516, 0.060008554877525502}}},
+  };
+  for (std::size_t k = 0; k < gens.size(); ++k) {
+    ASSERT_TRUE(within_limits(c.robot, gens[k])) << k;
+    const TargetPose t = target_of(gens[k]);
+    for (const Configuration& prev : {c.robot.initial, gens[(k + 1) % gens.size()]}) {
+      const SolveResult r = solver.solve(t, prev);
+      ASSERT_EQ(r.status, SolveStatus::kOk) << "case " << k << ": " << r.reason;
+      EXPECT_TRUE(reaches(r.configuration, t)) << k;
+      EXPECT_TRUE(within_limits(c.robot, r.configuration)) << k;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace pcc::test
