@@ -597,5 +597,39 @@ TEST(SolverGlobal, CurledTargetsNearTheBaseAreFound) {
   }
 }
 
+// An inextensible robot with a stiff base segment (bench/robots/short_curl.yaml):
+// targets whose generator has a segment exactly at theta_max. Newton's root
+// came out a rounding error beyond the limit and was discarded as outside
+// it, and the few seeds were mostly members beyond theta_max of segment 1
+// (1 rad); the study refused 502 of 20 000 such targets, now 36.
+TEST(SolverGlobal, InextensibleRootsOnALimitAreAnswers) {
+  RobotModel m;
+  m.segments = {SegmentLimits{0.05, 0.05, 0.05, 1.0}, SegmentLimits{0.04, 0.04, 0.04, 3.0},
+                SegmentLimits{0.03, 0.03, 0.03, 3.14159}};
+  m.initial = straight_configuration(m);
+  const Solver solver(m);
+  const std::vector<std::pair<Configuration, Configuration>> cases = {
+      {{{{0.39339276778991261, -0.38051507656704864, 0.05}, {3.0, 1.0091712136489095, 0.04},
+         {2.7393498641498399, 0.13493277989716157, 0.03}}},
+       m.initial},
+      {{{{0.7005676621405087, 0.078514633584846116, 0.05}, {0.79475655227284858, 2.1062563295615542, 0.04},
+         {3.14159, 1.2475048412623195, 0.03}}},
+       {{{0.018609262878235566, -1.875991104602357, 0.05}, {1.7573387122038198, -1.6803452492292663, 0.04},
+         {2.5567322578312952, 0.3327834072065059, 0.03}}}},
+      {{{{0.66195760727770525, -0.020603520749253867, 0.05}, {1.616757114829686, -0.45106744923463626, 0.04},
+         {3.14159, 2.6138514433755544, 0.03}}},
+       m.initial},
+  };
+  for (std::size_t k = 0; k < cases.size(); ++k) {
+    const auto& [gen, prev] = cases[k];
+    ASSERT_TRUE(within_limits(m, gen)) << k;
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, prev);
+    ASSERT_EQ(r.status, SolveStatus::kOk) << "case " << k << ": " << r.reason;
+    EXPECT_TRUE(reaches(r.configuration, t)) << k;
+    EXPECT_TRUE(within_limits(m, r.configuration)) << k;
+  }
+}
+
 }  // namespace
 }  // namespace pcc::test

@@ -217,7 +217,7 @@ void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goa
 
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                             int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
-                            int* iterations) noexcept {
+                            int* iterations, Seeds seeds_for) noexcept {
   // An SQP run's cap within what is left of the iteration budget.
   auto cap = [&](int wanted) { return std::min(wanted, max_iterations_total - *iterations); };
   // Root finding ignores theta_max (a root beyond it is a solution outside
@@ -253,9 +253,15 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   build_limits(&sampler);
   roots->complete = for_each_member(sampler, goal, first, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
     ++roots->seen;
+    // Nearest the fixed lengths; for an answer also within the real
+    // theta_max: the sample set spans the relaxed one (up to 2 pi), and on a
+    // stiff segment most of it lies beyond the limit, where roots are found
+    // but not answers.
     double miss = 0.0;
-    for (int i = 0; i < kNumSegments; ++i)
+    for (int i = 0; i < kNumSegments; ++i) {
       miss += std::abs(x(3 * i + 2) - p.seg[i].length_min) / p.seg[i].length_nominal;
+      if (seeds_for == Seeds::kAnswer) miss += std::max(0.0, x.segment<2>(3 * i).norm() - p.seg[i].theta_max);
+    }
     seeds.offer(x, miss);
   });
   const int n = std::min(seeds.count, n_seeds);
@@ -290,8 +296,21 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
     for (int m = 0; m < roots->count && !known; ++m)
       known = (roots->x[m] - a.x).cwiseAbs().maxCoeff() < tuning::kSameSolution;
     if (known || roots->count >= kMaxInextensibleSolutions) continue;
-    roots->x[roots->count] = a.x;
-    roots->within_limits[roots->count] = violation(p, a.x) <= tuning::kWithinLimits;
+    // A root on a limit (a segment at theta_max, the generator of many
+    // targets) comes out of Newton a rounding error beyond it: projected
+    // onto the limits, it is within them and still exact.
+    Vec9 x_root = a.x;
+    bool within = violation(p, x_root) <= tuning::kWithinLimits;
+    if (!within && violation(p, x_root) <= tuning::kRootOnLimit) {
+      Vec9 x_on = x_root;
+      clamp_to_box(p, &x_on);
+      Evaluation ev_on;
+      evaluate(x_on, goal, &ev_on, false);
+      if (violation(p, x_on) <= tuning::kWithinLimits && exact_within(ev_on.position_error, ev_on.orientation_error))
+        x_root = x_on, within = true;
+    }
+    roots->x[roots->count] = x_root;
+    roots->within_limits[roots->count] = within;
     ++roots->count;
   }
 }

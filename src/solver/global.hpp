@@ -44,8 +44,12 @@ struct Roots {
 /// already in `roots` (first > 0: a later pass, which skips the Newton run
 /// from the previous configuration). iterations: added to; the runs stop
 /// (roots->complete = false) when it reaches max_iterations_total.
+/// Seeds::kAnswer ranks the seeds also by how far beyond theta_max they are
+/// (solve: the few seeds should find roots that can answer); kEveryRoot by
+/// their lengths alone (solve_all: roots beyond the limits count too).
+enum class Seeds : std::uint8_t { kAnswer, kEveryRoot };
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                             int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
-                            int* iterations) noexcept;
+                            int* iterations, Seeds seeds_for = Seeds::kAnswer) noexcept;
 
 }  // namespace pcc::detail

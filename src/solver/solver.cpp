@@ -586,7 +586,7 @@ AllSolutions Solver::solve_all(const TargetPose& target, const Configuration& pr
   detail::Roots roots;
   int iterations = 0;
   detail::enumerate_inextensible(p, x_prev, goal, 0, tuning::kFamilySamplesAll, tuning::kInextensibleSeedsAll, 0,
-                                 std::numeric_limits<int>::max(), &roots, &iterations);
+                                 std::numeric_limits<int>::max(), &roots, &iterations, detail::Seeds::kEveryRoot);
   double best = INFINITY;
   for (int k = 0; k < roots.count; ++k) {
     // Roots are found with theta_max relaxed: those within the limits are

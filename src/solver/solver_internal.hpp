@@ -73,6 +73,8 @@ constexpr int kInextensibleSeedsAll = 160;
 // converging walk (most far-jump polishes end at the warm start's answer).
 constexpr double kSameAnswer = 2e-2;
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
+constexpr double kRootOnLimit = 1e-9;           // a root beyond a limit by at most this (scaled) is on it: Newton's
+                                                // rounding; projected onto the limit and checked exact again
 constexpr double kSeedResidual = 1e-6;          // a closed-form member is usable as a seed below this [m, rad]
 // ---- the bars inside an SQP run (scaled residual: |p error| / reach + |angle|) ----
 constexpr double kFloorShare = 0.5;             // converged below this share of the convergence tolerances
