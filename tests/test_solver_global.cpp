@@ -528,6 +528,20 @@ TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
 // it crosses (Run::kFromLimits) finds it. Seeded cases of a 3 000-target
 // study on config/default.yaml in which 10 were refused; these 6 are solved
 // now (the other 4 still are not: issue #22 item 1 stays open).
+// The generator is within the limits, and the solve from prev answers it
+// exactly within them (the checks of the false-refusal tests below).
+SolveResult expect_in_limit_target_solved(const Solver& solver, const Configuration& gen, const Configuration& prev,
+                                          std::size_t k) {
+  const RobotModel& m = solver.model();
+  EXPECT_TRUE(within_limits(m, gen)) << k;
+  const TargetPose t = target_of(gen);
+  const SolveResult r = solver.solve(t, prev);
+  EXPECT_EQ(r.status, SolveStatus::kOk) << "case " << k << ": " << r.reason;
+  EXPECT_TRUE(r.status != SolveStatus::kOk || reaches(r.configuration, t)) << k;
+  EXPECT_TRUE(r.status != SolveStatus::kOk || within_limits(m, r.configuration)) << k;
+  return r;
+}
+
 TEST(SolverGlobal, CornerSliversWithinTheLimitsAreFound) {
   const RobotModel m = default_model();
   const Solver solver(m);
@@ -555,13 +569,10 @@ TEST(SolverGlobal, CornerSliversWithinTheLimitsAreFound) {
   };
   for (std::size_t k = 0; k < cases.size(); ++k) {
     const Configuration gen = config(cases[k].gen), prev = config(cases[k].prev);
-    ASSERT_TRUE(within_limits(m, gen)) << k;
-    const TargetPose t = target_of(gen);
-    const SolveResult r = solver.solve(t, prev);
-    ASSERT_EQ(r.status, SolveStatus::kOk) << "case " << k << ": " << r.reason;
-    EXPECT_TRUE(reaches(r.configuration, t)) << k;
-    EXPECT_TRUE(within_limits(m, r.configuration)) << k;
-    EXPECT_LE(r.cost, solver.cost(gen, prev) * (1 + 1e-9) + 1e-12) << k;
+    const SolveResult r = expect_in_limit_target_solved(solver, gen, prev, k);
+    if (r.status == SolveStatus::kOk) {
+      EXPECT_LE(r.cost, solver.cost(gen, prev) * (1 + 1e-9) + 1e-12) << k;
+    }
   }
 }
 
@@ -586,14 +597,8 @@ TEST(SolverGlobal, CurledTargetsNearTheBaseAreFound) {
         {3.1415899999999999, -1.1784894454914516, 0.060008554877525502}}},
   };
   for (std::size_t k = 0; k < gens.size(); ++k) {
-    ASSERT_TRUE(within_limits(c.robot, gens[k])) << k;
-    const TargetPose t = target_of(gens[k]);
-    for (const Configuration& prev : {c.robot.initial, gens[(k + 1) % gens.size()]}) {
-      const SolveResult r = solver.solve(t, prev);
-      ASSERT_EQ(r.status, SolveStatus::kOk) << "case " << k << ": " << r.reason;
-      EXPECT_TRUE(reaches(r.configuration, t)) << k;
-      EXPECT_TRUE(within_limits(c.robot, r.configuration)) << k;
-    }
+    for (const Configuration& prev : {c.robot.initial, gens[(k + 1) % gens.size()]})
+      expect_in_limit_target_solved(solver, gens[k], prev, k);
   }
 }
 
@@ -621,13 +626,7 @@ TEST(SolverGlobal, InextensibleRootsOnALimitAreAnswers) {
        m.initial},
   };
   for (std::size_t k = 0; k < cases.size(); ++k) {
-    const auto& [gen, prev] = cases[k];
-    ASSERT_TRUE(within_limits(m, gen)) << k;
-    const TargetPose t = target_of(gen);
-    const SolveResult r = solver.solve(t, prev);
-    ASSERT_EQ(r.status, SolveStatus::kOk) << "case " << k << ": " << r.reason;
-    EXPECT_TRUE(reaches(r.configuration, t)) << k;
-    EXPECT_TRUE(within_limits(m, r.configuration)) << k;
+    expect_in_limit_target_solved(solver, cases[k].first, cases[k].second, k);
   }
 }
 
