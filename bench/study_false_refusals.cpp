@@ -6,11 +6,12 @@
 // (even draws) or from another random in-limit configuration (odd), with the
 // config's own solver options. Every refusal is a false one: the generator is
 // an exact solution within the limits. Prints the count per config and the
-// inputs of the first refusals (%.17g: the same doubles), always exits 0: a
-// measurement, not a gate, until the count is zero (then it becomes the
-// property test the issue asks for).
+// inputs of the first refusals (%.17g: the same doubles) and exits 0: a
+// measurement, not a gate, until the count is zero. With --fail-on-refusal
+// it exits 1 on any refusal: the property test, for the configs where it
+// holds already (ctest false_refusals_long_reach).
 //
-//   study_false_refusals [--count N] [--seed S] config.yaml...
+//   study_false_refusals [--count N] [--seed S] [--fail-on-refusal] config.yaml...
 #include <pcc/config.hpp>
 #include <pcc/kinematics.hpp>
 #include <pcc/solver.hpp>
@@ -61,13 +62,16 @@ int main(int argc, char** argv) {
   long count = 20000;
   unsigned long long seed = 20261217;
   std::vector<std::string> configs;
+  bool gate = false;
+  long refused_total = 0;
   for (int k = 1; k < argc; ++k) {
-    if (!std::strcmp(argv[k], "--count") && k + 1 < argc) count = std::atol(argv[++k]);
+    if (!std::strcmp(argv[k], "--fail-on-refusal")) gate = true;
+    else if (!std::strcmp(argv[k], "--count") && k + 1 < argc) count = std::atol(argv[++k]);
     else if (!std::strcmp(argv[k], "--seed") && k + 1 < argc) seed = std::strtoull(argv[++k], nullptr, 10);
     else configs.push_back(argv[k]);
   }
   if (configs.empty() || count <= 0) {
-    std::fprintf(stderr, "usage: study_false_refusals [--count N] [--seed S] config.yaml...\n");
+    std::fprintf(stderr, "usage: study_false_refusals [--count N] [--seed S] [--fail-on-refusal] config.yaml...\n");
     return 2;
   }
   for (const std::string& path : configs) {
@@ -100,6 +104,7 @@ int main(int argc, char** argv) {
     }
     std::printf("%s: %ld false refusals of %ld targets (%ld generators beyond an actuator limit skipped), seed %llu\n",
                 path.c_str(), refused, tried, skipped, seed);
+    refused_total += refused;
   }
-  return 0;
+  return gate && refused_total > 0 ? 1 : 0;
 }
