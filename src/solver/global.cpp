@@ -47,8 +47,12 @@ struct FamilyChart {
   enum class Kind { kDirections, kCap, kPlane, kThetaPhi } kind = Kind::kThetaPhi;
   Vec3 center = Vec3::Zero();  // sphere centre o (d_a = 0 lies on the sphere)
   double radius = 0.0;
-  Vec3 u1 = Vec3::UnitX(), u2 = Vec3::UnitY();  // basis of the plane (kPlane) or tangent plane at 0 (kCap)
+  // (u1, u2, axis): orthonormal, axis the plane's normal (kPlane) or the
+  // direction of the centre (kCap: the tangent plane at 0 is (u1, u2);
+  // kDirections: the hemisphere of chord directions that meet the sphere).
+  Vec3 u1 = Vec3::UnitX(), u2 = Vec3::UnitY(), axis = Vec3::UnitZ();
   double chord_max = 0.0;  // tip 1 lies within length_max of segment 1 of the base [m]
+  double cos_half_theta_max = -1.0;  // kDirections: a chord direction e has theta_1 <= theta_max iff e_z >= this
 };
 
 FamilyChart make_chart(const Problem& p, const Frame& goal) {
@@ -56,6 +60,7 @@ FamilyChart make_chart(const Problem& p, const Frame& goal) {
   c.chord_max = p.seg[0].length_max;
   const TipSphere sphere = tip_sphere(Frame{}, goal);
   auto basis = [&](const Vec3& n) {
+    c.axis = n;
     c.u1 = n.unitOrthogonal();
     c.u2 = n.cross(c.u1).normalized();
   };
@@ -65,6 +70,7 @@ FamilyChart make_chart(const Problem& p, const Frame& goal) {
     if (sphere.radius < c.chord_max) {
       c.kind = FamilyChart::Kind::kDirections;  // a small sphere: every chord direction meets it near the base
       basis(sphere.center.normalized());        // the hemisphere of directions that meet it
+      c.cos_half_theta_max = std::cos(0.5 * p.seg[0].theta_max);  // theta_1 = 2 acos(e_z)
     } else {
       c.kind = FamilyChart::Kind::kCap;  // a large one (near-coplanar targets): only its cap near the base matters
       basis(sphere.center.normalized());
@@ -139,8 +145,8 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
         // kept when it is within the cone.
         const double cos_a = 1.0 - h(0), sin_a = std::sqrt(std::max(0.0, 1.0 - cos_a * cos_a));
         const double beta = 2.0 * M_PI * h(1);
-        e = sin_a * (std::cos(beta) * chart.u1 + std::sin(beta) * chart.u2) + cos_a * chart.center.normalized();
-        if (!(e.z() >= std::cos(0.5 * p.seg[0].theta_max))) return false;  // theta_1 = 2 acos(e_z)
+        e = sin_a * (std::cos(beta) * chart.u1 + std::sin(beta) * chart.u2) + cos_a * chart.axis;
+        if (!(e.z() >= chart.cos_half_theta_max)) return false;
         c = 2.0 * chart.center.dot(e);
         if (!(c > 0.0)) return false;
       }
@@ -224,8 +230,8 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   // the limits, and Newton may pass there on its way to one inside).
   Problem relaxed = p;
   for (auto& l : relaxed.seg) l.theta_max = tuning::kRelaxedThetaMax;
-  relaxed.n_linear = 0;
-  build_limits(&relaxed);
+  relaxed.limits.n_rows = 0;  // no actuator limits
+  build_segment_limits(&relaxed);
   // The walker: the same robot with free lengths (0.3x to 3x nominal), a
   // metric that weighs lengths far above bending, and no limits but those.
   Problem walker = relaxed;
@@ -239,7 +245,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   }
   walker.all_fixed = false;
   walker.w_inv = walker.w.cwiseInverse();
-  build_limits(&walker);
+  build_segment_limits(&walker);
   // Seeds: the members whose lengths are nearest the fixed ones.
   SeedSet seeds;
   seeds.cap = std::clamp(n_seeds, 1, SeedSet::kSize);
@@ -250,7 +256,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   Problem sampler = relaxed;
   sampler.seg[1].length_max = walker.seg[1].length_max;
   sampler.seg[2].length_max = walker.seg[2].length_max;
-  build_limits(&sampler);
+  build_segment_limits(&sampler);
   roots->complete = for_each_member(sampler, goal, first, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
     ++roots->seen;
     // Nearest the fixed lengths; for an answer also within the real
@@ -300,8 +306,9 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
     // targets) comes out of Newton a rounding error beyond it: projected
     // onto the limits, it is within them and still exact.
     Vec9 x_root = a.x;
-    bool within = violation(p, x_root) <= tuning::kWithinLimits;
-    if (!within && violation(p, x_root) <= tuning::kRootOnLimit) {
+    const double beyond = violation(p, x_root);
+    bool within = beyond <= tuning::kWithinLimits;
+    if (!within && beyond <= tuning::kRootOnLimit) {
       Vec9 x_on = x_root;
       clamp_to_box(p, &x_on);
       Evaluation ev_on;

@@ -1,7 +1,7 @@
 // The robot's limits as the solver sees them (internal): one object per
 // limit, each with its value, gradient and description, in one list. A new
-// kind of limit is one new class here with the same members, added to
-// `Limit`; the SQP (sqp.cpp) and the global stage use only these members.
+// kind of limit is one new class here with the same members, given its place
+// in LimitList; the SQP (sqp.cpp) and the global stage use only these members.
 //
 // Coordinates x = (b_1, L_1, b_2, L_2, b_3, L_3), see jacobian.hpp. Every
 // limit reads g(x) <= 0:
@@ -27,6 +27,9 @@ using Row9 = Eigen::Matrix<double, 1, 9>;
 
 // How an active set holds a segment's length.
 enum class Held : std::int8_t { kFree = 0, kAtMax = 1, kAtMin = -1, kFixed = 2 /* inextensible */ };
+
+/// The same limit (kind and index).
+inline bool same_limit(const LimitRef& a, const LimitRef& b) { return a.kind == b.kind && a.index == b.index; }
 
 /// A row of an active set: g . x <= upper as an equality of the step.
 struct LimitRow {
@@ -95,13 +98,7 @@ struct ThetaNorm {
   }
   bool on(const Vec9& x, double tol) const { return b(x).norm() >= theta_max - tol; }
   /// The row of the active limit at x (on it): its tangent there.
-  LimitRow active_row(const Vec9& x) const {
-    LimitRow row;
-    row.g.segment<2>(3 * segment) = b(x).normalized().transpose();
-    row.upper = theta_max;
-    row.ref = ref();
-    return row;
-  }
+  LimitRow active_row(const Vec9& x) const { return LimitRow{gradient(x), theta_max, ref(), -1}; }
   void project(Vec9* x) const {
     const double th = b(*x).norm();
     if (th > theta_max) x->segment<2>(3 * segment) *= theta_max / th;
@@ -129,8 +126,7 @@ struct ThetaNorm {
   bool row_at(const Vec9& x, Row9* g, double* slack) const {
     const double th = b(x).norm();
     if (!(th > 0.0)) return false;
-    *g = Row9::Zero();
-    g->segment<2>(3 * segment) = (b(x) / th).transpose();
+    *g = gradient(x);
     *slack = theta_max - th;
     return true;
   }
@@ -151,17 +147,17 @@ struct LinearRow {
   double scaled(const Vec9& x) const { return excess(x) * scale; }
   Row9 gradient(const Vec9&) const { return g; }
   bool on(const Vec9& x, double tol) const { return g.dot(x) >= upper - tol; }
-  LimitRow active_row(const Vec9&) const { return LimitRow{g, upper, ref_, -1}; }
+  LimitRow active_row(const Vec9& x) const { return LimitRow{gradient(x), upper, ref_, -1}; }
   void project(Vec9*) const {}  // not projected (a clamped start walks in instead)
   double ratio(const Vec9& x, const Vec9& d) const {
     const double gd = g.dot(d), slack = upper - g.dot(x);
     return gd > 0.0 && gd > slack ? std::max(0.0, slack / gd) : 1.0;
   }
-  LimitRow crossing_row(const Vec9&, const Vec9&, double) const { return LimitRow{g, upper, ref_, -1}; }
+  LimitRow crossing_row(const Vec9& x, const Vec9&, double) const { return active_row(x); }
   void relinearise(const Vec9&, double, LimitRow*) const {}  // linear
   bool row_at(const Vec9& x, Row9* gx, double* slack) const {
-    *gx = g;
-    *slack = upper - g.dot(x);
+    *gx = gradient(x);
+    *slack = -excess(x);
     return true;
   }
   int describe(const ActuatorModel& act, char* out, std::size_t size) const {
@@ -186,7 +182,6 @@ struct LimitList {
   std::array<ThetaNorm, kNumSegments> theta{};
   std::array<LinearRow, 2 * kMaxActuators> row{};
   int n_rows = 0;
-  int count() const { return kRowsFrom + n_rows; }
   /// f(limit, index) for every limit, in order.
   template <typename F>
   void for_each(F&& f) const {

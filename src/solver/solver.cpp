@@ -114,7 +114,7 @@ bool validate(const TargetPose& target, const Configuration& previous, char* rea
 int describe(const LimitRef& ref, const detail::Problem& p, const ActuatorModel& act, char* out, std::size_t size) {
   int n = -1;
   p.limits.for_each([&](const auto& l, int) {
-    if (n < 0 && l.ref().kind == ref.kind && l.ref().index == ref.index) n = l.describe(act, out, size);
+    if (n < 0 && detail::same_limit(l.ref(), ref)) n = l.describe(act, out, size);
   });
   return n >= 0 ? n : std::snprintf(out, size, "none");
 }

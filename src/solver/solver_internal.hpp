@@ -106,16 +106,6 @@ constexpr int kMembersPerDeadlineCheck = 4;     // family members between deadli
 constexpr double kQuaternionNorm = 1e-3;      // a target quaternion's norm must be within this of 1
 }  // namespace tuning
 
-/// A limit in the solver's coordinates x = (b_1, L_1, b_2, L_2, b_3, L_3):
-/// g . x <= upper (linear: length bounds as rows are not used here, they are
-/// simple bounds; actuator limits are, since actuator lengths are linear in x).
-struct LinearLimit {
-  Row9 g = Row9::Zero();
-  double upper = 0.0;
-  LimitRef ref{};
-  double displacement = 0.0;  // the actuator's displacement limit [m] (upper in its own terms)
-};
-
 /// The read-only problem data of a Solver, derived once.
 struct Problem {
   std::array<SegmentLimits, kNumSegments> seg{};
@@ -126,20 +116,20 @@ struct Problem {
   double reach_max = 0.0;     // sum of length_max [m]
   bool fixed_length[kNumSegments] = {false, false, false};
   bool all_fixed = false;
-  int n_linear = 0;
-  std::array<LinearLimit, 2 * kMaxActuators> linear{};
   double tol_position = 1e-12, tol_orientation = 1e-12;
   int max_iterations = 30;
   int max_total_iterations = 800;  // over all phases of one solve
   int family_samples = 64;
   double posture_weight = 0.0;       // solver.posture.weight; 0: off
   Vec9 x_posture = Vec9::Zero();     // solver.posture.configuration in bending coordinates
-  LimitList limits;  // seg's and linear's limits as objects: build_limits() after changing either (last: it is
-                     // large, and the fields above are read on every iteration)
+  // Every limit as an object: the segments' from seg (build_segment_limits()
+  // after changing seg), the actuators' rows from the ActuatorModel. Last: it
+  // is large, and the fields above are read on every iteration.
+  LimitList limits;
 };
 Problem make_problem(const RobotModel& m, const SolverOptions& o, const ActuatorModel& a);
-/// Problem::limits from seg, linear and row_scale.
-void build_limits(Problem* p) noexcept;
+/// Problem::limits' length and theta_max limits from seg (the actuator rows stay).
+void build_segment_limits(Problem* p) noexcept;
 
 /// FK of x, the residual r = (p - p*, log(R R*^T)) and (when asked) its
 /// Jacobian A (spatial).

@@ -85,14 +85,16 @@ Problem make_problem(const RobotModel& m, const SolverOptions& o, const Actuator
     const Actuator& a = act.actuators[j];
     const Row9 g = actuator_row(a);
     const double l0 = actuator_straight_length(a, m);  // displacement is measured from it
+    // Actuator lengths are linear in x: each limit is a row g . x <= upper.
+    LimitList& L = p.limits;
     if (std::isfinite(a.displacement_max))
-      p.linear[p.n_linear++] =
-          LinearLimit{g, l0 + a.displacement_max, LimitRef{LimitRef::Kind::kActuatorMax, j}, a.displacement_max};
+      L.row[L.n_rows++] = LinearRow{g, l0 + a.displacement_max, LimitRef{LimitRef::Kind::kActuatorMax, j},
+                                    p.row_scale, a.displacement_max};
     if (std::isfinite(a.displacement_min))
-      p.linear[p.n_linear++] =
-          LinearLimit{-g, -(l0 + a.displacement_min), LimitRef{LimitRef::Kind::kActuatorMin, j}, a.displacement_min};
+      L.row[L.n_rows++] = LinearRow{-g, -(l0 + a.displacement_min), LimitRef{LimitRef::Kind::kActuatorMin, j},
+                                    p.row_scale, a.displacement_min};
   }
-  build_limits(&p);
+  build_segment_limits(&p);
   p.tol_position = o.tolerance_position;
   p.tol_orientation = o.tolerance_orientation;
   p.max_iterations = o.max_iterations;
@@ -103,18 +105,13 @@ Problem make_problem(const RobotModel& m, const SolverOptions& o, const Actuator
   return p;
 }
 
-void build_limits(Problem* p) noexcept {
+void build_segment_limits(Problem* p) noexcept {
   LimitList& L = p->limits;
   for (int i = 0; i < kNumSegments; ++i) {
     const SegmentLimits& l = p->seg[i];
     L.length_min[i] = LengthMin{i, l.length_min, l.length_nominal};
     L.length_max[i] = LengthMax{i, l.length_max, l.length_nominal};
     L.theta[i] = ThetaNorm{i, l.theta_max};
-  }
-  L.n_rows = p->n_linear;
-  for (int j = 0; j < p->n_linear; ++j) {
-    const LinearLimit& c = p->linear[j];
-    L.row[j] = LinearRow{c.g, c.upper, c.ref, p->row_scale, c.displacement};
   }
 }
 
@@ -161,7 +158,7 @@ struct ActiveSet {
   }
   bool has(const LimitRef& ref) const {
     for (int k = 0; k < n_rows; ++k)
-      if (rows[k].ref.kind == ref.kind && rows[k].ref.index == ref.index) return true;
+      if (same_limit(rows[k].ref, ref)) return true;
     return false;
   }
   void remove_row(int k) {
@@ -372,10 +369,9 @@ Vec9 free_pull(const ActiveSet& as, const Vec9& x, const Vec9& x_prev) {
 // The active rows re-linearised at x by their limits (theta_max: u = b / |b|
 // where |b| is above kThetaTangentFrom of theta_max; actuator rows are
 // linear and stay).
-void relinearise_theta_rows(const Problem& p, const Vec9& x, ActiveSet* as) {
+void relinearise_rows(const Problem& p, const Vec9& x, ActiveSet* as) {
   for (int k = 0; k < as->n_rows; ++k) {
     LimitRow& row = as->rows[k];
-    if (row.limit < 0) continue;
     p.limits.visit(row.limit, [&](const auto& l) {
       if constexpr (!std::decay_t<decltype(l)>::kSimpleBound) l.relinearise(x, tuning::kThetaTangentFrom, &row);
     });
@@ -460,19 +456,16 @@ bool certify_by_multipliers(const Problem& p, const ActiveSet& as, const QpStep&
                   ev.A.bottomRows<3>().transpose() * qp.lambda.segment<3>(3);
   double worst = INFINITY;
   for (int k = 0; k < as.n_rows; ++k) {
-    const ActiveSet::Row& row = as.rows[k];
-    Row9 g = row.g;
-    double slack = row.upper - g.dot(x);
-    if (row.limit >= 0) {  // its limit's row at x (theta_max: the tangent of its circle there)
-      const bool ok = p.limits.visit(row.limit, [&](const auto& l) {
-        if constexpr (std::decay_t<decltype(l)>::kSimpleBound)
-          return true;
-        else
-          return l.row_at(x, &g, &slack);
-      });
-      if (!ok) return false;
-    }
-    if (!(std::abs(slack) <= tuning::kActiveTolerance)) return false;
+    // The row's limit at x (theta_max: the tangent of its circle there).
+    Row9 g;
+    double slack = 0.0;
+    const bool ok = p.limits.visit(as.rows[k].limit, [&](const auto& l) {
+      if constexpr (std::decay_t<decltype(l)>::kSimpleBound)
+        return false;  // held lengths are not rows
+      else
+        return l.row_at(x, &g, &slack);
+    });
+    if (!ok || !(std::abs(slack) <= tuning::kActiveTolerance)) return false;
     CtLambda += qp.lambda(6 + k) * g.transpose();
     worst = std::min(worst, -qp.lambda(6 + k));
   }
@@ -492,10 +485,6 @@ bool certify_by_multipliers(const Problem& p, const ActiveSet& as, const QpStep&
   c->active_limits = count_active(as, binding);
   return true;
 }
-
-}  // namespace
-
-namespace {
 
 bool exact_at(const Evaluation& ev, double tol_position, double tol_orientation) {
   return exact_within(ev.position_error, ev.orientation_error, tol_position, tol_orientation);
@@ -615,7 +604,7 @@ Step active_set_step(const Problem& p, const Mat69& A, const Vec6& r, const Vec9
   Step st;
   bool released[kNumSegments + tuning::kMaxRows] = {false};  // per-iteration anti-cycling
   for (int pass = 0; pass < tuning::kActiveSetPasses; ++pass) {
-    relinearise_theta_rows(p, x, as);
+    relinearise_rows(p, x, as);
     st.qp = solve_qp(p, A, r, *as, x, free_pull(*as, x, x_prev), 0.0, with_pull);
     if (!st.qp.ok) return st;
     int index = 0;
@@ -637,33 +626,30 @@ Step active_set_step(const Problem& p, const Mat69& A, const Vec6& r, const Vec9
     const CrossedLimit c = worst_crossing(p, *as, x, st.delta);
     if (c.limit < 0 || c.amount <= tuning::kCrossingNoise) return st;
     const bool room = 6 + as->n_rows + as->held() < 9;  // a tenth equality would over-determine the step
-    const bool held = p.limits.visit(c.limit, [&](const auto& l) {
+    // The crossed limit joins the active set: a length is held at its bound
+    // (the step ends on it), another limit becomes a row.
+    const bool added = p.limits.visit(c.limit, [&](const auto& l) {
       if constexpr (std::decay_t<decltype(l)>::kSimpleBound) {
         if (!room) return false;
-        as->length_bound[l.segment] = l.bound;  // the step ends on it
+        as->length_bound[l.segment] = l.bound;
         as->length_side[l.segment] = l.side;
-        *blocking = l.ref();
-        return true;
+      } else {
+        if (!room || as->n_rows >= tuning::kMaxRows - 6) return false;
+        LimitRow row = l.crossing_row(x, st.delta, tuning::kOnThetaMax);
+        row.limit = c.limit;
+        as->rows[as->n_rows++] = row;
       }
-      return false;
+      *blocking = l.ref();
+      return true;
     });
-    if (held) continue;
-    if (!room || as->n_rows >= tuning::kMaxRows - 6) {
-      const double t = ratio_to_limits(p, *as, x, st.delta);
-      st.qp.d_feas *= t;
-      st.qp.d_opt *= t;
-      st.delta *= t;
-      return st;
-    }
-    LimitRow row = p.limits.visit(c.limit, [&](const auto& l) {
-      if constexpr (std::decay_t<decltype(l)>::kSimpleBound)
-        return LimitRow{};  // held above
-      else
-        return l.crossing_row(x, st.delta, tuning::kOnThetaMax);
-    });
-    row.limit = c.limit;
-    *blocking = row.ref;
-    as->rows[as->n_rows++] = row;
+    if (added) continue;
+    // No room for another equality: shorten the step to where it meets the
+    // limit (a ratio test) and take it.
+    const double t = ratio_to_limits(p, *as, x, st.delta);
+    st.qp.d_feas *= t;
+    st.qp.d_opt *= t;
+    st.delta *= t;
+    return st;
   }
   return st;
 }
@@ -738,7 +724,7 @@ double restore(const RunContext& R, const ActiveSet& as, double res, Vec9* x_try
     ActiveSet as_fix = as;
     for (int i = 0; i < kNumSegments; ++i)
       if (at_bound(as_fix.length_side[i])) as_fix.length_bound[i] = (*x_try)(3 * i + 2);
-    relinearise_theta_rows(R.p, *x_try, &as_fix);
+    relinearise_rows(R.p, *x_try, &as_fix);
     const QpStep fix = solve_qp(R.p, At, rt, as_fix, *x_try, Vec9::Zero(), 0.0, false);
     if (!fix.ok) break;
     *x_try += fix.d_feas;
