@@ -46,18 +46,27 @@ def bootstrap_diff(a, b, q, rounds=1000, seed=0):
     return out
 
 
+def _largest_relative_delay(ta: dict, tb: dict) -> float:
+    """The largest difference of two runs' times of their common keys, each
+    from the first common key's (in the times' own unit); 0 with fewer than
+    two in common."""
+    common = sorted(set(ta) & set(tb))
+    if len(common) < 2:
+        return 0.0
+    a = np.array([ta[k] for k in common], dtype=float)
+    b = np.array([tb[k] for k in common], dtype=float)
+    return float(np.max(np.abs((a - a[0]) - (b - b[0]))))
+
+
 def target_timing_difference_s(base, cand) -> float:
     """[s] The largest difference between the two recordings' target timing:
     each common target's send time from the first common one, baseline minus
     candidate. With motion caps an answer depends on where the arm was when
     its target came, so this is how far apart the two runs' paths may be by
     timing alone (a busy machine delays a sender by milliseconds)."""
-    common = sorted(set(base[0]) & set(cand[0]))
-    if len(common) < 2:
-        return 0.0
-    ta = np.array([base[0][k][0] for k in common], dtype=float)
-    tb = np.array([cand[0][k][0] for k in common], dtype=float)
-    return float(np.max(np.abs((ta - ta[0]) - (tb - tb[0])))) * 1e-6
+    def sent(rec):
+        return {seq: t for seq, (t, _) in rec[0].items()}
+    return _largest_relative_delay(sent(base), sent(cand)) * 1e-6
 
 
 def decision_timing_difference_s(base, cand, rate_hz) -> float:
@@ -72,13 +81,9 @@ def decision_timing_difference_s(base, cand, rate_hz) -> float:
             if c.target_seq >= 0 and c.target_seq not in out:
                 out[c.target_seq] = c.tick
         return out
-    fa, fb = first_tick(base), first_tick(cand)
-    common = sorted(set(fa) & set(fb))
-    if len(common) < 2 or not rate_hz:
+    if not rate_hz:
         return 0.0
-    ta = np.array([fa[k] for k in common], dtype=float)
-    tb = np.array([fb[k] for k in common], dtype=float)
-    return float(np.max(np.abs((ta - ta[0]) - (tb - tb[0])))) / rate_hz
+    return _largest_relative_delay(first_tick(base), first_tick(cand)) / rate_hz
 
 
 def _config_diff(a, b, limits):
