@@ -778,6 +778,7 @@ void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) n
   out_.target_utime = t.utime;
   out_.target_receive_utime = wall_utime();
   have_target_ = false;  // the pose stream's staleness does not apply to a configuration goal
+  newest_refused_ = kNoRefusal;  // a new newest target: tick() records its refusal, if it is refused
   char text[kMaxErrorLength + 1];
   Configuration q = t.q;
   bool ok = true;
@@ -819,7 +820,6 @@ void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) n
   current_pose_.q_BT = Eigen::Quaterniond(tips[kNumSegments].R);
   have_last_solve_ = have_second_solve_ = false;
   have_stream_goal_ = false;  // a configuration goal is at rest
-  newest_refused_ = kNoRefusal;
   if (config_.daemon.motion.any_cap()) {
     goal_ = q;
     moving_ = true;  // slewed below, within the caps
@@ -836,6 +836,7 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
   ReceivedTarget t;
   if (mailbox_.read(&t) && t.receive_mono_ns >= enabled_at_ns_) {  // the newest target since the last tick
     have_target_ = true;
+    newest_refused_ = kNoRefusal;  // a new newest target: tick() records its refusal, if it is refused
     current_ = t;
     new_arrival_ = true;
     arrival_ns_ = t.receive_mono_ns;
@@ -897,7 +898,6 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
             // command path all the same: an answer outside them is never sent.
             refuse(configuration_t::NO_SOLUTION_IN_LIMITS, &counters_.targets_unreachable, why);
           } else if (!motion.any_cap()) {
-            newest_refused_ = kNoRefusal;
             held_ = r.configuration;
             moving_ = false;
             out_.status = configuration_t::OK;
@@ -913,7 +913,6 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
               goal_rate_ = configuration_rate(goal_, r.configuration, motion_time_s_ - stream_goal_time_s_);
             goal_ = r.configuration;
             accepted_now_ = true;
-            newest_refused_ = kNoRefusal;
             have_stream_goal_ = true;
             stream_goal_tick_ = counters_.ticks;
             stream_goal_time_s_ = motion_time_s_;
