@@ -19,6 +19,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <random>
 #include <string>
 #include <vector>
@@ -75,7 +76,13 @@ int main(int argc, char** argv) {
     return 2;
   }
   for (const std::string& path : configs) {
-    const Config c = load_config_file(path);
+    Config c;
+    try {
+      c = load_config_file(path);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "study_false_refusals: %s\n", e.what());
+      return 2;
+    }
     SolverOptions o = c.solver;
     o.time_budget_ns = 0;
     const Solver solver(c.robot, o, c.actuators);
