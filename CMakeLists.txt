@@ -108,7 +108,7 @@ target_compile_features(pcc_kinematics PUBLIC cxx_std_17)
 target_link_libraries(pcc_kinematics PUBLIC Eigen3::Eigen)
 
 # ---- minimal-change solver: Eigen only ---------------------------------------
-pcc_add_library(pcc_solver solver src/solver/solver.cpp src/solver/sqp.cpp src/solver/global.cpp src/solver/batch.cpp
+pcc_add_library(pcc_solver solver src/solver/solver.cpp src/solver/sqp.cpp src/solver/global.cpp src/solver/corner.cpp src/solver/batch.cpp
                 src/motion/motion.cpp)
 target_link_libraries(pcc_solver PUBLIC pcc_kinematics Threads::Threads)
 

@@ -11,7 +11,7 @@
 // it exits 1 on any refusal: the property test, for the configs where it
 // holds already (ctest false_refusals_long_reach).
 //
-//   study_false_refusals [--count N] [--seed S] [--fail-on-refusal] config.yaml...
+//   study_false_refusals [--count N] [--seed S] [--print N] [--fail-on-refusal] config.yaml...
 #include <pcc/config.hpp>
 #include <pcc/kinematics.hpp>
 #include <pcc/solver.hpp>
@@ -61,6 +61,7 @@ void print_configuration(const char* name, const Configuration& q) {
 
 int main(int argc, char** argv) {
   long count = 20000;
+  long print = 5;  // refusals whose inputs are printed
   unsigned long long seed = 20261217;
   std::vector<std::string> configs;
   bool gate = false;
@@ -69,10 +70,11 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[k], "--fail-on-refusal")) gate = true;
     else if (!std::strcmp(argv[k], "--count") && k + 1 < argc) count = std::atol(argv[++k]);
     else if (!std::strcmp(argv[k], "--seed") && k + 1 < argc) seed = std::strtoull(argv[++k], nullptr, 10);
+    else if (!std::strcmp(argv[k], "--print") && k + 1 < argc) print = std::atol(argv[++k]);
     else configs.push_back(argv[k]);
   }
   if (configs.empty() || count <= 0) {
-    std::fprintf(stderr, "usage: study_false_refusals [--count N] [--seed S] [--fail-on-refusal] config.yaml...\n");
+    std::fprintf(stderr, "usage: study_false_refusals [--count N] [--seed S] [--print N] [--fail-on-refusal] config.yaml...\n");
     return 2;
   }
   for (const std::string& path : configs) {
@@ -84,7 +86,8 @@ int main(int argc, char** argv) {
       return 2;
     }
     SolverOptions o = c.solver;
-    o.time_budget_ns = 0;
+    o.time_budget_ns = 0;  // without a budget: neither time nor the iteration cap stops the search
+    o.max_total_iterations = 1 << 20;
     const Solver solver(c.robot, o, c.actuators);
     std::mt19937_64 g(seed);
     long tried = 0, refused = 0, skipped = 0;
@@ -103,7 +106,7 @@ int main(int argc, char** argv) {
       const SolveResult r = solver.solve(t, prev);
       ++tried;
       if (r.status == SolveStatus::kOk) continue;
-      if (++refused <= 5) {
+      if (++refused <= print) {
         std::printf("  refused #%ld (%s): %s\n", k, to_string(r.status), r.reason);
         print_configuration("generator", gen);
         print_configuration("previous", prev);

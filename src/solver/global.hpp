@@ -52,4 +52,14 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
                             int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
                             int* iterations, Seeds seeds_for = Seeds::kAnswer) noexcept;
 
+/// The pinned walk: from x0 projected onto the segment limits, every limit
+/// it is then on held (a segment on theta_max turns along it, a length on a
+/// bound stays there) and every one a step crosses added, the pose equations
+/// solved in the least-squares sense in the remaining unknowns
+/// (Levenberg-Marquardt; see corner.cpp). For corners of the limits where
+/// more limits are active than the SQP's active set can hold. The result is
+/// `feasible` when exact and within every limit; cost is J from x_anchor.
+Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, const Frame& goal, int max_iterations,
+                    std::int64_t deadline_ns) noexcept;
+
 }  // namespace pcc::detail

@@ -222,6 +222,7 @@ struct Search {
   double position_checked = 0.0, orientation_checked = 0.0;
 
   bool out_of_time() const { return detail::past_deadline(deadline); }
+  bool may_go_on() const { return !out_of_time() && !out_of_iterations; }
   // SolverOptions::max_total_iterations bounds the work of all phases: each
   // SQP run gets what is left.
   int cap(int wanted) const { return std::min(wanted, p.max_total_iterations - res.iterations); }
@@ -246,6 +247,22 @@ struct Search {
     res.iterations += a.iterations;
     ++res.seeds_tried;
     if (!a.arrived) keep_better(a, &best);
+  }
+  // The last resort where nothing within the limits was found: a pinned walk
+  // from x0 (global.hpp), and from its answer, when it finds one, an SQP run
+  // along the limits it reached that can only lower J (kept when better).
+  void walk_pinned(const Vec9& x0) {
+    const int n = cap(tuning::kPinnedIterations);
+    if (n <= 0) {
+      out_of_iterations = true;
+      return;
+    }
+    const Attempt a = detail::pinned_walk(p, x_anchor, x0, goal, n, deadline);
+    res.iterations += a.iterations;
+    ++res.seeds_tried;
+    if (!a.feasible) return;
+    keep_better(a, &best);
+    if (!out_of_time()) polish(a.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
   }
   // An exact, in-limit point of the global stage taken as it is, without a
   // polish (the budget is spent): certify() gives its certificate.
@@ -364,13 +381,18 @@ bool needs_global_stage(const Search& s) {
 void inextensible_stage(Search& s) {
   const detail::Problem& p = s.p;
   detail::Roots roots;
-  for (int pass = 0; pass < 2 && !s.out_of_time(); ++pass) {
+  for (int pass = 0; pass < 3 && !s.out_of_time(); ++pass) {
     bool in_limits = false;
     for (int k = 0; k < roots.count; ++k) in_limits = in_limits || roots.within_limits[k];
-    if (pass == 1 && in_limits) break;
-    const int first = pass == 0 ? 0 : p.family_samples;
-    const int n = pass == 0 ? p.family_samples : (tuning::kDenserPass - 1) * p.family_samples;
-    const int seeds = pass == 0 ? tuning::kInextensibleSeeds : 2 * tuning::kInextensibleSeeds;
+    if (pass >= 1 && in_limits) break;
+    // Pass 2, with still no root within the limits: solve_all's dense set.
+    const int first = pass == 0 ? 0 : pass == 1 ? p.family_samples : tuning::kDenserPass * p.family_samples;
+    const int n = pass == 0   ? p.family_samples
+                  : pass == 1 ? (tuning::kDenserPass - 1) * p.family_samples
+                              : tuning::kFamilySamplesAll;
+    const int seeds = pass == 0   ? tuning::kInextensibleSeeds
+                      : pass == 1 ? 2 * tuning::kInextensibleSeeds
+                                  : tuning::kInextensibleSeedsAll;
     detail::enumerate_inextensible(p, s.x_anchor, s.goal, first, n, seeds, s.deadline, p.max_total_iterations, &roots,
                                    &s.res.iterations);
   }
@@ -384,6 +406,14 @@ void inextensible_stage(Search& s) {
       s.polish(roots.x[k], Pull::kFromStart, 1);
     else
       s.take_unpolished(roots.x[k], detail::cost_x(p, roots.x[k], s.x_anchor));
+  }
+  // No root within the limits: the roots beyond them walked onto the limits
+  // (a root on a corner of them is missed by Newton's runs, which solve for
+  // all six bending coordinates with theta_max open).
+  for (int k = 0, walks = 0; !s.best.feasible && k < roots.count && walks < tuning::kPinnedSeeds; ++k) {
+    if (roots.within_limits[k] || s.out_of_time() || s.out_of_iterations) continue;
+    s.walk_pinned(roots.x[k]);
+    ++walks;
   }
   if (!s.best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &s.blocking);
   if (s.out_of_time() || s.out_of_iterations) s.complete = false;
@@ -425,6 +455,17 @@ void family_pass(Search& s, int first, int n, detail::TipTwo tip2, FamilyLeftove
   if (fc.outside.count > 0) s.blocking = fc.blocking;
 }
 
+// Nothing within the limits: the last pass's nearest members outside, each
+// clamped onto the limits it crosses and walked in along them; then walked
+// onto the limits with every limit they reach pinned (a corner where more
+// limits are active than the SQP's active set holds).
+void walk_in(Search& s, const FamilyLeftovers& left) {
+  for (int k = 0; !s.best.feasible && k < left.outside_more.count && s.may_go_on(); ++k)
+    s.polish(left.outside_more.x[k], Pull::kOnceFeasible, 2, detail::Run::kFromLimits);
+  for (int k = 0; !s.best.feasible && k < std::min(left.outside_more.count, tuning::kPinnedSeeds) && s.may_go_on(); ++k)
+    s.walk_pinned(left.outside_more.x[k]);
+}
+
 // ---- global_family_search, then polish (extensible robots) ----
 // A second, denser pass (the sample set continued to kDenserPass x
 // family_samples, tip 2 also on the rest of its circle) only when the first
@@ -452,18 +493,21 @@ void family_stage(Search& s) {
     if (publishable(&s.model, left.member_x, s.goal, &q_member, &position_error, &orientation_error))
       s.take_unpolished(left.member_x, left.member_J);
   }
-  auto more_allowed = [&] { return !s.out_of_time() && !s.out_of_iterations; };
   // With an answer to improve: the last thin pass's members outside not yet
   // polished, nearest first, while the budget lasts. They can only lower J,
   // so the search's certificate stands when the budget cuts them short.
   // (Without an answer, the denser pass has run and found none; more walks
   // from outside would only slow the no-solution verdict.)
-  for (int k = left.more_from; s.best.feasible && k < left.outside_more.count && more_allowed(); ++k)
+  for (int k = left.more_from; s.best.feasible && k < left.outside_more.count && s.may_go_on(); ++k)
     s.polish(left.outside_more.x[k], Pull::kOnceFeasible, 2);
-  // Still nothing within the limits: the nearest members outside again, each
-  // clamped onto the limits it crosses and walked in along them.
-  for (int k = 0; !s.best.feasible && k < left.outside_more.count && more_allowed(); ++k)
-    s.polish(left.outside_more.x[k], Pull::kOnceFeasible, 2, detail::Run::kFromLimits);
+  walk_in(s, left);
+  // Still nothing: solve_all's dense set, for a small in-limit region the
+  // sparser sets step over, and its nearest members walked in the same way.
+  if (!s.best.feasible && s.may_go_on()) {
+    family_pass(s, first, tuning::kFamilySamplesAll, detail::TipTwo::kArcAndCircle, &left);
+    if (s.out_of_time() || s.out_of_iterations) s.complete = false;
+    walk_in(s, left);
+  }
 }
 
 // ---- no exact answer within the limits: which status, and why ----

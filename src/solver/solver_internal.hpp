@@ -94,6 +94,12 @@ constexpr double kThetaTangentFrom = 0.5;       // theta_max rows are re-lineari
                                                 // share of theta_max: below it the direction is poorly defined
 constexpr double kOnThetaMax = 1e-12;           // |b| within this share of theta_max is on it (use its tangent)
 constexpr double kOutsideTieBreak = 1e-6;       // J's weight against the violation when ranking members outside
+// ---- the pinned walk (corner.cpp): Levenberg-Marquardt on the pose alone ----
+constexpr double kPinnedDamping = 1e-3;         // Marquardt's mu at the start (times diag(A^T A)) ...
+constexpr double kPinnedDampingMin = 1e-16;     // ... cut 10x per accepted step to here (Gauss-Newton's rate) ...
+constexpr double kPinnedDampingMax = 1e6;       // ... raised 10x per rejected one to here: then it has stalled
+constexpr int kPinnedIterations = 40;           // per walk: quadratic from nearby, it needs < 10 there
+constexpr int kPinnedSeeds = 8;                 // the nearest members outside (or roots beyond the limits) walked
 // ---- the inextensible enumeration's root finding and walk ----
 constexpr double kRelaxedThetaMax = 2.0 * M_PI - 1e-6;  // roots are found with theta_max this open: a root
                                                          // beyond the real one is a solution outside the limits
