@@ -7,11 +7,16 @@ target_compile_definitions(bench_solver PRIVATE PCC_SOURCE_DIR="${PROJECT_SOURCE
 add_executable(study_false_refusals study_false_refusals.cpp)
 target_link_libraries(study_false_refusals PRIVATE pcc_solver pcc_config)
 if(PCC_BUILD_TESTS)
-  # Issue #22 item 1 as a gate where it holds already: no false refusal of
-  # 10 x --cases targets on the study's long, mixed robot (the bundled
-  # configs still refuse about 1 in 1000: docs/benchmarks.md).
+  # Issue #22 item 1: no false refusal of 10 x --cases in-limit targets
+  # (20 000 in the full run), without a budget, on the bundled default and
+  # tendon robots and on the study's two robots (docs/benchmarks.md; the
+  # chamber robot still refuses 1 of about 9 500 there and is measured, not
+  # gated).
   math(EXPR _pcc_refusal_targets "${PCC_TEST_CASES} * 10")
-  add_test(NAME false_refusals_long_reach
-           COMMAND study_false_refusals --count ${_pcc_refusal_targets} --fail-on-refusal
-                   ${PROJECT_SOURCE_DIR}/bench/robots/long_reach.yaml)
+  foreach(_robot IN ITEMS config/default config/tendon bench/robots/long_reach bench/robots/short_curl)
+    get_filename_component(_name ${_robot} NAME)
+    add_test(NAME false_refusals_${_name}
+             COMMAND study_false_refusals --count ${_pcc_refusal_targets} --fail-on-refusal
+                     ${PROJECT_SOURCE_DIR}/${_robot}.yaml)
+  endforeach()
 endif()

@@ -630,5 +630,66 @@ TEST(SolverGlobal, InextensibleRootsOnALimitAreAnswers) {
   }
 }
 
+
+// Every segment exactly on theta_max = 3.14159, a hair below a half-turn:
+// the only configurations within the limits are at that corner or within
+// ~(pi - theta_max) of it, where the pose's Jacobian has two orientation
+// rows of that size. Every walk in crawled along them to ~1e-7 and the
+// study refused 14 of its 20 such targets in 20 000; corner_all_theta_max
+// solves the corner as its own problem. Seeded: lengths anywhere in their
+// range or on a bound, from straight or from a random in-limit previous.
+TEST(SolverGlobal, ThreeSegmentsOnThetaMaxNearAHalfTurnAreFound) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
+  const Solver solver(c.robot, c.solver, c.actuators);  // as shipped: the posture on, no budget
+  std::mt19937_64 g = rng(2201);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  auto length = [&](const SegmentLimits& l) {
+    const double a = u(g);
+    return a < 0.2 ? l.length_min : a < 0.4 ? l.length_max : l.length_min + (l.length_max - l.length_min) * u(g);
+  };
+  const int n = std::max(10, cases() / 100);
+  for (int k = 0; k < n; ++k) {
+    Configuration gen, prev;
+    for (int i = 0; i < kNumSegments; ++i) {
+      const SegmentLimits& l = c.robot.segments[i];
+      gen[i] = SegmentParams{l.theta_max, -M_PI + 2.0 * M_PI * u(g), length(l)};
+      prev[i] = SegmentParams{l.theta_max * u(g), -M_PI + 2.0 * M_PI * u(g), length(l)};
+    }
+    expect_in_limit_target_solved(solver, gen, k % 2 ? prev : c.robot.initial, k);
+  }
+}
+
+// The inextensible study robot (bench/robots/short_curl.yaml): roots within
+// the limits that Newton's runs from the seeds never reached. Cases 0 and 1
+// sit on theta_max of two segments (or one and a bend of 0) and are found by
+// the pinned walk from the roots beyond the limits; cases 2 and 3 only have
+// a seed near them in solve_all's dense set, the third pass. Inputs from the
+// study (seed 20261217), without the iteration cap, as there.
+TEST(SolverGlobal, InextensibleRootsTheSeedsMissAreFound) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/short_curl.yaml");
+  SolverOptions o = c.solver;
+  o.max_total_iterations = 1 << 20;
+  const Solver solver(c.robot, o, c.actuators);
+  const std::vector<std::pair<Configuration, Configuration>> cases = {
+      {{{{1.0, 2.3762523147796681, 0.05}, {1.3269893320733599, 1.7690124795808178, 0.04},
+         {3.14159, 0.15612581247079538, 0.03}}},
+       {{{0.75323251120085344, 1.4811622940705567, 0.05}, {3.0, -1.8992484078247376, 0.04},
+         {3.14159, -2.1384650385567721, 0.03}}}},
+      {{{{1.0, -1.0228890031859246, 0.05}, {0.54450379437059071, 0.92238414663752444, 0.04},
+         {0.0, 0.12096481270834847, 0.03}}},
+       {{{0.48925112575524027, -1.6104355231513718, 0.05}, {3.0, 0.93992040393656495, 0.04},
+         {0.53725732397820458, 2.2444601256983461, 0.03}}}},
+      {{{{0.71436997777773292, 2.624344240723226, 0.05}, {3.0, 1.7472385626778335, 0.04},
+         {3.1353682437262997, 1.6594243329741651, 0.03}}},
+       {{{0.7727389675776839, 0.85037538850383143, 0.05}, {3.0, -2.7440507325359702, 0.04},
+         {0.51169345043809222, -2.4634819633167693, 0.03}}}},
+      {{{{1.0, 3.0356242333226007, 0.05}, {2.565795497430265, -0.59716194689517899, 0.04},
+         {3.14159, -1.2468594909053021, 0.03}}},
+       c.robot.initial},
+  };
+  for (std::size_t k = 0; k < cases.size(); ++k)
+    expect_in_limit_target_solved(solver, cases[k].first, cases[k].second, k);
+}
+
 }  // namespace
 }  // namespace pcc::test

@@ -13,9 +13,12 @@
 // At an isolated corner the system is overdetermined but consistent, and
 // Gauss-Newton converges to it quadratically.
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 
 #include <algorithm>
 #include <cmath>
+
+#include <pcc/segment.hpp>
 
 #include "global.hpp"
 
@@ -163,6 +166,133 @@ Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, cons
   a.feasible = exact_within(ev.position_error, ev.orientation_error) && violation(p, x) <= tuning::kWithinLimits;
   violation(p, x, &a.blocking);
   return a;
+}
+
+// ---- every segment on theta_max ---------------------------------------------
+// With theta fixed, a segment's rotation depends on its phi alone and its
+// translation is L times a unit one (Eqs. (7), (10)-(11)), so the tip pose
+// splits: the orientation R_1 R_2 R_3 = R* is three equations in the three
+// phis, and then the position d_1 + R_1 d_2 + R_1 R_2 d_3 = p* is linear in
+// the lengths. The orientation reduces to two equations in (phi_1, phi_3):
+// M = R_1^T R* R_3^T must be a rotation of segment 2, which holds when M's
+// z column leaves the z axis at theta_2 and its z row points the opposite
+// way in the plane (Eqs. (2)-(5): column (s c, s s, cos theta_2), row
+// (-s c, -s s, cos theta_2), s = sin theta_2, c, s = cos, sin phi_2).
+// Near three half-turns this is the well-posed form: the 6 x 6 system's two
+// weak orientation rows, ~(pi - theta_max) small, are here whole equations,
+// and Newton's step does not care how an equation is scaled.
+namespace {
+
+Mat3 rotation_of(double theta, double phi) { return segment_transform(SegmentParams{theta, phi, 1.0}).R; }
+Vec3 unit_translation(double theta, double phi) { return segment_transform(SegmentParams{theta, phi, 1.0}).p; }
+
+double wrap_angle(double a) { return std::remainder(a, 2.0 * M_PI); }
+
+// The two orientation equations at (phi_1, phi_3) [rad], and phi_2.
+Vec2 orientation_equations(const Problem& p, const Mat3& R_goal, double phi1, double phi3, double* phi2) {
+  const Mat3 M = rotation_of(p.seg[0].theta_max, phi1).transpose() * R_goal *
+                 rotation_of(p.seg[2].theta_max, phi3).transpose();
+  const double off = std::hypot(M(0, 2), M(1, 2));
+  const double column = std::atan2(M(1, 2), M(0, 2)), row = std::atan2(-M(2, 1), -M(2, 0));
+  if (phi2) *phi2 = column;
+  return Vec2(std::atan2(off, M(2, 2)) - p.seg[1].theta_max, wrap_angle(column - row));
+}
+
+}  // namespace
+
+int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& goal, Best<tuning::kCornerRoots>* out,
+                         std::int64_t deadline_ns) noexcept {
+  for (int i = 0; i < kNumSegments; ++i)
+    if (!(std::sin(p.seg[i].theta_max) > 0.0)) return 0;  // a straight or exactly half-turned limit: no phi_2
+  constexpr int G = tuning::kCornerGrid;
+  constexpr double h = 2.0 * M_PI / G;
+  int found = 0;
+  // The grid's values, one row of cells at a time (a cell whose corners'
+  // two equations both change sign, with no wrap of the second between
+  // them, holds a root; Newton from its centre finds it).
+  std::array<Vec2, G + 1> below{}, above{};
+  for (int a = 0; a <= G; ++a) below[a] = orientation_equations(p, goal.R, -M_PI + a * h, -M_PI, nullptr);
+  for (int b = 0; b < G; ++b) {
+    if (past_deadline(deadline_ns)) break;
+    for (int a = 0; a <= G; ++a) above[a] = orientation_equations(p, goal.R, -M_PI + a * h, -M_PI + (b + 1) * h, nullptr);
+    for (int a = 0; a < G; ++a) {
+      const Vec2 f[4] = {below[a], below[a + 1], above[a], above[a + 1]};
+      bool changes[2], wraps = false;
+      for (int e = 0; e < 2; ++e) {
+        double lo = f[0](e), hi = f[0](e);
+        for (const Vec2& v : f) lo = std::min(lo, v(e)), hi = std::max(hi, v(e));
+        changes[e] = lo <= 0.0 && hi >= 0.0;
+        if (e == 1) wraps = hi - lo > M_PI;
+      }
+      if (!changes[0] || !changes[1] || wraps) continue;
+      // Newton on the two equations (central differences: the equations are
+      // smooth and cheap), from the cell's centre.
+      Vec2 z(-M_PI + (a + 0.5) * h, -M_PI + (b + 0.5) * h);
+      double phi2 = 0.0;
+      Vec2 F = orientation_equations(p, goal.R, z(0), z(1), &phi2);
+      for (int it = 0; it < tuning::kCornerNewton && F.cwiseAbs().maxCoeff() > tuning::kCornerRootTolerance; ++it) {
+        Eigen::Matrix2d D;
+        for (int k = 0; k < 2; ++k) {
+          Vec2 dz = Vec2::Zero();
+          dz(k) = tuning::kCornerDifference;
+          const Vec2 fp = orientation_equations(p, goal.R, z(0) + dz(0), z(1) + dz(1), nullptr);
+          const Vec2 fm = orientation_equations(p, goal.R, z(0) - dz(0), z(1) - dz(1), nullptr);
+          D.col(k) = (fp - fm) / (2.0 * tuning::kCornerDifference);
+          D(1, k) = wrap_angle(fp(1) - fm(1)) / (2.0 * tuning::kCornerDifference);
+        }
+        const double det = D.determinant();
+        if (!(std::abs(det) > 0.0)) break;
+        const Vec2 step = -D.inverse() * F;
+        z += step.cwiseMax(Vec2::Constant(-h)).cwiseMin(Vec2::Constant(h));  // stay near the cell
+        F = orientation_equations(p, goal.R, z(0), z(1), &phi2);
+      }
+      if (!(F.cwiseAbs().maxCoeff() <= tuning::kCornerRootTolerance)) continue;
+      // The lengths: the position is linear in them (fixed ones are known).
+      const double phi[3] = {z(0), phi2, z(1)};
+      const Mat3 R1 = rotation_of(p.seg[0].theta_max, phi[0]);
+      const Mat3 R12 = R1 * rotation_of(p.seg[1].theta_max, phi[1]);
+      Mat3 C;
+      C.col(0) = unit_translation(p.seg[0].theta_max, phi[0]);
+      C.col(1) = R1 * unit_translation(p.seg[1].theta_max, phi[1]);
+      C.col(2) = R12 * unit_translation(p.seg[2].theta_max, phi[2]);
+      Vec3 rhs = goal.p, L = Vec3::Zero();
+      Eigen::Matrix<double, 3, 3> free_columns = Eigen::Matrix3d::Zero();
+      int n_free = 0;
+      for (int i = 0; i < kNumSegments; ++i) {
+        if (p.fixed_length[i]) {
+          L(i) = p.seg[i].length_min;
+          rhs -= L(i) * C.col(i);
+        } else {
+          free_columns.col(n_free++) = C.col(i);
+        }
+      }
+      if (n_free > 0) {
+        const Vec3 sol = free_columns.leftCols(n_free).colPivHouseholderQr().solve(rhs);
+        for (int i = 0, k = 0; i < kNumSegments; ++i)
+          if (!p.fixed_length[i]) L(i) = sol(k++);
+      }
+      Vec9 x;
+      for (int i = 0; i < kNumSegments; ++i)
+        x.segment<3>(3 * i) << p.seg[i].theta_max * std::cos(phi[i]), p.seg[i].theta_max * std::sin(phi[i]), L(i);
+      // Lengths a rounding error beyond a bound are on it (checked exact below).
+      for (int i = 0; i < kNumSegments; ++i) {
+        const double slack = tuning::kRootOnLimit * p.seg[i].length_nominal;
+        double& Li = x(3 * i + 2);
+        if (Li > p.seg[i].length_max && Li <= p.seg[i].length_max + slack) Li = p.seg[i].length_max;
+        if (Li < p.seg[i].length_min && Li >= p.seg[i].length_min - slack) Li = p.seg[i].length_min;
+      }
+      Evaluation ev;
+      evaluate(x, goal, &ev, false);
+      if (!exact_within(ev.position_error, ev.orientation_error) || violation(p, x) > tuning::kWithinLimits) continue;
+      bool seen = false;  // adjacent cells find one root each
+      for (int k = 0; k < out->count && !seen; ++k) seen = (out->x[k] - x).cwiseAbs().maxCoeff() <= tuning::kSameSolution;
+      if (seen) continue;
+      ++found;
+      out->offer(x, cost_x(p, x, x_anchor));
+    }
+    below = above;
+  }
+  return found;
 }
 
 }  // namespace pcc::detail

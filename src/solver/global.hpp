@@ -62,4 +62,13 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
 Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, const Frame& goal, int max_iterations,
                     std::int64_t deadline_ns) noexcept;
 
+/// Every segment on theta_max: the exact configurations of that corner that
+/// are within every limit (lowest J from x_anchor kept in `out`), by a scan
+/// of the two orientation equations in (phi_1, phi_3), Newton on them, and
+/// the lengths from the position, which is linear in them (corner.cpp).
+/// Returns how many were found. Near three half-turns the SQP and the pinned
+/// walk see this corner through two rows ~(pi - theta_max) small and crawl.
+int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& goal, Best<tuning::kCornerRoots>* out,
+                         std::int64_t deadline_ns) noexcept;
+
 }  // namespace pcc::detail

@@ -14,6 +14,7 @@
 namespace pcc {
 
 using detail::Attempt;
+using detail::Best;
 using detail::Pull;
 using detail::Vec9;
 namespace tuning = detail::tuning;
@@ -264,6 +265,18 @@ struct Search {
     keep_better(a, &best);
     if (!out_of_time()) polish(a.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
   }
+  // Still nothing: the corner with every segment on theta_max, solved as
+  // its own problem (global.hpp), each of its configurations taken and an
+  // SQP run from it along the limits (kept when it lowers J).
+  // It runs no SQP iteration, so only the budget stops it (the other stages'
+  // iteration cap does not).
+  void try_all_on_theta_max() {
+    if (best.feasible || out_of_time()) return;
+    Best<tuning::kCornerRoots> corners;
+    detail::corner_all_theta_max(p, x_anchor, goal, &corners, deadline);
+    for (int k = 0; k < corners.count; ++k) take_unpolished(corners.x[k], corners.score[k]);
+    for (int k = 0; k < corners.count && may_go_on(); ++k) polish(corners.x[k], Pull::kFromStart, 1, detail::Run::kFromLimits);
+  }
   // An exact, in-limit point of the global stage taken as it is, without a
   // polish (the budget is spent): certify() gives its certificate.
   void take_unpolished(const Vec9& x, double J) {
@@ -415,6 +428,7 @@ void inextensible_stage(Search& s) {
     s.walk_pinned(roots.x[k]);
     ++walks;
   }
+  s.try_all_on_theta_max();
   if (!s.best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &s.blocking);
   if (s.out_of_time() || s.out_of_iterations) s.complete = false;
 }
@@ -508,6 +522,7 @@ void family_stage(Search& s) {
     if (s.out_of_time() || s.out_of_iterations) s.complete = false;
     walk_in(s, left);
   }
+  s.try_all_on_theta_max();
 }
 
 // ---- no exact answer within the limits: which status, and why ----
