@@ -2,14 +2,13 @@
 // configuration within every limit: theta and each length uniform in their
 // ranges, snapped to 0 / theta_max and to a length bound in 10 % of draws
 // each (the limits' edges and corners), phi uniform; skipped when an actuator
-// limit rejects the generator. Each is solved without a budget from straight
-// (even draws) or from another random in-limit configuration (odd), with the
-// config's own solver options. Every refusal is a false one: the generator is
+// limit rejects the generator. Each is solved without a budget (no time
+// budget, no iteration cap) from straight (even draws) or from another random
+// in-limit configuration (odd), with the config's other solver options. Every refusal is a false one: the generator is
 // an exact solution within the limits. Prints the count per config and the
-// inputs of the first refusals (%.17g: the same doubles) and exits 0: a
-// measurement, not a gate, until the count is zero. With --fail-on-refusal
-// it exits 1 on any refusal: the property test, for the configs where it
-// holds already (ctest false_refusals_long_reach).
+// inputs of the first --print refusals (5; %.17g: the same doubles) and
+// exits 0: a measurement. With --fail-on-refusal it exits 1 on any refusal:
+// the property test, for the configs where it holds (ctest false_refusals_*).
 //
 //   study_false_refusals [--count N] [--seed S] [--print N] [--fail-on-refusal] config.yaml...
 #include <pcc/config.hpp>

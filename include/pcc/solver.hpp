@@ -10,8 +10,10 @@
 // reach) -> warm_track (active-set SQP from the previous configuration) ->
 // family_stage (the exact solution family of the paper's Sec. V, Eqs.
 // (43)-(46), sampled and polished) or, when every length is fixed,
-// inextensible_stage (all isolated solutions) -> publish (certify, the FK
-// check of the published form) or refuse.
+// inextensible_stage (all isolated solutions), each ending, when nothing
+// within the limits was found, with the corner resorts (a pinned walk, a
+// dense pass, every segment on theta_max solved on its own) -> publish
+// (certify, the FK check of the published form) or refuse.
 #pragma once
 
 #include <pcc/actuators.hpp>
