@@ -172,7 +172,8 @@ target_link_libraries(pcc-ik PRIVATE pcc_cli)
 target_compile_definitions(pcc-ik PRIVATE PCC_VERSION="${PROJECT_VERSION}")
 
 # ---- the daemon --------------------------------------------------------------
-add_library(pcc_daemon STATIC src/daemon/daemon.cpp src/daemon/instance.cpp src/daemon/realtime.cpp)
+add_library(pcc_daemon STATIC src/daemon/daemon.cpp src/daemon/background_search.cpp src/daemon/instance.cpp
+                              src/daemon/realtime.cpp)
 target_include_directories(pcc_daemon PUBLIC ${PROJECT_SOURCE_DIR}/src/daemon)
 target_link_libraries(pcc_daemon PUBLIC pcc_solver pcc_config pcc_lcmtypes lcm Threads::Threads)
 add_executable(pcc-ikd src/daemon/pcc_ikd_main.cpp)

@@ -1,5 +1,7 @@
 // pcc-ikd's tick logic in process over memq://: holding, tracking, latest-wins,
 // bad input, garbage payloads, staleness, and the heartbeat.
+#include <chrono>
+#include <thread>
 #include <limits>
 
 #include "daemon_support.hpp"
@@ -280,9 +282,11 @@ TEST(Daemon, HoldingAnswersCarryThisTicksFields) {
 }
 
 // Each solve gets a time budget: past it the tick holds and says why (issue #10).
+// With daemon.search_beyond_budget off, the budget's answer stands.
 TEST(Daemon, ASolveThatRunsOutOfItsBudgetHolds) {
   Config cfg = default_config(kUrl);
   cfg.daemon.solve_budget_fraction = 0.005;  // 5 us at 1 kHz: no restart fits
+  cfg.daemon.search_beyond_budget = false;
   Harness h(kUrl, cfg, false);
   std::mt19937_64 g(11);
   const TargetPose good = target_of(nearby(g, h.cfg.robot, h.cfg.robot.initial, 0.05, 0.005));
@@ -300,6 +304,59 @@ TEST(Daemon, ASolveThatRunsOutOfItsBudgetHolds) {
   ASSERT_FALSE(h.rec.statuses.empty());
   EXPECT_EQ(h.rec.statuses.back().solves_over_budget, 1);
   EXPECT_NE(h.rec.statuses.back().last_error.find("time budget"), std::string::npos);
+}
+
+// daemon.search_beyond_budget (the default): the solve the budget cut short
+// goes on off the tick thread, the ticks hold with SEARCHING, and the tick
+// that takes its answer publishes the unbudgeted solver's answer bit for bit;
+// a target with no answer within the limits gets its refusal the same way.
+TEST(Daemon, ASolveCutByItsBudgetGoesOnOffTheTickAndAnswersAsUnbudgeted) {
+  Config cfg = default_config(kUrl);
+  cfg.daemon.solve_budget_fraction = 0.005;  // 5 us at 1 kHz: every far jump is cut
+  ASSERT_TRUE(cfg.daemon.search_beyond_budget);
+  Harness h(kUrl, cfg, false);
+  SolverOptions unbudgeted = cfg.solver;
+  unbudgeted.time_budget_ns = 0;
+  const Solver reference(cfg.robot, unbudgeted, cfg.actuators);
+  auto answer_of = [&](const TargetPose& t, std::int64_t seq) {
+    h.send(t, seq);
+    h.pump();
+    configuration_t c = h.tick();
+    EXPECT_EQ(int(c.status), int(configuration_t::SEARCHING)) << seq;
+    for (int i = 0; i < 5000 && c.status == configuration_t::SEARCHING; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      c = h.tick();
+      EXPECT_EQ(c.target_seq, seq);
+    }
+    return c;
+  };
+  std::mt19937_64 g(12);
+  Configuration previous = cfg.robot.initial;
+  for (int k = 1; k <= 3; ++k) {
+    const TargetPose far = target_of(random_configuration(g, cfg.robot, 0.9));
+    const SolveResult want = reference.solve(far, previous);
+    ASSERT_EQ(want.status, SolveStatus::kOk) << want.reason;
+    const configuration_t c = answer_of(far, k);
+    ASSERT_EQ(int(c.status), int(configuration_t::OK)) << k;
+    const Configuration got = configuration_of(c);
+    for (int i = 0; i < kNumSegments; ++i) {  // bit for bit
+      EXPECT_EQ(got[i].theta, want.configuration[i].theta) << k << " segment " << i;
+      EXPECT_EQ(got[i].phi, want.configuration[i].phi) << k << " segment " << i;
+      EXPECT_EQ(got[i].length, want.configuration[i].length) << k << " segment " << i;
+    }
+    EXPECT_NE(c.certificate & configuration_t::CERTIFIED_MINIMAL, 0) << k;  // the search completed
+    previous = got;
+  }
+  TargetPose base = target_of(nearby(g, cfg.robot, cfg.robot.initial, 0.05, 0.005));
+  base.p_BT = Vec3::Zero();  // within reach, but no configuration within the limits gets there
+  ASSERT_EQ(reference.solve(base, previous).status, SolveStatus::kNoSolutionInLimits);
+  const configuration_t c = answer_of(base, 9);
+  EXPECT_EQ(int(c.status), int(configuration_t::NO_SOLUTION_IN_LIMITS));
+  const Configuration held = configuration_of(c);
+  for (int i = 0; i < kNumSegments; ++i)  // held where the last answer put it
+    EXPECT_TRUE(held[i].theta == previous[i].theta && held[i].phi == previous[i].phi &&
+                held[i].length == previous[i].length) << i;
+  EXPECT_EQ(h.daemon->counters().solves_over_budget, 4);
 }
 
 // Every answer names its daemon; a second daemon on the same bus is refused at

@@ -7,6 +7,8 @@
 // Counts are per thread: LCM's own receive thread may allocate, the tick may not.
 #include <atomic>
 #include <cstddef>
+#include <chrono>
+#include <thread>
 
 #include "alloc_counter.hpp"
 
@@ -125,26 +127,43 @@ TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
   EXPECT_EQ(h.daemon->counters().publish_failures, 0);
 }
 
-// A budget far below any far jump's solve time: the anytime search stops at
-// its deadline, the tick holds (BUDGET_EXCEEDED), and nothing is allocated.
+// A budget far below any far jump's solve time. With search_beyond_budget
+// off, the anytime search stops at its deadline and the tick holds
+// (BUDGET_EXCEEDED); with it on (the default), the search goes on off the
+// tick (SEARCHING) and a later tick takes its answer. Nothing is allocated on
+// the tick either way (the off-tick solve is Solver::solve, counted in
+// test_solver_alloc).
 TEST(DaemonAllocation, NoHeapAllocationWhenTheBudgetRunsOut) {
-  Config cfg = default_config(url_for(7813));
-  cfg.daemon.solve_budget_fraction = 0.005;  // 5 us at 1 kHz
-  Harness h(cfg.daemon.lcm_url, cfg, false);
-  std::mt19937_64 g(10);
-  long news = 0, mallocs_in_ticks = 0;
-  for (int k = 0; k < 20; ++k) {
-    const std::int64_t before = h.daemon->targets_received();
-    h.send(target_of(random_configuration(g, cfg.robot, 0.9)), k);  // far from the held configuration
-    for (int i = 0; i < 200 && h.daemon->targets_received() == before; ++i) h.pump(5);
-    const long a0 = allocations(), m0 = mallocs();
-    h.daemon->tick(monotonic_ns(), 0);
-    news += allocations() - a0;
-    mallocs_in_ticks += mallocs() - m0;
+  for (const bool beyond : {false, true}) {
+    SCOPED_TRACE(beyond ? "search_beyond_budget: true" : "search_beyond_budget: false");
+    Config cfg = default_config(url_for(beyond ? 7814 : 7813));
+    cfg.daemon.solve_budget_fraction = 0.005;  // 5 us at 1 kHz
+    cfg.daemon.search_beyond_budget = beyond;
+    Harness h(cfg.daemon.lcm_url, cfg, false);
+    std::mt19937_64 g(10);
+    long news = 0, mallocs_in_ticks = 0, answered_off_tick = 0;
+    for (int k = 0; k < 20; ++k) {
+      const std::int64_t before = h.daemon->targets_received();
+      h.send(target_of(random_configuration(g, cfg.robot, 0.9)), k);  // far from the held configuration
+      for (int i = 0; i < 200 && h.daemon->targets_received() == before; ++i) h.pump(5);
+      bool searching = true;
+      for (int i = 0; i < 2000 && searching; ++i) {  // the tick that takes the answer too (up to 2 s)
+        const long a0 = allocations(), m0 = mallocs();
+        h.daemon->tick(monotonic_ns(), 0);
+        news += allocations() - a0;
+        mallocs_in_ticks += mallocs() - m0;
+        searching = h.daemon->last_published().status == configuration_t::SEARCHING;
+        if (searching) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        else if (i > 0) ++answered_off_tick;
+      }
+      EXPECT_FALSE(searching) << k;
+    }
+    EXPECT_EQ(news, 0);
+    EXPECT_EQ(mallocs_in_ticks, 0);
+    EXPECT_GE(h.daemon->counters().solves_over_budget, 1);
+    if (beyond) EXPECT_GE(answered_off_tick, 1);
+    else EXPECT_EQ(answered_off_tick, 0);
   }
-  EXPECT_EQ(news, 0);
-  EXPECT_EQ(mallocs_in_ticks, 0);
-  EXPECT_GE(h.daemon->counters().solves_over_budget, 1);
 }
 
 // With actuators (the tendon example): the actuator command is computed and

@@ -49,6 +49,10 @@ struct DaemonConfig {
   int realtime_cpu = -1;               // CPU to pin the loop to; -1 = not requested
   bool local_only = true;              // refuse a udpm group whose route leaves this host
   double solve_budget_fraction = 0.5;  // a solve may take this fraction of the period: its best answer by then, else hold
+  // A solve the budget cut short goes on off the tick thread, without a
+  // budget, and the tick holds (SEARCHING) until its answer: the published
+  // answer never depends on the tick's timing. false: the budget's answer.
+  bool search_beyond_budget = true;
   TickPhase tick_phase = TickPhase::kFree;
   double tick_phase_margin_us = 100.0; // follow_targets: ticks fall this long after the targets' arrival [us]
   MotionLimits motion;                 // daemon.motion: rate caps and the far-target guard; all 0 (off) when absent

@@ -81,6 +81,11 @@ struct SolveResult {
   LimitRef binding{};              // kOk: a limit the answer sits on (the first), else kNone
   LimitRef blocking{};             // kNoSolutionInLimits: the limit that blocks
   Certificate certificate{};
+  // The time budget (SolverOptions::time_budget_ns) ended before the solve
+  // did: its search may have been cut, and an unbudgeted solve of the same
+  // input may answer differently. False: the answer is the unbudgeted one,
+  // bit for bit (the budget only ever stops work).
+  bool budget_cut = false;
   char reason[192] = {0};          // why, when status != kOk (NUL-terminated)
 };
 

@@ -426,6 +426,7 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
         rd.flag("local_only", &d.local_only),
         rd.flag("require_enable", &d.require_enable),
         rd.real("solve_budget_fraction", &d.solve_budget_fraction),
+        rd.flag("search_beyond_budget", &d.search_beyond_budget),
         {"tick_phase", [&](const YAML::Node& v, const std::string& path) {
            const std::string mode = v.IsScalar() ? v.Scalar() : std::string();
            if (!v.IsScalar()) rd.fail(v, path, "must be a string");

@@ -58,6 +58,13 @@ SolverOptions with_budget(const Config& c) {
   return o;
 }
 
+// The off-tick search's solver: the daemon's, without a time budget.
+SolverOptions without_budget(const Config& c) {
+  SolverOptions o = c.solver;
+  o.time_budget_ns = 0;
+  return o;
+}
+
 bool all_finite(const configuration_t& m) {
   for (int i = 0; i < 3; ++i)
     if (!std::isfinite(m.theta[i]) || !std::isfinite(m.phi[i]) || !std::isfinite(m.length[i]) ||
@@ -121,6 +128,8 @@ Daemon::Daemon(const Config& config, lcm::LCM& lcm, Instance instance)
       held_(config.robot.initial),
       phase_(period_ns_, static_cast<std::int64_t>(config.daemon.tick_phase_margin_us * 1e3)) {
   if (!lcm_.good()) throw std::runtime_error("LCM is not usable (lcm_url '" + config.daemon.lcm_url + "')");
+  if (config_.daemon.search_beyond_budget)
+    search_ = std::make_unique<BackgroundSearch>(Solver(config.robot, without_budget(config), config.actuators));
   lcm::Subscription* targets =
       lcm_.subscribe(literal_channel(config_.daemon.channel_target), &Daemon::on_target, this);
   if (!targets) throw std::runtime_error("cannot subscribe to '" + config_.daemon.channel_target + "'");
@@ -411,6 +420,7 @@ std::string immutable_difference(const Config& a, const Config& b) {
                               x.realtime_lock_memory == y.realtime_lock_memory},
       {"daemon.local_only", x.local_only == y.local_only},
       {"daemon.require_enable", x.require_enable == y.require_enable},
+      {"daemon.search_beyond_budget", x.search_beyond_budget == y.search_beyond_budget},
       {"robot.initial", a.initial_measured == b.initial_measured &&
                             std::memcmp(&a.robot.initial, &b.robot.initial, sizeof a.robot.initial) == 0},
       {"actuators", same_actuators(a.actuators, b.actuators)},
@@ -471,7 +481,9 @@ void Daemon::reload() noexcept {
     if (!fixed.empty()) return refuse(fixed + " cannot change while running (restart pcc-ikd to change it)");
     std::fprintf(stderr, "pcc-ikd: reload: %s\n", changed_keys(reload_base_, next).c_str());
     Solver solver(next.robot, with_budget(next), next.actuators);
-    pending_.store(new Reload{std::move(next), std::move(solver), {0}}, std::memory_order_release);
+    Solver search_solver(next.robot, without_budget(next), next.actuators);
+    pending_.store(new Reload{std::move(next), std::move(solver), std::move(search_solver), {0}},
+                   std::memory_order_release);
   } catch (const std::exception& e) {
     refuse(e.what());
   }
@@ -486,6 +498,9 @@ void Daemon::collect_reload() noexcept {
 }
 
 void Daemon::apply_pending_reload() noexcept {
+  // Not while an off-tick search runs with the old solver: at the first tick
+  // boundary after it (a search takes milliseconds).
+  if (search_ && !search_->idle()) return;
   Reload* r = pending_.exchange(nullptr, std::memory_order_acq_rel);
   if (!r) return;
   // The limits must hold where the arm is, and where it is going.
@@ -512,6 +527,8 @@ void Daemon::apply_pending_reload() noexcept {
     config_.daemon.motion = r->config.daemon.motion;
     config_.daemon.measured = r->config.daemon.measured;
     std::swap(solver_, r->solver);
+    if (search_) search_->swap_solver(r->search_solver);  // idle (above)
+    drop_search();  // a queued answer would be the old configuration's
     have_last_solve_ = have_second_solve_ = false;  // the predictor's history was another J's
     reloads_.fetch_add(1, std::memory_order_relaxed);
   }
@@ -695,6 +712,7 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_
   out_.certificate = 0;
 
 
+  collect_search();        // an off-tick answer first, solved under the configuration in force
   apply_pending_reload();  // at a tick boundary
   // Intake: the newest measured state first, so that a RESET restarts from it.
   if (ReceivedState st; state_mailbox_.read(&st)) {
@@ -718,6 +736,7 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_
     while (home_mailbox_.read(&ignored_home)) {
     }
     have_target_ = false;
+    drop_search();
     moving_ = false;  // DISABLE, ESTOP, FAULT: hold at once (the driver's stop, not a motion)
     newest_refused_ = kNoRefusal;
     out_.status = mode_status(mode_);
@@ -832,7 +851,6 @@ void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) n
 }
 
 void Daemon::handle_target(std::int64_t now_ns) noexcept {
-  const MotionLimits& motion = config_.daemon.motion;
   ReceivedTarget t;
   if (mailbox_.read(&t) && t.receive_mono_ns >= enabled_at_ns_) {  // the newest target since the last tick
     have_target_ = true;
@@ -862,88 +880,139 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
       hold(current_pose_);
     } else {
       out_.solve_start_utime = wall_utime();
+      drop_search();  // a newer target: the answer to an older one is no longer wanted
       const bool predict = have_last_solve_ && same_configuration(held_, last_solve_answer_);
-      const SolveResult r = solver_.solve(current_pose_, held_, predict ? &last_solve_from_ : nullptr,
-                                          predict && have_second_solve_ ? &second_solve_from_ : nullptr);
-      have_last_solve_ = r.status == SolveStatus::kOk;
-      have_second_solve_ = have_last_solve_ && predict;  // this solve started from the last one's answer
-      if (have_last_solve_) {
-        second_solve_from_ = last_solve_from_;
-        last_solve_from_ = held_;
-        last_solve_answer_ = r.configuration;
-      }
-      out_.solve_ns = static_cast<std::int32_t>(std::clamp<std::int64_t>(r.solve_ns, 0, INT32_MAX));
-      if (r.status == SolveStatus::kOk)
-        out_.certificate = static_cast<std::int8_t>((r.certificate.kkt ? configuration_t::CERTIFIED_KKT : 0) |
-                                                    (r.certificate.minimal ? configuration_t::CERTIFIED_MINIMAL : 0) |
-                                                    (r.certificate.global_stage ? configuration_t::GLOBAL_STAGE : 0));
+      const Configuration* before_previous = predict ? &last_solve_from_ : nullptr;
+      const Configuration* before_that = predict && have_second_solve_ ? &second_solve_from_ : nullptr;
+      const SolveResult r = solver_.solve(current_pose_, held_, before_previous, before_that);
       if (n_solve_ < solve_us_.size()) solve_us_[n_solve_++] = static_cast<double>(r.solve_ns) * 1e-3;
-      // An accepted target replaces the goal; a refused one leaves it.
-      switch (r.status) {
-        case SolveStatus::kOk:
-          if (motion.max_goal_distance > 0.0 && r.cost > motion.max_goal_distance) {
-            // Far beyond any step a stream makes: a target in the wrong frame or units.
-            char text[kMaxErrorLength + 1];
-            std::snprintf(text, sizeof text,
-                          "target refused: its solution is J = %.4g from the current configuration, beyond "
-                          "daemon.motion.max_goal_distance = %.4g (wrong frame or units?)",
-                          r.cost, motion.max_goal_distance);
-            refuse(configuration_t::TARGET_TOO_FAR, &counters_.targets_too_far, text);
-          } else if (char why[kMaxErrorLength + 1]; actuator_limit_violated(
-                         r.configuration,
-                         "the least-change solution (refused by the command-path guard; the solver should not give "
-                         "this: please report it)",
-                         why, sizeof why)) {
-            // The solver searches within the actuator limits; this guards the
-            // command path all the same: an answer outside them is never sent.
-            refuse(configuration_t::NO_SOLUTION_IN_LIMITS, &counters_.targets_unreachable, why);
-          } else if (!motion.any_cap()) {
-            held_ = r.configuration;
-            moving_ = false;
-            out_.status = configuration_t::OK;
-            out_.position_error = r.position_error;
-            out_.orientation_error = r.orientation_error;
-          } else {
-            // Moved to below, from the last published configuration. A
-            // stream's goals advance: their rate, from the last goal a few
-            // ticks back, lets the motion follow them exactly within the caps.
-            goal_rate_.setZero();
-            if (have_stream_goal_ && moving_ && motion_time_s_ - stream_goal_time_s_ > 0.0 &&
-                counters_.ticks - stream_goal_tick_ <= kStreamGoalTicks)
-              goal_rate_ = configuration_rate(goal_, r.configuration, motion_time_s_ - stream_goal_time_s_);
-            goal_ = r.configuration;
-            accepted_now_ = true;
-            have_stream_goal_ = true;
-            stream_goal_tick_ = counters_.ticks;
-            stream_goal_time_s_ = motion_time_s_;
-            moving_ = true;
-          }
-          break;
-        case SolveStatus::kOutOfReach:
-        case SolveStatus::kNoSolutionInLimits:
-          refuse(r.status == SolveStatus::kOutOfReach ? configuration_t::OUT_OF_REACH
-                                                      : configuration_t::NO_SOLUTION_IN_LIMITS,
-                 &counters_.targets_unreachable, r.reason);
-          break;
-        case SolveStatus::kInvalid:
-          out_.status = configuration_t::INVALID_TARGET;
-          ++counters_.targets_rejected;
-          refused_now_ = true;
-          set_error(r.reason);
-          out_.position_error = out_.orientation_error = 0.0;  // no pose to measure against
-          break;
-        case SolveStatus::kBudgetExceeded:
-          refuse(configuration_t::BUDGET_EXCEEDED, &counters_.solves_over_budget, r.reason);
-          break;
-        case SolveStatus::kSearchStopped:  // not a proof that the target is unreachable
-          refuse(configuration_t::SEARCH_STOPPED, &counters_.solves_over_budget, r.reason);
-          break;
-        case SolveStatus::kInternalError:
-          refuse(configuration_t::INTERNAL_ERROR, &counters_.targets_rejected, r.reason);
-          break;
+      if (search_ && r.budget_cut) {
+        BackgroundSearch::Job job;
+        job.target = current_pose_;
+        job.previous = held_;
+        job.has_before_previous = before_previous != nullptr;
+        job.has_before_that = before_that != nullptr;
+        if (before_previous) job.before_previous = *before_previous;
+        if (before_that) job.before_that = *before_that;
+        out_.solve_ns = static_cast<std::int32_t>(std::clamp<std::int64_t>(r.solve_ns, 0, INT32_MAX));
+        search_off_tick(job);
+      } else {
+        take_solve(r, held_, predict);
       }
     }
   }
+}
+
+void Daemon::take_solve(const SolveResult& r, const Configuration& from, bool predicted) noexcept {
+  const MotionLimits& motion = config_.daemon.motion;
+  have_last_solve_ = r.status == SolveStatus::kOk;
+  have_second_solve_ = have_last_solve_ && predicted;  // this solve started from the last one's answer
+  if (have_last_solve_) {
+    second_solve_from_ = last_solve_from_;
+    last_solve_from_ = from;
+    last_solve_answer_ = r.configuration;
+  }
+  out_.solve_ns = static_cast<std::int32_t>(std::clamp<std::int64_t>(r.solve_ns, 0, INT32_MAX));
+  if (r.status == SolveStatus::kOk)
+    out_.certificate = static_cast<std::int8_t>((r.certificate.kkt ? configuration_t::CERTIFIED_KKT : 0) |
+                                                (r.certificate.minimal ? configuration_t::CERTIFIED_MINIMAL : 0) |
+                                                (r.certificate.global_stage ? configuration_t::GLOBAL_STAGE : 0));
+  // An accepted target replaces the goal; a refused one leaves it.
+  switch (r.status) {
+    case SolveStatus::kOk:
+      if (motion.max_goal_distance > 0.0 && r.cost > motion.max_goal_distance) {
+        // Far beyond any step a stream makes: a target in the wrong frame or units.
+        char text[kMaxErrorLength + 1];
+        std::snprintf(text, sizeof text,
+                      "target refused: its solution is J = %.4g from the current configuration, beyond "
+                      "daemon.motion.max_goal_distance = %.4g (wrong frame or units?)",
+                      r.cost, motion.max_goal_distance);
+        refuse(configuration_t::TARGET_TOO_FAR, &counters_.targets_too_far, text);
+      } else if (char why[kMaxErrorLength + 1]; actuator_limit_violated(
+                     r.configuration,
+                     "the least-change solution (refused by the command-path guard; the solver should not give "
+                     "this: please report it)",
+                     why, sizeof why)) {
+        // The solver searches within the actuator limits; this guards the
+        // command path all the same: an answer outside them is never sent.
+        refuse(configuration_t::NO_SOLUTION_IN_LIMITS, &counters_.targets_unreachable, why);
+      } else if (!motion.any_cap()) {
+        held_ = r.configuration;
+        moving_ = false;
+        out_.status = configuration_t::OK;
+        out_.position_error = r.position_error;
+        out_.orientation_error = r.orientation_error;
+      } else {
+        // Moved to below, from the last published configuration. A
+        // stream's goals advance: their rate, from the last goal a few
+        // ticks back, lets the motion follow them exactly within the caps.
+        goal_rate_.setZero();
+        if (have_stream_goal_ && moving_ && motion_time_s_ - stream_goal_time_s_ > 0.0 &&
+            counters_.ticks - stream_goal_tick_ <= kStreamGoalTicks)
+          goal_rate_ = configuration_rate(goal_, r.configuration, motion_time_s_ - stream_goal_time_s_);
+        goal_ = r.configuration;
+        accepted_now_ = true;
+        have_stream_goal_ = true;
+        stream_goal_tick_ = counters_.ticks;
+        stream_goal_time_s_ = motion_time_s_;
+        moving_ = true;
+      }
+      break;
+    case SolveStatus::kOutOfReach:
+    case SolveStatus::kNoSolutionInLimits:
+      refuse(r.status == SolveStatus::kOutOfReach ? configuration_t::OUT_OF_REACH
+                                                  : configuration_t::NO_SOLUTION_IN_LIMITS,
+             &counters_.targets_unreachable, r.reason);
+      break;
+    case SolveStatus::kInvalid:
+      out_.status = configuration_t::INVALID_TARGET;
+      ++counters_.targets_rejected;
+      refused_now_ = true;
+      set_error(r.reason);
+      out_.position_error = out_.orientation_error = 0.0;  // no pose to measure against
+      break;
+    case SolveStatus::kBudgetExceeded:
+      refuse(configuration_t::BUDGET_EXCEEDED, &counters_.solves_over_budget, r.reason);
+      break;
+    case SolveStatus::kSearchStopped:  // not a proof that the target is unreachable
+      refuse(configuration_t::SEARCH_STOPPED, &counters_.solves_over_budget, r.reason);
+      break;
+    case SolveStatus::kInternalError:
+      refuse(configuration_t::INTERNAL_ERROR, &counters_.targets_rejected, r.reason);
+      break;
+  }
+}
+
+void Daemon::search_off_tick(const BackgroundSearch::Job& job) noexcept {
+  BackgroundSearch::Job j = job;
+  j.generation = ++search_generation_;
+  searching_ = true;
+  search_queued_ = !search_->submit(j);  // busy with an older target's: this one starts after it
+  if (search_queued_) queued_job_ = j;
+  out_.status = configuration_t::SEARCHING;
+  ++counters_.solves_over_budget;
+  refused_now_ = true;  // not accepted yet: a goal being moved to stands
+  hold(current_pose_);
+}
+
+void Daemon::drop_search() noexcept {
+  ++search_generation_;
+  searching_ = search_queued_ = false;
+}
+
+void Daemon::collect_search() noexcept {
+  if (!search_) return;
+  SolveResult r;
+  BackgroundSearch::Job j;
+  if (!search_->take(&r, &j)) return;
+  if (search_queued_) {  // the newest target's search starts now
+    search_queued_ = false;
+    search_->submit(queued_job_);
+  }
+  if (!searching_ || j.generation != search_generation_ || mode_ != Mode::kRunning) return;
+  searching_ = false;
+  newest_refused_ = kNoRefusal;  // its answer decides, as if this tick had solved it
+  take_solve(r, j.previous, j.has_before_previous);
 }
 
 void Daemon::refuse(std::int8_t status, std::int64_t* counter, const char* why) noexcept {

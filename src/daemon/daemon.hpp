@@ -17,6 +17,7 @@
 #include <pcc/status_t.hpp>
 #include <pcc/target_pose_t.hpp>
 
+#include "background_search.hpp"
 #include "instance.hpp"
 #include "staleness.hpp"
 #include "tick_clock.hpp"
@@ -25,6 +26,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -201,6 +203,17 @@ class Daemon {
   void apply_commands() noexcept;
   void watch_drivers(std::int64_t now_ns) noexcept;
   void handle_target(std::int64_t now_ns) noexcept;
+  /// A finished solve of the current pose target (on this tick, or off it):
+  /// the predictor's history, the published fields, accept or refuse.
+  /// `from`: the configuration it started from; `predicted`: with history.
+  void take_solve(const SolveResult& r, const Configuration& from, bool predicted) noexcept;
+  /// daemon.search_beyond_budget: the current target's solve goes on off the
+  /// tick (or next, when a search is in flight); the tick holds, SEARCHING.
+  void search_off_tick(const BackgroundSearch::Job& job) noexcept;
+  /// The off-tick search's answer, when it is done and still wanted.
+  void collect_search() noexcept;
+  /// No off-tick answer is wanted any more (a newer target, a mode, a reload).
+  void drop_search() noexcept;
   bool stale(const ReceivedTarget& t, std::int64_t now_ns) const noexcept;
   void publish_tick(std::int64_t now_ns) noexcept;
   /// Starts (or restarts, after RESET) from the measured state; false, with
@@ -226,6 +239,14 @@ class Daemon {
   lcm::LCM& lcm_;
   Instance instance_;
   Solver solver_;
+  // daemon.search_beyond_budget: the off-tick search (null when off), the
+  // generation of the job whose answer is wanted, whether one is, and the
+  // newest target's job while another search runs (it starts after it).
+  std::unique_ptr<BackgroundSearch> search_;
+  std::uint64_t search_generation_ = 0;
+  bool searching_ = false;
+  bool search_queued_ = false;
+  BackgroundSearch::Job queued_job_;
   std::int64_t period_ns_;
   std::int64_t status_period_ns_;
   std::int64_t timeout_ns_;
@@ -280,6 +301,7 @@ class Daemon {
   struct Reload {
     Config config;
     Solver solver;
+    Solver search_solver;  // without a budget, for the off-tick search
     char verdict[256] = {0};  // written by the tick: "" applied, else why refused
   };
   std::function<Config()> reloader_;

@@ -55,7 +55,8 @@ nlohmann::json effective_json(const pcc::Config& c) {
   const pcc::MotionLimits& m = d.motion;
   j["daemon"] = {
       {"rate_hz", d.rate_hz}, {"status_rate_hz", d.status_rate_hz}, {"target_timeout_s", d.target_timeout_s},
-      {"lcm_url", d.lcm_url}, {"solve_budget_fraction", d.solve_budget_fraction}, {"local_only", d.local_only},
+      {"lcm_url", d.lcm_url}, {"solve_budget_fraction", d.solve_budget_fraction},
+      {"search_beyond_budget", d.search_beyond_budget}, {"local_only", d.local_only},
       {"require_enable", d.require_enable},
       {"tick_phase", d.tick_phase == pcc::TickPhase::kFree ? "free" : "follow_targets"},
       {"tick_phase_margin_us", d.tick_phase_margin_us},

@@ -231,6 +231,9 @@ struct Search {
   double step_cost(const Attempt& a) const { return p.posture_weight > 0.0 ? detail::cost_x(p, a.x, x_prev) : a.cost; }
   SolveResult finish(SolveStatus st) {
     res.status = st;
+    // Conservative: past the deadline now also when the work that stopped
+    // on it had ended (the clock only moves on), never the other way round.
+    res.budget_cut = out_of_time();
     res.solve_ns = detail::now_ns() - t0;
     return res;
   }

@@ -12,8 +12,10 @@ STAGES = ("end_to_end", "transport", "wait_for_tick", "solve", "publish", "retur
 
 @dataclass
 class Answer:
-    """What a target got: the first configuration with its seq, and the first
-    that says OK (its latency), with the time that one arrived [us]."""
+    """What a target got: the first configuration with its seq that decides it
+    (not SEARCHING: while a search runs off the tick the daemon holds, and
+    the tick that takes its answer decides), and the first that says OK (its
+    latency), with the time that one arrived [us]."""
     first: configuration_t
     first_arrival: int
     ok: Optional[configuration_t] = None
@@ -29,6 +31,8 @@ def match(targets: Dict[int, tuple], configs: List[Tuple[int, configuration_t]])
         a = out.get(c.target_seq)
         if a is None:
             a = out[c.target_seq] = Answer(c, arrival)
+        elif a.first.status == configuration_t.SEARCHING and c.status != configuration_t.SEARCHING:
+            a.first, a.first_arrival = c, arrival
         if a.ok is None and c.status == configuration_t.OK:
             a.ok, a.ok_arrival = c, arrival
     return out

@@ -16,4 +16,5 @@ STATUS_NAMES = {configuration_t.OK: "OK", configuration_t.NO_TARGET: "NO_TARGET"
                 configuration_t.NO_SOLUTION_IN_LIMITS: "NO_SOLUTION_IN_LIMITS", configuration_t.DISABLED: "DISABLED",
                 configuration_t.ESTOP: "ESTOP", configuration_t.FAULT: "FAULT",
                 configuration_t.WAITING_FOR_STATE: "WAITING_FOR_STATE",
-                configuration_t.SEARCH_STOPPED: "SEARCH_STOPPED", configuration_t.INTERNAL_ERROR: "INTERNAL_ERROR"}
+                configuration_t.SEARCH_STOPPED: "SEARCH_STOPPED", configuration_t.INTERNAL_ERROR: "INTERNAL_ERROR",
+                configuration_t.SEARCHING: "SEARCHING"}

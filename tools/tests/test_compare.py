@@ -56,6 +56,20 @@ def test_an_answer_cut_by_the_budget_is_a_deadline_change_not_a_difference(setti
     assert run_compare(tmp_path / "base.lcm", tmp_path / "cand.lcm", "--max-deadline-changes", 1).returncode == 0
 
 
+def test_an_answer_after_a_search_off_the_tick_is_judged_by_what_it_decided(settings, tmp_path):
+    # daemon.search_beyond_budget: in one run the budget cut seq 6's solve, and
+    # the ticks held with SEARCHING until its answer (the same refusal);
+    # SEARCHING is not what the daemon decided, so there is nothing to report.
+    write_recording(tmp_path / "base.lcm", settings, status_at=6)
+    write_recording(tmp_path / "cand.lcm", settings, status_at=6, searching_at=6)
+    p = run_compare(tmp_path / "base.lcm", tmp_path / "cand.lcm")
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "status changes: 0" in p.stdout
+    r = report.analyse(*report.load_recording(str(tmp_path / "cand.lcm"), settings), settings.segments)
+    assert r["targets_not_ok"] == {"NO_SOLUTION_IN_LIMITS": 1}  # what seq 6 got: its refusal
+    assert r["status_counts"] == {"OK": 8, "NO_SOLUTION_IN_LIMITS": 1, "SEARCHING": 1}  # every message
+
+
 def test_a_latency_regression_beyond_noise_is_caught_and_noise_is_not(settings, tmp_path):
     write_recording(tmp_path / "base.lcm", settings, n=300, answered=300, jitter_seed=1)
     write_recording(tmp_path / "noise.lcm", settings, n=300, answered=300, jitter_seed=2)  # same, other noise

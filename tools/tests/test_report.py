@@ -12,7 +12,7 @@ SEGS = [(0.5, 0.3, 0.12), (0.4, 2.0, 0.12), (0.2, -1.0, 0.09)]
 
 def write_recording(path, settings, n=10, answered=9, bad_answer=None, status=configuration_t.OK, scale=1,
                     extra_latency_us=0, status_at=None, jitter_seed=None, status_value=None, not_minimal_at=None,
-                    length_rates=None):
+                    length_rates=None, searching_at=None):
     R, p, _ = forward_kinematics(SEGS)
     q = quaternion_from_matrix(R)
     log = lcm.EventLog(str(path), "w", overwrite=True)
@@ -22,6 +22,13 @@ def write_recording(path, settings, n=10, answered=9, bad_answer=None, status=co
         m = target_pose_t()
         m.utime, m.seq, m.position, m.orientation = sent, k, p.tolist(), q.tolist()
         log.write_event(sent, settings.channel_target, m.encode())
+        if k < answered and k == searching_at:  # a search off the tick first: the tick holds, SEARCHING
+            h = configuration_t()
+            h.utime, h.tick, h.target_seq, h.target_utime = sent + 100, k + 1, k, sent
+            h.target_receive_utime, h.solve_start_utime, h.solve_ns = sent + 50, sent + 60, 5000
+            h.status = configuration_t.SEARCHING
+            h.theta, h.phi, h.length = [0.0] * 3, [0.0] * 3, [0.12, 0.12, 0.09]
+            log.write_event(sent + 150 * scale, settings.channel_configuration, h.encode())
         if k < answered:
             c = configuration_t()
             c.utime, c.tick, c.target_seq, c.target_utime = sent + 130, k + 1, k, sent

@@ -64,6 +64,14 @@ class configuration_t(object):
     was complete, without an exact in-limit answer (last_error: what it
     saw); not a proof that none exists: holding
     """
+    SEARCHING = 15
+    """
+    the solver failed on its own (last_error says how; please report
+    it): holding
+    Added in 0.4.0 too (daemon.search_beyond_budget): the solve ran past its
+    time budget and goes on off the tick thread without one: holding until
+    it answers (then OK, MOVING or its refusal, as if the tick had).
+    """
     CERTIFIED_KKT = 1
     CERTIFIED_MINIMAL = 2
     """ a verified KKT point of min J within the limits """
@@ -110,12 +118,7 @@ class configuration_t(object):
         """
 
         self.theta = [ 0.0 for dim0 in range(3) ]
-        """
-        the solver failed on its own (last_error says how; please report
-        it): holding
-        LCM Type: double[3]
-        """
-
+        """ LCM Type: double[3] """
         self.phi = [ 0.0 for dim0 in range(3) ]
         """
         bending angle per segment, base to tip [rad], in [0, theta_max]
