@@ -37,8 +37,11 @@ int main(int argc, char** argv) {
     if (pinned == 0) pinned = m->instance_id;  // the first daemon heard
     if (m->instance_id != pinned) return std::fprintf(stderr, "send_target: ignoring another publisher\n"), void();
     disabled = m->status == pcc::configuration_t::DISABLED;
-    // The answer to our target (not an older one), once a slew within daemon.motion's caps has arrived.
-    if (m->target_seq == target.seq && m->status != pcc::configuration_t::MOVING) answer = *m, answered = true;
+    // The answer to our target (not an older one), once solved (not SEARCHING) and a slew within
+    // daemon.motion's caps has arrived (not MOVING).
+    if (m->target_seq == target.seq && m->status != pcc::configuration_t::MOVING &&
+        m->status != pcc::configuration_t::SEARCHING)
+      answer = *m, answered = true;
   };
   lcm.subscribe<pcc::configuration_t>("PCC_CONFIGURATION", on_answer);
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);

@@ -46,8 +46,8 @@ def main():
             print(f"send_target: ignoring a configuration_t from instance {m.instance_id}", file=sys.stderr)
             return
         disabled[0] = m.status == configuration_t.DISABLED
-        if m.target_seq == target.seq and m.status != configuration_t.MOVING:
-            answers.append(m)  # the answer to our target (not an older one), once the slew has arrived
+        if m.target_seq == target.seq and m.status not in (configuration_t.MOVING, configuration_t.SEARCHING):
+            answers.append(m)  # the answer to our target (not an older one), once solved and the slew has arrived
 
     lc.subscribe("PCC_CONFIGURATION", on_answer)
     deadline = time.time() + 5.0  # a slew within daemon.motion's caps takes up to a few hundred ms

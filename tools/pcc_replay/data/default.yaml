@@ -20,7 +20,8 @@ daemon:                     # every key may be omitted (defaults shown)
   channels: {target: PCC_TARGET, configuration: PCC_CONFIGURATION, status: PCC_STATUS}
   status_rate_hz: 10
   target_timeout_s: 0.25     # [s] age since arrival, or transit delay beyond the sender's clock offset
-  solve_budget_fraction: 0.5 # a solve may take this fraction of the period: then its best exact answer so far, else hold (BUDGET_EXCEEDED)
+  solve_budget_fraction: 0.5 # a solve on the tick may take this fraction of the period
+  search_beyond_budget: true # one the budget cuts short goes on off the tick, SEARCHING meanwhile (false: its best answer so far, else BUDGET_EXCEEDED)
   local_only: true           # refuse a udpm group not routed through loopback (LCM has no authentication)
   motion:                    # optional; without it there are no caps (the start-up line says so)
     max_bending_rate: 10.0   # [rad/s] per segment, on the bending vector: 10 mrad a tick at 1 kHz

@@ -32,7 +32,10 @@ class configuration_t(object):
     BUDGET_EXCEEDED = 5
     """ latest target malformed (non-finite, bad quaternion): holding """
     MOVING = 6
-    """ the solve ran out of its time budget (daemon.solve_budget_fraction): holding """
+    """
+    the solve ran out of its time budget (daemon.solve_budget_fraction) with
+    daemon.search_beyond_budget: false: holding
+    """
     TARGET_TOO_FAR = 7
     """ slewing towards the latest target's solution within daemon.motion's caps """
     NO_SOLUTION_IN_LIMITS = 8
