@@ -101,8 +101,11 @@ const Stream& stream() {
 // adaptive damping (lambda shrinks x0.3 on an accepted step, grows x10 on a
 // rejected one, Nielsen style), until 1e-9 m / 1e-9 rad or 200 iterations.
 // It works in bending coordinates (the favourable choice: (theta, phi) are
-// singular at the straight pose) and clamps into the limits. It finds *an*
-// exact configuration, not the least-change one.
+// singular at the straight pose) and keeps to the limits: a variable on its
+// bound that the step pushes outward is frozen for that step, then the
+// result is clamped (plain clamping stalled on 43 % of the stream at about
+// 4e-9 m, once the minimum-norm steps had drifted a length onto its bound).
+// It finds *an* exact configuration, not the least-change one.
 struct BaselineResult {
   Configuration q;
   bool exact;
@@ -136,9 +139,33 @@ BaselineResult lm_solve(const TargetPose& t, const Configuration& prev, const Ro
       exact = true;
       break;
     }
-    Eigen::Matrix<double, 6, 6> A = J * J.transpose();
-    A.diagonal().array() += lambda * (1.0 + A.diagonal().array());
-    BendingVector9 x_try = x + J.transpose() * A.ldlt().solve(e);
+    // A variable on its bound whose step points out of the box is frozen
+    // (its column dropped, or theta_max's radial direction projected out)
+    // and the step solved again: a clamped step is no descent, and plain
+    // clamping stalls there (the damping only grows).
+    Jacobian69 Jf = J;
+    BendingVector9 x_try;
+    for (int round = 0; round < 4; ++round) {
+      Eigen::Matrix<double, 6, 6> A = Jf * Jf.transpose();
+      A.diagonal().array() += lambda * (1.0 + A.diagonal().array());
+      const BendingVector9 dx = Jf.transpose() * A.ldlt().solve(e);
+      x_try = x + dx;
+      bool frozen = false;
+      for (int i = 0; i < 3; ++i) {
+        const SegmentLimits& l = m.segments[i];
+        const double L = x(3 * i + 2);
+        if ((L >= l.length_max && dx(3 * i + 2) > 0) || (L <= l.length_min && dx(3 * i + 2) < 0)) {
+          if (Jf.col(3 * i + 2).squaredNorm() > 0) Jf.col(3 * i + 2).setZero(), frozen = true;
+        }
+        const Eigen::Vector2d b = x.segment<2>(3 * i);
+        if (b.norm() >= l.theta_max * (1 - 1e-12) && b.dot(dx.segment<2>(3 * i)) > 0) {
+          const Eigen::Vector2d r = b.normalized();
+          const Eigen::Matrix<double, 6, 1> radial = Jf.middleCols<2>(3 * i) * r;
+          if (radial.squaredNorm() > 0) Jf.middleCols<2>(3 * i) -= radial * r.transpose(), frozen = true;
+        }
+      }
+      if (!frozen) break;
+    }
     clamp(&x_try);
     Jacobian69 J_try;
     const Eigen::Matrix<double, 6, 1> e_try = error(x_try, &J_try);
