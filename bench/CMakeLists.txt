@@ -8,12 +8,12 @@ add_executable(study_false_refusals study_false_refusals.cpp)
 target_link_libraries(study_false_refusals PRIVATE pcc_solver pcc_config)
 if(PCC_BUILD_TESTS)
   # Issue #22 item 1: no false refusal of 10 x --cases in-limit targets
-  # (20 000 in the full run), without a budget, on the bundled default and
-  # tendon robots and on the study's two robots (docs/benchmarks.md; the
-  # chamber robot still refuses 1 of about 9 500 there and is measured, not
-  # gated).
+  # (20 000 in the full run), without a budget, on the three bundled robots
+  # and on the study's two (docs/benchmarks.md; on chamber about half the
+  # generators are beyond an actuator limit and skipped).
   math(EXPR _pcc_refusal_targets "${PCC_TEST_CASES} * 10")
-  foreach(_robot IN ITEMS config/default config/tendon bench/robots/long_reach bench/robots/short_curl)
+  foreach(_robot IN ITEMS config/default config/tendon config/chamber bench/robots/long_reach
+                          bench/robots/short_curl)
     get_filename_component(_name ${_robot} NAME)
     add_test(NAME false_refusals_${_name}
              COMMAND study_false_refusals --count ${_pcc_refusal_targets} --fail-on-refusal

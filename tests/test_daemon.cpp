@@ -359,6 +359,46 @@ TEST(Daemon, ASolveCutByItsBudgetGoesOnOffTheTickAndAnswersAsUnbudgeted) {
   EXPECT_EQ(h.daemon->counters().solves_over_budget, 4);
 }
 
+// A stream whose every solve is cut (a far target each tick, each cut by a
+// 5 us budget): the targets that arrive during a search wait, and each
+// search's answer is taken, so the stream is answered a search late (the
+// first answer is the unbudgeted one from the initial configuration, then the
+// newest waiting target's from it). Dropping the search for each newer target
+// never answered such a stream.
+TEST(Daemon, AStreamWhoseEverySolveIsCutIsStillAnswered) {
+  Config cfg = default_config(kUrl);
+  cfg.daemon.solve_budget_fraction = 0.005;
+  Harness h(kUrl, cfg, false);
+  SolverOptions unbudgeted = cfg.solver;
+  unbudgeted.time_budget_ns = 0;
+  const Solver reference(cfg.robot, unbudgeted, cfg.actuators);
+  std::mt19937_64 g(13);
+  std::vector<TargetPose> sent(1, TargetPose{});
+  std::vector<configuration_t> answers;
+  for (std::int64_t seq = 1; seq <= 4000 && answers.size() < 3; ++seq) {
+    sent.push_back(target_of(random_configuration(g, cfg.robot, 0.9)));
+    h.send(sent.back(), seq);
+    h.pump();
+    const configuration_t c = h.tick();
+    if (c.status == configuration_t::OK) answers.push_back(c);
+    else EXPECT_EQ(int(c.status), int(configuration_t::SEARCHING)) << seq;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_EQ(answers.size(), 3u);
+  EXPECT_EQ(answers[0].target_seq, 1);  // the first search's target, not a newer one
+  Configuration previous = cfg.robot.initial;
+  for (std::size_t k = 0; k < answers.size(); ++k) {
+    const SolveResult want = reference.solve(sent[answers[k].target_seq], previous);
+    ASSERT_EQ(want.status, SolveStatus::kOk) << want.reason;
+    const Configuration got = configuration_of(answers[k]);
+    for (int i = 0; i < kNumSegments; ++i)
+      EXPECT_TRUE(got[i].theta == want.configuration[i].theta && got[i].phi == want.configuration[i].phi &&
+                  got[i].length == want.configuration[i].length) << k << " segment " << i;
+    if (k > 0) EXPECT_GT(answers[k].target_seq, answers[k - 1].target_seq + 1);  // newer ones waited
+    previous = got;
+  }
+}
+
 // Every answer names its daemon; a second daemon on the same bus is refused at
 // start-up, and a fake publisher on our channels is flagged in the heartbeat.
 TEST(Daemon, AnotherPublisherOnOurChannelsIsDetected) {

@@ -414,9 +414,9 @@ TEST_F(DaemonProcess, RestartMidStream) {
 // A stream of targets that no configuration within the limits reaches (0.43 m
 // up, within the 0.44 m reach, turned a quarter about x: no chain of arcs that
 // long can also turn), at the tick rate: each solve runs the whole global
-// stage or stops at its time budget, and the loop keeps its rate (issue #10:
-// it fell to 400-500 Hz at ~1.2 ms a solve). The base point, used here
-// before, is reachable: a closed loop of three arcs.
+// stage or stops at its time budget (and goes on off the tick), and the loop
+// keeps its rate (issue #10: it fell to 400-500 Hz at ~1.2 ms a solve). The
+// base point, used here before, is reachable: a closed loop of three arcs.
 TEST_F(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
   const std::string url = url_for(7827), log = ::testing::TempDir() + "pcc_ikd_7827.log";
   Client c(url);
@@ -448,7 +448,12 @@ TEST_F(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
   std::cout << "[pcc] unreachable stream: median 0.1 s window " << windows[windows.size() / 2] << " Hz, "
             << ticks_per_s << " ticks/s, missed " << final.missed_ticks << ", solves over budget "
             << final.solves_over_budget << ", solve max " << solve_max_us << " us\n";
-  EXPECT_GT(final.solves_over_budget + final.targets_unreachable, 1000);
+  // Each tick's solve stops at its budget and goes on off the tick
+  // (daemon.search_beyond_budget); the targets that arrive meanwhile wait,
+  // and each search ends in a refusal: dozens in 2 s (each is the whole
+  // unbudgeted search, ~10 ms here, 20-50x that under the sanitizers).
+  EXPECT_GE(final.targets_unreachable, 3);
+  EXPECT_GE(final.solves_over_budget, final.targets_unreachable);
   EXPECT_NEAR(ticks_and_missed, 1000.0, 20.0);  // every deadline is either ticked or counted
 #if !defined(PCC_SANITIZE)
   EXPECT_GT(windows[windows.size() / 2], 950.0);

@@ -78,6 +78,37 @@ TEST(Solver, NearbyTargetsAreSolvedExactlyAndNoWorseThanTheirGenerator) {
   EXPECT_EQ(worse, 0);
 }
 
+// The budget stops only the global stage: a step the warm start answers
+// (no jump) is the unbudgeted answer however far past a 1 ns budget it
+// ends, and says so (budget_cut false: the daemon does not send it off the
+// tick). A far jump under that budget is cut and says so too.
+TEST(Solver, OnlyTheGlobalStageIsCutByTheBudget) {
+  auto g = rng(62);
+  const RobotModel m = default_model();
+  SolverOptions tiny;
+  tiny.time_budget_ns = 1;
+  const Solver budgeted(m, tiny), unbudgeted(m);
+  int far_cut = 0, far = 0;
+  for (int i = 0; i < cases(); ++i) {
+    const Configuration prev = random_configuration(g, m);
+    const TargetPose near = target_of(nearby(g, m, prev, 0.01, 0.001));
+    const SolveResult r = budgeted.solve(near, prev), want = unbudgeted.solve(near, prev);
+    ASSERT_EQ(want.status, SolveStatus::kOk) << want.reason;
+    if (want.certificate.global_stage) continue;  // this step needed the search after all
+    EXPECT_FALSE(r.budget_cut) << i;
+    ASSERT_EQ(r.status, SolveStatus::kOk) << r.reason;
+    for (int k = 0; k < kNumSegments; ++k)
+      EXPECT_TRUE(r.configuration[k].theta == want.configuration[k].theta &&
+                  r.configuration[k].phi == want.configuration[k].phi &&
+                  r.configuration[k].length == want.configuration[k].length) << i;
+    const TargetPose jump = target_of(random_configuration(g, m));
+    const SolveResult j = budgeted.solve(jump, prev);
+    if (unbudgeted.solve(jump, prev).certificate.global_stage) ++far, far_cut += j.budget_cut;
+  }
+  EXPECT_GT(far, 0);
+  EXPECT_EQ(far_cut, far);
+}
+
 // Independent optimality check: move along the solution manifold (the null
 // space of a finite-difference Jacobian), project back onto FK = target with
 // a finite-difference Gauss-Newton, and confirm that J does not go down.

@@ -659,6 +659,60 @@ TEST(SolverGlobal, ThreeSegmentsOnThetaMaxNearAHalfTurnAreFound) {
   }
 }
 
+// Two segments on theta_max = 3.14159 and the lengths on their bounds: four
+// or five unknowns for the six pose equations, an isolated corner that no
+// member of the 3-D family comes near (the study's last refusals: default
+// and tendon, seed 7, 0.63 from the nearest of 4 352 members; chamber, seed
+// 20261217, with segment 1 free). Found by the pinned walk from the family's
+// slice theta_1 = theta_max (case 0) and from points of the two-on-theta_max
+// orientation curves (cases 1-4, chamber's). Then seeded: every length at
+// length_min, segment 1 and another on theta_max (45 of 4 000 refused
+// without both, 7 with the slice alone). Without the iteration cap, as in
+// the study.
+TEST(SolverGlobal, TwoSegmentsOnThetaMaxWithTheLengthsOnTheirBoundsAreFound) {
+  auto solver_for = [](const Config& c) {
+    SolverOptions o = c.solver;
+    o.max_total_iterations = 1 << 20;
+    return Solver(c.robot, o, c.actuators);
+  };
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
+  const Solver solver = solver_for(c);
+  const std::vector<Configuration> corners = {
+      {{{3.1415899999999999, 2.1167670291641354, 0.08}, {2.7851546804162712, -2.2162130248006275, 0.08},
+        {3.1415899999999999, 2.9517874061731089, 0.06}}},
+      {{{3.1415899999999999, -2.1151530757210129, 0.08}, {3.0394497789624122, 2.0746080885405416, 0.08},
+        {3.1415899999999999, -0.95128219397029845, 0.06}}},
+      {{{3.1415899999999999, 0.83606655966652799, 0.08}, {3.1302572069948691, 1.9530097951169534, 0.08},
+        {3.1415899999999999, -0.63442479517461559, 0.06}}},
+      {{{3.1415899999999999, 2.1587354694768086, 0.08}, {3.0766789844941358, -1.5827324173677166, 0.08},
+        {3.1415899999999999, 1.0558391579558508, 0.06}}},
+      {{{3.1415899999999999, 1.47751639958026, 0.08}, {3.1359082508052714, 2.9357607415561287, 0.08},
+        {3.1415899999999999, 2.2951474193879733, 0.06}}},
+  };
+  for (std::size_t k = 0; k < corners.size(); ++k) expect_in_limit_target_solved(solver, corners[k], c.robot.initial, k);
+  const Config chamber = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/chamber.yaml");
+  expect_in_limit_target_solved(solver_for(chamber),
+                                {{{1.344997264114574, -1.6139859189918189, 0.16},
+                                  {3.1415899999999999, 2.6555424904286591, 0.13480805334579954},
+                                  {3.1415899999999999, 2.7821263585438718, 0.089521337535847942}}},
+                                chamber.robot.initial, 100);
+  std::mt19937_64 g = rng(2203);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const int n = std::max(40, cases() / 5);
+  for (int k = 0; k < n; ++k) {
+    Configuration gen, prev;
+    const int other = u(g) < 0.5 ? 1 : 2;  // the second segment on theta_max
+    for (int i = 0; i < kNumSegments; ++i) {
+      const SegmentLimits& l = c.robot.segments[i];
+      const double theta = i == 0 || i == other ? l.theta_max : l.theta_max * u(g);
+      gen[i] = SegmentParams{theta, -M_PI + 2.0 * M_PI * u(g), l.length_min};
+      prev[i] = SegmentParams{l.theta_max * u(g), -M_PI + 2.0 * M_PI * u(g),
+                              l.length_min + (l.length_max - l.length_min) * u(g)};
+    }
+    expect_in_limit_target_solved(solver, gen, k % 2 ? prev : c.robot.initial, 200 + k);
+  }
+}
+
 // The inextensible study robot (bench/robots/short_curl.yaml): roots within
 // the limits that Newton's runs from the seeds never reached. Cases 0 and 1
 // sit on theta_max of two segments (or one and a bend of 0) and are found by

@@ -82,9 +82,10 @@ struct SolveResult {
   LimitRef blocking{};             // kNoSolutionInLimits: the limit that blocks
   Certificate certificate{};
   // The time budget (SolverOptions::time_budget_ns) ended before the solve
-  // did: its search may have been cut, and an unbudgeted solve of the same
-  // input may answer differently. False: the answer is the unbudgeted one,
-  // bit for bit (the budget only ever stops work).
+  // did, and the solve had a global stage to run (the only phase the budget
+  // stops): its search may have been cut, and an unbudgeted solve of the
+  // same input may answer differently. False: the answer is the unbudgeted
+  // one, bit for bit (the budget only ever stops work).
   bool budget_cut = false;
   char reason[192] = {0};          // why, when status != kOk (NUL-terminated)
 };

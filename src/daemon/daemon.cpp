@@ -712,7 +712,9 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_
   out_.certificate = 0;
 
 
-  collect_search();        // an off-tick answer first, solved under the configuration in force
+  // An off-tick answer first, solved under the configuration in force; it is
+  // this tick's answer (a pose target that waited for it is read next tick).
+  const bool answered_off_tick = collect_search();
   apply_pending_reload();  // at a tick boundary
   // Intake: the newest measured state first, so that a RESET restarts from it.
   if (ReceivedState st; state_mailbox_.read(&st)) {
@@ -725,8 +727,12 @@ void Daemon::tick(std::int64_t now_ns, std::int64_t lateness_ns, double elapsed_
     // A configuration target (homing) replaces the goal, as a newer pose target would.
     if (ReceivedConfigurationTarget home; home_mailbox_.read(&home) && home.receive_mono_ns >= enabled_at_ns_)
       handle_configuration_target(home);
-    else
+    else if (!searching_ && !answered_off_tick)
       handle_target(now_ns);
+    // else: pose targets that arrive during an off-tick search wait in the
+    // mailbox (the newest wins) and are solved from its answer once it is
+    // taken. Dropping the search for each newer one would never answer a
+    // stream whose every solve outlasts the budget.
     if (refused_now_) newest_refused_ = out_.status;
   } else {
     ReceivedTarget ignored;  // targets are not acted on in this mode, nor later
@@ -793,6 +799,7 @@ bool Daemon::stale(const ReceivedTarget& t, std::int64_t now_ns) const noexcept 
 }
 
 void Daemon::handle_configuration_target(const ReceivedConfigurationTarget& t) noexcept {
+  drop_search();  // the goal is this configuration now, not a searched pose's answer
   out_.target_seq = t.seq;
   out_.target_utime = t.utime;
   out_.target_receive_utime = wall_utime();
@@ -880,7 +887,7 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
       hold(current_pose_);
     } else {
       out_.solve_start_utime = wall_utime();
-      drop_search();  // a newer target: the answer to an older one is no longer wanted
+      drop_search();  // (none is in flight here: a search's answer is taken before a newer target is read)
       const bool predict = have_last_solve_ && same_configuration(held_, last_solve_answer_);
       const Configuration* before_previous = predict ? &last_solve_from_ : nullptr;
       const Configuration* before_that = predict && have_second_solve_ ? &second_solve_from_ : nullptr;
@@ -1000,19 +1007,20 @@ void Daemon::drop_search() noexcept {
   searching_ = search_queued_ = false;
 }
 
-void Daemon::collect_search() noexcept {
-  if (!search_) return;
+bool Daemon::collect_search() noexcept {
+  if (!search_) return false;
   SolveResult r;
   BackgroundSearch::Job j;
-  if (!search_->take(&r, &j)) return;
+  if (!search_->take(&r, &j)) return false;
   if (search_queued_) {  // the newest target's search starts now
     search_queued_ = false;
     search_->submit(queued_job_);
   }
-  if (!searching_ || j.generation != search_generation_ || mode_ != Mode::kRunning) return;
+  if (!searching_ || j.generation != search_generation_ || mode_ != Mode::kRunning) return false;
   searching_ = false;
   newest_refused_ = kNoRefusal;  // its answer decides, as if this tick had solved it
   take_solve(r, j.previous, j.has_before_previous);
+  return true;
 }
 
 void Daemon::refuse(std::int8_t status, std::int64_t* counter, const char* why) noexcept {

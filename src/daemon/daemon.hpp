@@ -211,8 +211,8 @@ class Daemon {
   /// tick (or next, when a search is in flight); the tick holds, SEARCHING.
   void search_off_tick(const BackgroundSearch::Job& job) noexcept;
   /// The off-tick search's answer, when it is done and still wanted.
-  void collect_search() noexcept;
-  /// No off-tick answer is wanted any more (a newer target, a mode, a reload).
+  bool collect_search() noexcept;  // true when this tick took an off-tick answer
+  /// No off-tick answer is wanted any more (a mode change, a configuration target).
   void drop_search() noexcept;
   bool stale(const ReceivedTarget& t, std::int64_t now_ns) const noexcept;
   void publish_tick(std::int64_t now_ns) noexcept;

@@ -198,6 +198,45 @@ Vec2 orientation_equations(const Problem& p, const Mat3& R_goal, double phi1, do
   return Vec2(std::atan2(off, M(2, 2)) - p.seg[1].theta_max, wrap_angle(column - row));
 }
 
+// The configuration of the bends (theta_i, phi_i) whose lengths put the tip
+// at goal.p: the position is linear in the lengths (fixed ones are known),
+// and a length a rounding error beyond a bound is put on it (the caller
+// checks that the result is exact).
+Vec9 with_lengths(const Problem& p, const double theta[3], const double phi[3], const Frame& goal) {
+  const Mat3 R1 = rotation_of(theta[0], phi[0]);
+  const Mat3 R12 = R1 * rotation_of(theta[1], phi[1]);
+  Mat3 C;
+  C.col(0) = unit_translation(theta[0], phi[0]);
+  C.col(1) = R1 * unit_translation(theta[1], phi[1]);
+  C.col(2) = R12 * unit_translation(theta[2], phi[2]);
+  Vec3 rhs = goal.p, L = Vec3::Zero();
+  Eigen::Matrix<double, 3, 3> free_columns = Eigen::Matrix3d::Zero();
+  int n_free = 0;
+  for (int i = 0; i < kNumSegments; ++i) {
+    if (p.fixed_length[i]) {
+      L(i) = p.seg[i].length_min;
+      rhs -= L(i) * C.col(i);
+    } else {
+      free_columns.col(n_free++) = C.col(i);
+    }
+  }
+  if (n_free > 0) {
+    const Vec3 sol = free_columns.leftCols(n_free).colPivHouseholderQr().solve(rhs);
+    for (int i = 0, k = 0; i < kNumSegments; ++i)
+      if (!p.fixed_length[i]) L(i) = sol(k++);
+  }
+  Vec9 x;
+  for (int i = 0; i < kNumSegments; ++i)
+    x.segment<3>(3 * i) << theta[i] * std::cos(phi[i]), theta[i] * std::sin(phi[i]), L(i);
+  for (int i = 0; i < kNumSegments; ++i) {
+    const double slack = tuning::kRootOnLimit * p.seg[i].length_nominal;
+    double& Li = x(3 * i + 2);
+    if (Li > p.seg[i].length_max && Li <= p.seg[i].length_max + slack) Li = p.seg[i].length_max;
+    if (Li < p.seg[i].length_min && Li >= p.seg[i].length_min - slack) Li = p.seg[i].length_min;
+  }
+  return x;
+}
+
 }  // namespace
 
 int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& goal, Best<tuning::kCornerRoots>* out,
@@ -247,40 +286,9 @@ int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& go
         F = orientation_equations(p, goal.R, z(0), z(1), &phi2);
       }
       if (!(F.cwiseAbs().maxCoeff() <= tuning::kCornerRootTolerance)) continue;
-      // The lengths: the position is linear in them (fixed ones are known).
+      const double theta[3] = {p.seg[0].theta_max, p.seg[1].theta_max, p.seg[2].theta_max};
       const double phi[3] = {z(0), phi2, z(1)};
-      const Mat3 R1 = rotation_of(p.seg[0].theta_max, phi[0]);
-      const Mat3 R12 = R1 * rotation_of(p.seg[1].theta_max, phi[1]);
-      Mat3 C;
-      C.col(0) = unit_translation(p.seg[0].theta_max, phi[0]);
-      C.col(1) = R1 * unit_translation(p.seg[1].theta_max, phi[1]);
-      C.col(2) = R12 * unit_translation(p.seg[2].theta_max, phi[2]);
-      Vec3 rhs = goal.p, L = Vec3::Zero();
-      Eigen::Matrix<double, 3, 3> free_columns = Eigen::Matrix3d::Zero();
-      int n_free = 0;
-      for (int i = 0; i < kNumSegments; ++i) {
-        if (p.fixed_length[i]) {
-          L(i) = p.seg[i].length_min;
-          rhs -= L(i) * C.col(i);
-        } else {
-          free_columns.col(n_free++) = C.col(i);
-        }
-      }
-      if (n_free > 0) {
-        const Vec3 sol = free_columns.leftCols(n_free).colPivHouseholderQr().solve(rhs);
-        for (int i = 0, k = 0; i < kNumSegments; ++i)
-          if (!p.fixed_length[i]) L(i) = sol(k++);
-      }
-      Vec9 x;
-      for (int i = 0; i < kNumSegments; ++i)
-        x.segment<3>(3 * i) << p.seg[i].theta_max * std::cos(phi[i]), p.seg[i].theta_max * std::sin(phi[i]), L(i);
-      // Lengths a rounding error beyond a bound are on it (checked exact below).
-      for (int i = 0; i < kNumSegments; ++i) {
-        const double slack = tuning::kRootOnLimit * p.seg[i].length_nominal;
-        double& Li = x(3 * i + 2);
-        if (Li > p.seg[i].length_max && Li <= p.seg[i].length_max + slack) Li = p.seg[i].length_max;
-        if (Li < p.seg[i].length_min && Li >= p.seg[i].length_min - slack) Li = p.seg[i].length_min;
-      }
+      const Vec9 x = with_lengths(p, theta, phi, goal);
       Evaluation ev;
       evaluate(x, goal, &ev, false);
       if (!exact_within(ev.position_error, ev.orientation_error) || violation(p, x) > tuning::kWithinLimits) continue;
@@ -293,6 +301,74 @@ int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& go
     below = above;
   }
   return found;
+}
+
+
+// ---- two segments on theta_max ----------------------------------------------
+// With segments a and b on theta_max and the third, f, free, the
+// orientation is one equation in the directions (phi_a, phi_b): the product
+// of the other rotations with R* that stands for segment f's rotation must be
+// a segment rotation (its z column and z row antipodal in azimuth, as in
+// orientation_equations); theta_f and phi_f are then read off it. The
+// solutions of that equation are curves in (phi_a, phi_b), found where it
+// changes sign along a grid's rows; on them the lengths follow from the
+// position. Points of the curves nearest the limits seed the pinned walk.
+namespace {
+
+// Segment f's rotation for the directions (phi_a, phi_b) of the two on
+// theta_max (a < b, the segments other than f), from R_1 R_2 R_3 = R*.
+Mat3 free_rotation(const Problem& p, const Mat3& R_goal, int f, double phi_a, double phi_b) {
+  const int a = f == 0 ? 1 : 0, b = f == 2 ? 1 : 2;
+  const Mat3 Ra = rotation_of(p.seg[a].theta_max, phi_a), Rb = rotation_of(p.seg[b].theta_max, phi_b);
+  if (f == 0) return R_goal * Rb.transpose() * Ra.transpose();  // R_1 = R* R_3^T R_2^T
+  if (f == 1) return Ra.transpose() * R_goal * Rb.transpose();  // R_2 = R_1^T R* R_3^T
+  return Rb.transpose() * Ra.transpose() * R_goal;              // R_3 = R_2^T R_1^T R*
+}
+
+// The antipodal equation of M (zero when M is a segment rotation).
+double antipodal(const Mat3& M) {
+  return wrap_angle(std::atan2(M(1, 2), M(0, 2)) - std::atan2(-M(2, 1), -M(2, 0)));
+}
+
+}  // namespace
+
+void corner_two_on_theta_max(const Problem& p, const Frame& goal, Best<tuning::kPinnedSeeds>* nearest,
+                             std::int64_t deadline_ns) noexcept {
+  constexpr int G = tuning::kCornerGrid;
+  constexpr double h = 2.0 * M_PI / G;
+  for (int f = 0; f < kNumSegments; ++f) {
+    const int a = f == 0 ? 1 : 0, b = f == 2 ? 1 : 2;
+    if (!(std::sin(p.seg[a].theta_max) > 0.0) || !(std::sin(p.seg[b].theta_max) > 0.0)) continue;
+    for (int j = 0; j < G; ++j) {
+      if (past_deadline(deadline_ns)) return;
+      const double phi_b = -M_PI + (j + 0.5) * h;
+      double prev = antipodal(free_rotation(p, goal.R, f, -M_PI, phi_b));
+      for (int i = 1; i <= G; ++i) {
+        const double phi_a = -M_PI + i * h;
+        const double now = antipodal(free_rotation(p, goal.R, f, phi_a, phi_b));
+        const bool crossing = (prev <= 0.0) != (now <= 0.0) && std::abs(now - prev) < M_PI;  // not a wrap
+        const double lo_value = prev;
+        prev = now;
+        if (!crossing) continue;
+        // Bisection along the row to the curve.
+        double lo = phi_a - h, hi = phi_a;
+        for (int it = 0; it < tuning::kCornerBisections; ++it) {
+          const double mid = 0.5 * (lo + hi);
+          const double v = antipodal(free_rotation(p, goal.R, f, mid, phi_b));
+          if ((v <= 0.0) == (lo_value <= 0.0)) lo = mid; else hi = mid;
+        }
+        const double phi_at = 0.5 * (lo + hi);
+        const Mat3 M = free_rotation(p, goal.R, f, phi_at, phi_b);
+        double theta[3], phi[3];
+        theta[a] = p.seg[a].theta_max, theta[b] = p.seg[b].theta_max;
+        phi[a] = phi_at, phi[b] = phi_b;
+        theta[f] = std::atan2(std::hypot(M(0, 2), M(1, 2)), M(2, 2));
+        phi[f] = std::atan2(M(1, 2), M(0, 2));
+        const Vec9 x = with_lengths(p, theta, phi, goal);
+        if (x.allFinite()) nearest->offer(x, violation(p, x));
+      }
+    }
+  }
 }
 
 }  // namespace pcc::detail

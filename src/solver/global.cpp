@@ -221,6 +221,32 @@ void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goa
   });
 }
 
+void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
+                     Best<tuning::kPinnedSeeds>* nearest) noexcept {
+  for (int s = 0; s < n_samples; ++s) {
+    if (s % tuning::kMembersPerDeadlineCheck == tuning::kMembersPerDeadlineCheck - 1 && past_deadline(deadline_ns))
+      return;
+    const Vec3 h = halton3(s + 1);
+    Frame frame1;
+    if (three_segment_first_frame(Frame{}, goal, p.seg[0].theta_max, -M_PI + 2.0 * M_PI * h(0), &frame1) !=
+        GeometryStatus::kOk)
+      continue;
+    // Tip 2 on the arc window for half the samples, on the rest of its circle
+    // for the other half (TipTwo::kArcAndCircle).
+    double tau;
+    if (h(1) < 0.5)
+      tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * 2.0 * h(1);
+    else if (!tau_on_circle(p, frame1, goal, 2.0 * h(1) - 1.0, &tau))
+      continue;
+    const ThreeSegmentSolution cf = three_segment_from_sphere_point(Frame{}, goal, frame1.p, tau);
+    if (cf.status != GeometryStatus::kOk || !(cf.position_residual <= tuning::kSeedResidual) ||
+        !(cf.orientation_residual <= tuning::kSeedResidual))
+      continue;
+    const Vec9 x = to_bending_vector(cf.segments);
+    if (x.allFinite()) nearest->offer(x, violation(p, x));
+  }
+}
+
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                             int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
                             int* iterations, Seeds seeds_for) noexcept {

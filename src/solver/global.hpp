@@ -62,6 +62,14 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
 Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, const Frame& goal, int max_iterations,
                     std::int64_t deadline_ns) noexcept;
 
+/// The family's slice with segment 1 on theta_max (Eqs. (43)-(46) at
+/// theta_1 = theta_max, phi_1 and tau sampled: a 2-D set, n_samples members):
+/// the members nearest the limits (least violation) kept in `nearest`, seeds
+/// for the pinned walk. For corners with segment 1 and another on theta_max
+/// and the lengths on their bounds, which no member of the 3-D set comes near.
+void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
+                     Best<tuning::kPinnedSeeds>* nearest) noexcept;
+
 /// Every segment on theta_max: the exact configurations of that corner that
 /// are within every limit (lowest J from x_anchor kept in `out`), by a scan
 /// of the two orientation equations in (phi_1, phi_3), Newton on them, and
@@ -70,5 +78,13 @@ Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, cons
 /// walk see this corner through two rows ~(pi - theta_max) small and crawl.
 int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& goal, Best<tuning::kCornerRoots>* out,
                          std::int64_t deadline_ns) noexcept;
+
+/// Two segments on theta_max, the third free: points of the orientation's
+/// solution curves in the two directions (scanned on kCornerGrid rows and
+/// bisected), their lengths from the position, the ones nearest the limits
+/// kept in `nearest`: seeds for the pinned walk (corner.cpp). For corners of
+/// two half-turns and the lengths on their bounds.
+void corner_two_on_theta_max(const Problem& p, const Frame& goal, Best<tuning::kPinnedSeeds>* nearest,
+                             std::int64_t deadline_ns) noexcept;
 
 }  // namespace pcc::detail

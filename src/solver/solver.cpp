@@ -214,6 +214,7 @@ struct Search {
   Attempt best;               // the best answer so far: exact within limits first, then lower J
   LimitRef blocking{};        // the limit that blocks, for a refusal
   bool complete = true;       // the search saw everything it was meant to (not cut by the budget or the cap)
+  bool global_stage_due = false;  // the only phase the budget stops (the warm start is not cut by it)
   bool out_of_iterations = false;
   // The warm start's published form, checked once (Run::kWarmStart leaves
   // the FK of its last, tiny step to it) and kept for the publish when it
@@ -231,9 +232,11 @@ struct Search {
   double step_cost(const Attempt& a) const { return p.posture_weight > 0.0 ? detail::cost_x(p, a.x, x_prev) : a.cost; }
   SolveResult finish(SolveStatus st) {
     res.status = st;
-    // Conservative: past the deadline now also when the work that stopped
-    // on it had ended (the clock only moves on), never the other way round.
-    res.budget_cut = out_of_time();
+    // Only the global stage is stopped by the deadline: a solve that needed
+    // none (a tracking step) is the unbudgeted one however long it took.
+    // Conservative beyond that: past the deadline now also when the work
+    // that stopped on it had ended (the clock only moves on).
+    res.budget_cut = global_stage_due && out_of_time();
     res.solve_ns = detail::now_ns() - t0;
     return res;
   }
@@ -255,8 +258,8 @@ struct Search {
   // The last resort where nothing within the limits was found: a pinned walk
   // from x0 (global.hpp), and from its answer, when it finds one, an SQP run
   // along the limits it reached that can only lower J (kept when better).
-  void walk_pinned(const Vec9& x0) {
-    const int n = cap(tuning::kPinnedIterations);
+  void walk_pinned(const Vec9& x0, int iterations = tuning::kPinnedIterations) {
+    const int n = cap(iterations);
     if (n <= 0) {
       out_of_iterations = true;
       return;
@@ -267,6 +270,23 @@ struct Search {
     if (!a.feasible) return;
     keep_better(a, &best);
     if (!out_of_time()) polish(a.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
+  }
+  // Still nothing: the family's slice with segment 1 on theta_max, its
+  // members nearest the limits walked with their pins (a corner of two
+  // segments on theta_max and the lengths on their bounds: fewer unknowns
+  // than pose equations, and no member of the 3-D set near it).
+  void walk_from_theta_max_slice() {
+    if (best.feasible || out_of_time()) return;
+    Best<tuning::kPinnedSeeds> seeds;
+    detail::theta_max_slice(p, goal, tuning::kSliceSamples, deadline, &seeds);
+    for (int k = 0; k < seeds.count && !best.feasible && may_go_on(); ++k) walk_pinned(seeds.x[k]);
+    if (best.feasible || out_of_time()) return;
+    // Then the corners of any two on theta_max, from points of their exact
+    // orientation curves.
+    Best<tuning::kPinnedSeeds> corners;
+    detail::corner_two_on_theta_max(p, goal, &corners, deadline);
+    for (int k = 0; k < corners.count && !best.feasible && may_go_on(); ++k)
+      walk_pinned(corners.x[k], tuning::kCornerWalkIterations);
   }
   // Still nothing: the corner with every segment on theta_max, solved as
   // its own problem (global.hpp), each of its configurations taken and an
@@ -431,6 +451,7 @@ void inextensible_stage(Search& s) {
     s.walk_pinned(roots.x[k]);
     ++walks;
   }
+  s.walk_from_theta_max_slice();
   s.try_all_on_theta_max();
   if (!s.best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &s.blocking);
   if (s.out_of_time() || s.out_of_iterations) s.complete = false;
@@ -525,6 +546,7 @@ void family_stage(Search& s) {
     if (s.out_of_time() || s.out_of_iterations) s.complete = false;
     walk_in(s, left);
   }
+  s.walk_from_theta_max_slice();
   s.try_all_on_theta_max();
 }
 
@@ -614,6 +636,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   if (!check_input(target, previous, s)) return s.finish(s.res.status);
   warm_track(s, previous, before_previous, before_that);
   if (needs_global_stage(s)) {
+    s.global_stage_due = true;
     if (s.out_of_time()) {
       s.complete = false;  // the global stage was due and the budget left it no time
     } else {

@@ -99,12 +99,17 @@ constexpr double kPinnedDamping = 1e-3;         // Marquardt's mu at the start (
 constexpr double kPinnedDampingMin = 1e-16;     // ... cut 10x per accepted step to here (Gauss-Newton's rate) ...
 constexpr double kPinnedDampingMax = 1e6;       // ... raised 10x per rejected one to here: then it has stalled
 constexpr int kPinnedIterations = 40;           // per walk: quadratic from nearby, it needs < 10 there
+constexpr int kCornerWalkIterations = 200;      // from a two-on-theta_max seed: near three half-turns it crawls
+                                                // along two weak rows (40: 1 of 4 000 such corners missed)
 constexpr int kCornerGrid = 64;               // (phi_1, phi_3) cells of the all-on-theta_max corner's scan
 constexpr int kCornerNewton = 30;             // Newton steps from a cell with a root (quadratic: < 8 there)
 constexpr double kCornerRootTolerance = 1e-15; // [rad] the two orientation equations met to rounding
 constexpr double kCornerDifference = 1e-6;    // [rad] central differences of the two equations
+constexpr int kCornerBisections = 40;        // along a grid row to the two-on-theta_max curve: 2 pi / 64 / 2^40
 constexpr int kCornerRoots = 8;               // corners kept (lowest J) for an SQP run each
 constexpr int kPinnedSeeds = 8;                 // the nearest members outside (or roots beyond the limits) walked
+constexpr int kSliceSamples = 1024;            // members of the theta_max slice (2-D: 32 a side, as the dense
+                                                // 3-D pass's 16): its two corner refusals in 20 000 were found
 // ---- the inextensible enumeration's root finding and walk ----
 constexpr double kRelaxedThetaMax = 2.0 * M_PI - 1e-6;  // roots are found with theta_max this open: a root
                                                          // beyond the real one is a solution outside the limits
