@@ -38,6 +38,9 @@ TEST(SolverAllocation, NoHeapAllocationDuringSolves) {
   RobotModel stiff = m;
   for (auto& s : stiff.segments) s.theta_max = 0.2;
   const Solver stiff_solver(stiff);
+  SolverOptions uncapped;  // every last resort runs to its end (the shipped cap stops the walks)
+  uncapped.max_total_iterations = 1 << 20;
+  const Solver stiff_uncapped(stiff, uncapped);
   TargetPose bent;
   bent.p_BT = Vec3(0.15, 0, 0.1);
   bent.q_BT = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()));
@@ -51,7 +54,9 @@ TEST(SolverAllocation, NoHeapAllocationDuringSolves) {
     (rp.status == SolveStatus::kOk ? ok : not_ok)++;
   }
   const SolveResult r = stiff_solver.solve(bent, straight_configuration(stiff));  // unreachable after all seeds
+  const SolveResult r_uncapped = stiff_uncapped.solve(bent, straight_configuration(stiff));
   const long after = allocations();
+  EXPECT_EQ(r_uncapped.status, SolveStatus::kNoSolutionInLimits);
   EXPECT_EQ(after - before, 0) << "heap allocations during " << jobs.size() + 1 << " solves";
   EXPECT_EQ(r.status, SolveStatus::kNoSolutionInLimits);
   EXPECT_GT(ok, 0);
