@@ -101,9 +101,10 @@ TEST(DaemonAllocation, NoHeapAllocationOverManyTicks) {
   deliver(h.daemon->targets_received());
   now = monotonic_ns();  // the tick's clock at the target's arrival, so that it is not aged
   counted_tick(5);
-  // Cut by the budget, it goes on off the tick (SEARCHING): ticks until its
-  // answer is taken (the targets below would wait for it).
-  for (int i = 0; i < 5000 && h.daemon->last_published().status == configuration_t::SEARCHING; ++i) {
+  // Cut by the budget, it goes on off the tick (SEARCHING, or MOVING while an
+  // earlier goal is still being moved to): ticks until its answer is taken
+  // (the targets below would wait for it).
+  for (int i = 0; i < 20000 && h.daemon->searching(); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
     counted_tick(1);
   }

@@ -188,6 +188,8 @@ class Daemon {
   /// not write to stderr itself). Called by the receive thread.
   void log_transitions() noexcept;
   const configuration_t& last_published() const { return out_; }
+  /// A solve goes on off the tick (daemon.search_beyond_budget) and its answer is not taken yet.
+  bool searching() const noexcept { return searching_; }
   const Instance& instance() const { return instance_; }
 
  private:
