@@ -86,7 +86,7 @@ def test_a_latency_regression_beyond_noise_is_caught_and_noise_is_not(settings, 
     assert lo <= 200 + 40 and hi >= 200 - 40  # the interval holds the planted 200 us
 
 
-def compare_without_timing_events(pair, config, tmp_path, attempts=3):
+def compare_without_timing_events(pair, config, tmp_path, attempts=3, extra=()):
     """Two runs of one build compared, the pair made again (up to `attempts`
     times) while a timing event spoils it: a target lost in one run only, or a
     deadline change. The first clean pair must pass every gate; returns the
@@ -94,7 +94,7 @@ def compare_without_timing_events(pair, config, tmp_path, attempts=3):
     for attempt in range(attempts):
         a, b = pair(attempt)
         js = tmp_path / f"compare{attempt}.json"
-        p = run_compare(a, b, "--config", config, "--max-p99-increase-us", 20000, "--json", js)
+        p = run_compare(a, b, "--config", config, "--max-p99-increase-us", 20000, "--json", js, *extra)
         r = json.loads(js.read_text())
         timing = r["deadline_changes"] + [c for c in r["status_changes"] if "none" in (c["base"], c["candidate"])]
         if not timing:
@@ -162,9 +162,15 @@ def test_with_the_shipped_motion_caps_two_runs_pass_and_a_planted_change_fails(t
                            capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
         assert p.returncode in (0, 1), p.stdout + p.stderr  # 1: the planted robot refuses targets
         return out / "recording.lcm"
+    # Six ticks, not the default three: the last target's settled answer is
+    # the least change from where the slew was when it was solved, and that
+    # map can enlarge the runs' difference of the slew in one length (a
+    # fresh clone's run on a slow hour: 4.07 mm against the 3.5 mm that
+    # 3 ticks plus the runs' 4 ms timing difference allow at 0.5 m/s).
     p, a = compare_without_timing_events(
-        lambda k: (run(base_cfg, tmp_path / f"a{k}", 7746), run(base_cfg, tmp_path / f"b{k}", 7747)), base_cfg, tmp_path)
-    assert "motion caps: answers compared within 3 ticks of motion" in p.stdout
+        lambda k: (run(base_cfg, tmp_path / f"a{k}", 7746), run(base_cfg, tmp_path / f"b{k}", 7747)), base_cfg, tmp_path,
+        extra=("--timing-ticks", 6))
+    assert "motion caps: answers compared within 6 ticks of motion" in p.stdout
     c = run(planted, tmp_path / "planted", 7748)
     p = run_compare(a, c, "--config", base_cfg, "--json", tmp_path / "planted.json")
     assert p.returncode == 1, p.stdout
