@@ -887,7 +887,6 @@ void Daemon::handle_target(std::int64_t now_ns) noexcept {
       hold(current_pose_);
     } else {
       out_.solve_start_utime = wall_utime();
-      drop_search();  // (none is in flight here: a search's answer is taken before a newer target is read)
       const bool predict = have_last_solve_ && same_configuration(held_, last_solve_answer_);
       const Configuration* before_previous = predict ? &last_solve_from_ : nullptr;
       const Configuration* before_that = predict && have_second_solve_ ? &second_solve_from_ : nullptr;

@@ -31,11 +31,6 @@ namespace {
 struct Pins {
   bool theta[kNumSegments] = {false, false, false};
   bool length[kNumSegments] = {false, false, false};
-  int unknowns() const {
-    int n = 0;
-    for (int i = 0; i < kNumSegments; ++i) n += (theta[i] ? 1 : 2) + (length[i] ? 0 : 1);
-    return n;
-  }
 };
 
 // Projects x onto the segment limits and pins every limit it is then on.

@@ -119,6 +119,26 @@ bool tau_on_circle(const Problem& p, const Frame& frame1, const Frame& goal, dou
   return true;
 }
 
+// The member through frame 1 (tip 1 and R_1) whose tip 2 is sample h2 in
+// [0, 1) of TipTwo's window (the arc, then the rest of the circle), or false
+// when it is not an exact closed-form solution (a singular construction, a
+// degenerate circle) or tip 2 has no point of its circle within reach.
+bool member_through(const Problem& p, const Frame& frame1, const Frame& goal, double h2, TipTwo tip2, Vec9* x) {
+  double tau;
+  const double window = tip2 == TipTwo::kArc ? 1.0 : tip2 == TipTwo::kArcAndCircle ? 0.5 : 0.0;  // share of h2
+  if (h2 < window) {
+    tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * h2 / window;
+  } else if (!tau_on_circle(p, frame1, goal, (h2 - window) / (1.0 - window), &tau)) {
+    return false;
+  }
+  const ThreeSegmentSolution cf = three_segment_from_sphere_point(Frame{}, goal, frame1.p, tau);
+  if (cf.status != GeometryStatus::kOk || !(cf.position_residual <= tuning::kSeedResidual) ||
+      !(cf.orientation_residual <= tuning::kSeedResidual))
+    return false;
+  *x = to_bending_vector(cf.segments);
+  return x->allFinite();
+}
+
 // The s-th family member of the sample set, or false when it is not an exact
 // closed-form solution (a singular construction, a degenerate circle) or
 // tip 2 has no point of its circle within reach.
@@ -172,19 +192,7 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
     if (n1.status != GeometryStatus::kOk) return false;
     frame1.R = n1.R;
   }
-  double tau;
-  const double window = tip2 == TipTwo::kArc ? 1.0 : tip2 == TipTwo::kArcAndCircle ? 0.5 : 0.0;  // share of h(2)
-  if (h(2) < window) {
-    tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * h(2) / window;
-  } else if (!tau_on_circle(p, frame1, goal, (h(2) - window) / (1.0 - window), &tau)) {
-    return false;
-  }
-  const ThreeSegmentSolution cf = three_segment_from_sphere_point(Frame{}, goal, frame1.p, tau);
-  if (cf.status != GeometryStatus::kOk || !(cf.position_residual <= tuning::kSeedResidual) ||
-      !(cf.orientation_residual <= tuning::kSeedResidual))
-    return false;
-  *x = to_bending_vector(cf.segments);
-  return x->allFinite();
+  return member_through(p, frame1, goal, h(2), tip2, x);
 }
 
 // Calls visit(x) for each exact member of samples [first, first + n_samples)
@@ -231,19 +239,8 @@ void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::in
     if (three_segment_first_frame(Frame{}, goal, p.seg[0].theta_max, -M_PI + 2.0 * M_PI * h(0), &frame1) !=
         GeometryStatus::kOk)
       continue;
-    // Tip 2 on the arc window for half the samples, on the rest of its circle
-    // for the other half (TipTwo::kArcAndCircle).
-    double tau;
-    if (h(1) < 0.5)
-      tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * 2.0 * h(1);
-    else if (!tau_on_circle(p, frame1, goal, 2.0 * h(1) - 1.0, &tau))
-      continue;
-    const ThreeSegmentSolution cf = three_segment_from_sphere_point(Frame{}, goal, frame1.p, tau);
-    if (cf.status != GeometryStatus::kOk || !(cf.position_residual <= tuning::kSeedResidual) ||
-        !(cf.orientation_residual <= tuning::kSeedResidual))
-      continue;
-    const Vec9 x = to_bending_vector(cf.segments);
-    if (x.allFinite()) nearest->offer(x, violation(p, x));
+    Vec9 x;
+    if (member_through(p, frame1, goal, h(1), TipTwo::kArcAndCircle, &x)) nearest->offer(x, violation(p, x));
   }
 }
 

@@ -271,11 +271,12 @@ struct Search {
     keep_better(a, &best);
     if (!out_of_time()) polish(a.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
   }
-  // Still nothing: the family's slice with segment 1 on theta_max, its
-  // members nearest the limits walked with their pins (a corner of two
-  // segments on theta_max and the lengths on their bounds: fewer unknowns
-  // than pose equations, and no member of the 3-D set near it).
-  void walk_from_theta_max_slice() {
+  // Still nothing: a corner of two segments on theta_max and the lengths on
+  // their bounds (fewer unknowns than pose equations, and no member of the
+  // 3-D set near it), walked with its pins from two sets of seeds: the
+  // family's slice with segment 1 on theta_max, its members nearest the
+  // limits first.
+  void walk_two_on_theta_max() {
     if (best.feasible || out_of_time()) return;
     Best<tuning::kPinnedSeeds> seeds;
     detail::theta_max_slice(p, goal, tuning::kSliceSamples, deadline, &seeds);
@@ -451,7 +452,7 @@ void inextensible_stage(Search& s) {
     s.walk_pinned(roots.x[k]);
     ++walks;
   }
-  s.walk_from_theta_max_slice();
+  s.walk_two_on_theta_max();
   s.try_all_on_theta_max();
   if (!s.best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &s.blocking);
   if (s.out_of_time() || s.out_of_iterations) s.complete = false;
@@ -546,7 +547,7 @@ void family_stage(Search& s) {
     if (s.out_of_time() || s.out_of_iterations) s.complete = false;
     walk_in(s, left);
   }
-  s.walk_from_theta_max_slice();
+  s.walk_two_on_theta_max();
   s.try_all_on_theta_max();
 }
 
