@@ -93,3 +93,12 @@ if(PCC_FUZZED_DATA_PROVIDER_DIR)
 else()
   message(STATUS "pcc-ik: no fuzzer/FuzzedDataProvider.h (libclang-rt-14-dev): the corpus replay tests are not built")
 endif()
+
+# The solver's readability rules (functions <= 60 lines, nesting <= 3; issue
+# #22), on its sources, and the checker's own self-test (it can fail).
+find_program(PCC_PYTHON3 python3 REQUIRED)
+file(GLOB _pcc_solver_sources ${PROJECT_SOURCE_DIR}/src/solver/*.cpp ${PROJECT_SOURCE_DIR}/src/solver/*.hpp)
+add_test(NAME solver_structure COMMAND ${PCC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_solver_structure.py
+                                       ${_pcc_solver_sources})
+add_test(NAME solver_structure_self_test COMMAND ${PCC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/check_solver_structure.py
+                                                 --self-test)

@@ -234,6 +234,63 @@ Vec9 with_lengths(const Problem& p, const double theta[3], const double phi[3], 
 
 }  // namespace
 
+namespace {
+
+// A cell of the (phi_1, phi_3) grid whose corners' values f holds a root:
+// both equations change sign across it, the second without a wrap.
+bool cell_holds_root(const Vec2 (&f)[4]) {
+  bool changes[2], wraps = false;
+  for (int e = 0; e < 2; ++e) {
+    double lo = f[0](e), hi = f[0](e);
+    for (const Vec2& v : f) lo = std::min(lo, v(e)), hi = std::max(hi, v(e));
+    changes[e] = lo <= 0.0 && hi >= 0.0;
+    if (e == 1) wraps = hi - lo > M_PI;
+  }
+  return changes[0] && changes[1] && !wraps;
+}
+
+// Newton on the two orientation equations from z (a cell's centre; central
+// differences: the equations are smooth and cheap), each step kept within
+// the cell size h. True when z ends on a root (phi_2 set).
+bool newton_on_orientation(const Problem& p, const Mat3& R_goal, double h, Vec2* z, double* phi2) {
+  Vec2 F = orientation_equations(p, R_goal, (*z)(0), (*z)(1), phi2);
+  for (int it = 0; it < tuning::kCornerNewton && F.cwiseAbs().maxCoeff() > tuning::kCornerRootTolerance; ++it) {
+    Eigen::Matrix2d D;
+    for (int k = 0; k < 2; ++k) {
+      Vec2 dz = Vec2::Zero();
+      dz(k) = tuning::kCornerDifference;
+      const Vec2 fp = orientation_equations(p, R_goal, (*z)(0) + dz(0), (*z)(1) + dz(1), nullptr);
+      const Vec2 fm = orientation_equations(p, R_goal, (*z)(0) - dz(0), (*z)(1) - dz(1), nullptr);
+      D.col(k) = (fp - fm) / (2.0 * tuning::kCornerDifference);
+      D(1, k) = wrap_angle(fp(1) - fm(1)) / (2.0 * tuning::kCornerDifference);
+    }
+    if (!(std::abs(D.determinant()) > 0.0)) break;
+    const Vec2 step = -D.inverse() * F;
+    *z += step.cwiseMax(Vec2::Constant(-h)).cwiseMin(Vec2::Constant(h));
+    F = orientation_equations(p, R_goal, (*z)(0), (*z)(1), phi2);
+  }
+  return F.cwiseAbs().maxCoeff() <= tuning::kCornerRootTolerance;
+}
+
+// The corner configuration of the root (phi_1, phi_2, phi_3) offered to out
+// when it is exact, within every limit and not found before (adjacent cells
+// find one root each). True when it was new.
+bool offer_corner(const Problem& p, const Vec9& x_anchor, const Frame& goal, const Vec2& z, double phi2,
+                  Best<tuning::kCornerRoots>* out) {
+  const double theta[3] = {p.seg[0].theta_max, p.seg[1].theta_max, p.seg[2].theta_max};
+  const double phi[3] = {z(0), phi2, z(1)};
+  const Vec9 x = with_lengths(p, theta, phi, goal);
+  Evaluation ev;
+  evaluate(x, goal, &ev, false);
+  if (!exact_within(ev.position_error, ev.orientation_error) || violation(p, x) > tuning::kWithinLimits) return false;
+  for (int k = 0; k < out->count; ++k)
+    if ((out->x[k] - x).cwiseAbs().maxCoeff() <= tuning::kSameSolution) return false;
+  out->offer(x, cost_x(p, x, x_anchor));
+  return true;
+}
+
+}  // namespace
+
 int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& goal, Best<tuning::kCornerRoots>* out,
                          std::int64_t deadline_ns) noexcept {
   for (int i = 0; i < kNumSegments; ++i)
@@ -241,57 +298,18 @@ int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& go
   constexpr int G = tuning::kCornerGrid;
   constexpr double h = 2.0 * M_PI / G;
   int found = 0;
-  // The grid's values, one row of cells at a time (a cell whose corners'
-  // two equations both change sign, with no wrap of the second between
-  // them, holds a root; Newton from its centre finds it).
+  // The grid's values, one row of cells at a time; Newton from the centre
+  // of each cell that holds a root finds it.
   std::array<Vec2, G + 1> below{}, above{};
   for (int a = 0; a <= G; ++a) below[a] = orientation_equations(p, goal.R, -M_PI + a * h, -M_PI, nullptr);
-  for (int b = 0; b < G; ++b) {
-    if (past_deadline(deadline_ns)) break;
+  for (int b = 0; b < G && !past_deadline(deadline_ns); ++b) {
     for (int a = 0; a <= G; ++a) above[a] = orientation_equations(p, goal.R, -M_PI + a * h, -M_PI + (b + 1) * h, nullptr);
     for (int a = 0; a < G; ++a) {
       const Vec2 f[4] = {below[a], below[a + 1], above[a], above[a + 1]};
-      bool changes[2], wraps = false;
-      for (int e = 0; e < 2; ++e) {
-        double lo = f[0](e), hi = f[0](e);
-        for (const Vec2& v : f) lo = std::min(lo, v(e)), hi = std::max(hi, v(e));
-        changes[e] = lo <= 0.0 && hi >= 0.0;
-        if (e == 1) wraps = hi - lo > M_PI;
-      }
-      if (!changes[0] || !changes[1] || wraps) continue;
-      // Newton on the two equations (central differences: the equations are
-      // smooth and cheap), from the cell's centre.
+      if (!cell_holds_root(f)) continue;
       Vec2 z(-M_PI + (a + 0.5) * h, -M_PI + (b + 0.5) * h);
       double phi2 = 0.0;
-      Vec2 F = orientation_equations(p, goal.R, z(0), z(1), &phi2);
-      for (int it = 0; it < tuning::kCornerNewton && F.cwiseAbs().maxCoeff() > tuning::kCornerRootTolerance; ++it) {
-        Eigen::Matrix2d D;
-        for (int k = 0; k < 2; ++k) {
-          Vec2 dz = Vec2::Zero();
-          dz(k) = tuning::kCornerDifference;
-          const Vec2 fp = orientation_equations(p, goal.R, z(0) + dz(0), z(1) + dz(1), nullptr);
-          const Vec2 fm = orientation_equations(p, goal.R, z(0) - dz(0), z(1) - dz(1), nullptr);
-          D.col(k) = (fp - fm) / (2.0 * tuning::kCornerDifference);
-          D(1, k) = wrap_angle(fp(1) - fm(1)) / (2.0 * tuning::kCornerDifference);
-        }
-        const double det = D.determinant();
-        if (!(std::abs(det) > 0.0)) break;
-        const Vec2 step = -D.inverse() * F;
-        z += step.cwiseMax(Vec2::Constant(-h)).cwiseMin(Vec2::Constant(h));  // stay near the cell
-        F = orientation_equations(p, goal.R, z(0), z(1), &phi2);
-      }
-      if (!(F.cwiseAbs().maxCoeff() <= tuning::kCornerRootTolerance)) continue;
-      const double theta[3] = {p.seg[0].theta_max, p.seg[1].theta_max, p.seg[2].theta_max};
-      const double phi[3] = {z(0), phi2, z(1)};
-      const Vec9 x = with_lengths(p, theta, phi, goal);
-      Evaluation ev;
-      evaluate(x, goal, &ev, false);
-      if (!exact_within(ev.position_error, ev.orientation_error) || violation(p, x) > tuning::kWithinLimits) continue;
-      bool seen = false;  // adjacent cells find one root each
-      for (int k = 0; k < out->count && !seen; ++k) seen = (out->x[k] - x).cwiseAbs().maxCoeff() <= tuning::kSameSolution;
-      if (seen) continue;
-      ++found;
-      out->offer(x, cost_x(p, x, x_anchor));
+      if (newton_on_orientation(p, goal.R, h, &z, &phi2) && offer_corner(p, x_anchor, goal, z, phi2, out)) ++found;
     }
     below = above;
   }
@@ -327,41 +345,63 @@ double antipodal(const Mat3& M) {
 
 }  // namespace
 
+namespace {
+
+// phi_a in [lo, hi] where the antipodal equation of segment f's rotation
+// changes sign along a grid row (phi_b fixed), by bisection; lo_value is
+// its value at lo.
+double bisect_to_curve(const Problem& p, const Mat3& R_goal, int f, double lo, double hi, double phi_b,
+                       double lo_value) {
+  for (int it = 0; it < tuning::kCornerBisections; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    const double v = antipodal(free_rotation(p, R_goal, f, mid, phi_b));
+    if ((v <= 0.0) == (lo_value <= 0.0)) lo = mid; else hi = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+// The configuration of the curve point (phi_a, phi_b): segments a and b on
+// theta_max, segment f's bend read off its rotation, the lengths from the
+// position.
+Vec9 on_two_theta_max(const Problem& p, const Frame& goal, int f, double phi_a, double phi_b) {
+  const int a = f == 0 ? 1 : 0, b = f == 2 ? 1 : 2;
+  const Mat3 M = free_rotation(p, goal.R, f, phi_a, phi_b);
+  double theta[3], phi[3];
+  theta[a] = p.seg[a].theta_max, theta[b] = p.seg[b].theta_max;
+  phi[a] = phi_a, phi[b] = phi_b;
+  theta[f] = std::atan2(std::hypot(M(0, 2), M(1, 2)), M(2, 2));
+  phi[f] = std::atan2(M(1, 2), M(0, 2));
+  return with_lengths(p, theta, phi, goal);
+}
+
+// One grid row (phi_b fixed) of segment f's curves: each crossing bisected,
+// its configuration offered to nearest by its violation.
+void scan_row(const Problem& p, const Frame& goal, int f, double phi_b, Best<tuning::kPinnedSeeds>* nearest) {
+  constexpr double h = 2.0 * M_PI / tuning::kCornerGrid;
+  double prev = antipodal(free_rotation(p, goal.R, f, -M_PI, phi_b));
+  for (int i = 1; i <= tuning::kCornerGrid; ++i) {
+    const double phi_a = -M_PI + i * h;
+    const double now = antipodal(free_rotation(p, goal.R, f, phi_a, phi_b));
+    const bool crossing = (prev <= 0.0) != (now <= 0.0) && std::abs(now - prev) < M_PI;  // not a wrap
+    const double lo_value = prev;
+    prev = now;
+    if (!crossing) continue;
+    const Vec9 x = on_two_theta_max(p, goal, f, bisect_to_curve(p, goal.R, f, phi_a - h, phi_a, phi_b, lo_value), phi_b);
+    if (x.allFinite()) nearest->offer(x, violation(p, x));
+  }
+}
+
+}  // namespace
+
 void corner_two_on_theta_max(const Problem& p, const Frame& goal, Best<tuning::kPinnedSeeds>* nearest,
                              std::int64_t deadline_ns) noexcept {
-  constexpr int G = tuning::kCornerGrid;
-  constexpr double h = 2.0 * M_PI / G;
+  constexpr double h = 2.0 * M_PI / tuning::kCornerGrid;
   for (int f = 0; f < kNumSegments; ++f) {
     const int a = f == 0 ? 1 : 0, b = f == 2 ? 1 : 2;
     if (!(std::sin(p.seg[a].theta_max) > 0.0) || !(std::sin(p.seg[b].theta_max) > 0.0)) continue;
-    for (int j = 0; j < G; ++j) {
+    for (int j = 0; j < tuning::kCornerGrid; ++j) {
       if (past_deadline(deadline_ns)) return;
-      const double phi_b = -M_PI + (j + 0.5) * h;
-      double prev = antipodal(free_rotation(p, goal.R, f, -M_PI, phi_b));
-      for (int i = 1; i <= G; ++i) {
-        const double phi_a = -M_PI + i * h;
-        const double now = antipodal(free_rotation(p, goal.R, f, phi_a, phi_b));
-        const bool crossing = (prev <= 0.0) != (now <= 0.0) && std::abs(now - prev) < M_PI;  // not a wrap
-        const double lo_value = prev;
-        prev = now;
-        if (!crossing) continue;
-        // Bisection along the row to the curve.
-        double lo = phi_a - h, hi = phi_a;
-        for (int it = 0; it < tuning::kCornerBisections; ++it) {
-          const double mid = 0.5 * (lo + hi);
-          const double v = antipodal(free_rotation(p, goal.R, f, mid, phi_b));
-          if ((v <= 0.0) == (lo_value <= 0.0)) lo = mid; else hi = mid;
-        }
-        const double phi_at = 0.5 * (lo + hi);
-        const Mat3 M = free_rotation(p, goal.R, f, phi_at, phi_b);
-        double theta[3], phi[3];
-        theta[a] = p.seg[a].theta_max, theta[b] = p.seg[b].theta_max;
-        phi[a] = phi_at, phi[b] = phi_b;
-        theta[f] = std::atan2(std::hypot(M(0, 2), M(1, 2)), M(2, 2));
-        phi[f] = std::atan2(M(1, 2), M(0, 2));
-        const Vec9 x = with_lengths(p, theta, phi, goal);
-        if (x.allFinite()) nearest->offer(x, violation(p, x));
-      }
+      scan_row(p, goal, f, -M_PI + (j + 0.5) * h, nearest);
     }
   }
 }

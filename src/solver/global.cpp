@@ -244,20 +244,33 @@ void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::in
   }
 }
 
-void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
-                            int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
-                            int* iterations, Seeds seeds_for) noexcept {
+namespace {
+
+// What the enumeration runs on, derived from p once per call. Root finding
+// ignores theta_max (relaxed: a root beyond it is a solution outside the
+// limits, and Newton may pass there on its way to one inside); the walker
+// has free lengths (0.3x to 3x nominal), a metric that weighs lengths far
+// above bending, and no limits but those; the sampler places tip 2 where
+// segments 2 and 3 are within the walker's lengths (a member's lengths miss
+// the fixed ones; the walk brings them there).
+struct Enumeration {
+  const Problem& p;
+  const Vec9& x_prev;
+  const Frame& goal;
+  std::int64_t deadline_ns;
+  int max_iterations_total;
+  Problem relaxed, walker, sampler;
   // An SQP run's cap within what is left of the iteration budget.
-  auto cap = [&](int wanted) { return std::min(wanted, max_iterations_total - *iterations); };
-  // Root finding ignores theta_max (a root beyond it is a solution outside
-  // the limits, and Newton may pass there on its way to one inside).
-  Problem relaxed = p;
-  for (auto& l : relaxed.seg) l.theta_max = tuning::kRelaxedThetaMax;
-  relaxed.limits.n_rows = 0;  // no actuator limits
-  build_segment_limits(&relaxed);
-  // The walker: the same robot with free lengths (0.3x to 3x nominal), a
-  // metric that weighs lengths far above bending, and no limits but those.
-  Problem walker = relaxed;
+  int cap(int wanted, const int* iterations) const { return std::min(wanted, max_iterations_total - *iterations); }
+};
+
+void derive_problems(Enumeration* e) {
+  e->relaxed = e->p;
+  for (auto& l : e->relaxed.seg) l.theta_max = tuning::kRelaxedThetaMax;
+  e->relaxed.limits.n_rows = 0;  // no actuator limits
+  build_segment_limits(&e->relaxed);
+  Problem& walker = e->walker;
+  walker = e->relaxed;
   for (int i = 0; i < kNumSegments; ++i) {
     SegmentLimits& l = walker.seg[i];
     l.length_min = tuning::kWalkLengthMin * l.length_nominal;
@@ -269,79 +282,103 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   walker.all_fixed = false;
   walker.w_inv = walker.w.cwiseInverse();
   build_segment_limits(&walker);
-  // Seeds: the members whose lengths are nearest the fixed ones.
+  e->sampler = e->relaxed;
+  e->sampler.seg[1].length_max = walker.seg[1].length_max;
+  e->sampler.seg[2].length_max = walker.seg[2].length_max;
+  build_segment_limits(&e->sampler);
+}
+
+// How far member x's lengths are from the fixed ones (scaled); for an
+// answer also how far it is beyond the real theta_max: the sample set spans
+// the relaxed one (up to 2 pi), and on a stiff segment most of it lies
+// beyond the limit, where roots are found but not answers.
+double seed_miss(const Problem& p, const Vec9& x, Seeds seeds_for) {
+  double miss = 0.0;
+  for (int i = 0; i < kNumSegments; ++i) {
+    miss += std::abs(x(3 * i + 2) - p.seg[i].length_min) / p.seg[i].length_nominal;
+    if (seeds_for == Seeds::kAnswer) miss += std::max(0.0, x.segment<2>(3 * i).norm() - p.seg[i].theta_max);
+  }
+  return miss;
+}
+
+// Root x (exact, from Newton) added to roots unless it is known. A root on a
+// limit (a segment at theta_max, the generator of many targets) comes out of
+// Newton a rounding error beyond it: projected onto the limits, it is within
+// them and still exact.
+void add_root(const Problem& p, const Frame& goal, const Vec9& x, Roots* roots) {
+  for (int m = 0; m < roots->count; ++m)
+    if ((roots->x[m] - x).cwiseAbs().maxCoeff() < tuning::kSameSolution) return;
+  if (roots->count >= kMaxInextensibleSolutions) return;
+  Vec9 x_root = x;
+  const double beyond = violation(p, x_root);
+  bool within = beyond <= tuning::kWithinLimits;
+  if (!within && beyond <= tuning::kRootOnLimit) {
+    Vec9 x_on = x_root;
+    clamp_to_box(p, &x_on);
+    Evaluation ev_on;
+    evaluate(x_on, goal, &ev_on, false);
+    if (violation(p, x_on) <= tuning::kWithinLimits && exact_within(ev_on.position_error, ev_on.orientation_error))
+      x_root = x_on, within = true;
+  }
+  roots->x[roots->count] = x_root;
+  roots->within_limits[roots->count] = within;
+  ++roots->count;
+}
+
+// Newton with the lengths fixed from x0, its root added to roots. A family
+// member's lengths miss the fixed ones: it is first walked along the exact
+// family (lengths free, within a wide box) towards its point nearest the
+// fixed lengths, a far larger basin than clamping the lengths at once. The
+// walk need not arrive, only come near enough for Newton
+// (tuning::kWalkIterations). False when the deadline or the iteration cap
+// stopped it.
+bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* iterations, Roots* roots) {
+  if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
+  Vec9 x0 = x_seed;
+  if (is_member) {
+    Vec9 x_fixed = x0;
+    for (int i = 0; i < kNumSegments; ++i) x_fixed(3 * i + 2) = e.p.seg[i].length_min;
+    const Attempt walk = sqp_solve(e.walker, x_fixed, x0, e.goal, Pull::kFromStart,
+                                   e.cap(tuning::kWalkIterations, iterations), e.deadline_ns);
+    *iterations += walk.iterations;
+    if (walk.ev.position_error <= tuning::kSeedResidual) x0 = walk.x;
+    if (e.cap(1, iterations) <= 0) return false;
+  }
+  const Attempt a = sqp_solve(e.relaxed, e.x_prev, x0, e.goal, Pull::kOnceFeasible,
+                              e.cap(2 * e.p.max_iterations, iterations), e.deadline_ns);
+  *iterations += a.iterations;
+  ++roots->tried;
+  if (exact_within(a.ev.position_error, a.ev.orientation_error)) add_root(e.p, e.goal, a.x, roots);
+  return true;
+}
+
+}  // namespace
+
+void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
+                            int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
+                            int* iterations, Seeds seeds_for) noexcept {
+  Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, {}, {}, {}};
+  derive_problems(&e);
+  // Seeds: the members whose lengths are nearest the fixed ones. Isolated
+  // roots lie anywhere on the tip circles: tip 2 is sampled on the whole
+  // circle (the arc window alone missed 5 % of reachable far targets).
   SeedSet seeds;
   seeds.cap = std::clamp(n_seeds, 1, SeedSet::kSize);
-  // Isolated roots lie anywhere on the tip circles: tip 2 is sampled on the
-  // whole circle (the arc window alone missed 5 % of reachable far targets),
-  // where segments 2 and 3 are within the walker's lengths (a member's lengths
-  // miss the fixed ones; the walk below brings them there).
-  Problem sampler = relaxed;
-  sampler.seg[1].length_max = walker.seg[1].length_max;
-  sampler.seg[2].length_max = walker.seg[2].length_max;
-  build_segment_limits(&sampler);
-  roots->complete = for_each_member(sampler, goal, first, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
+  roots->complete = for_each_member(e.sampler, goal, first, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
     ++roots->seen;
-    // Nearest the fixed lengths; for an answer also within the real
-    // theta_max: the sample set spans the relaxed one (up to 2 pi), and on a
-    // stiff segment most of it lies beyond the limit, where roots are found
-    // but not answers.
-    double miss = 0.0;
-    for (int i = 0; i < kNumSegments; ++i) {
-      miss += std::abs(x(3 * i + 2) - p.seg[i].length_min) / p.seg[i].length_nominal;
-      if (seeds_for == Seeds::kAnswer) miss += std::max(0.0, x.segment<2>(3 * i).norm() - p.seg[i].theta_max);
-    }
-    seeds.offer(x, miss);
+    seeds.offer(x, seed_miss(p, x, seeds_for));
   });
-  const int n = std::min(seeds.count, n_seeds);
-  for (int k = first == 0 ? -1 : 0; k < n; ++k) {  // a later pass: the previous configuration ran already
-    if (past_deadline(deadline_ns) || cap(1) <= 0) {
+  // The previous configuration first (the nearest root); a later pass has
+  // run it already.
+  if (first == 0 && !newton_from(e, x_prev, false, iterations, roots)) {
+    roots->complete = false;
+    return;
+  }
+  for (int k = 0; k < std::min(seeds.count, n_seeds); ++k) {
+    if (!newton_from(e, seeds.x[k], true, iterations, roots)) {
       roots->complete = false;
-      break;
+      return;
     }
-    Vec9 x0 = k < 0 ? x_prev : seeds.x[k];  // the previous configuration first: the nearest root
-    if (k >= 0) {
-      // A member's lengths miss the fixed ones. Walk along the exact family
-      // (lengths free, within a wide box) towards its point nearest the fixed
-      // lengths, then Newton with the lengths fixed from there: a far larger
-      // basin than clamping the lengths at once. The walk need not arrive,
-      // only come near enough for Newton (tuning::kWalkIterations).
-      Vec9 x_fixed = x0;
-      for (int i = 0; i < kNumSegments; ++i) x_fixed(3 * i + 2) = p.seg[i].length_min;
-      const Attempt walk = sqp_solve(walker, x_fixed, x0, goal, Pull::kFromStart, cap(tuning::kWalkIterations), deadline_ns);
-      *iterations += walk.iterations;
-      if (walk.ev.position_error <= tuning::kSeedResidual) x0 = walk.x;
-    }
-    if (cap(1) <= 0) {
-      roots->complete = false;
-      break;
-    }
-    const Attempt a = sqp_solve(relaxed, x_prev, x0, goal, Pull::kOnceFeasible, cap(2 * p.max_iterations), deadline_ns);
-    *iterations += a.iterations;
-    ++roots->tried;
-    if (!exact_within(a.ev.position_error, a.ev.orientation_error))
-      continue;
-    bool known = false;
-    for (int m = 0; m < roots->count && !known; ++m)
-      known = (roots->x[m] - a.x).cwiseAbs().maxCoeff() < tuning::kSameSolution;
-    if (known || roots->count >= kMaxInextensibleSolutions) continue;
-    // A root on a limit (a segment at theta_max, the generator of many
-    // targets) comes out of Newton a rounding error beyond it: projected
-    // onto the limits, it is within them and still exact.
-    Vec9 x_root = a.x;
-    const double beyond = violation(p, x_root);
-    bool within = beyond <= tuning::kWithinLimits;
-    if (!within && beyond <= tuning::kRootOnLimit) {
-      Vec9 x_on = x_root;
-      clamp_to_box(p, &x_on);
-      Evaluation ev_on;
-      evaluate(x_on, goal, &ev_on, false);
-      if (violation(p, x_on) <= tuning::kWithinLimits && exact_within(ev_on.position_error, ev_on.orientation_error))
-        x_root = x_on, within = true;
-    }
-    roots->x[roots->count] = x_root;
-    roots->within_limits[roots->count] = within;
-    ++roots->count;
   }
 }
 
