@@ -66,15 +66,15 @@ int tangent_map(const Problem& p, const Vec9& x, const Pins& pins, Eigen::Matrix
       // d b / d phi: b turned by a quarter turn.
       (*T)(c, n) = -x(c + 1);
       (*T)(c + 1, n) = x(c);
-      (*trust)(n++) = tuning::kMaxStepBending_rad / p.seg[i].theta_max;
+      (*trust)(n++) = tuning::kRootStepBending_rad / p.seg[i].theta_max;
     } else {
-      (*trust)(n) = tuning::kMaxStepBending_rad;
+      (*trust)(n) = tuning::kRootStepBending_rad;
       (*T)(c, n++) = 1.0;
-      (*trust)(n) = tuning::kMaxStepBending_rad;
+      (*trust)(n) = tuning::kRootStepBending_rad;
       (*T)(c + 1, n++) = 1.0;
     }
     if (!pins.length[i]) {
-      (*trust)(n) = 1.0 / p.step_scale(c + 2);
+      (*trust)(n) = tuning::kRootStepLengthRel * p.seg[i].length_nominal;
       (*T)(c + 2, n++) = 1.0;
     }
   }

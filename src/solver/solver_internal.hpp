@@ -19,15 +19,26 @@ using Mat69 = Jacobian69;
 namespace tuning {
 constexpr double kAcceptPosition_m = 1e-9;      // the project's exactness bar
 constexpr double kAcceptOrientation_rad = 1e-9;
-constexpr double kMaxStepBending_rad = 0.4;     // trust region per SQP iteration
-constexpr double kMaxStepLengthRel = 0.4;       // of length_nominal
+// The trust region per SQP iteration: a far jump's walk along the solution
+// set takes whole steps of it once kRestoreFrom lets them be restored
+// (docs/benchmarks.md, 2026-12-17: 0.4 / 1e-2 took half steps).
+constexpr double kMaxStepBending_rad = 0.8;
+constexpr double kMaxStepLengthRel = 0.8;       // of length_nominal
+// The root finders' trust region and restoration bar (the inextensible
+// enumeration's walks and Newton runs; the pinned walk's trust region):
+// which root a seed reaches depends on them, and their seeds were chosen at
+// these (with the SQP's 0.8 / 0.1 an inextensible target of the study's
+// short_curl robot lost its only root within the limits).
+constexpr double kRootStepBending_rad = 0.4;
+constexpr double kRootStepLengthRel = 0.4;      // of length_nominal
+constexpr double kRootRestoreFrom = 1e-2;
 constexpr double kConvergedStep = 1e-7;         // a feasible iterate whose next step is below this (trust-region
                                                 // units) is taken as the KKT point: the step is O(distance)
 constexpr int kActiveSetPasses = 8;             // add/release rounds per iteration
 constexpr int kMaxRows = 9;                     // 6 pose rows + at most 3 active general limits
 constexpr int kPullTrials = 6;                  // alpha = 1, 1/2, ... 1/32 on the pull
 constexpr int kDampedTrials = 3;                // then feasibility-only steps, damping x100 each
-constexpr double kRestoreFrom = 1e-2;           // a polish trial this close (scaled residual) is restored ...
+constexpr double kRestoreFrom = 1e-1;           // a polish trial this close (scaled residual) is restored ...
 constexpr int kRestoreSteps = 4;                // ... by at most this many Newton steps
 constexpr double kRegularisation = 1e-14;       // relative to trace: keeps the straight pose's rank-5 A solvable
 constexpr double kRegularisationFallback = 1e-8;
@@ -136,6 +147,7 @@ struct Problem {
   int max_iterations = 30;
   int max_total_iterations = 800;  // over all phases of one solve
   int family_samples = 64;
+  double restore_from = tuning::kRestoreFrom;  // the root finders' problems: kRootRestoreFrom
   double posture_weight = 0.0;       // solver.posture.weight; 0: off
   Vec9 x_posture = Vec9::Zero();     // solver.posture.configuration in bending coordinates
   // Every limit as an object: the segments' from seg (build_segment_limits()

@@ -776,7 +776,7 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
     evaluate(x_try, R.target, trial, ls == 0);
     double res = scaled_residual(p, *trial);
     if (res <= std::max(accept, R.floor)) return Trial{x_try, trial, res, true, ls == 0};
-    if (feasible_now && res <= tuning::kRestoreFrom) {
+    if (feasible_now && res <= p.restore_from) {
       res = restore(R, as, res, &x_try, trial);
       if (res <= R.feasible_bar && cost_x(p, x_try, R.x_prev) < J0 * (1.0 - tuning::kFeasibleDescent))
         return Trial{x_try, trial, res, true, false};
@@ -811,9 +811,9 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
 // iteration's multipliers, the next QP is not needed (after a predictor that
 // was a little off, this saves the second iteration); the full step, this
 // small, from an exact point has converged (the next one would be of its
-// square). True when the run has converged.
+// square). True when the run stops (converged, or at its rounding floor).
 bool converged_after_step(const RunContext& R, const ActiveSet& as, const Step& st, const Trial& t, double taken,
-                          bool with_pull, Attempt* a) {
+                          double res0, bool with_pull, Attempt* a) {
   const bool exact = exact_at(a->ev, R.p.tol_position, R.p.tol_orientation);
   if (R.run == Run::kWarmStart && with_pull && exact) {
     Certificate c;
@@ -826,11 +826,17 @@ bool converged_after_step(const RunContext& R, const ActiveSet& as, const Step& 
       return true;
     }
   }
-  if (t.taken_full && taken < tuning::kConvergedStep * tuning::kTinyFullStep && exact) {
+  if (!(t.taken_full && taken < tuning::kConvergedStep * tuning::kTinyFullStep)) return false;
+  if (exact) {
     a->converged = true;
     return true;
   }
-  return false;
+  // At the rounding floor: exact to the acceptance bar, and the step no
+  // longer lowers the residual (the tolerances are finer than this
+  // configuration's FK resolves: iterating on only repeats the step, to the
+  // iteration cap). The run stops there, not converged: no KKT test ran.
+  return with_pull && !(t.res < tuning::kResidualDecrease * res0) &&
+         exact_within(a->ev.position_error, a->ev.orientation_error);
 }
 
 // The end of a run: feasible (exact to the acceptance bar, within limits),
@@ -917,7 +923,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       a.x = t.x;
       a.ev = *t.ev;
     }
-    if (converged_after_step(R, as, st, t, taken, with_pull, &a)) {
+    if (converged_after_step(R, as, st, t, taken, res0, with_pull, &a)) {
       a.iterations = it + 1;
       break;
     }
