@@ -24,21 +24,23 @@ constexpr double kAcceptOrientation_rad = 1e-9;
 // (docs/benchmarks.md, 2026-12-17: 0.4 / 1e-2 took half steps).
 constexpr double kMaxStepBending_rad = 0.8;
 constexpr double kMaxStepLengthRel = 0.8;       // of length_nominal
-// The root finders' trust region and restoration bar (the inextensible
-// enumeration's walks and Newton runs; the pinned walk's trust region):
-// which root a seed reaches depends on them, and their seeds were chosen at
-// these (with the SQP's 0.8 / 0.1 an inextensible target of the study's
-// short_curl robot lost its only root within the limits).
+// The root finders' trust region (the inextensible enumeration's walks and
+// Newton runs, the pinned walk) and their restoration bar, kRestoreFromShort
+// on every trial: which root a seed reaches depends on both, and their seeds
+// were chosen at these (with the SQP's 0.8 / 1e-1 an inextensible target of
+// the study's short_curl robot lost its only root within the limits).
 constexpr double kRootStepBending_rad = 0.4;
 constexpr double kRootStepLengthRel = 0.4;      // of length_nominal
-constexpr double kRootRestoreFrom = 1e-2;
 constexpr double kConvergedStep = 1e-7;         // a feasible iterate whose next step is below this (trust-region
                                                 // units) is taken as the KKT point: the step is O(distance)
 constexpr int kActiveSetPasses = 8;             // add/release rounds per iteration
 constexpr int kMaxRows = 9;                     // 6 pose rows + at most 3 active general limits
 constexpr int kPullTrials = 6;                  // alpha = 1, 1/2, ... 1/32 on the pull
 constexpr int kDampedTrials = 3;                // then feasibility-only steps, damping x100 each
-constexpr double kRestoreFrom = 1e-1;           // a polish trial this close (scaled residual) is restored ...
+constexpr double kRestoreFrom = 1e-1;           // the full step of a pull this close (scaled residual) is restored,
+constexpr double kRestoreFromShort = 1e-2;      // a shorter trial this close: a run that is not converging (an
+                                                // unreachable target's warm start) restores at most once more per
+                                                // iteration than with 1e-2 alone (the tick's worst case)
 constexpr int kRestoreSteps = 4;                // ... by at most this many Newton steps
 constexpr double kRegularisation = 1e-14;       // relative to trace: keeps the straight pose's rank-5 A solvable
 constexpr double kRegularisationFallback = 1e-8;
@@ -147,7 +149,7 @@ struct Problem {
   int max_iterations = 30;
   int max_total_iterations = 800;  // over all phases of one solve
   int family_samples = 64;
-  double restore_from = tuning::kRestoreFrom;  // the root finders' problems: kRootRestoreFrom
+  double restore_from = tuning::kRestoreFrom;  // the full step's bar; the root finders' problems: kRestoreFromShort
   double posture_weight = 0.0;       // solver.posture.weight; 0: off
   Vec9 x_posture = Vec9::Zero();     // solver.posture.configuration in bending coordinates
   // Every limit as an object: the segments' from seg (build_segment_limits()

@@ -776,7 +776,7 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
     evaluate(x_try, R.target, trial, ls == 0);
     double res = scaled_residual(p, *trial);
     if (res <= std::max(accept, R.floor)) return Trial{x_try, trial, res, true, ls == 0};
-    if (feasible_now && res <= p.restore_from) {
+    if (feasible_now && res <= (ls == 0 ? p.restore_from : tuning::kRestoreFromShort)) {
       res = restore(R, as, res, &x_try, trial);
       if (res <= R.feasible_bar && cost_x(p, x_try, R.x_prev) < J0 * (1.0 - tuning::kFeasibleDescent))
         return Trial{x_try, trial, res, true, false};
