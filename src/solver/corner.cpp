@@ -178,8 +178,9 @@ Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, cons
 // and Newton's step does not care how an equation is scaled.
 namespace {
 
-Mat3 rotation_of(double theta, double phi) { return segment_transform(SegmentParams{theta, phi, 1.0}).R; }
-Vec3 unit_translation(double theta, double phi) { return segment_transform(SegmentParams{theta, phi, 1.0}).p; }
+// A segment of unit length bent (theta, phi): its rotation, and its tip, which scales with the length.
+Frame unit_segment(double theta, double phi) { return segment_transform(SegmentParams{theta, phi, 1.0}); }
+Mat3 rotation_of(double theta, double phi) { return unit_segment(theta, phi).R; }
 
 double wrap_angle(double a) { return std::remainder(a, 2.0 * M_PI); }
 
@@ -198,12 +199,12 @@ Vec2 orientation_equations(const Problem& p, const Mat3& R_goal, double phi1, do
 // and a length a rounding error beyond a bound is put on it (the caller
 // checks that the result is exact).
 Vec9 with_lengths(const Problem& p, const double theta[3], const double phi[3], const Frame& goal) {
-  const Mat3 R1 = rotation_of(theta[0], phi[0]);
-  const Mat3 R12 = R1 * rotation_of(theta[1], phi[1]);
+  const Frame S1 = unit_segment(theta[0], phi[0]), S2 = unit_segment(theta[1], phi[1]),
+              S3 = unit_segment(theta[2], phi[2]);
   Mat3 C;
-  C.col(0) = unit_translation(theta[0], phi[0]);
-  C.col(1) = R1 * unit_translation(theta[1], phi[1]);
-  C.col(2) = R12 * unit_translation(theta[2], phi[2]);
+  C.col(0) = S1.p;
+  C.col(1) = S1.R * S2.p;
+  C.col(2) = (S1.R * S2.R) * S3.p;
   Vec3 rhs = goal.p, L = Vec3::Zero();
   Eigen::Matrix<double, 3, 3> free_columns = Eigen::Matrix3d::Zero();
   int n_free = 0;
@@ -231,10 +232,6 @@ Vec9 with_lengths(const Problem& p, const double theta[3], const double phi[3], 
   }
   return x;
 }
-
-}  // namespace
-
-namespace {
 
 // A cell of the (phi_1, phi_3) grid whose corners' values f holds a root:
 // both equations change sign across it, the second without a wrap.
@@ -316,7 +313,6 @@ int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& go
   return found;
 }
 
-
 // ---- two segments on theta_max ----------------------------------------------
 // With segments a and b on theta_max and the third, f, free, the
 // orientation is one equation in the directions (phi_a, phi_b): the product
@@ -328,10 +324,16 @@ int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& go
 // position. Points of the curves nearest the limits seed the pinned walk.
 namespace {
 
+// The two segments on theta_max when segment f is free (a < b).
+struct OnThetaMax {
+  int a, b;
+};
+OnThetaMax on_theta_max(int f) { return {f == 0 ? 1 : 0, f == 2 ? 1 : 2}; }
+
 // Segment f's rotation for the directions (phi_a, phi_b) of the two on
-// theta_max (a < b, the segments other than f), from R_1 R_2 R_3 = R*.
+// theta_max (on_theta_max(f)), from R_1 R_2 R_3 = R*.
 Mat3 free_rotation(const Problem& p, const Mat3& R_goal, int f, double phi_a, double phi_b) {
-  const int a = f == 0 ? 1 : 0, b = f == 2 ? 1 : 2;
+  const auto [a, b] = on_theta_max(f);
   const Mat3 Ra = rotation_of(p.seg[a].theta_max, phi_a), Rb = rotation_of(p.seg[b].theta_max, phi_b);
   if (f == 0) return R_goal * Rb.transpose() * Ra.transpose();  // R_1 = R* R_3^T R_2^T
   if (f == 1) return Ra.transpose() * R_goal * Rb.transpose();  // R_2 = R_1^T R* R_3^T
@@ -342,10 +344,6 @@ Mat3 free_rotation(const Problem& p, const Mat3& R_goal, int f, double phi_a, do
 double antipodal(const Mat3& M) {
   return wrap_angle(std::atan2(M(1, 2), M(0, 2)) - std::atan2(-M(2, 1), -M(2, 0)));
 }
-
-}  // namespace
-
-namespace {
 
 // phi_a in [lo, hi] where the antipodal equation of segment f's rotation
 // changes sign along a grid row (phi_b fixed), by bisection; lo_value is
@@ -364,7 +362,7 @@ double bisect_to_curve(const Problem& p, const Mat3& R_goal, int f, double lo, d
 // theta_max, segment f's bend read off its rotation, the lengths from the
 // position.
 Vec9 on_two_theta_max(const Problem& p, const Frame& goal, int f, double phi_a, double phi_b) {
-  const int a = f == 0 ? 1 : 0, b = f == 2 ? 1 : 2;
+  const auto [a, b] = on_theta_max(f);
   const Mat3 M = free_rotation(p, goal.R, f, phi_a, phi_b);
   double theta[3], phi[3];
   theta[a] = p.seg[a].theta_max, theta[b] = p.seg[b].theta_max;
@@ -397,7 +395,7 @@ void corner_two_on_theta_max(const Problem& p, const Frame& goal, Best<tuning::k
                              std::int64_t deadline_ns) noexcept {
   constexpr double h = 2.0 * M_PI / tuning::kCornerGrid;
   for (int f = 0; f < kNumSegments; ++f) {
-    const int a = f == 0 ? 1 : 0, b = f == 2 ? 1 : 2;
+    const auto [a, b] = on_theta_max(f);
     if (!(std::sin(p.seg[a].theta_max) > 0.0) || !(std::sin(p.seg[b].theta_max) > 0.0)) continue;
     for (int j = 0; j < tuning::kCornerGrid; ++j) {
       if (past_deadline(deadline_ns)) return;

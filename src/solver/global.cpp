@@ -266,9 +266,7 @@ struct Enumeration {
 
 void derive_problems(Enumeration* e) {
   e->relaxed = e->p;
-  for (int i = 0; i < kNumSegments; ++i)  // the root finders' trust region
-    e->relaxed.step_scale.segment<3>(3 * i) << 1.0 / tuning::kRootStepBending_rad, 1.0 / tuning::kRootStepBending_rad,
-        1.0 / (tuning::kRootStepLengthRel * e->p.seg[i].length_nominal);
+  set_trust_region(&e->relaxed, tuning::kRootStepBending_rad, tuning::kRootStepLengthRel);
   e->relaxed.restore_from = tuning::kRestoreFromShort;
   for (auto& l : e->relaxed.seg) l.theta_max = tuning::kRelaxedThetaMax;
   e->relaxed.limits.n_rows = 0;  // no actuator limits

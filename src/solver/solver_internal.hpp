@@ -160,6 +160,9 @@ struct Problem {
 Problem make_problem(const RobotModel& m, const SolverOptions& o, const ActuatorModel& a);
 /// Problem::limits' length and theta_max limits from seg (the actuator rows stay).
 void build_segment_limits(Problem* p) noexcept;
+/// Problem::step_scale for a trust region of bending_rad per bending
+/// coordinate and length_rel x length_nominal per length (from seg).
+void set_trust_region(Problem* p, double bending_rad, double length_rel) noexcept;
 
 /// FK of x, the residual r = (p - p*, log(R R*^T)) and (when asked) its
 /// Jacobian A (spatial).

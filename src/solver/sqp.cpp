@@ -72,13 +72,12 @@ Problem make_problem(const RobotModel& m, const SolverOptions& o, const Actuator
     const SegmentLimits& l = m.segments[i];
     const double ln = l.length_nominal;
     p.w.segment<3>(3 * i) << o.weights.bending, o.weights.bending, o.weights.length / (ln * ln);
-    p.step_scale.segment<3>(3 * i) << 1.0 / tuning::kMaxStepBending_rad, 1.0 / tuning::kMaxStepBending_rad,
-        1.0 / (tuning::kMaxStepLengthRel * ln);
     p.fixed_length[i] = l.length_min >= l.length_max;
     reach_nominal += ln;
     p.reach_max += l.length_max;
   }
   p.w_inv = p.w.cwiseInverse();
+  set_trust_region(&p, tuning::kMaxStepBending_rad, tuning::kMaxStepLengthRel);
   p.all_fixed = p.fixed_length[0] && p.fixed_length[1] && p.fixed_length[2];
   p.row_scale = 1.0 / reach_nominal;
   for (int j = 0; j < act.count; ++j) {
@@ -113,6 +112,11 @@ void build_segment_limits(Problem* p) noexcept {
     L.length_max[i] = LengthMax{i, l.length_max, l.length_nominal};
     L.theta[i] = ThetaNorm{i, l.theta_max};
   }
+}
+
+void set_trust_region(Problem* p, double bending_rad, double length_rel) noexcept {
+  for (int i = 0; i < kNumSegments; ++i)
+    p->step_scale.segment<3>(3 * i) << 1.0 / bending_rad, 1.0 / bending_rad, 1.0 / (length_rel * p->seg[i].length_nominal);
 }
 
 double cost_x(const Problem& p, const Vec9& x, const Vec9& x_prev) noexcept {
