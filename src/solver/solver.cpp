@@ -216,6 +216,7 @@ struct Search {
   bool complete = true;       // the search saw everything it was meant to (not cut by the budget or the cap)
   bool global_stage_due = false;  // the only phase the budget stops (the warm start is not cut by it)
   bool out_of_iterations = false;
+  int polishes = 0;  // SQP runs of the global stage so far
   // The warm start's published form, checked once (Run::kWarmStart leaves
   // the FK of its last, tiny step to it) and kept for the publish when it
   // stays the answer.
@@ -240,10 +241,18 @@ struct Search {
     res.solve_ns = detail::now_ns() - t0;
     return res;
   }
+  // A candidate after the stage's first whose J is beyond kPolishCostRatio
+  // times the best answer's is not polished: its walk downhill rarely ends
+  // below that answer (docs/benchmarks.md).
+  bool worth_polishing(const Vec9& x0) const {
+    return polishes == 0 || !best.feasible || detail::cost_x(p, x0, x_anchor) <= tuning::kPolishCostRatio * best.cost;
+  }
   // An SQP run from a candidate of the global stage (max_iterations times
   // `runs` iterations), kept when it is better. A run that arrives at the
   // best converged answer stops there (it would only reach it again).
   void polish(const Vec9& x0, Pull pull, int runs, detail::Run run = detail::Run::kSearch) {
+    if (!worth_polishing(x0)) return;
+    ++polishes;
     const int n = cap(runs * p.max_iterations);
     if (n <= 0) {
       out_of_iterations = true;

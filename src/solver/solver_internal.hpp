@@ -74,6 +74,11 @@ constexpr int kPolishInfeasible = 2;            // least-violation members polis
 // default robot) the least-change branch is often reached only from outside
 // (what they buy and cost: docs/benchmarks.md).
 constexpr int kPolishInfeasibleMore = 6;
+// A candidate of the global stage (after its first) whose J is above this
+// times the best answer's is not polished: on 200 far
+// jumps none of the 514 such polishes lowered J, and they were about 40 % of
+// the polish iterations (docs/benchmarks.md).
+constexpr double kPolishCostRatio = 2.0;
 constexpr int kInextensibleSeeds = 6;           // roots tried per solve (all-inextensible robots)
 // Iterations of the walk along the family that brings a seed's lengths near
 // the fixed ones before Newton: Newton needs only a nearby start
