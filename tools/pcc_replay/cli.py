@@ -265,8 +265,6 @@ def main(argv=None):
             cand = report.load_recording(args.candidate, settings)
             r = compare.compare(base, cand, settings.segments)
             print(compare.format_table(r))
-            if args.json:
-                compare.write_json(r, args.json)
             if args.plot:
                 for f in compare.plot(r, base, cand, args.plot):
                     print(f"plot: {f}")
@@ -285,6 +283,9 @@ def main(argv=None):
                 max_l = max(max_l, settings.max_length_rate * span)
                 print(f"motion caps: answers compared within {args.timing_ticks:g} ticks of motion "
                       f"plus the runs' target timing difference of {late * 1e3:.2f} ms ({max_b:.3g} rad, {max_l:.3g} m)")
+                r["timing_tolerance"] = {"timing_difference_s": late, "bending_rad": max_b, "length_m": max_l}
+            if args.json:
+                compare.write_json(r, args.json)
             failures = compare.gates(r, max_b, max_l, args.max_status_changes,
                                      args.max_p50_increase_us, args.max_p99_increase_us, args.max_deadline_changes)
             for f in failures:

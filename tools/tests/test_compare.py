@@ -12,6 +12,12 @@ from test_report import write_recording
 from pcc_replay import compare, report
 
 
+# [s] Two runs whose target timing differs by more than this (10 periods of
+# the 200 Hz streams here) had a stall: a comparison with motion caps widens
+# its tolerance by it.
+MAX_TIMING_DIFFERENCE_S = 0.05
+
+
 def run_compare(*args):
     return subprocess.run([sys.executable, "-m", "pcc_replay.cli", "compare", *map(str, args)],
                           capture_output=True, text=True, cwd=str(REPO / "tools"), timeout=120)
@@ -171,10 +177,17 @@ def test_with_the_shipped_motion_caps_two_runs_pass_and_a_planted_change_fails(t
         lambda k: (run(base_cfg, tmp_path / f"a{k}", 7746), run(base_cfg, tmp_path / f"b{k}", 7747)), base_cfg, tmp_path,
         extra=("--timing-ticks", 6))
     assert "motion caps: answers compared within 6 ticks of motion" in p.stdout
-    c = run(planted, tmp_path / "planted", 7748)
-    p = run_compare(a, c, "--config", base_cfg, "--json", tmp_path / "planted.json")
+    # The tolerance grows with the runs' difference in timing: a stall of one
+    # run on a busy machine (285 ms once, beside a build) widens it to 2.9 rad
+    # and swallows the plant. Such a planted run is made again, up to three
+    # times; a comparison within a normal timing difference must fail.
+    for attempt in range(3):
+        c = run(planted, tmp_path / f"planted{attempt}", 7748)
+        p = run_compare(a, c, "--config", base_cfg, "--json", tmp_path / "planted.json")
+        r = json.loads((tmp_path / "planted.json").read_text())
+        if p.returncode == 1 or r.get("timing_tolerance", {}).get("timing_difference_s", 0.0) <= MAX_TIMING_DIFFERENCE_S:
+            break
     assert p.returncode == 1, p.stdout
-    r = json.loads((tmp_path / "planted.json").read_text())
     # The tighter limit moves the answers (segments 2 and 3 bend instead) far
     # beyond the timing tolerance, or refuses targets.
     assert "pcc-replay: regression" in p.stderr
