@@ -427,6 +427,33 @@ TEST(Solver, TracksTrajectoriesAlongLimitCornersWithLeastChangeSteps) {
   EXPECT_EQ(inx.worse_than_reference, 0);
 }
 
+// A search whose last run was given the last of max_total_iterations was cut
+// by the cap even when no run after it was refused: it must not claim that no
+// solution exists. The target is reachable within the limits (segments 1 and
+// 3 on theta_max, segment 2 within 0.0021 rad of it, every length at
+// length_min: a corner the search does not find within the default 800
+// iterations; found at seed 6 of TwoSegmentsOnThetaMax... below), and before
+// the fix it was refused as no_solution_in_limits after exactly 800.
+TEST(SolverGlobal, ASearchThatSpentTheLastIterationIsNotCalledComplete) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
+  const Solver solver(c.robot, c.solver, c.actuators);
+  const Configuration gen{{{3.1415899999999999, -1.4317826318503759, 0.080000000000000002},
+                           {3.1395010227701241, 1.3962454086815015, 0.080000000000000002},
+                           {3.1415899999999999, -3.0269466361756932, 0.059999999999999998}}};
+  const Configuration prev{{{0.023630656871804687, -0.79302805549695066, 0.095235262057495038},
+                            {0.2770864494913558, 2.5959552092060871, 0.089698445536727553},
+                            {2.0519262202197339, -2.2837702728736011, 0.085697669081919461}}};
+  ASSERT_TRUE(within_limits(c.robot, gen));
+  const SolveResult r = solver.solve(target_of(gen), prev);
+  EXPECT_NE(r.status, SolveStatus::kNoSolutionInLimits) << r.iterations << " iterations: " << r.reason;
+  if (r.status == SolveStatus::kOk) {
+    EXPECT_TRUE(reaches(r.configuration, target_of(gen)));
+  } else {
+    EXPECT_EQ(r.status, SolveStatus::kSearchStopped) << r.reason;
+    EXPECT_GE(r.iterations, c.solver.max_total_iterations) << r.reason;
+  }
+}
+
 // The anytime search cut before any polish: with an iteration budget of two
 // (max_iterations = max_total_iterations = 2), a far jump's warm start spends
 // it, and the best family member seen within the limits is the answer,

@@ -225,6 +225,10 @@ struct Search {
   double position_checked = 0.0, orientation_checked = 0.0;
 
   bool out_of_time() const { return detail::past_deadline(deadline); }
+  // The search saw everything it was meant to: not cut by the budget, and
+  // not by max_total_iterations (a run given the last of them was cut too,
+  // even when no run after it was refused).
+  bool saw_everything() const { return complete && !out_of_iterations && res.iterations < p.max_total_iterations; }
   bool may_go_on() const { return !out_of_time() && !out_of_iterations; }
   // SolverOptions::max_total_iterations bounds the work of all phases: each
   // SQP run gets what is left.
@@ -242,10 +246,11 @@ struct Search {
     return res;
   }
   // A candidate after the stage's first whose J is beyond kPolishCostRatio
-  // times the best answer's is not polished: its walk downhill rarely ends
-  // below that answer (docs/benchmarks.md).
+  // times the best answer's (and the samples' resolution) is not polished:
+  // its walk downhill rarely ends below that answer (docs/benchmarks.md).
   bool worth_polishing(const Vec9& x0) const {
-    return polishes == 0 || !best.feasible || detail::cost_x(p, x0, x_anchor) <= tuning::kPolishCostRatio * best.cost;
+    return polishes == 0 || !best.feasible ||
+           detail::cost_x(p, x0, x_anchor) <= tuning::kPolishCostRatio * best.cost + tuning::kPolishCostFloor;
   }
   // An SQP run from a candidate of the global stage (max_iterations times
   // `runs` iterations), kept when it is better. A run that arrives at the
@@ -572,7 +577,8 @@ SolveResult refuse(Search& s) {
   res.blocking = s.blocking;
   // no_solution_in_limits only when the search was complete: one cut short
   // has not proved it, and says so with its own status.
-  const int n = s.complete
+  const bool complete = s.saw_everything();
+  const int n = complete
                     ? std::snprintf(res.reason, sizeof res.reason,
                                     "no exact solution within the limits (%d exact members seen); blocked by ",
                                     res.certificate.candidates)
@@ -582,7 +588,7 @@ SolveResult refuse(Search& s) {
                                     res.iterations, res.seeds_tried, res.certificate.candidates);
   if (n > 0 && n < static_cast<int>(sizeof res.reason))
     describe(s.blocking, s.p, s.actuators, res.reason + n, sizeof res.reason - n);
-  return s.finish(s.complete ? SolveStatus::kNoSolutionInLimits : SolveStatus::kSearchStopped);
+  return s.finish(complete ? SolveStatus::kNoSolutionInLimits : SolveStatus::kSearchStopped);
 }
 
 // The solver's own failure (validate() passed the input): previous is
@@ -625,7 +631,7 @@ SolveResult publish(Search& s) {
   res.certificate.global_stage = search.global_stage;
   res.certificate.candidates = search.candidates;
   res.certificate.solutions = search.solutions;
-  res.certificate.minimal = res.certificate.kkt && s.complete;
+  res.certificate.minimal = res.certificate.kkt && s.saw_everything();
   res.configuration = q;
   res.cost = s.step_cost(best);  // J from previous in the solver's coordinates, cost(q, previous) up to rounding
   return s.finish(SolveStatus::kOk);

@@ -75,10 +75,16 @@ constexpr int kPolishInfeasible = 2;            // least-violation members polis
 // (what they buy and cost: docs/benchmarks.md).
 constexpr int kPolishInfeasibleMore = 6;
 // A candidate of the global stage (after its first) whose J is above this
-// times the best answer's is not polished: on 200 far
-// jumps none of the 514 such polishes lowered J, and they were about 40 % of
-// the polish iterations (docs/benchmarks.md).
+// times the best answer's, plus kPolishCostFloor, is not polished: on 200 far
+// jumps none of the 514 such polishes (without the floor) lowered J, and they
+// were about 40 % of the polish iterations (docs/benchmarks.md) ...
 constexpr double kPolishCostRatio = 2.0;
+// ... and below the family samples' resolution a member's J says little about
+// where its polish ends: 64 members of the 3-D set are about a quarter of each
+// parameter's range apart (0.8 rad in theta_1, J ~ 0.6). Without it a step of
+// a tracking test along limit corners lost its least-change answer (J 0.0052
+// for 0.0024: a member at J > 0.01 led to it).
+constexpr double kPolishCostFloor = 1.0;
 constexpr int kInextensibleSeeds = 6;           // roots tried per solve (all-inextensible robots)
 // Iterations of the walk along the family that brings a seed's lengths near
 // the fixed ones before Newton: Newton needs only a nearby start
