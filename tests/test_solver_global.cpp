@@ -427,31 +427,40 @@ TEST(Solver, TracksTrajectoriesAlongLimitCornersWithLeastChangeSteps) {
   EXPECT_EQ(inx.worse_than_reference, 0);
 }
 
-// A search whose last run was given the last of max_total_iterations was cut
-// by the cap even when no run after it was refused: it must not claim that no
-// solution exists. The target is reachable within the limits (segments 1 and
-// 3 on theta_max, segment 2 within 0.0021 rad of it, every length at
-// length_min: a corner the search does not find within the default 800
-// iterations; found at seed 6 of TwoSegmentsOnThetaMax... below), and before
-// the fix it was refused as no_solution_in_limits after exactly 800.
-TEST(SolverGlobal, ASearchThatSpentTheLastIterationIsNotCalledComplete) {
-  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
-  const Solver solver(c.robot, c.solver, c.actuators);
-  const Configuration gen{{{3.1415899999999999, -1.4317826318503759, 0.080000000000000002},
-                           {3.1395010227701241, 1.3962454086815015, 0.080000000000000002},
-                           {3.1415899999999999, -3.0269466361756932, 0.059999999999999998}}};
-  const Configuration prev{{{0.023630656871804687, -0.79302805549695066, 0.095235262057495038},
-                            {0.2770864494913558, 2.5959552092060871, 0.089698445536727553},
-                            {2.0519262202197339, -2.2837702728736011, 0.085697669081919461}}};
-  ASSERT_TRUE(within_limits(c.robot, gen));
-  const SolveResult r = solver.solve(target_of(gen), prev);
-  EXPECT_NE(r.status, SolveStatus::kNoSolutionInLimits) << r.iterations << " iterations: " << r.reason;
-  if (r.status == SolveStatus::kOk) {
-    EXPECT_TRUE(reaches(r.configuration, target_of(gen)));
-  } else {
-    EXPECT_EQ(r.status, SolveStatus::kSearchStopped) << r.reason;
-    EXPECT_GE(r.iterations, c.solver.max_total_iterations) << r.reason;
+// A search cut by max_total_iterations must say so, also when the cut fell on
+// its last run (given the last of the iterations, with no run after it
+// refused): every cap from 20 to 400 on a target no configuration within the
+// limits reaches (bench_solver's BM_WorstCaseUnreachable, theta_max = 0.2).
+// Before the fix a cap that the last walk used up exactly gave
+// no_solution_in_limits.
+TEST(SolverGlobal, ASearchCutByTheIterationCapSaysSoAtEveryCap) {
+  RobotModel m = default_model();
+  for (auto& s : m.segments) s.theta_max = 0.2;
+  TargetPose t;
+  t.p_BT = Vec3(0.15, 0, 0.1);
+  t.q_BT = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitY()));
+  const Configuration prev = straight_configuration(m);
+  SolverOptions o;
+  o.max_total_iterations = 1 << 20;
+  const SolveResult full = Solver(m, o).solve(t, prev);
+  ASSERT_EQ(full.status, SolveStatus::kNoSolutionInLimits) << full.reason;
+  int stopped = 0, complete = 0;
+  for (int cap = 20; cap <= 400; cap += kSanitized ? 37 : 5) {
+    o.max_total_iterations = cap;
+    const SolveResult r = Solver(m, o).solve(t, prev);
+    ASSERT_NE(r.status, SolveStatus::kOk) << cap;
+    if (r.iterations >= cap) {
+      EXPECT_EQ(r.status, SolveStatus::kSearchStopped) << "cap " << cap << ", " << r.iterations << " iterations: "
+                                                       << r.reason;
+      ++stopped;
+    } else {
+      EXPECT_EQ(r.status, SolveStatus::kNoSolutionInLimits) << "cap " << cap << ": " << r.reason;
+      ++complete;
+    }
   }
+  std::cout << "[pcc] iteration caps: " << stopped << " searches stopped by the cap, " << complete
+            << " complete (the full search takes " << full.iterations << " iterations)\n";
+  EXPECT_GT(stopped, 0);
 }
 
 // The anytime search cut before any polish: with an iteration budget of two
@@ -738,6 +747,24 @@ TEST(SolverGlobal, TwoSegmentsOnThetaMaxWithTheLengthsOnTheirBoundsAreFound) {
     }
     expect_in_limit_target_solved(solver, gen, k % 2 ? prev : c.robot.initial, 200 + k);
   }
+}
+
+// An isolated corner of the limits: segments 1 and 3 on theta_max, segment 2
+// within 0.0021 rad of it, every length at length_min (near three
+// half-turns). Its one solution within the limits is a point of the
+// two-on-theta_max curve between the scan's rows, found by the search along
+// the curve (corner.cpp); found at seed 6 of TwoSegmentsOnThetaMax... below,
+// refused before (after exactly 800 iterations, as no_solution_in_limits).
+TEST(SolverGlobal, AnIsolatedCornerNearThreeHalfTurnsIsFoundWithinTheDefaultCap) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
+  const Solver solver(c.robot, c.solver, c.actuators);
+  const Configuration gen{{{3.1415899999999999, -1.4317826318503759, 0.080000000000000002},
+                           {3.1395010227701241, 1.3962454086815015, 0.080000000000000002},
+                           {3.1415899999999999, -3.0269466361756932, 0.059999999999999998}}};
+  const Configuration prev{{{0.023630656871804687, -0.79302805549695066, 0.095235262057495038},
+                            {0.2770864494913558, 2.5959552092060871, 0.089698445536727553},
+                            {2.0519262202197339, -2.2837702728736011, 0.085697669081919461}}};
+  expect_in_limit_target_solved(solver, gen, prev, 0);
 }
 
 // The inextensible study robot (bench/robots/short_curl.yaml): roots within

@@ -389,6 +389,65 @@ void scan_row(const Problem& p, const Frame& goal, int f, double phi_b, Best<tun
   }
 }
 
+// The point of segment f's curve on the row phi_b near phi_a0: the crossing
+// within h/2 of it, bisected. False when the curve is not in that bracket.
+bool curve_point(const Problem& p, const Frame& goal, int f, double phi_a0, double phi_b, Vec9* x) {
+  constexpr double h = 2.0 * M_PI / tuning::kCornerGrid;
+  const double lo = phi_a0 - 0.5 * h, hi = phi_a0 + 0.5 * h;
+  const double v_lo = antipodal(free_rotation(p, goal.R, f, lo, phi_b));
+  const double v_hi = antipodal(free_rotation(p, goal.R, f, hi, phi_b));
+  if ((v_lo <= 0.0) == (v_hi <= 0.0) || std::abs(v_hi - v_lo) >= M_PI) return false;
+  *x = on_two_theta_max(p, goal, f, bisect_to_curve(p, goal.R, f, lo, hi, phi_b, v_lo), phi_b);
+  return x->allFinite();
+}
+
+// The free segment of a curve point: the one whose bend is farthest from its
+// theta_max (the other two are on it to rounding).
+int free_segment(const Problem& p, const Vec9& x) {
+  int f = 0;
+  double off = -1.0;
+  for (int i = 0; i < kNumSegments; ++i) {
+    const double d = std::abs(x.segment<2>(3 * i).norm() - p.seg[i].theta_max);
+    if (d > off) off = d, f = i;
+  }
+  return f;
+}
+
+// The seed's curve searched between its grid rows (phi_b within half a row
+// of the seed's) for its point of least violation, by golden section: where
+// every length is on a bound the only solution within the limits is one
+// point of the curve, which no row passes through.
+Vec9 least_violation_on_curve(const Problem& p, const Frame& goal, const Vec9& seed, std::int64_t deadline_ns) {
+  constexpr double h = 2.0 * M_PI / tuning::kCornerGrid, kGolden = 0.6180339887498949;
+  const int f = free_segment(p, seed);
+  const auto [a, b] = on_theta_max(f);
+  const double phi_a0 = std::atan2(seed(3 * a + 1), seed(3 * a)), phi_b0 = std::atan2(seed(3 * b + 1), seed(3 * b));
+  Vec9 best = seed;
+  double v_best = violation(p, seed);
+  auto value = [&](double phi_b) -> double {
+    Vec9 x;
+    if (!curve_point(p, goal, f, phi_a0, phi_b, &x)) return INFINITY;
+    const double v = violation(p, x);
+    if (v < v_best) best = x, v_best = v;
+    return v;
+  };
+  double lo = phi_b0 - 0.5 * h, hi = phi_b0 + 0.5 * h;
+  double m1 = hi - kGolden * (hi - lo), m2 = lo + kGolden * (hi - lo);
+  double v1 = value(m1), v2 = value(m2);
+  for (int it = 0; it < tuning::kCurveSearchSteps && v_best > 0.0 && !past_deadline(deadline_ns); ++it) {
+    if (v1 <= v2) {
+      hi = m2, m2 = m1, v2 = v1;
+      m1 = hi - kGolden * (hi - lo);
+      v1 = value(m1);
+    } else {
+      lo = m1, m1 = m2, v1 = v2;
+      m2 = lo + kGolden * (hi - lo);
+      v2 = value(m2);
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 void corner_two_on_theta_max(const Problem& p, const Frame& goal, Best<tuning::kPinnedSeeds>* nearest,
@@ -402,6 +461,16 @@ void corner_two_on_theta_max(const Problem& p, const Frame& goal, Best<tuning::k
       scan_row(p, goal, f, -M_PI + (j + 0.5) * h, nearest);
     }
   }
+  // Between the rows: the seeds near the limits moved along their curves to
+  // their points of least violation, until one is within them.
+  Best<tuning::kPinnedSeeds> refined;
+  for (int k = 0; k < nearest->count; ++k) {
+    const bool refine = nearest->score[k] > 0.0 && nearest->score[k] < tuning::kCurveSearchBelow &&
+                        !(refined.count > 0 && refined.score[0] == 0.0);
+    const Vec9 x = refine ? least_violation_on_curve(p, goal, nearest->x[k], deadline_ns) : nearest->x[k];
+    refined.offer(x, violation(p, x));
+  }
+  *nearest = refined;
 }
 
 }  // namespace pcc::detail

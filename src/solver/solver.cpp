@@ -300,6 +300,14 @@ struct Search {
     // orientation curves.
     Best<tuning::kPinnedSeeds> corners;
     detail::corner_two_on_theta_max(p, goal, &corners, deadline);
+    // A seed that the search along its curve brought within the limits is a
+    // solution (exact by construction, checked here): taken, then an SQP run
+    // from it along the limits while iterations are left.
+    for (int k = 0; k < corners.count && corners.score[k] == 0.0; ++k) take_if_exact(corners.x[k]);
+    if (best.feasible) {
+      if (!out_of_time()) polish(best.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
+      return;
+    }
     for (int k = 0; k < corners.count && !best.feasible && may_go_on(); ++k)
       walk_pinned(corners.x[k], tuning::kCornerWalkIterations);
   }
@@ -314,6 +322,13 @@ struct Search {
     detail::corner_all_theta_max(p, x_anchor, goal, &corners, deadline);
     for (int k = 0; k < corners.count; ++k) take_unpolished(corners.x[k], corners.score[k]);
     for (int k = 0; k < corners.count && may_go_on(); ++k) polish(corners.x[k], Pull::kFromStart, 1, detail::Run::kFromLimits);
+  }
+  // x taken as it is when the FK shows it exact and it is within the limits.
+  void take_if_exact(const Vec9& x) {
+    detail::Evaluation ev;
+    detail::evaluate(x, goal, &ev, false);
+    if (detail::exact_within(ev.position_error, ev.orientation_error) && detail::violation(p, x) <= tuning::kWithinLimits)
+      take_unpolished(x, detail::cost_x(p, x, x_anchor));
   }
   // An exact, in-limit point of the global stage taken as it is, without a
   // polish (the budget is spent): certify() gives its certificate.

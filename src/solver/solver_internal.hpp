@@ -129,6 +129,11 @@ constexpr int kCornerGrid = 64;               // (phi_1, phi_3) cells of the all
 constexpr int kCornerNewton = 30;             // Newton steps from a cell with a root (quadratic: < 8 there)
 constexpr double kCornerRootTolerance = 1e-15; // [rad] the two orientation equations met to rounding
 constexpr double kCornerDifference = 1e-6;    // [rad] central differences of the two equations
+constexpr int kCurveSearchSteps = 60;        // golden-section steps along a two-on-theta_max curve between rows
+                                             // (0.618^60 of a row: 1e-14 rad; it stops once within the limits)
+constexpr double kCurveSearchBelow = 0.5;    // only seeds this near the limits (scaled violation) are searched:
+                                             // half a row moved the two that needed it from 0.017 to 0; the
+                                             // worst-case unreachable target's are at 1.7-2.3 (26 % slower)
 constexpr int kCornerBisections = 40;        // along a grid row to the two-on-theta_max curve: 2 pi / 64 / 2^40
 constexpr int kCornerRoots = 8;               // corners kept (lowest J) for an SQP run each
 constexpr int kPinnedSeeds = 8;                 // the nearest members outside (or roots beyond the limits) walked
