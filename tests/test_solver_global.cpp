@@ -677,6 +677,17 @@ TEST(SolverGlobal, InextensibleRootsOnALimitAreAnswers) {
 TEST(SolverGlobal, ThreeSegmentsOnThetaMaxNearAHalfTurnAreFound) {
   const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
   const Solver solver(c.robot, c.solver, c.actuators);  // as shipped: the posture on, no budget
+  // Found at seed 11: lengths 1 and 2 on length_max. The corner's lengths
+  // come out of the ill-conditioned 3 x 3 system 1.6e-10 m beyond the bound
+  // (refused while the snap onto a bound allowed 1.2e-10 m).
+  expect_in_limit_target_solved(solver,
+                                {{{3.1415899999999999, 2.4163324098337871, 0.16},
+                                  {3.1415899999999999, 0.012777235759779071, 0.16},
+                                  {3.1415899999999999, 2.3741829771810155, 0.094595133933720071}}},
+                                {{{0.84562998085551155, 3.0576365785378457, 0.10560838660022236},
+                                  {0.057042203034928719, -0.95287705582213356, 0.14718984540552305},
+                                  {2.6215336789989152, 3.0118722914026392, 0.059999999999999998}}},
+                                1000);
   std::mt19937_64 g = rng(2201);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   auto length = [&](const SegmentLimits& l) {

@@ -224,8 +224,12 @@ Vec9 with_lengths(const Problem& p, const double theta[3], const double phi[3], 
   Vec9 x;
   for (int i = 0; i < kNumSegments; ++i)
     x.segment<3>(3 * i) << theta[i] * std::cos(phi[i]), theta[i] * std::sin(phi[i]), L(i);
+  // A length a rounding error beyond a bound is put on it; near three
+  // half-turns the 3 x 3 system is ill-conditioned and the rounding of the
+  // bends reaches the lengths as 1e-10 m. A length moved by d moves the tip
+  // by at most d (it scales one chord): the caller's FK check decides.
   for (int i = 0; i < kNumSegments; ++i) {
-    const double slack = tuning::kRootOnLimit * p.seg[i].length_nominal;
+    const double slack = tuning::kAcceptPosition_m;
     double& Li = x(3 * i + 2);
     if (Li > p.seg[i].length_max && Li <= p.seg[i].length_max + slack) Li = p.seg[i].length_max;
     if (Li < p.seg[i].length_min && Li >= p.seg[i].length_min - slack) Li = p.seg[i].length_min;
