@@ -184,6 +184,9 @@ Mat3 rotation_of(double theta, double phi) { return unit_segment(theta, phi).R; 
 
 double wrap_angle(double a) { return std::remainder(a, 2.0 * M_PI); }
 
+// The corner grids' spacing in each direction [rad].
+constexpr double kGridStep = 2.0 * M_PI / tuning::kCornerGrid;
+
 // The two orientation equations at (phi_1, phi_3) [rad], and phi_2.
 Vec2 orientation_equations(const Problem& p, const Mat3& R_goal, double phi1, double phi3, double* phi2) {
   const Mat3 M = rotation_of(p.seg[0].theta_max, phi1).transpose() * R_goal *
@@ -297,7 +300,7 @@ int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& go
   for (int i = 0; i < kNumSegments; ++i)
     if (!(std::sin(p.seg[i].theta_max) > 0.0)) return 0;  // a straight or exactly half-turned limit: no phi_2
   constexpr int G = tuning::kCornerGrid;
-  constexpr double h = 2.0 * M_PI / G;
+  constexpr double h = kGridStep;
   int found = 0;
   // The grid's values, one row of cells at a time; Newton from the centre
   // of each cell that holds a root finds it.
@@ -379,7 +382,7 @@ Vec9 on_two_theta_max(const Problem& p, const Frame& goal, int f, double phi_a, 
 // One grid row (phi_b fixed) of segment f's curves: each crossing bisected,
 // its configuration offered to nearest by its violation.
 void scan_row(const Problem& p, const Frame& goal, int f, double phi_b, Best<tuning::kPinnedSeeds>* nearest) {
-  constexpr double h = 2.0 * M_PI / tuning::kCornerGrid;
+  constexpr double h = kGridStep;
   double prev = antipodal(free_rotation(p, goal.R, f, -M_PI, phi_b));
   for (int i = 1; i <= tuning::kCornerGrid; ++i) {
     const double phi_a = -M_PI + i * h;
@@ -396,7 +399,7 @@ void scan_row(const Problem& p, const Frame& goal, int f, double phi_b, Best<tun
 // The point of segment f's curve on the row phi_b near phi_a0: the crossing
 // within h/2 of it, bisected. False when the curve is not in that bracket.
 bool curve_point(const Problem& p, const Frame& goal, int f, double phi_a0, double phi_b, Vec9* x) {
-  constexpr double h = 2.0 * M_PI / tuning::kCornerGrid;
+  constexpr double h = kGridStep;
   const double lo = phi_a0 - 0.5 * h, hi = phi_a0 + 0.5 * h;
   const double v_lo = antipodal(free_rotation(p, goal.R, f, lo, phi_b));
   const double v_hi = antipodal(free_rotation(p, goal.R, f, hi, phi_b));
@@ -422,7 +425,7 @@ int free_segment(const Problem& p, const Vec9& x) {
 // every length is on a bound the only solution within the limits is one
 // point of the curve, which no row passes through.
 Vec9 least_violation_on_curve(const Problem& p, const Frame& goal, const Vec9& seed, std::int64_t deadline_ns) {
-  constexpr double h = 2.0 * M_PI / tuning::kCornerGrid, kGolden = 0.6180339887498949;
+  constexpr double h = kGridStep, kGolden = 0.6180339887498949;
   const int f = free_segment(p, seed);
   const auto [a, b] = on_theta_max(f);
   const double phi_a0 = std::atan2(seed(3 * a + 1), seed(3 * a)), phi_b0 = std::atan2(seed(3 * b + 1), seed(3 * b));
@@ -456,7 +459,7 @@ Vec9 least_violation_on_curve(const Problem& p, const Frame& goal, const Vec9& s
 
 void corner_two_on_theta_max(const Problem& p, const Frame& goal, Best<tuning::kPinnedSeeds>* nearest,
                              std::int64_t deadline_ns) noexcept {
-  constexpr double h = 2.0 * M_PI / tuning::kCornerGrid;
+  constexpr double h = kGridStep;
   for (int f = 0; f < kNumSegments; ++f) {
     const auto [a, b] = on_theta_max(f);
     if (!(std::sin(p.seg[a].theta_max) > 0.0) || !(std::sin(p.seg[b].theta_max) > 0.0)) continue;

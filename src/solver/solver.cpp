@@ -213,7 +213,7 @@ struct Search {
   SolveResult res;
   Attempt best;               // the best answer so far: exact within limits first, then lower J
   LimitRef blocking{};        // the limit that blocks, for a refusal
-  bool complete = true;       // the search saw everything it was meant to (not cut by the budget or the cap)
+  bool complete = true;       // the stages were not cut by the budget (the cap: saw_everything())
   bool global_stage_due = false;  // the only phase the budget stops (the warm start is not cut by it)
   bool out_of_iterations = false;
   int polishes = 0;  // SQP runs of the global stage so far
@@ -484,7 +484,7 @@ void inextensible_stage(Search& s) {
   s.walk_two_on_theta_max();
   s.try_all_on_theta_max();
   if (!s.best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &s.blocking);
-  if (s.out_of_time() || s.out_of_iterations) s.complete = false;
+  if (s.out_of_time()) s.complete = false;
 }
 
 // What the family passes leave for after them.
@@ -550,7 +550,7 @@ void family_stage(Search& s) {
     family_pass(s, first, n, pass == 0 ? detail::TipTwo::kArc : detail::TipTwo::kArcAndCircle, &left);
     first += n;
   }
-  if (s.out_of_time() || s.out_of_iterations) s.complete = false;
+  if (s.out_of_time()) s.complete = false;
   // The budget spent before any polish answered: the best member seen within
   // the limits is an exact solution itself (the family is exact by
   // construction; the FK of its published form checks it here), taken
@@ -573,7 +573,7 @@ void family_stage(Search& s) {
   // sparser sets step over, and its nearest members walked in the same way.
   if (!s.best.feasible && s.may_go_on()) {
     family_pass(s, first, tuning::kFamilySamplesAll, detail::TipTwo::kArcAndCircle, &left);
-    if (s.out_of_time() || s.out_of_iterations) s.complete = false;
+    if (s.out_of_time()) s.complete = false;
     walk_in(s, left);
   }
   s.walk_two_on_theta_max();
