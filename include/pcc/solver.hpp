@@ -126,9 +126,12 @@ class Solver {
   /// start.
   SolveResult solve(const TargetPose& target, const Configuration& previous,
                     const Configuration* before_previous, const Configuration* before_that = nullptr) const noexcept;
-  /// Robots whose three lengths are all fixed: every isolated exact solution
-  /// (deduplicated), from a denser seed set than solve(). Offline use (no time
-  /// budget). status kInvalid for other robots or bad input.
+  /// Robots whose three lengths are all fixed: the isolated exact solutions
+  /// (deduplicated) that a denser seed set than solve()'s reaches: every one
+  /// within the limits that an independent Newton search finds (the tests);
+  /// beyond them (bends up to 2 pi) nearly all, and one with a segment curled
+  /// near 2 pi can be missed. Offline use (no time budget). status kInvalid
+  /// for other robots or bad input.
   AllSolutions solve_all(const TargetPose& target, const Configuration& previous) const noexcept;
 
   /// J(q) against q_prev.

@@ -393,11 +393,12 @@ Attempt warm_run(Search& s, const Vec9& x0) {
 // before previous are given and their steps were near (stream steps, not
 // jumps). False when there is no usable prediction.
 bool predict(const Search& s, const Configuration& previous, const Configuration* before_previous,
-             const Configuration* before_that, Vec9* x_pred) {
+             const Configuration* before_that, Vec9* x_pred, double* step_before) {
   if (!before_previous || !finite_config(*before_previous)) return false;
   Vec2 dir_before[kNumSegments];
   const Vec9 x_before = bending_near(*before_previous, previous, s.dir_prev, dir_before);
-  if (detail::cost_x(s.p, x_before, s.x_prev) > tuning::kPredictorCost) return false;
+  *step_before = detail::cost_x(s.p, x_before, s.x_prev);
+  if (*step_before > tuning::kPredictorCost) return false;
   *x_pred = 2.0 * s.x_prev - x_before;
   if (before_that && finite_config(*before_that)) {
     Vec2 dir_third[kNumSegments];
@@ -419,10 +420,13 @@ bool predict(const Search& s, const Configuration& previous, const Configuration
 void warm_track(Search& s, const Configuration& previous, const Configuration* before_previous,
                 const Configuration* before_that) {
   Vec9 x_pred;
+  double step_before = 0.0;
   bool done = false;
-  if (predict(s, previous, before_previous, before_that, &x_pred)) {
+  if (predict(s, previous, before_previous, before_that, &x_pred, &step_before)) {
     s.best = warm_run(s, x_pred);
-    done = s.best.feasible && s.best.converged;
+    // (A prediction equal to previous, a stream at rest, is the run below.)
+    done = s.best.feasible && s.best.converged &&
+           (x_pred == s.x_prev || s.step_cost(s.best) <= tuning::kPredictorStepRatio * step_before);
   }
   if (!done) {
     const Attempt a = warm_run(s, s.x_prev);

@@ -58,6 +58,13 @@ constexpr double kFarJumpCost = 0.02;
 // most this (a 1 kHz step costs ~1e-5..1e-4; beyond this it was a jump, and
 // extrapolating it would overshoot).
 constexpr double kPredictorCost = 1e-2;
+// A run from the prediction that converges to an answer costing more than
+// this times the step before previous is checked by a run from previous as
+// well (the better answer kept): near a bifurcation (a bend through zero on
+// an inextensible robot) the prediction can lie in another root's basin, and
+// every root is a KKT point. A smooth stream's consecutive steps cost about
+// the same (the square of the speed ratio).
+constexpr double kPredictorStepRatio = 4.0;
 // The anytime search under SolverOptions::time_budget_ns stops this long (at
 // most a tenth of the budget) before the budget ends [ns]: the work in flight
 // (one SQP iteration's line search) and the final certificate and FK check
