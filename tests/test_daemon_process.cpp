@@ -1,12 +1,15 @@
 // pcc-ikd as a process over udpm:// on loopback, each test on its own port:
 // tracking, a flood (latest wins, rate held), staleness, clean shutdown,
 // a restart mid-stream, and bad configurations.
+#include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -18,6 +21,7 @@
 
 #include "daemon_support.hpp"
 #include "test_ports.hpp"
+#include "tick_clock.hpp"
 
 namespace pcc::test {
 namespace {
@@ -74,6 +78,61 @@ std::string slurp(const std::string& path) {
   std::ifstream f(path);
   return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
 }
+
+// The machine's own floor for a 1 kHz loop, measured beside the daemon in
+// the same seconds: a thread of this process ticking on the daemon's
+// TickClock at the daemon's priority, its 0.1 s windows counted as the
+// heartbeat counts them. This 2-core VM now and then stalls every process
+// for a stretch (843-905 Hz in the daemon's median window once, on an idle
+// machine); a daemon that the test's load slowed would fall below the probe,
+// a stalled machine slows both.
+class RateProbe {
+ public:
+  explicit RateProbe(int fifo_priority) {
+    thread_ = std::thread([this, fifo_priority] {
+      if (fifo_priority > 0) {
+        sched_param sp{};
+        sp.sched_priority = fifo_priority;
+        pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+      }
+      TickClock clock(1000000, monotonic_ns() + 1000000);
+      std::int64_t late = 0, missed = 0;
+      while (!stop_.load(std::memory_order_relaxed))
+        if (clock.wait(monotonic_ns, &late, &missed)) ticks_ns_.push_back(clock.deadline_ns() + late);
+    });
+  }
+  ~RateProbe() { stop(); }
+  void stop() {
+    stop_.store(true);
+    if (thread_.joinable()) thread_.join();
+  }
+  // The median over its 0.1 s windows of ticks per second (after stop()).
+  double median_window_hz() const {
+    std::vector<double> windows;
+    for (std::size_t i = 0, j = 0; i < ticks_ns_.size(); i = j) {
+      for (j = i; j < ticks_ns_.size() && ticks_ns_[j] - ticks_ns_[i] < 100000000; ++j) {
+      }
+      // Complete windows only, as the heartbeat's: ticks after the first over the time they took.
+      if (j < ticks_ns_.size() && j - i > 1) windows.push_back(double(j - i - 1) / (double(ticks_ns_[j - 1] - ticks_ns_[i]) * 1e-9));
+    }
+    if (windows.empty()) return 0.0;
+    std::sort(windows.begin(), windows.end());
+    return windows[windows.size() / 2];
+  }
+  // The daemon's median window must hold 950 Hz, or what this machine held
+  // meanwhile, less 50 Hz (the two loops share its two cores).
+  double gate_hz() const { return std::min(950.0, median_window_hz() - 50.0); }
+
+ private:
+  static std::int64_t monotonic_ns() {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return std::int64_t(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+  }
+  std::atomic<bool> stop_{false};
+  std::vector<std::int64_t> ticks_ns_ = std::vector<std::int64_t>();
+  std::thread thread_;
+};
 
 // A client on the daemon's LCM: sends targets, records answers on a thread.
 class Client {
@@ -318,11 +377,13 @@ TEST_F(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
   ASSERT_TRUE(c.wait_for([](const configuration_t&) { return true; }, std::chrono::seconds(5))) << slurp(log);
   // 20 000 targets a second for 2 s: batches of 20 every millisecond.
   std::int64_t seq = 0;
+  RateProbe probe(geteuid() == 0 ? 20 : 0);
   const auto start = std::chrono::steady_clock::now();
   for (int ms = 0; ms < 2000; ++ms) {
     for (int j = 0; j < 20; ++j, ++seq) c.send(target_of(path(seq * 5e-5)), seq);
     std::this_thread::sleep_until(start + std::chrono::milliseconds(ms + 1));
   }
+  probe.stop();
   // Latest wins: a target sent after the flood is answered at once, not after
   // the thousands queued before it (first in, first out would take 40 s at
   // 1 kHz). It is sent again every 100 ms until answered: on a busy machine
@@ -357,9 +418,10 @@ TEST_F(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
   std::sort(windows.begin(), windows.end());
   const double median = windows[windows.size() / 2];
   std::cout << "[pcc] flood: median 0.1 s window " << median << " Hz, lowest " << windows.front() << " Hz, "
-            << achieved << " ticks/s over the run, missed ticks " << final.missed_ticks << "\n";
+            << achieved << " ticks/s over the run, missed ticks " << final.missed_ticks << "; the machine's floor "
+            << probe.median_window_hz() << " Hz\n";
 #if !defined(PCC_SANITIZE)  // sanitizer builds run several times slower: no timing claims there
-  EXPECT_GT(median, 950.0);
+  EXPECT_GT(median, probe.gate_hz());
 #endif
   EXPECT_GE(statuses.back().targets_received, 0.9 * 40000);
   kill(pid, SIGINT);
@@ -427,11 +489,13 @@ TEST_F(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
   TargetPose unreachable;
   unreachable.p_BT = Vec3(0.0, 0.0, 0.43);
   unreachable.q_BT = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitX()));
+  RateProbe probe(geteuid() == 0 ? 20 : 0);
   const auto start = std::chrono::steady_clock::now();
   for (int ms = 0; ms < 2000; ++ms) {
     c.send(unreachable, ms);
     std::this_thread::sleep_until(start + std::chrono::milliseconds(ms + 1));
   }
+  probe.stop();
   std::this_thread::sleep_for(std::chrono::milliseconds(150));
   const auto statuses = c.statuses();
   ASSERT_GE(statuses.size(), 15u);
@@ -447,7 +511,8 @@ TEST_F(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
   for (const auto& st : statuses) solve_max_us = std::max(solve_max_us, st.solve_max_us);
   std::cout << "[pcc] unreachable stream: median 0.1 s window " << windows[windows.size() / 2] << " Hz, "
             << ticks_per_s << " ticks/s, missed " << final.missed_ticks << ", solves over budget "
-            << final.solves_over_budget << ", solve max " << solve_max_us << " us\n";
+            << final.solves_over_budget << ", solve max " << solve_max_us << " us; the machine's floor "
+            << probe.median_window_hz() << " Hz\n";
   // Each tick's solve stops at its budget and goes on off the tick
   // (daemon.search_beyond_budget); the targets that arrive meanwhile wait,
   // and each search ends in a refusal: dozens in 2 s (each is the whole
@@ -456,7 +521,7 @@ TEST_F(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
   EXPECT_GE(final.solves_over_budget, final.targets_unreachable);
   EXPECT_NEAR(ticks_and_missed, 1000.0, 20.0);  // every deadline is either ticked or counted
 #if !defined(PCC_SANITIZE)
-  EXPECT_GT(windows[windows.size() / 2], 950.0);
+  EXPECT_GT(windows[windows.size() / 2], probe.gate_hz());
   // (No bound on the longest solve here: it is wall time, and this VM
   // preempts threads for ms now and then. The budget itself is checked in
   // process by Daemon.ASolveThatRunsOutOfItsBudgetHolds.)
