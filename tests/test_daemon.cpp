@@ -394,7 +394,9 @@ TEST(Daemon, AStreamWhoseEverySolveIsCutIsStillAnswered) {
     for (int i = 0; i < kNumSegments; ++i)
       EXPECT_TRUE(got[i].theta == want.configuration[i].theta && got[i].phi == want.configuration[i].phi &&
                   got[i].length == want.configuration[i].length) << k << " segment " << i;
-    if (k > 0) EXPECT_GT(answers[k].target_seq, answers[k - 1].target_seq + 1);  // newer ones waited
+    if (k > 0) {
+      EXPECT_GT(answers[k].target_seq, answers[k - 1].target_seq + 1);  // newer ones waited
+    }
     previous = got;
   }
 }
