@@ -119,10 +119,39 @@ bool tau_on_circle(const Problem& p, const Frame& frame1, const Frame& goal, dou
   return true;
 }
 
+// params_from_tips() and to_bending_vector() in one pass, without the angle
+// phi: each segment's unit chord e in its base frame gives theta / 2 =
+// atan2(|e_xy|, e_z) (Eq. (11)), the bending vector theta e_xy / |e_xy|, the
+// length c / sinc(theta / 2) (Eq. (10)), and the next base frame
+// R_i = R_{i-1} H(e) F (Eq. (31)). False where a segment has no chord or
+// closes a full circle (sinc(theta / 2) = 0: its length is unbounded).
+bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
+  Mat3 R = Mat3::Identity();
+  Vec3 base = Vec3::Zero();
+  for (int i = 0; i < kNumSegments; ++i) {
+    const Vec3 d = R.transpose() * (tips[i] - base);  // Eq. (8) solved for d_i^{i-1}
+    const double c = d.norm();
+    if (!(c > 0.0) || !std::isfinite(c)) return false;
+    const Vec3 e = d / c;
+    const double rho = std::hypot(e.x(), e.y());
+    const double half = std::atan2(rho, e.z());
+    const double k = sinc(half);
+    if (!(k > 1e-15)) return false;
+    const double scale = rho > 0.0 ? 2.0 * half / rho : 0.0;
+    x->segment<3>(3 * i) << scale * e.x(), scale * e.y(), c / k;
+    R = R * reflection_z_flip(e);
+    base = tips[i];
+  }
+  return true;
+}
+
 // The member through frame 1 (tip 1 and R_1) whose tip 2 is sample h2 in
 // [0, 1) of TipTwo's window (the arc, then the rest of the circle), or false
-// when it is not an exact closed-form solution (a singular construction, a
-// degenerate circle) or tip 2 has no point of its circle within reach.
+// when the closed form is singular (a degenerate circle, coincident tips) or
+// tip 2 has no point of its circle within reach. It is the closed form
+// without its FK check: exact by construction unless the construction was
+// near-singular, which exact_member() tells (an FK each, so the searches run
+// it only for the members they keep).
 bool member_through(const Problem& p, const Frame& frame1, const Frame& goal, double h2, TipTwo tip2, Vec9* x) {
   double tau;
   const double window = tip2 == TipTwo::kArc ? 1.0 : tip2 == TipTwo::kArcAndCircle ? 0.5 : 0.0;  // share of h2
@@ -131,17 +160,28 @@ bool member_through(const Problem& p, const Frame& frame1, const Frame& goal, do
   } else if (!tau_on_circle(p, frame1, goal, (h2 - window) / (1.0 - window), &tau)) {
     return false;
   }
-  const ThreeSegmentSolution cf = three_segment_from_sphere_point(Frame{}, goal, frame1.p, tau);
-  if (cf.status != GeometryStatus::kOk || !(cf.position_residual <= tuning::kSeedResidual) ||
-      !(cf.orientation_residual <= tuning::kSeedResidual))
-    return false;
-  *x = to_bending_vector(cf.segments);
-  return x->allFinite();
+  // three_segment_from_sphere_point() without its FK: R_1 by Eq. (31), tip 2
+  // on the circle (Eq. (42)), each segment from its two tips.
+  const NeighbouringOrientation n1 = neighbouring_orientation(Mat3::Identity(), Vec3::Zero(), frame1.p);
+  if (n1.status != GeometryStatus::kOk) return false;
+  GeometryStatus st;
+  const Vec3 p_tip2 = two_segment_middle_tip(Frame{n1.R, frame1.p}, goal, tau, &st);
+  if (st == GeometryStatus::kCoincidentEnds || st == GeometryStatus::kCircle) return false;
+  const Vec3 tips[kNumSegments] = {frame1.p, p_tip2, goal.p};
+  return bending_from_tips(tips, x) && x->allFinite();
 }
 
-// The s-th family member of the sample set, or false when it is not an exact
-// closed-form solution (a singular construction, a degenerate circle) or
-// tip 2 has no point of its circle within reach.
+// A member is usable (a seed, a candidate) when its FK reaches the goal to
+// kSeedResidual.
+bool exact_member(const Vec9& x, const Frame& goal) {
+  Evaluation ev;
+  evaluate(x, goal, &ev, false);
+  return ev.position_error <= tuning::kSeedResidual && ev.orientation_error <= tuning::kSeedResidual;
+}
+
+// The s-th family member of the sample set (unchecked: member_through), or
+// false when its closed form is singular or tip 2 has no point of its
+// circle within reach.
 bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal, int s, TipTwo tip2, Vec9* x) {
   const Vec3 h = halton3(s + 1);
   Frame frame1;  // tip 1 and R_1 (the base frame is the identity)
@@ -195,9 +235,10 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
   return member_through(p, frame1, goal, h(2), tip2, x);
 }
 
-// Calls visit(x) for each exact member of samples [first, first + n_samples)
-// of the sample set, checking the deadline every kMembersPerDeadlineCheck. Returns false when the deadline cut
-// the set short.
+// Calls visit(x) for each member of samples [first, first + n_samples) of
+// the sample set (unchecked: the visitor checks the ones it keeps with
+// exact_member), checking the deadline every kMembersPerDeadlineCheck.
+// Returns false when the deadline cut the set short.
 template <typename Visit>
 bool for_each_member(const Problem& p, const Frame& goal, int first, int n_samples, TipTwo tip2, std::int64_t deadline_ns,
                      Visit visit) {
@@ -216,15 +257,22 @@ bool for_each_member(const Problem& p, const Frame& goal, int first, int n_sampl
 void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                           TipTwo tip2, std::int64_t deadline_ns, FamilyCandidates* out) noexcept {
   out->complete = for_each_member(p, goal, first, n_samples, tip2, deadline_ns, [&](const Vec9& x) {
-    ++out->seen;
     LimitRef worst;
     const double v = violation(p, x, &worst);
+    // A member not kept is counted as exact (by construction); the ones
+    // kept are checked.
+    auto keep = [&](auto& list, double score) {
+      if (list.takes(score) && !exact_member(x, goal)) return false;
+      ++out->seen;
+      list.offer(x, score);
+      return true;
+    };
     if (v == 0.0) {
-      out->in_limits.offer(x, cost_x(p, x, x_prev));
+      keep(out->in_limits, cost_x(p, x, x_prev));
     } else {
       // Outside: nearest to the limits first, J as a tie-break.
-      if (out->outside.count == 0 || v < out->outside.score[0]) out->blocking = worst;
-      out->outside.offer(x, v + tuning::kOutsideTieBreak * cost_x(p, x, x_prev));
+      const bool nearest = out->outside.count == 0 || v < out->outside.score[0];
+      if (keep(out->outside, v + tuning::kOutsideTieBreak * cost_x(p, x, x_prev)) && nearest) out->blocking = worst;
     }
   });
 }
@@ -240,7 +288,9 @@ void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::in
         GeometryStatus::kOk)
       continue;
     Vec9 x;
-    if (member_through(p, frame1, goal, h(1), TipTwo::kArcAndCircle, &x)) nearest->offer(x, violation(p, x));
+    if (!member_through(p, frame1, goal, h(1), TipTwo::kArcAndCircle, &x)) continue;
+    const double v = violation(p, x);
+    if (nearest->takes(v) && exact_member(x, goal)) nearest->offer(x, v);
   }
 }
 
@@ -367,8 +417,10 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   SeedSet seeds;
   seeds.cap = std::clamp(n_seeds, 1, SeedSet::kSize);
   roots->complete = for_each_member(e.sampler, goal, first, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
+    const double miss = seed_miss(p, x, seeds_for);
+    if (seeds.takes(miss) && !exact_member(x, goal)) return;
     ++roots->seen;
-    seeds.offer(x, seed_miss(p, x, seeds_for));
+    seeds.offer(x, miss);
   });
   // The previous configuration first (the nearest root); a later pass has
   // run it already.

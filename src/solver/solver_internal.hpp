@@ -280,8 +280,10 @@ struct Best {
   int cap = Size;  // keep at most this many (<= Size)
   std::array<Vec9, Size> x{};
   std::array<double, Size> score{};
+  // Whether offer() would keep a candidate of score s.
+  bool takes(double s) const noexcept { return count < cap || s < score[cap - 1]; }
   void offer(const Vec9& xc, double s) noexcept {
-    if (count == cap && !(s < score[cap - 1])) return;
+    if (!takes(s)) return;
     int k = count < cap ? count++ : cap - 1;
     while (k > 0 && score[k - 1] > s) {
       x[k] = x[k - 1];
