@@ -469,6 +469,41 @@ TEST(Solver, APredictionInAnotherRootsBasinIsCheckedFromPrevious) {
   }
 }
 
+// Segments 2 and 3 two near-half-turns in one plane, closing a loop (tip 1
+// lies within 2 cm of the tip), or segment 1 near a half-turn on a near-
+// coplanar target: the family's in-limit region is a band about 0.04 rad wide
+// in (theta_1, phi_1) over 3 % of the tip circle, which neither 4 352 samples
+// nor the walks from the members nearest the limits reach (the SQP's basin
+// around it is 0.4 rad wide). Found by study_false_refusals at 100 000
+// targets (seeds 2, 5, 8 on config/default.yaml), all refused before the
+// compass search within the family (refine_nearest_members), from straight.
+TEST(SolverGlobal, TwoNearHalfTurnsClosingALoopAreFound) {
+  const RobotModel m = default_model();
+  const Solver solver(m);
+  const Configuration generators[] = {
+      {{{2.4688090755164187, 2.0167699228288001, 0.10368985556285781},
+        {3.0138590946048684, -0.57562205869176042, 0.086348769161138331},
+        {3.0160668989413506, -0.5369871401197357, 0.10828315810781908}}},
+      {{{3.0017154597531053, -2.6945128009931327, 0.08021964100738295},
+        {3.14159, 1.1313422272155238, 0.13899467936091214},
+        {3.1066686762868998, 1.2893257567362051, 0.10806089998141186}}},
+      {{{2.4302936780730029, 0.8481936323508048, 0.09266402913542536},
+        {2.836469597668505, -3.1273068229665051, 0.08},
+        {3.14159, -3.1243597981829332, 0.10903424556841063}}},
+      {{{2.5035446952910521, -0.8611540840907792, 0.10860736724977178},
+        {3.0149063008157477, 2.4567818118910667, 0.085696464446881254},
+        {3.0515400877988137, 2.4721538613007699, 0.10907252104727692}}},
+  };
+  for (const Configuration& gen : generators) {
+    ASSERT_TRUE(within_limits(m, gen, 0.0));
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, straight_configuration(m));
+    ASSERT_EQ(r.status, SolveStatus::kOk) << r.reason;
+    EXPECT_TRUE(reaches(r.configuration, t));
+    EXPECT_TRUE(within_limits(m, r.configuration));
+  }
+}
+
 // A search cut by max_total_iterations must say so, also when the cut fell on
 // its last run (given the last of the iterations, with no run after it
 // refused): every cap from 20 to 400 on a target no configuration within the

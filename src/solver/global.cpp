@@ -182,8 +182,7 @@ bool exact_member(const Vec9& x, const Frame& goal) {
 // The s-th family member of the sample set (unchecked: member_through), or
 // false when its closed form is singular or tip 2 has no point of its
 // circle within reach.
-bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal, int s, TipTwo tip2, Vec9* x) {
-  const Vec3 h = halton3(s + 1);
+bool member_at(const Problem& p, const FamilyChart& chart, const Frame& goal, const Vec3& h, TipTwo tip2, Vec9* x) {
   Frame frame1;  // tip 1 and R_1 (the base frame is the identity)
   switch (chart.kind) {
     case FamilyChart::Kind::kThetaPhi:  // Eqs. (43)-(46) directly
@@ -235,6 +234,10 @@ bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal
   return member_through(p, frame1, goal, h(2), tip2, x);
 }
 
+bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal, int s, TipTwo tip2, Vec9* x) {
+  return member_at(p, chart, goal, halton3(s + 1), tip2, x);
+}
+
 // Calls visit(x) for each member of samples [first, first + n_samples) of
 // the sample set (unchecked: the visitor checks the ones it keeps with
 // exact_member), checking the deadline every kMembersPerDeadlineCheck.
@@ -275,6 +278,63 @@ void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goa
       if (keep(out->outside, v + tuning::kOutsideTieBreak * cost_x(p, x, x_prev)) && nearest) out->blocking = worst;
     }
   });
+}
+
+// The violation of the member at sample coordinates h (INFINITY where there
+// is none), and the member.
+double violation_at(const Problem& p, const FamilyChart& chart, const Frame& goal, const Vec3& h, Vec9* x) {
+  return member_at(p, chart, goal, h, TipTwo::kArcAndCircle, x) ? violation(p, *x) : INFINITY;
+}
+
+// A compass search in the sample coordinates from h: each coordinate moved
+// by +-step while that lowers the violation, the step halved when none does,
+// until a member within the limits is found (written to *x, true) or the
+// step falls below kRefineStepMin.
+bool refine_in_family(const Problem& p, const FamilyChart& chart, const Frame& goal, Vec3 h, double v, Vec9* x,
+                      std::int64_t deadline_ns) {
+  double step = tuning::kRefineStepStart;
+  Vec9 xt;
+  for (int e = 0; e < tuning::kRefineEvaluations && step >= tuning::kRefineStepMin && v > tuning::kWithinLimits; ++e) {
+    if (e % tuning::kMembersPerDeadlineCheck == 0 && past_deadline(deadline_ns)) return false;
+    bool improved = false;
+    for (int d = 0; d < 3 && !improved; ++d)
+      for (const double sign : {1.0, -1.0}) {
+        Vec3 ht = h;
+        ht(d) += sign * step;
+        ht(d) = d == 0 ? std::clamp(ht(d), 0.0, 1.0) : ht(d) - std::floor(ht(d));  // phi and the circle wrap
+        const double vt = violation_at(p, chart, goal, ht, &xt);
+        if (vt < v) {
+          h = ht, v = vt, *x = xt, improved = true;
+          break;
+        }
+      }
+    if (!improved) step *= 0.5;
+  }
+  return v <= tuning::kWithinLimits && exact_member(*x, goal);
+}
+
+void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
+                            Best<tuning::kPinnedSeeds>* found) noexcept {
+  const FamilyChart chart = make_chart(p, goal);
+  // The least-violation member of each (h_0, h_1) cell: the global nearest
+  // ones crowd into one region, often a local minimum of the violation.
+  constexpr int kCells = tuning::kRefineCells * tuning::kRefineCells;
+  Vec3 cell_h[kCells];
+  double cell_v[kCells];
+  std::fill(cell_v, cell_v + kCells, INFINITY);
+  Vec9 x;
+  for (int s = 0; s < n_samples; ++s) {
+    if (s % tuning::kMembersPerDeadlineCheck == tuning::kMembersPerDeadlineCheck - 1 && past_deadline(deadline_ns))
+      return;
+    const Vec3 h = halton3(s + 1);
+    const double v = violation_at(p, chart, goal, h, &x);
+    const int row = std::min(tuning::kRefineCells - 1, static_cast<int>(h(0) * tuning::kRefineCells));
+    const int c = row * tuning::kRefineCells + std::min(tuning::kRefineCells - 1, static_cast<int>(h(1) * tuning::kRefineCells));
+    if (v < cell_v[c]) cell_v[c] = v, cell_h[c] = h;
+  }
+  for (int c = 0; c < kCells; ++c)
+    if (std::isfinite(cell_v[c]) && refine_in_family(p, chart, goal, cell_h[c], cell_v[c], &x, deadline_ns))
+      found->offer(x, 0.0);
 }
 
 void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,

@@ -70,6 +70,14 @@ Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, cons
 void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
                      Best<tuning::kPinnedSeeds>* nearest) noexcept;
 
+/// The members of samples [0, n_samples) nearest the limits, each moved by a
+/// compass search in the sample coordinates toward less violation; those
+/// that arrive within every limit (exact, checked) are kept in `found`. For
+/// in-limit regions of the family thinner than the samples' spacing (two
+/// near-half-turns closing a loop: a band 0.04 rad wide in theta_1, phi_1).
+void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
+                            Best<tuning::kPinnedSeeds>* found) noexcept;
+
 /// Every segment on theta_max: the exact configurations of that corner that
 /// are within every limit (lowest J from x_anchor kept in `out`), by a scan
 /// of the two orientation equations in (phi_1, phi_3), Newton on them, and

@@ -323,6 +323,16 @@ struct Search {
     for (int k = 0; k < corners.count; ++k) take_unpolished(corners.x[k], corners.score[k]);
     for (int k = 0; k < corners.count && may_go_on(); ++k) polish(corners.x[k], Pull::kFromStart, 1, detail::Run::kFromLimits);
   }
+  // Still nothing: the members nearest the limits moved within the family
+  // toward less violation (global.hpp); each that arrives is taken, then an
+  // SQP run from the best along the limits.
+  void refine_in_family() {
+    if (best.feasible || out_of_time()) return;
+    Best<tuning::kPinnedSeeds> found;
+    detail::refine_nearest_members(p, goal, tuning::kRefineSamples, deadline, &found);
+    for (int k = 0; k < found.count; ++k) take_if_exact(found.x[k]);
+    if (best.feasible && may_go_on()) polish(best.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
+  }
   // x taken as it is when the FK shows it exact and it is within the limits.
   void take_if_exact(const Vec9& x) {
     detail::Evaluation ev;
@@ -582,6 +592,7 @@ void family_stage(Search& s) {
   }
   s.walk_two_on_theta_max();
   s.try_all_on_theta_max();
+  s.refine_in_family();
 }
 
 // ---- no exact answer within the limits: which status, and why ----

@@ -144,6 +144,15 @@ constexpr double kCurveSearchBelow = 0.5;    // only seeds this near the limits 
 constexpr int kCornerBisections = 40;        // along a grid row to the two-on-theta_max curve: 2 pi / 64 / 2^40
 constexpr int kCornerRoots = 8;               // corners kept (lowest J) for an SQP run each
 constexpr int kPinnedSeeds = 8;                 // the nearest members outside (or roots beyond the limits) walked
+// The last resort for in-limit regions thinner than the samples' spacing
+// (refine_nearest_members; docs/benchmarks.md: 4 of 5 such refusals in
+// 600 000 targets solved): the least-violation member of each of
+// kRefineCells^2 cells of (theta_1, phi_1) moved by a compass search.
+constexpr int kRefineSamples = 4096;          // members scanned (solve_all's dense set)
+constexpr int kRefineCells = 8;               // cells a side (the top 8 overall were all in one or two basins)
+constexpr double kRefineStepStart = 1.0 / 16;  // first step in sample coordinates (4 096 samples' spacing) ...
+constexpr double kRefineStepMin = 1e-6;       // ... halved down to this
+constexpr int kRefineEvaluations = 60;       // members per compass search
 constexpr int kSliceSamples = 1024;            // members of the theta_max slice (2-D: 32 a side, as the dense
                                                 // 3-D pass's 16): its two corner refusals in 20 000 were found
 // ---- the inextensible enumeration's root finding and walk ----
