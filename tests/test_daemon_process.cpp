@@ -510,7 +510,8 @@ TEST_F(DaemonProcess, AnUnreachableStreamDoesNotSlowTheLoop) {
   double solve_max_us = 0.0;
   for (const auto& st : statuses) solve_max_us = std::max(solve_max_us, st.solve_max_us);
   std::cout << "[pcc] unreachable stream: median 0.1 s window " << windows[windows.size() / 2] << " Hz, "
-            << ticks_per_s << " ticks/s, missed " << final.missed_ticks << ", solves over budget "
+            << ticks_per_s << " ticks/s, missed " << final.missed_ticks << ", refused " << final.targets_unreachable
+            << ", solves over budget "
             << final.solves_over_budget << ", solve max " << solve_max_us << " us; the machine's floor "
             << probe.median_window_hz() << " Hz\n";
   // Each tick's solve stops at its budget and goes on off the tick
