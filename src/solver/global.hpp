@@ -70,9 +70,10 @@ Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, cons
 void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
                      Best<tuning::kPinnedSeeds>* nearest) noexcept;
 
-/// The members of samples [0, n_samples) nearest the limits, each moved by a
-/// compass search in the sample coordinates toward less violation; those
-/// that arrive within every limit (exact, checked) are kept in `found`. For
+/// Of samples [0, n_samples), the member nearest the limits in each of
+/// kRefineCells^2 cells of (theta_1, phi_1), each moved by a compass search
+/// in the sample coordinates toward less violation; those that arrive within
+/// every limit (exact, checked) are kept in `found`. For
 /// in-limit regions of the family thinner than the samples' spacing (two
 /// near-half-turns closing a loop: a band 0.04 rad wide in theta_1, phi_1).
 void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
