@@ -502,6 +502,27 @@ TEST(SolverGlobal, TwoNearHalfTurnsClosingALoopAreFound) {
     EXPECT_TRUE(reaches(r.configuration, t));
     EXPECT_TRUE(within_limits(m, r.configuration));
   }
+  // The same loop on a corner (seed 7): segment 2 on theta_max, lengths 1
+  // and 2 at length_min. The compass search stops short of the limits;
+  // the pinned walk from where it stopped arrives. With the iteration cap
+  // lifted, as the study runs: the default 800 are spent before this stage
+  // (search_stopped, honestly).
+  SolverOptions uncapped;
+  uncapped.max_total_iterations = 1 << 20;
+  const Solver patient(m, uncapped);
+  const Configuration corner{{{2.3315625868414509, -2.1056263483839408, 0.08},
+                              {3.14159, 2.4873423712790519, 0.08},
+                              {3.0975960409249992, 2.3132061939842075, 0.083059136675832229}}};
+  const Configuration previous{{{2.5664534913305634, 0.63195044731247574, 0.13522196947808743},
+                                {1.3767847366876278, 2.7552177047958519, 0.12984894053013593},
+                                {0.91983549862893277, 0.70272520920020209, 0.06}}};
+  ASSERT_TRUE(within_limits(m, corner, 0.0));
+  for (const Configuration& from : {previous, straight_configuration(m)}) {
+    const SolveResult r = patient.solve(target_of(corner), from);
+    ASSERT_EQ(r.status, SolveStatus::kOk) << r.reason;
+    EXPECT_TRUE(reaches(r.configuration, target_of(corner)));
+    EXPECT_TRUE(within_limits(m, r.configuration));
+  }
 }
 
 // A search cut by max_total_iterations must say so, also when the cut fell on
@@ -768,6 +789,21 @@ TEST(SolverGlobal, ThreeSegmentsOnThetaMaxNearAHalfTurnAreFound) {
                                   {0.057042203034928719, -0.95287705582213356, 0.14718984540552305},
                                   {2.6215336789989152, 3.0118722914026392, 0.059999999999999998}}},
                                 1000);
+  // Found by study_false_refusals at 100 000 targets (tendon, seed 9; from
+  // straight): length 3 on length_min came out 2e-9 m beyond it. With a
+  // length this near a bound it is put on it and the others solved again
+  // (kCornerLengthSnap_m). Without the iteration cap, as in the study (the
+  // corner is the last resort but one: 1 255 iterations before it).
+  {
+    const Config t = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/tendon.yaml");
+    SolverOptions uncapped = t.solver;
+    uncapped.max_total_iterations = 1 << 20;
+    expect_in_limit_target_solved(Solver(t.robot, uncapped, t.actuators),
+                                  {{{3.14159, -0.17275964659873733, 0.14998127201162625},
+                                    {3.14159, -1.263732340434027, 0.14518273280225236},
+                                    {3.14159, -0.17582099250708616, 0.06}}},
+                                  t.robot.initial, 1001);
+  }
   std::mt19937_64 g = rng(2201);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   auto length = [&](const SegmentLimits& l) {

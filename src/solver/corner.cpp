@@ -197,46 +197,66 @@ Vec2 orientation_equations(const Problem& p, const Mat3& R_goal, double phi1, do
   return Vec2(std::atan2(off, M(2, 2)) - p.seg[1].theta_max, wrap_angle(column - row));
 }
 
+// The lengths that put the tip at goal.p for the chord columns C (the
+// position is linear in them), those `pinned` held at pinned_length and the
+// rest solved for (least squares).
+Vec3 lengths_for(const Mat3& C, const Vec3& goal_p, const bool (&pinned)[kNumSegments], const Vec3& pinned_length) {
+  Vec3 rhs = goal_p, L = pinned_length;
+  Mat3 free_columns = Mat3::Zero();
+  int n_free = 0;
+  for (int i = 0; i < kNumSegments; ++i) {
+    if (pinned[i])
+      rhs -= L(i) * C.col(i);
+    else
+      free_columns.col(n_free++) = C.col(i);
+  }
+  if (n_free > 0) {
+    const Vec3 sol = free_columns.leftCols(n_free).colPivHouseholderQr().solve(rhs);
+    for (int i = 0, k = 0; i < kNumSegments; ++i)
+      if (!pinned[i]) L(i) = sol(k++);
+  }
+  return L;
+}
+
 // The configuration of the bends (theta_i, phi_i) whose lengths put the tip
-// at goal.p: the position is linear in the lengths (fixed ones are known),
-// and a length a rounding error beyond a bound is put on it (the caller
-// checks that the result is exact).
-Vec9 with_lengths(const Problem& p, const double theta[3], const double phi[3], const Frame& goal) {
+// at goal.p (the caller checks that the result is exact). A length a
+// rounding error beyond a bound is put on it: near three half-turns the
+// 3 x 3 system is ill-conditioned and the rounding of the bends reaches the
+// lengths as 1e-10 m (a length moved by d moves the tip by at most d). With
+// `pin`, one up to kCornerLengthSnap_m beyond (1e-8 m seen at the
+// all-on-theta_max corner) is put on it and the others solved again, which
+// moves them along the system's weak direction, where the tip hardly moves.
+Vec9 with_lengths(const Problem& p, const double theta[3], const double phi[3], const Frame& goal, bool pin = false) {
   const Frame S1 = unit_segment(theta[0], phi[0]), S2 = unit_segment(theta[1], phi[1]),
               S3 = unit_segment(theta[2], phi[2]);
   Mat3 C;
   C.col(0) = S1.p;
   C.col(1) = S1.R * S2.p;
   C.col(2) = (S1.R * S2.R) * S3.p;
-  Vec3 rhs = goal.p, L = Vec3::Zero();
-  Eigen::Matrix<double, 3, 3> free_columns = Eigen::Matrix3d::Zero();
-  int n_free = 0;
+  bool pinned[kNumSegments];
+  Vec3 pinned_length = Vec3::Zero();
   for (int i = 0; i < kNumSegments; ++i) {
-    if (p.fixed_length[i]) {
-      L(i) = p.seg[i].length_min;
-      rhs -= L(i) * C.col(i);
-    } else {
-      free_columns.col(n_free++) = C.col(i);
-    }
+    pinned[i] = p.fixed_length[i];
+    pinned_length(i) = p.seg[i].length_min;
   }
-  if (n_free > 0) {
-    const Vec3 sol = free_columns.leftCols(n_free).colPivHouseholderQr().solve(rhs);
-    for (int i = 0, k = 0; i < kNumSegments; ++i)
-      if (!p.fixed_length[i]) L(i) = sol(k++);
+  Vec3 L = lengths_for(C, goal.p, pinned, pinned_length);
+  const double slack = pin ? tuning::kCornerLengthSnap_m : tuning::kAcceptPosition_m;
+  for (int pass = 0; pass < kNumSegments; ++pass) {
+    bool pinned_more = false;
+    for (int i = 0; i < kNumSegments; ++i) {
+      const double lo = p.seg[i].length_min, hi = p.seg[i].length_max;
+      const double bound = L(i) > hi ? hi : L(i) < lo ? lo : L(i);
+      if (pinned[i] || bound == L(i) || !(std::abs(L(i) - bound) <= slack)) continue;
+      L(i) = bound;
+      pinned[i] = pinned_more = true;
+      pinned_length(i) = bound;
+    }
+    if (!pin || !pinned_more) break;
+    L = lengths_for(C, goal.p, pinned, pinned_length);
   }
   Vec9 x;
   for (int i = 0; i < kNumSegments; ++i)
     x.segment<3>(3 * i) << theta[i] * std::cos(phi[i]), theta[i] * std::sin(phi[i]), L(i);
-  // A length a rounding error beyond a bound is put on it; near three
-  // half-turns the 3 x 3 system is ill-conditioned and the rounding of the
-  // bends reaches the lengths as 1e-10 m. A length moved by d moves the tip
-  // by at most d (it scales one chord): the caller's FK check decides.
-  for (int i = 0; i < kNumSegments; ++i) {
-    const double slack = tuning::kAcceptPosition_m;
-    double& Li = x(3 * i + 2);
-    if (Li > p.seg[i].length_max && Li <= p.seg[i].length_max + slack) Li = p.seg[i].length_max;
-    if (Li < p.seg[i].length_min && Li >= p.seg[i].length_min - slack) Li = p.seg[i].length_min;
-  }
   return x;
 }
 
@@ -283,7 +303,7 @@ bool offer_corner(const Problem& p, const Vec9& x_anchor, const Frame& goal, con
                   Best<tuning::kCornerRoots>* out) {
   const double theta[3] = {p.seg[0].theta_max, p.seg[1].theta_max, p.seg[2].theta_max};
   const double phi[3] = {z(0), phi2, z(1)};
-  const Vec9 x = with_lengths(p, theta, phi, goal);
+  const Vec9 x = with_lengths(p, theta, phi, goal, true);
   Evaluation ev;
   evaluate(x, goal, &ev, false);
   if (!exact_within(ev.position_error, ev.orientation_error) || violation(p, x) > tuning::kWithinLimits) return false;

@@ -314,7 +314,7 @@ bool refine_in_family(const Problem& p, const FamilyChart& chart, const Frame& g
 }
 
 void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
-                            Best<tuning::kPinnedSeeds>* found) noexcept {
+                            Best<tuning::kPinnedSeeds>* found, Best<tuning::kPinnedSeeds>* nearest) noexcept {
   const FamilyChart chart = make_chart(p, goal);
   // The least-violation member of each (h_0, h_1) cell: the global nearest
   // ones crowd into one region, often a local minimum of the violation.
@@ -332,9 +332,15 @@ void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, 
     const int c = row * tuning::kRefineCells + std::min(tuning::kRefineCells - 1, static_cast<int>(h(1) * tuning::kRefineCells));
     if (v < cell_v[c]) cell_v[c] = v, cell_h[c] = h;
   }
-  for (int c = 0; c < kCells; ++c)
-    if (std::isfinite(cell_v[c]) && refine_in_family(p, chart, goal, cell_h[c], cell_v[c], &x, deadline_ns))
+  for (int c = 0; c < kCells; ++c) {
+    if (!std::isfinite(cell_v[c])) continue;
+    if (refine_in_family(p, chart, goal, cell_h[c], cell_v[c], &x, deadline_ns)) {
       found->offer(x, 0.0);
+    } else {
+      const double v = violation(p, x);
+      if (nearest->takes(v) && exact_member(x, goal)) nearest->offer(x, v);
+    }
+  }
 }
 
 void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,

@@ -73,11 +73,12 @@ void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::in
 /// Of samples [0, n_samples), the member nearest the limits in each of
 /// kRefineCells^2 cells of (theta_1, phi_1), each moved by a compass search
 /// in the sample coordinates toward less violation; those that arrive within
-/// every limit (exact, checked) are kept in `found`. For
+/// every limit (exact, checked) are kept in `found`, the others' end points
+/// nearest the limits in `nearest` (seeds for the pinned walk). For
 /// in-limit regions of the family thinner than the samples' spacing (two
 /// near-half-turns closing a loop: a band 0.04 rad wide in theta_1, phi_1).
 void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
-                            Best<tuning::kPinnedSeeds>* found) noexcept;
+                            Best<tuning::kPinnedSeeds>* found, Best<tuning::kPinnedSeeds>* nearest) noexcept;
 
 /// Every segment on theta_max: the exact configurations of that corner that
 /// are within every limit (lowest J from x_anchor kept in `out`), by a scan

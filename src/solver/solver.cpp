@@ -325,13 +325,16 @@ struct Search {
   }
   // Still nothing: the members nearest the limits moved within the family
   // toward less violation (global.hpp); each that arrives is taken, then an
-  // SQP run from the best along the limits.
+  // SQP run from the best along the limits; where none arrives, the pinned
+  // walk from where the nearest ones stopped (a corner of the limits).
   void refine_in_family() {
     if (best.feasible || out_of_time()) return;
-    Best<tuning::kPinnedSeeds> found;
-    detail::refine_nearest_members(p, goal, tuning::kRefineSamples, deadline, &found);
+    Best<tuning::kPinnedSeeds> found, nearest;
+    detail::refine_nearest_members(p, goal, tuning::kRefineSamples, deadline, &found, &nearest);
     for (int k = 0; k < found.count; ++k) take_if_exact(found.x[k]);
     if (best.feasible && may_go_on()) polish(best.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
+    for (int k = 0; k < nearest.count && !best.feasible && may_go_on(); ++k)
+      walk_pinned(nearest.x[k], tuning::kCornerWalkIterations);
   }
   // x taken as it is when the FK shows it exact and it is within the limits.
   void take_if_exact(const Vec9& x) {

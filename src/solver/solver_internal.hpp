@@ -142,12 +142,16 @@ constexpr double kCurveSearchBelow = 0.5;    // only seeds this near the limits 
                                              // half a row moved the two that needed it from 0.017 to 0; the
                                              // worst-case unreachable target's are at 1.7-2.3 (26 % slower)
 constexpr int kCornerBisections = 40;        // along a grid row to the two-on-theta_max curve: 2 pi / 64 / 2^40
+constexpr double kCornerLengthSnap_m = 1e-6;  // a corner's length this near a bound is put on it, the others solved
+                                              // again (near three half-turns their 3 x 3 system is ill-conditioned:
+                                              // 2e-9 m beyond length_min seen); the FK check decides
 constexpr int kCornerRoots = 8;               // corners kept (lowest J) for an SQP run each
 constexpr int kPinnedSeeds = 8;                 // the nearest members outside (or roots beyond the limits) walked
 // The last resort for in-limit regions thinner than the samples' spacing
 // (refine_nearest_members; docs/benchmarks.md: 4 of 5 such refusals in
-// 600 000 targets solved): the least-violation member of each of
-// kRefineCells^2 cells of (theta_1, phi_1) moved by a compass search.
+// 600 000 targets solved by it, the fifth by a pinned walk from where it
+// stopped): the least-violation member of each of kRefineCells^2 cells of
+// (theta_1, phi_1) moved by a compass search.
 constexpr int kRefineSamples = 4096;          // members scanned (solve_all's dense set)
 constexpr int kRefineCells = 8;               // cells a side (the top 8 overall were all in one or two basins)
 constexpr double kRefineStepStart = 1.0 / 16;  // first step in sample coordinates (4 096 samples' spacing) ...
