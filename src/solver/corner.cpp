@@ -211,8 +211,7 @@ Vec3 lengths_for(const Mat3& C, const Vec3& goal_p, const bool (&pinned)[kNumSeg
       free_columns.col(n_free++) = C.col(i);
   }
   if (n_free > 0) {
-    // n_free rows (at most 3): assigned to a Vec3 it would be resized (Eigen asserts; undefined
-    // without the assertions, as for a robot with an inextensible segment before this)
+    // n_free rows (at most 3): a Vec3 would have to be resized to it
     const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 3, 1> sol = free_columns.leftCols(n_free).colPivHouseholderQr().solve(rhs);
     for (int i = 0, k = 0; i < kNumSegments; ++i)
       if (!pinned[i]) L(i) = sol(k++);

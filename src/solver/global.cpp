@@ -179,6 +179,17 @@ bool exact_member(const Vec9& x, const Frame& goal) {
   return ev.position_error <= tuning::kSeedResidual && ev.orientation_error <= tuning::kSeedResidual;
 }
 
+// Member x offered to list with its score, checked by exact_member() only
+// when the list would keep it (an FK each). False when it was checked and is
+// not exact; a member not kept counts as exact (by construction).
+template <int N>
+bool offer_checked(Best<N>* list, const Vec9& x, double score, const Frame& goal) {
+  if (!list->takes(score)) return true;
+  if (!exact_member(x, goal)) return false;
+  list->offer(x, score);
+  return true;
+}
+
 // The s-th family member of the sample set (unchecked: member_through), or
 // false when its closed form is singular or tip 2 has no point of its
 // circle within reach.
@@ -262,20 +273,14 @@ void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goa
   out->complete = for_each_member(p, goal, first, n_samples, tip2, deadline_ns, [&](const Vec9& x) {
     LimitRef worst;
     const double v = violation(p, x, &worst);
-    // A member not kept is counted as exact (by construction); the ones
-    // kept are checked.
-    auto keep = [&](auto& list, double score) {
-      if (list.takes(score) && !exact_member(x, goal)) return false;
-      ++out->seen;
-      list.offer(x, score);
-      return true;
-    };
     if (v == 0.0) {
-      keep(out->in_limits, cost_x(p, x, x_prev));
+      out->seen += offer_checked(&out->in_limits, x, cost_x(p, x, x_prev), goal);
     } else {
       // Outside: nearest to the limits first, J as a tie-break.
       const bool nearest = out->outside.count == 0 || v < out->outside.score[0];
-      if (keep(out->outside, v + tuning::kOutsideTieBreak * cost_x(p, x, x_prev)) && nearest) out->blocking = worst;
+      const bool exact = offer_checked(&out->outside, x, v + tuning::kOutsideTieBreak * cost_x(p, x, x_prev), goal);
+      out->seen += exact;
+      if (exact && nearest) out->blocking = worst;
     }
   });
 }
@@ -286,10 +291,11 @@ double violation_at(const Problem& p, const FamilyChart& chart, const Frame& goa
   return member_at(p, chart, goal, h, TipTwo::kArcAndCircle, x) ? violation(p, *x) : INFINITY;
 }
 
-// A compass search in the sample coordinates from h: each coordinate moved
-// by +-step while that lowers the violation, the step halved when none does,
-// until a member within the limits is found (written to *x, true) or the
-// step falls below kRefineStepMin.
+// A compass search in the sample coordinates from h (member *x, violation
+// v): each coordinate moved by +-step while that lowers the violation, the
+// step halved when none does, until a member within the limits is found
+// (true) or the step falls below kRefineStepMin. *x ends as the least-
+// violation member it reached.
 bool refine_in_family(const Problem& p, const FamilyChart& chart, const Frame& goal, Vec3 h, double v, Vec9* x,
                       std::int64_t deadline_ns) {
   double step = tuning::kRefineStepStart;
@@ -320,6 +326,7 @@ void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, 
   // ones crowd into one region, often a local minimum of the violation.
   constexpr int kCells = tuning::kRefineCells * tuning::kRefineCells;
   Vec3 cell_h[kCells];
+  Vec9 cell_x[kCells];
   double cell_v[kCells];
   std::fill(cell_v, cell_v + kCells, INFINITY);
   Vec9 x;
@@ -330,16 +337,14 @@ void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, 
     const double v = violation_at(p, chart, goal, h, &x);
     const int row = std::min(tuning::kRefineCells - 1, static_cast<int>(h(0) * tuning::kRefineCells));
     const int c = row * tuning::kRefineCells + std::min(tuning::kRefineCells - 1, static_cast<int>(h(1) * tuning::kRefineCells));
-    if (v < cell_v[c]) cell_v[c] = v, cell_h[c] = h;
+    if (v < cell_v[c]) cell_v[c] = v, cell_h[c] = h, cell_x[c] = x;
   }
   for (int c = 0; c < kCells; ++c) {
     if (!std::isfinite(cell_v[c])) continue;
-    if (refine_in_family(p, chart, goal, cell_h[c], cell_v[c], &x, deadline_ns)) {
-      found->offer(x, 0.0);
-    } else {
-      const double v = violation(p, x);
-      if (nearest->takes(v) && exact_member(x, goal)) nearest->offer(x, v);
-    }
+    if (refine_in_family(p, chart, goal, cell_h[c], cell_v[c], &cell_x[c], deadline_ns))
+      found->offer(cell_x[c], 0.0);
+    else
+      offer_checked(nearest, cell_x[c], violation(p, cell_x[c]), goal);
   }
 }
 
@@ -355,8 +360,7 @@ void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::in
       continue;
     Vec9 x;
     if (!member_through(p, frame1, goal, h(1), TipTwo::kArcAndCircle, &x)) continue;
-    const double v = violation(p, x);
-    if (nearest->takes(v) && exact_member(x, goal)) nearest->offer(x, v);
+    offer_checked(nearest, x, violation(p, x), goal);
   }
 }
 
@@ -483,10 +487,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   SeedSet seeds;
   seeds.cap = std::clamp(n_seeds, 1, SeedSet::kSize);
   roots->complete = for_each_member(e.sampler, goal, first, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
-    const double miss = seed_miss(p, x, seeds_for);
-    if (seeds.takes(miss) && !exact_member(x, goal)) return;
-    ++roots->seen;
-    seeds.offer(x, miss);
+    roots->seen += offer_checked(&seeds, x, seed_miss(p, x, seeds_for), goal);
   });
   // The previous configuration first (the nearest root); a later pass has
   // run it already.

@@ -298,18 +298,24 @@ struct Search {
     if (best.feasible || out_of_time()) return;
     // Then the corners of any two on theta_max, from points of their exact
     // orientation curves.
+    // A seed that the search along its curve brought within the limits
+    // (score 0) is a solution.
     Best<tuning::kPinnedSeeds> corners;
     detail::corner_two_on_theta_max(p, goal, &corners, deadline);
-    // A seed that the search along its curve brought within the limits is a
-    // solution (exact by construction, checked here): taken, then an SQP run
-    // from it along the limits while iterations are left.
-    for (int k = 0; k < corners.count && corners.score[k] == 0.0; ++k) take_if_exact(corners.x[k]);
+    take_or_walk(corners, corners);
+  }
+  // The points of `arrived` within the limits (score 0; exact by
+  // construction, checked here) taken, then an SQP run from the best along
+  // the limits while iterations are left; with none, the pinned walk from
+  // each of `seeds` until one arrives.
+  void take_or_walk(const Best<tuning::kPinnedSeeds>& arrived, const Best<tuning::kPinnedSeeds>& seeds) {
+    for (int k = 0; k < arrived.count && arrived.score[k] == 0.0; ++k) take_if_exact(arrived.x[k]);
     if (best.feasible) {
       if (!out_of_time()) polish(best.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
       return;
     }
-    for (int k = 0; k < corners.count && !best.feasible && may_go_on(); ++k)
-      walk_pinned(corners.x[k], tuning::kCornerWalkIterations);
+    for (int k = 0; k < seeds.count && !best.feasible && may_go_on(); ++k)
+      walk_pinned(seeds.x[k], tuning::kCornerWalkIterations);
   }
   // Still nothing: the corner with every segment on theta_max, solved as
   // its own problem (global.hpp), each of its configurations taken and an
@@ -324,17 +330,13 @@ struct Search {
     for (int k = 0; k < corners.count && may_go_on(); ++k) polish(corners.x[k], Pull::kFromStart, 1, detail::Run::kFromLimits);
   }
   // Still nothing: the members nearest the limits moved within the family
-  // toward less violation (global.hpp); each that arrives is taken, then an
-  // SQP run from the best along the limits; where none arrives, the pinned
-  // walk from where the nearest ones stopped (a corner of the limits).
+  // toward less violation (global.hpp); where none arrives, the pinned walk
+  // from where the nearest ones stopped (a corner of the limits).
   void refine_in_family() {
     if (best.feasible || out_of_time()) return;
     Best<tuning::kPinnedSeeds> found, nearest;
     detail::refine_nearest_members(p, goal, tuning::kRefineSamples, deadline, &found, &nearest);
-    for (int k = 0; k < found.count; ++k) take_if_exact(found.x[k]);
-    if (best.feasible && may_go_on()) polish(best.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
-    for (int k = 0; k < nearest.count && !best.feasible && may_go_on(); ++k)
-      walk_pinned(nearest.x[k], tuning::kCornerWalkIterations);
+    take_or_walk(found, nearest);
   }
   // x taken as it is when the FK shows it exact and it is within the limits.
   void take_if_exact(const Vec9& x) {
