@@ -67,7 +67,8 @@ struct SolverOptions {
   double tolerance_position = 1e-12;    // [m] convergence target (the acceptance bar is 1e-9)
   double tolerance_orientation = 1e-12; // [rad]
   std::int64_t time_budget_ns = 0;      // wall time a solve may take [ns], checked every iteration; 0: no limit
-  int family_samples = 64;              // exact family members the global stage evaluates (about 2 us each)
+  int family_samples = 32;              // exact family members the global stage's first pass evaluates (about
+                                        // 1.2 us each); the inextensible enumeration seeds from twice as many
 };
 
 /// The straight configuration at nominal lengths.

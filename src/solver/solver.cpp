@@ -471,9 +471,9 @@ void inextensible_stage(Search& s) {
     for (int k = 0; k < roots.count; ++k) in_limits = in_limits || roots.within_limits[k];
     if (pass >= 1 && in_limits) break;
     // Pass 2, with still no root within the limits: solve_all's dense set.
-    const int first = pass == 0 ? 0 : pass == 1 ? p.family_samples : tuning::kDenserPass * p.family_samples;
-    const int n = pass == 0   ? p.family_samples
-                  : pass == 1 ? (tuning::kDenserPass - 1) * p.family_samples
+    const int first = pass == 0 ? 0 : pass == 1 ? p.root_samples : tuning::kDenserPass * p.root_samples;
+    const int n = pass == 0   ? p.root_samples
+                  : pass == 1 ? (tuning::kDenserPass - 1) * p.root_samples
                               : tuning::kFamilySamplesAll;
     const int seeds = pass == 0   ? tuning::kInextensibleSeeds
                       : pass == 1 ? 2 * tuning::kInextensibleSeeds
@@ -565,7 +565,7 @@ void family_stage(Search& s) {
   int first = 0;
   for (int pass = 0; pass < 2 && !s.out_of_time(); ++pass) {
     if (pass == 1 && s.best.feasible && s.best.converged) break;
-    const int n = pass == 0 ? s.p.family_samples : (tuning::kDenserPass - 1) * s.p.family_samples;
+    const int n = pass == 0 ? s.p.family_samples : (tuning::kFamilyDenserPass - 1) * s.p.family_samples;
     family_pass(s, first, n, pass == 0 ? detail::TipTwo::kArc : detail::TipTwo::kArcAndCircle, &left);
     first += n;
   }

@@ -72,7 +72,16 @@ constexpr double kPredictorStepRatio = 4.0;
 constexpr std::int64_t kBudgetReserve_ns = 50000;
 constexpr int kFamilySamplesAll = 4096;         // solve_all's denser set
 constexpr double kTauLow = -0.25, kTauHigh = 1.25;  // tip-2 position on its circle (chord-scaled)
-constexpr int kDenserPass = 4;                  // no in-limit answer after family_samples: continue to 4x as many
+constexpr int kDenserPass = 4;                  // no in-limit root after root_samples: continue to 4x as many
+// No converged in-limit answer after the family's first pass: the sample set
+// continued to 8 x family_samples (256, the extent it had with 64 first).
+constexpr int kFamilyDenserPass = 8;
+// The inextensible enumeration draws its seeds from twice the family's first
+// pass: its roots are isolated points that a seed must come near, where every
+// family member is an exact answer that a polish only moves (32 samples: the
+// same least-change answers on 1 600 held-out far jumps as 64; the roots
+// lost 7 of 200 least-change answers at 32, docs/benchmarks.md).
+constexpr int kRootSampleFactor = 2;
 constexpr int kPolishCandidates = 4;            // best exact in-limit members polished by the SQP
 constexpr int kPolishInfeasible = 2;            // least-violation members polished when none is in limits
 // ... and, after the search and while the budget lasts, this many more
@@ -184,7 +193,8 @@ struct Problem {
   double tol_position = 1e-12, tol_orientation = 1e-12;
   int max_iterations = 30;
   int max_total_iterations = 800;  // over all phases of one solve
-  int family_samples = 64;
+  int family_samples = 32;
+  int root_samples = 64;       // the inextensible enumeration's first pass: kRootSampleFactor x family_samples
   double restore_from = tuning::kRestoreFrom;  // the full step's bar; the root finders' problems: kRestoreFromShort
   double posture_weight = 0.0;       // solver.posture.weight; 0: off
   Vec9 x_posture = Vec9::Zero();     // solver.posture.configuration in bending coordinates

@@ -99,6 +99,7 @@ Problem make_problem(const RobotModel& m, const SolverOptions& o, const Actuator
   p.max_iterations = o.max_iterations;
   p.max_total_iterations = std::max(o.max_total_iterations, o.max_iterations);  // the warm start runs whole
   p.family_samples = std::max(1, o.family_samples);
+  p.root_samples = tuning::kRootSampleFactor * p.family_samples;
   p.posture_weight = o.posture.weight;
   p.x_posture = to_bending_vector(o.posture.configuration ? *o.posture.configuration : straight_configuration(m));
   return p;
