@@ -2,6 +2,9 @@
 // limits, and targets from FK.
 #pragma once
 
+#include <cstdio>
+#include <string>
+
 #include <pcc/config.hpp>
 #include <pcc/solver.hpp>
 #include <pcc/three_segment.hpp>
@@ -41,6 +44,15 @@ inline Configuration nearby(std::mt19937_64& g, const RobotModel& m, const Confi
     out[i] = from_bending(c);
   }
   return out;
+}
+
+/// q as a C++ initialiser with every digit, "{{{theta, phi, length}, ...}}",
+/// so that a failing random case can be pasted into a test.
+inline std::string literal(const Configuration& q) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "{{{%.17g, %.17g, %.17g}, {%.17g, %.17g, %.17g}, {%.17g, %.17g, %.17g}}}", q[0].theta,
+                q[0].phi, q[0].length, q[1].theta, q[1].phi, q[1].length, q[2].theta, q[2].phi, q[2].length);
+  return buf;
 }
 
 inline TargetPose target_of(const Configuration& q) {

@@ -247,10 +247,15 @@ struct Search {
   }
   // A candidate after the stage's first whose J is beyond kPolishCostRatio
   // times the best answer's (and the samples' resolution) is not polished:
-  // its walk downhill rarely ends below that answer (docs/benchmarks.md).
+  // its walk downhill rarely ends below that answer; nor is one that starts
+  // in the converged best answer's basin (within kSameBasin of it, J no
+  // lower): its walk would arrive there (docs/benchmarks.md).
   bool worth_polishing(const Vec9& x0) const {
-    return polishes == 0 || !best.feasible ||
-           detail::cost_x(p, x0, x_anchor) <= tuning::kPolishCostRatio * best.cost + tuning::kPolishCostFloor;
+    if (polishes == 0 || !best.feasible) return true;
+    const double J0 = detail::cost_x(p, x0, x_anchor);
+    if (J0 > tuning::kPolishCostRatio * best.cost + tuning::kPolishCostFloor) return false;
+    return !(best.converged && J0 >= best.cost &&
+             (x0 - best.x).cwiseProduct(p.step_scale).cwiseAbs().maxCoeff() < tuning::kSameBasin);
   }
   // An SQP run from a candidate of the global stage (max_iterations times
   // `runs` iterations), kept when it is better. A run that arrives at the
@@ -268,6 +273,13 @@ struct Search {
     res.iterations += a.iterations;
     ++res.seeds_tried;
     if (!a.arrived) keep_better(a, &best);
+    // A walk in from outside that stalled at once (clamped onto more limits
+    // than the active set can hold: every length on a bound and a theta_max)
+    // from a start cheaper than the best answer: the pinned walk, which holds
+    // them all (docs/benchmarks.md: 6 more least-change answers in 2 000).
+    if (pull == Pull::kOnceFeasible && !a.feasible && a.iterations <= 1 && best.feasible &&
+        detail::cost_x(p, x0, x_anchor) < best.cost && !out_of_time())
+      walk_pinned(x0);
   }
   // The last resort where nothing within the limits was found: a pinned walk
   // from x0 (global.hpp), and from its answer, when it finds one, an SQP run
@@ -562,11 +574,19 @@ void walk_in(Search& s, const FamilyLeftovers& left) {
 void family_stage(Search& s) {
   FamilyLeftovers left;
   left.member_x = s.x_anchor;
-  int first = 0;
-  for (int pass = 0; pass < 2 && !s.out_of_time(); ++pass) {
-    if (pass == 1 && s.best.feasible && s.best.converged) break;
-    const int n = pass == 0 ? s.p.family_samples : (tuning::kFamilyDenserPass - 1) * s.p.family_samples;
-    family_pass(s, first, n, pass == 0 ? detail::TipTwo::kArc : detail::TipTwo::kArcAndCircle, &left);
+  // A step at the scale of tracking (where the warm start ended, answer or
+  // not, costs less than the samples' resolution in J, kPolishCostFloor: a
+  // step along limit corners the warm start could not hold) samples twice
+  // as many members: its branch is small against their spacing, and the J
+  // of a member outside the limits says little about where its walk in ends
+  // (docs/benchmarks.md).
+  const bool tracking_scale = s.best.cost < tuning::kPolishCostFloor;
+  const int n0 = (tracking_scale ? 2 : 1) * s.p.family_samples;
+  family_pass(s, 0, n0, detail::TipTwo::kArc, &left);
+  int first = n0;
+  if (!s.out_of_time() && !(s.best.feasible && s.best.converged)) {
+    const int n = tuning::kFamilyDenserPass * s.p.family_samples - first;
+    family_pass(s, first, n, detail::TipTwo::kArcAndCircle, &left);
     first += n;
   }
   if (s.out_of_time()) s.complete = false;

@@ -112,6 +112,12 @@ constexpr int kInextensibleSeedsAll = 160;
 // basin and would only reach it again, with the full tail of a linearly
 // converging walk (most far-jump polishes end at the warm start's answer).
 constexpr double kSameAnswer = 2e-2;
+// A candidate this close to the converged best answer (trust-region units,
+// max-norm: 1.2 rad of bending, 1.2 nominal lengths) with J no lower is not
+// polished: of 23 500 far-jump polishes, those that arrived at the best
+// answer started a median 1.35 units from it, those that found a lower J at
+// least 1.35 and with J no lower at least 3.9 (docs/benchmarks.md).
+constexpr double kSameBasin = 1.5;
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
 constexpr double kRootOnLimit = 1e-9;           // a root beyond a limit by at most this (scaled) is on it: Newton's
                                                 // rounding; projected onto the limit and checked exact again
