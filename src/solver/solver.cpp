@@ -254,8 +254,7 @@ struct Search {
     if (polishes == 0 || !best.feasible) return true;
     const double J0 = detail::cost_x(p, x0, x_anchor);
     if (J0 > tuning::kPolishCostRatio * best.cost + tuning::kPolishCostFloor) return false;
-    return !(best.converged && J0 >= best.cost &&
-             (x0 - best.x).cwiseProduct(p.step_scale).cwiseAbs().maxCoeff() < tuning::kSameBasin);
+    return !(best.converged && J0 >= best.cost && detail::trust_units(p, x0 - best.x) < tuning::kSameBasin);
   }
   // An SQP run from a candidate of the global stage (max_iterations times
   // `runs` iterations), kept when it is better. A run that arrives at the
@@ -469,23 +468,25 @@ bool needs_global_stage(const Search& s) {
 }
 
 // ---- enumerate_inextensible (every length fixed): the isolated roots, a
-// second, denser pass (the sample set continued to kDenserPass x
-// family_samples, twice the seeds) when the first finds none within the
+// first pass of kRootSampleFactor x family_samples members, a second,
+// denser one (the sample set continued to kDenserPass times that, twice the
+// seeds) when the first finds none within the
 // limits; each root within them polished under the real problem (actuator
 // limits included; a root is isolated, so this only confirms it), or past
 // the budget taken as it is (exact and within every limit, checked by the
 // enumeration; certify() gives its certificate).
 void inextensible_stage(Search& s) {
   const detail::Problem& p = s.p;
+  const int n0 = tuning::kRootSampleFactor * p.family_samples;  // the first pass's members
   detail::Roots roots;
   for (int pass = 0; pass < 3 && !s.out_of_time(); ++pass) {
     bool in_limits = false;
     for (int k = 0; k < roots.count; ++k) in_limits = in_limits || roots.within_limits[k];
     if (pass >= 1 && in_limits) break;
     // Pass 2, with still no root within the limits: solve_all's dense set.
-    const int first = pass == 0 ? 0 : pass == 1 ? p.root_samples : tuning::kDenserPass * p.root_samples;
-    const int n = pass == 0   ? p.root_samples
-                  : pass == 1 ? (tuning::kDenserPass - 1) * p.root_samples
+    const int first = pass == 0 ? 0 : pass == 1 ? n0 : tuning::kDenserPass * n0;
+    const int n = pass == 0   ? n0
+                  : pass == 1 ? (tuning::kDenserPass - 1) * n0
                               : tuning::kFamilySamplesAll;
     const int seeds = pass == 0   ? tuning::kInextensibleSeeds
                       : pass == 1 ? 2 * tuning::kInextensibleSeeds

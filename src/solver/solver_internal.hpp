@@ -72,7 +72,7 @@ constexpr double kPredictorStepRatio = 4.0;
 constexpr std::int64_t kBudgetReserve_ns = 50000;
 constexpr int kFamilySamplesAll = 4096;         // solve_all's denser set
 constexpr double kTauLow = -0.25, kTauHigh = 1.25;  // tip-2 position on its circle (chord-scaled)
-constexpr int kDenserPass = 4;                  // no in-limit root after root_samples: continue to 4x as many
+constexpr int kDenserPass = 4;                  // no in-limit root after the first pass: continue to 4x as many
 // No converged in-limit answer after the family's first pass: the sample set
 // continued to 8 x family_samples (256, the extent it had with 64 first).
 constexpr int kFamilyDenserPass = 8;
@@ -200,7 +200,6 @@ struct Problem {
   int max_iterations = 30;
   int max_total_iterations = 800;  // over all phases of one solve
   int family_samples = 32;
-  int root_samples = 64;       // the inextensible enumeration's first pass: kRootSampleFactor x family_samples
   double restore_from = tuning::kRestoreFrom;  // the full step's bar; the root finders' problems: kRestoreFromShort
   double posture_weight = 0.0;       // solver.posture.weight; 0: off
   Vec9 x_posture = Vec9::Zero();     // solver.posture.configuration in bending coordinates
@@ -283,6 +282,12 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
                   const Vec9* known = nullptr) noexcept;
 
 double cost_x(const Problem& p, const Vec9& x, const Vec9& x_prev) noexcept;
+
+/// The trust region: the max-norm of d in units of the largest step per
+/// coordinate (kMaxStepBending_rad, kMaxStepLengthRel).
+inline double trust_units(const Problem& p, const Vec9& d) noexcept {
+  return d.cwiseProduct(p.step_scale).cwiseAbs().maxCoeff();
+}
 
 /// Sum of limit violations of x, each scaled to its limit's size, and the
 /// worst one. 0 when within every limit.

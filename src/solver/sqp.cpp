@@ -99,7 +99,6 @@ Problem make_problem(const RobotModel& m, const SolverOptions& o, const Actuator
   p.max_iterations = o.max_iterations;
   p.max_total_iterations = std::max(o.max_total_iterations, o.max_iterations);  // the warm start runs whole
   p.family_samples = std::max(1, o.family_samples);
-  p.root_samples = tuning::kRootSampleFactor * p.family_samples;
   p.posture_weight = o.posture.weight;
   p.x_posture = to_bending_vector(o.posture.configuration ? *o.posture.configuration : straight_configuration(m));
   return p;
@@ -494,10 +493,6 @@ bool certify_by_multipliers(const Problem& p, const ActiveSet& as, const QpStep&
 bool exact_at(const Evaluation& ev, double tol_position, double tol_orientation) {
   return exact_within(ev.position_error, ev.orientation_error, tol_position, tol_orientation);
 }
-
-// The trust region: the max-norm of d in units of the largest step per
-// coordinate (kMaxStepBending_rad, kMaxStepLengthRel).
-double trust_units(const Problem& p, const Vec9& d) { return d.cwiseProduct(p.step_scale).cwiseAbs().maxCoeff(); }
 
 // The active set a run starts with: a warm start's, and a walk in clamped
 // onto the limits, the limits x0 sits on (a tracking step along a limit
