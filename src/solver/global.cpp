@@ -379,6 +379,7 @@ struct Enumeration {
   const Frame& goal;
   std::int64_t deadline_ns;
   int max_iterations_total;
+  Seeds seeds_for;
   Problem relaxed, walker, sampler;
   // An SQP run's cap within what is left of the iteration budget.
   int cap(int wanted, const int* iterations) const { return std::min(wanted, max_iterations_total - *iterations); }
@@ -456,21 +457,25 @@ void add_root(const Problem& p, const Frame& goal, const Vec9& x, Roots* roots) 
 // stopped it.
 bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* iterations, Roots* roots) {
   if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
+  // A run that comes within kSameAnswer of a root found before stops: more
+  // than half the seeds lead to one (docs/benchmarks.md, eighth session).
+  const KnownAnswers known{roots->x.data(), e.seeds_for == Seeds::kAnswer ? roots->count : 0, tuning::kSameRoot};
+  ++roots->tried;
   Vec9 x0 = x_seed;
   if (is_member) {
     Vec9 x_fixed = x0;
     for (int i = 0; i < kNumSegments; ++i) x_fixed(3 * i + 2) = e.p.seg[i].length_min;
     const Attempt walk = sqp_solve(e.walker, x_fixed, x0, e.goal, Pull::kFromStart,
-                                   e.cap(tuning::kWalkIterations, iterations), e.deadline_ns);
+                                   e.cap(tuning::kWalkIterations, iterations), e.deadline_ns, Run::kSearch, known);
     *iterations += walk.iterations;
+    if (walk.arrived) return true;
     if (walk.ev.position_error <= tuning::kSeedResidual) x0 = walk.x;
     if (e.cap(1, iterations) <= 0) return false;
   }
   const Attempt a = sqp_solve(e.relaxed, e.x_prev, x0, e.goal, Pull::kOnceFeasible,
-                              e.cap(2 * e.p.max_iterations, iterations), e.deadline_ns);
+                              e.cap(2 * e.p.max_iterations, iterations), e.deadline_ns, Run::kSearch, known);
   *iterations += a.iterations;
-  ++roots->tried;
-  if (exact_within(a.ev.position_error, a.ev.orientation_error)) add_root(e.p, e.goal, a.x, roots);
+  if (!a.arrived && exact_within(a.ev.position_error, a.ev.orientation_error)) add_root(e.p, e.goal, a.x, roots);
   return true;
 }
 
@@ -479,7 +484,7 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                             int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
                             int* iterations, Seeds seeds_for) noexcept {
-  Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, {}, {}, {}};
+  Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, seeds_for, {}, {}, {}};
   derive_problems(&e);
   // Seeds: the members whose lengths are nearest the fixed ones. Isolated
   // roots lie anywhere on the tip circles: tip 2 is sampled on the whole

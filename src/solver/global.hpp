@@ -37,7 +37,7 @@ struct Roots {
   std::array<Vec9, kMaxInextensibleSolutions> x{};
   std::array<bool, kMaxInextensibleSolutions> within_limits{};
   int seen = 0;   // exact family members evaluated
-  int tried = 0;  // Newton runs (the previous configuration and the seeds)
+  int tried = 0;  // seeds run (the previous configuration and the members)
   bool complete = true;
 };
 /// Samples members [first, first + n_samples); roots are added to those

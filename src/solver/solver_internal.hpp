@@ -112,6 +112,9 @@ constexpr int kInextensibleSeedsAll = 160;
 // basin and would only reach it again, with the full tail of a linearly
 // converging walk (most far-jump polishes end at the warm start's answer).
 constexpr double kSameAnswer = 2e-2;
+// An enumeration run (inextensible robots) this close to a root found before
+// stops: 0.8 mrad at kRootStepBending_rad; two roots near a fold were 0.012 apart.
+constexpr double kSameRoot = 2e-3;
 // A candidate this close to the converged best answer (trust-region units,
 // max-norm: 1.2 rad of bending, 1.2 nominal lengths) with J no lower is not
 // polished: of 23 500 far-jump polishes, those that arrived at the best
@@ -272,14 +275,22 @@ enum class Run : std::uint8_t {
   kFromLimits,
 };
 
+/// Answers a search run need not find again: count of them at x, and how
+/// near (trust-region units, max-norm) an iterate must come to one to stop.
+struct KnownAnswers {
+  const Vec9* x = nullptr;
+  int count = 0;
+  double radius = tuning::kSameAnswer;
+};
+
 /// Active-set SQP from x0 towards min J(x; x_prev) s.t. FK(x) = target within
 /// every limit. deadline_ns: CLOCK_MONOTONIC [ns] past which it stops (0: none).
-/// known: a KKT point found before (or null); a run whose iterate comes
-/// within tuning::kSameAnswer of it stops there (`arrived`): it would
-/// converge to the same answer.
+/// known: answers found before (KKT points, or the roots of an inextensible
+/// robot); a run whose iterate comes within tuning::kSameAnswer of one stops
+/// there (`arrived`): it would converge to the same answer.
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
                   int max_iterations, std::int64_t deadline_ns, Run run = Run::kSearch,
-                  const Vec9* known = nullptr) noexcept;
+                  KnownAnswers known = {}) noexcept;
 
 double cost_x(const Problem& p, const Vec9& x, const Vec9& x_prev) noexcept;
 

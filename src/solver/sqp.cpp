@@ -874,8 +874,16 @@ void certify_hold(const Problem& p, Attempt* a) {
 
 }  // namespace
 
+namespace {
+bool near_known(const Problem& p, const KnownAnswers& known, const Vec9& x) {
+  for (int k = 0; k < known.count; ++k)
+    if (trust_units(p, x - known.x[k]) <= known.radius) return true;
+  return false;
+}
+}  // namespace
+
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
-                  int max_iterations, std::int64_t deadline_ns, Run run, const Vec9* known) noexcept {
+                  int max_iterations, std::int64_t deadline_ns, Run run, KnownAnswers known) noexcept {
   const RunContext R{p, x_prev, target, deadline_ns, run,
                      tuning::kFloorShare * (p.tol_position * p.row_scale + p.tol_orientation),
                      tuning::kFeasibleShare * (tuning::kAcceptPosition_m * p.row_scale + tuning::kAcceptOrientation_rad)};
@@ -889,7 +897,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
   for (int it = 0; it < max_iterations; ++it) {
     if (R.past_deadline()) break;  // the solve's time budget is spent
     a.iterations = it + 1;
-    if (known && it > 0 && trust_units(p, a.x - *known) <= tuning::kSameAnswer) {
+    if (it > 0 && near_known(p, known, a.x)) {
       a.arrived = true;
       break;
     }
