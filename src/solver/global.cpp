@@ -457,8 +457,9 @@ void add_root(const Problem& p, const Frame& goal, const Vec9& x, Roots* roots) 
 // stopped it.
 bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* iterations, Roots* roots) {
   if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
-  // A run that comes within kSameAnswer of a root found before stops: more
-  // than half the seeds lead to one (docs/benchmarks.md, eighth session).
+  // A run that comes within kSameRoot of a root found before stops: more
+  // than half the seeds lead to one (docs/benchmarks.md, eighth session);
+  // solve_all (Seeds::kEveryRoot) runs every seed whole.
   const KnownAnswers known{roots->x.data(), e.seeds_for == Seeds::kAnswer ? roots->count : 0, tuning::kSameRoot};
   ++roots->tried;
   Vec9 x0 = x_seed;

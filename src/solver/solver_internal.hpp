@@ -113,7 +113,8 @@ constexpr int kInextensibleSeedsAll = 160;
 // converging walk (most far-jump polishes end at the warm start's answer).
 constexpr double kSameAnswer = 2e-2;
 // An enumeration run (inextensible robots) this close to a root found before
-// stops: 0.8 mrad at kRootStepBending_rad; two roots near a fold were 0.012 apart.
+// stops: 0.8 mrad at kRootStepBending_rad (two distinct roots near a fold
+// were 0.012 apart; solve_all, which lists every root, does not stop).
 constexpr double kSameRoot = 2e-3;
 // A candidate this close to the converged best answer (trust-region units,
 // max-norm: 1.2 rad of bending, 1.2 nominal lengths) with J no lower is not
@@ -286,8 +287,8 @@ struct KnownAnswers {
 /// Active-set SQP from x0 towards min J(x; x_prev) s.t. FK(x) = target within
 /// every limit. deadline_ns: CLOCK_MONOTONIC [ns] past which it stops (0: none).
 /// known: answers found before (KKT points, or the roots of an inextensible
-/// robot); a run whose iterate comes within tuning::kSameAnswer of one stops
-/// there (`arrived`): it would converge to the same answer.
+/// robot); a run whose iterate comes within known.radius of one stops there
+/// (`arrived`): it would converge to the same answer.
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
                   int max_iterations, std::int64_t deadline_ns, Run run = Run::kSearch,
                   KnownAnswers known = {}) noexcept;

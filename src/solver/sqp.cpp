@@ -872,14 +872,13 @@ void certify_hold(const Problem& p, Attempt* a) {
   a->has_certificate = true;
 }
 
-}  // namespace
-
-namespace {
+// x within known.radius of an answer in `known`.
 bool near_known(const Problem& p, const KnownAnswers& known, const Vec9& x) {
   for (int k = 0; k < known.count; ++k)
     if (trust_units(p, x - known.x[k]) <= known.radius) return true;
   return false;
 }
+
 }  // namespace
 
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
