@@ -267,8 +267,9 @@ struct Search {
       out_of_iterations = true;
       return;
     }
-    const detail::KnownAnswers known = best.feasible && best.converged ? detail::KnownAnswers{&best.x, 1}
-                                                                       : detail::KnownAnswers{};
+    const detail::KnownAnswers known = best.feasible && best.converged
+                                           ? detail::KnownAnswers{&best.x, 1, tuning::kSameAnswer, best.cost}
+                                           : detail::KnownAnswers{};
     const Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, pull, n, deadline, run, known);
     res.iterations += a.iterations;
     ++res.seeds_tried;

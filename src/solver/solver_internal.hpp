@@ -122,6 +122,11 @@ constexpr double kSameRoot = 2e-3;
 // answer started a median 1.35 units from it, those that found a lower J at
 // least 1.35 and with J no lower at least 3.9 (docs/benchmarks.md).
 constexpr double kSameBasin = 1.5;
+// A polish whose iterate on the solution set comes this close to the
+// converged best answer with J no lower stops: it is walking down into that
+// answer. Not kSameBasin: a walk passed 1.1 units from one minimum with J
+// higher and ended at another 0.26 from it with J lower (docs/benchmarks.md).
+constexpr double kDescendingInto = 0.2;
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
 constexpr double kRootOnLimit = 1e-9;           // a root beyond a limit by at most this (scaled) is on it: Newton's
                                                 // rounding; projected onto the limit and checked exact again
@@ -278,10 +283,14 @@ enum class Run : std::uint8_t {
 
 /// Answers a search run need not find again: count of them at x, and how
 /// near (trust-region units, max-norm) an iterate must come to one to stop.
+/// With basin_cost (the known answers' J, finite only for a converged
+/// minimum of J), an iterate on the solution set with J no lower than that
+/// also stops within kDescendingInto of one.
 struct KnownAnswers {
   const Vec9* x = nullptr;
   int count = 0;
   double radius = tuning::kSameAnswer;
+  double basin_cost = INFINITY;
 };
 
 /// Active-set SQP from x0 towards min J(x; x_prev) s.t. FK(x) = target within

@@ -872,10 +872,14 @@ void certify_hold(const Problem& p, Attempt* a) {
   a->has_certificate = true;
 }
 
-// x within known.radius of an answer in `known`.
-bool near_known(const Problem& p, const KnownAnswers& known, const Vec9& x) {
+// x within known.radius of an answer in `known`, or, on the solution set
+// (`feasible`) with J no lower than theirs, within kDescendingInto of one.
+bool near_known(const Problem& p, const KnownAnswers& known, const Vec9& x, const Vec9& x_prev, bool feasible) {
+  if (known.count == 0) return false;
+  const bool in_basin = feasible && known.basin_cost < INFINITY && cost_x(p, x, x_prev) >= known.basin_cost;
+  const double radius = in_basin ? std::max(known.radius, tuning::kDescendingInto) : known.radius;
   for (int k = 0; k < known.count; ++k)
-    if (trust_units(p, x - known.x[k]) <= known.radius) return true;
+    if (trust_units(p, x - known.x[k]) <= radius) return true;
   return false;
 }
 
@@ -896,13 +900,13 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
   for (int it = 0; it < max_iterations; ++it) {
     if (R.past_deadline()) break;  // the solve's time budget is spent
     a.iterations = it + 1;
-    if (it > 0 && near_known(p, known, a.x)) {
+    const double res0 = scaled_residual(p, a.ev);
+    const bool feasible_now = res0 <= R.feasible_bar;
+    if (it > 0 && near_known(p, known, a.x, x_prev, feasible_now)) {
       a.arrived = true;
       break;
     }
     kept.offer(p, a.x, a.ev, x_prev);
-    const double res0 = scaled_residual(p, a.ev);
-    const bool feasible_now = res0 <= R.feasible_bar;
     const bool exact_now = exact_at(a.ev, p.tol_position, p.tol_orientation);
     if (exact_now && it == 0 && a.x == x_prev) {
       certify_hold(p, &a);
