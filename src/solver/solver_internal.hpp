@@ -127,6 +127,16 @@ constexpr double kSameBasin = 1.5;
 // answer. Not kSameBasin: a walk passed 1.1 units from one minimum with J
 // higher and ended at another 0.26 from it with J lower (docs/benchmarks.md).
 constexpr double kDescendingInto = 0.2;
+// A run off the solution set whose scaled residual falls by less than
+// 1 - kStalledRatio per iteration for kStalledIterations in a row, still
+// above kStalledFloor, stops once a converged answer is known: it is
+// converging to a point outside (a walk in from outside ran 47 iterations to
+// a residual of 0.35); of 3 300 traced polishes none so cut ended on the
+// solution set (docs/benchmarks.md). Without an answer it goes on: the
+// corner slivers are reached by such walks.
+constexpr double kStalledRatio = 0.95;
+constexpr int kStalledIterations = 3;
+constexpr double kStalledFloor = 1e-3;
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
 constexpr double kRootOnLimit = 1e-9;           // a root beyond a limit by at most this (scaled) is on it: Newton's
                                                 // rounding; projected onto the limit and checked exact again
@@ -291,6 +301,7 @@ struct KnownAnswers {
   int count = 0;
   double radius = tuning::kSameAnswer;
   double basin_cost = INFINITY;
+  bool has_minimum() const { return count > 0 && basin_cost < INFINITY; }
 };
 
 /// Active-set SQP from x0 towards min J(x; x_prev) s.t. FK(x) = target within

@@ -883,6 +883,20 @@ bool near_known(const Problem& p, const KnownAnswers& known, const Vec9& x, cons
   return false;
 }
 
+// When a run stops early: at a known answer (`arrived`), or stalled outside
+// the solution set while a minimum is known (kStalledRatio).
+struct EarlyStop {
+  const KnownAnswers& known;
+  double res_last = INFINITY;
+  int slow = 0;
+  bool stalled(double res0, bool feasible_now) {
+    const bool slower = !feasible_now && res0 > tuning::kStalledFloor && res0 > tuning::kStalledRatio * res_last;
+    slow = slower ? slow + 1 : 0;
+    res_last = res0;
+    return known.has_minimum() && slow >= tuning::kStalledIterations;
+  }
+};
+
 }  // namespace
 
 Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Frame& target, Pull pull,
@@ -897,6 +911,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
   evaluate(a.x, target, &a.ev, true);
   KeptIterate kept;
   Evaluation trial_buffer[2];
+  EarlyStop stop{known};
   for (int it = 0; it < max_iterations; ++it) {
     if (R.past_deadline()) break;  // the solve's time budget is spent
     a.iterations = it + 1;
@@ -906,6 +921,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       a.arrived = true;
       break;
     }
+    if (stop.stalled(res0, feasible_now)) break;
     kept.offer(p, a.x, a.ev, x_prev);
     const bool exact_now = exact_at(a.ev, p.tol_position, p.tol_orientation);
     if (exact_now && it == 0 && a.x == x_prev) {
