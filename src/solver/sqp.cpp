@@ -698,6 +698,13 @@ bool converged_at_step(const RunContext& R, const ActiveSet& as, const Step& st,
       evaluate(x_last, R.target, &last, false);
       done = exact_at(last, R.p.tol_position, R.p.tol_orientation);
       if (done) a->x = x_last, a->ev = last;
+      // At the rounding floor: certified, exact to the acceptance bar, and
+      // the step no longer lowers the residual (this configuration's FK does
+      // not resolve the convergence target: iterating on only repeats the
+      // step, and the run would end unconverged, with no answer for later
+      // runs to arrive at).
+      if (!done) done = exact_within(a->ev.position_error, a->ev.orientation_error) &&
+                        !(scaled_residual(R.p, last) < tuning::kResidualDecrease * res0);
     }
   }
   if (!done) return false;
