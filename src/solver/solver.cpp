@@ -217,6 +217,11 @@ struct Search {
   bool global_stage_due = false;  // the only phase the budget stops (the warm start is not cut by it)
   bool out_of_iterations = false;
   int polishes = 0;  // SQP runs of the global stage so far
+  // The converged minima within the limits found so far (the best among
+  // them): a polish that arrives at one stops.
+  Vec9 minima_x[tuning::kKnownMinima];
+  double minima_cost[tuning::kKnownMinima] = {};
+  int minima = 0;
   // The warm start's published form, checked once (Run::kWarmStart leaves
   // the FK of its last, tiny step to it) and kept for the publish when it
   // stays the answer.
@@ -249,12 +254,23 @@ struct Search {
   // times the best answer's (and the samples' resolution) is not polished:
   // its walk downhill rarely ends below that answer; nor is one that starts
   // in the converged best answer's basin (within kSameBasin of it, J no
-  // lower): its walk would arrive there (docs/benchmarks.md).
-  bool worth_polishing(const Vec9& x0) const {
+  // lower), or in another converged minimum's (docs/benchmarks.md).
+  bool worth_polishing(const Vec9& x0) {
     if (polishes == 0 || !best.feasible) return true;
     const double J0 = detail::cost_x(p, x0, x_anchor);
     if (J0 > tuning::kPolishCostRatio * best.cost + tuning::kPolishCostFloor) return false;
-    return !(best.converged && J0 >= best.cost && detail::trust_units(p, x0 - best.x) < tuning::kSameBasin);
+    remember_minimum(best);
+    for (int k = 0; k < minima; ++k)
+      if (J0 >= minima_cost[k] && detail::trust_units(p, x0 - minima_x[k]) < tuning::kSameBasin) return false;
+    return true;
+  }
+  // A converged answer within the limits, unless one already known is at it.
+  void remember_minimum(const Attempt& a) {
+    if (!a.feasible || !a.converged || minima == tuning::kKnownMinima) return;
+    for (int k = 0; k < minima; ++k)
+      if (detail::trust_units(p, a.x - minima_x[k]) <= tuning::kSameAnswer) return;
+    minima_x[minima] = a.x;
+    minima_cost[minima++] = a.cost;
   }
   // An SQP run from a candidate of the global stage (max_iterations times
   // `runs` iterations), kept when it is better. A run that arrives at the
@@ -267,13 +283,14 @@ struct Search {
       out_of_iterations = true;
       return;
     }
-    const detail::KnownAnswers known = best.feasible && best.converged
-                                           ? detail::KnownAnswers{&best.x, 1, tuning::kSameAnswer, best.cost}
-                                           : detail::KnownAnswers{};
+    remember_minimum(best);
+    const detail::KnownAnswers known{minima_x, minima, tuning::kSameAnswer, minima_cost};
     const Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, pull, n, deadline, run, known);
     res.iterations += a.iterations;
     ++res.seeds_tried;
-    if (!a.arrived) keep_better(a, &best);
+    if (a.arrived) return;
+    keep_better(a, &best);
+    remember_minimum(a);
     // A walk in from outside that stalled at once (clamped onto more limits
     // than the active set can hold: every length on a bound and a theta_max)
     // from a start cheaper than the best answer: the pinned walk, which holds

@@ -127,6 +127,10 @@ constexpr double kSameBasin = 1.5;
 // answer. Not kSameBasin: a walk passed 1.1 units from one minimum with J
 // higher and ended at another 0.26 from it with J lower (docs/benchmarks.md).
 constexpr double kDescendingInto = 0.2;
+// The converged minima a solve remembers for its later polishes to arrive
+// at (the best answer and up to 7 costlier ones: in one far jump three
+// polishes walked to the same costlier minimum).
+constexpr int kKnownMinima = 8;
 // A run off the solution set whose scaled residual falls by less than
 // 1 - kStalledRatio per iteration for kStalledIterations in a row, still
 // above kStalledFloor, stops once a converged answer is known: it is
@@ -293,15 +297,14 @@ enum class Run : std::uint8_t {
 
 /// Answers a search run need not find again: count of them at x, and how
 /// near (trust-region units, max-norm) an iterate must come to one to stop.
-/// With basin_cost (the known answers' J, finite only for a converged
-/// minimum of J), an iterate on the solution set with J no lower than that
-/// also stops within kDescendingInto of one.
+/// With cost (their J: converged minima of J), an iterate on the solution
+/// set with J no lower than one's also stops within kDescendingInto of it.
 struct KnownAnswers {
   const Vec9* x = nullptr;
   int count = 0;
   double radius = tuning::kSameAnswer;
-  double basin_cost = INFINITY;
-  bool has_minimum() const { return count > 0 && basin_cost < INFINITY; }
+  const double* cost = nullptr;
+  bool has_minimum() const { return count > 0 && cost != nullptr; }
 };
 
 /// Active-set SQP from x0 towards min J(x; x_prev) s.t. FK(x) = target within

@@ -880,13 +880,15 @@ void certify_hold(const Problem& p, Attempt* a) {
 }
 
 // x within known.radius of an answer in `known`, or, on the solution set
-// (`feasible`) with J no lower than theirs, within kDescendingInto of one.
+// (`feasible`) with J no lower than one's, within kDescendingInto of it.
 bool near_known(const Problem& p, const KnownAnswers& known, const Vec9& x, const Vec9& x_prev, bool feasible) {
   if (known.count == 0) return false;
-  const bool in_basin = feasible && known.basin_cost < INFINITY && cost_x(p, x, x_prev) >= known.basin_cost;
-  const double radius = in_basin ? std::max(known.radius, tuning::kDescendingInto) : known.radius;
-  for (int k = 0; k < known.count; ++k)
-    if (trust_units(p, x - known.x[k]) <= radius) return true;
+  const double J = feasible && known.cost ? cost_x(p, x, x_prev) : -INFINITY;
+  for (int k = 0; k < known.count; ++k) {
+    const bool descending = known.cost && J >= known.cost[k];
+    if (trust_units(p, x - known.x[k]) <= (descending ? std::max(known.radius, tuning::kDescendingInto) : known.radius))
+      return true;
+  }
   return false;
 }
 
