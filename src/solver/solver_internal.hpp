@@ -116,12 +116,12 @@ constexpr double kSameAnswer = 2e-2;
 // stops: 0.8 mrad at kRootStepBending_rad (two distinct roots near a fold
 // were 0.012 apart; solve_all, which lists every root, does not stop).
 constexpr double kSameRoot = 2e-3;
-// A candidate this close to the converged best answer (trust-region units,
-// max-norm: 1.2 rad of bending, 1.2 nominal lengths) with J no lower is not
-// polished: of 23 500 far-jump polishes, those that arrived at the best
-// answer started a median 1.35 units from it, those that found a lower J at
-// least 1.35 and with J no lower at least 3.9 (docs/benchmarks.md).
-constexpr double kSameBasin = 1.5;
+// A candidate this close to a converged minimum (trust-region units,
+// max-norm: 2.4 rad of bending, 2.4 nominal lengths) with J no lower is not
+// polished: its walk would end there. 3 600 far jumps: 21 % fewer
+// iterations than at 1.5, one answer 0.4 % costlier (two minima 0.26 apart),
+// the same least-change share against the fine search (docs/benchmarks.md).
+constexpr double kSameBasin = 3.0;
 // A polish whose iterate on the solution set comes this close to the
 // converged best answer with J no lower stops: it is walking down into that
 // answer. Not kSameBasin: a walk passed 1.1 units from one minimum with J
