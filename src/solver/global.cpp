@@ -495,9 +495,9 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   roots->complete = for_each_member(e.sampler, goal, first, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
     roots->seen += offer_checked(&seeds, x, seed_miss(p, x, seeds_for), goal);
   });
-  // The previous configuration first (the nearest root); a later pass has
-  // run it already.
-  if (first == 0 && !newton_from(e, x_prev, false, iterations, roots)) {
+  // The previous configuration first (the nearest root), unless a later
+  // pass ran it already or the caller knows that root (roots given).
+  if (first == 0 && roots->count == 0 && !newton_from(e, x_prev, false, iterations, roots)) {
     roots->complete = false;
     return;
   }

@@ -41,8 +41,9 @@ struct Roots {
   bool complete = true;
 };
 /// Samples members [first, first + n_samples); roots are added to those
-/// already in `roots` (first > 0: a later pass, which skips the Newton run
-/// from the previous configuration). iterations: added to; the runs stop
+/// already in `roots` (first > 0: a later pass; or, at first = 0, the root
+/// nearest previous, found by the caller: either skips the Newton run from
+/// the previous configuration). iterations: added to; the runs stop
 /// (roots->complete = false) when it reaches max_iterations_total.
 /// Seeds::kAnswer ranks the seeds also by how far beyond theta_max they are
 /// (solve: the few seeds should find roots that can answer); kEveryRoot by
