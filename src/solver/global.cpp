@@ -484,7 +484,7 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
 
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                             int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
-                            int* iterations, Seeds seeds_for) noexcept {
+                            int* iterations, Seeds seeds_for, const Vec9* x_start) noexcept {
   Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, seeds_for, {}, {}, {}};
   derive_problems(&e);
   // Seeds: the members whose lengths are nearest the fixed ones. Isolated
@@ -497,7 +497,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
   });
   // The previous configuration first (the nearest root), unless a later
   // pass ran it already or the caller knows that root (roots given).
-  if (first == 0 && roots->count == 0 && !newton_from(e, x_prev, false, iterations, roots)) {
+  if (first == 0 && roots->count == 0 && !newton_from(e, x_start ? *x_start : x_prev, false, iterations, roots)) {
     roots->complete = false;
     return;
   }

@@ -43,7 +43,8 @@ struct Roots {
 /// Samples members [first, first + n_samples); roots are added to those
 /// already in `roots` (first > 0: a later pass; or, at first = 0, the root
 /// nearest previous, found by the caller: either skips the Newton run from
-/// the previous configuration). iterations: added to; the runs stop
+/// the previous configuration). x_start: where that run starts (null:
+/// previous itself; the solver passes a failed warm start's end). iterations: added to; the runs stop
 /// (roots->complete = false) when it reaches max_iterations_total.
 /// Seeds::kAnswer ranks the seeds also by how far beyond theta_max they are
 /// (solve: the few seeds should find roots that can answer); kEveryRoot by
@@ -51,7 +52,7 @@ struct Roots {
 enum class Seeds : std::uint8_t { kAnswer, kEveryRoot };
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                             int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
-                            int* iterations, Seeds seeds_for = Seeds::kAnswer) noexcept;
+                            int* iterations, Seeds seeds_for = Seeds::kAnswer, const Vec9* x_start = nullptr) noexcept;
 
 /// The pinned walk: from x0 projected onto the segment limits, every limit
 /// it is then on held (a segment on theta_max turns along it, a length on a

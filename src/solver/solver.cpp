@@ -518,8 +518,11 @@ void inextensible_stage(Search& s) {
     const int seeds = pass == 0   ? tuning::kInextensibleSeeds
                       : pass == 1 ? 2 * tuning::kInextensibleSeeds
                                   : tuning::kInextensibleSeedsAll;
+    // A failed warm start's end is part of the way from previous to its
+    // nearest root (beyond a limit, where the warm start stopped): the run
+    // toward that root starts there (docs/benchmarks.md).
     detail::enumerate_inextensible(p, s.x_anchor, s.goal, first, n, seeds, s.deadline, p.max_total_iterations, &roots,
-                                   &s.res.iterations);
+                                   &s.res.iterations, detail::Seeds::kAnswer, s.best.feasible ? nullptr : &s.best.x);
   }
   s.res.seeds_tried += roots.tried;
   s.res.certificate.candidates = roots.seen;
