@@ -255,11 +255,10 @@ struct Search {
   // its walk downhill rarely ends below that answer; nor is one that starts
   // in the converged best answer's basin (within kSameBasin of it, J no
   // lower), or in another converged minimum's (docs/benchmarks.md).
-  bool worth_polishing(const Vec9& x0) {
+  bool worth_polishing(const Vec9& x0) const {
     if (polishes == 0 || !best.feasible) return true;
     const double J0 = detail::cost_x(p, x0, x_anchor);
     if (J0 > tuning::kPolishCostRatio * best.cost + tuning::kPolishCostFloor) return false;
-    remember_minimum(best);
     for (int k = 0; k < minima; ++k)
       if (J0 >= minima_cost[k] && detail::trust_units(p, x0 - minima_x[k]) < tuning::kSameBasin) return false;
     return true;
@@ -276,6 +275,7 @@ struct Search {
   // `runs` iterations), kept when it is better. A run that arrives at the
   // best converged answer stops there (it would only reach it again).
   void polish(const Vec9& x0, Pull pull, int runs, detail::Run run = detail::Run::kSearch) {
+    remember_minimum(best);  // before the test: it measures from every known minimum
     if (!worth_polishing(x0)) return;
     ++polishes;
     const int n = cap(runs * p.max_iterations);
@@ -283,7 +283,6 @@ struct Search {
       out_of_iterations = true;
       return;
     }
-    remember_minimum(best);
     const detail::KnownAnswers known{minima_x, minima, tuning::kSameAnswer, minima_cost};
     const Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, pull, n, deadline, run, known);
     res.iterations += a.iterations;
