@@ -94,6 +94,10 @@ TwoSegmentSolution two_segment_from_eta(const Frame& a, const Frame& b, double e
 /// For coincident ends the status is kCoincidentEnds or kCircle and no
 /// configuration is produced.
 Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, double tau, GeometryStatus* status = nullptr);
+/// The same with ax = rotation_axis(a.R, b.R) given (a caller that needs it
+/// too computes it once).
+Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, const RotationAxis& ax, double tau,
+                            GeometryStatus* status = nullptr);
 TwoSegmentSolution two_segment_from_chord_fraction(const Frame& a, const Frame& b, double tau);
 
 }  // namespace pcc

@@ -158,9 +158,12 @@ TwoSegmentSolution two_segment_from_eta(const Frame& a, const Frame& b, double e
 }
 
 Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, double tau, GeometryStatus* status) {
+  return two_segment_middle_tip(a, b, rotation_axis(a.R, b.R), tau, status);
+}
+
+Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, const RotationAxis& ax, double tau, GeometryStatus* status) {
   const Vec3 delta = b.p - a.p;
   const double len = delta.norm();
-  const RotationAxis ax = rotation_axis(a.R, b.R);
   GeometryStatus st = GeometryStatus::kOk;
   Vec3 m = a.p;
   if (!(len > detail::kCoincidentTolerance_m)) {

@@ -93,8 +93,8 @@ FamilyChart make_chart(const Problem& p, const Frame& goal) {
 // within length_max. Near-equal orientations (the circle becomes the line
 // through both ends, Sec. VI-A) keep the chord-scaled window. False when no
 // point of the circle is within reach.
-bool tau_on_circle(const Problem& p, const Frame& frame1, const Frame& goal, double h, double* tau) {
-  const RotationAxis ax = rotation_axis(frame1.R, goal.R);
+bool tau_on_circle(const Problem& p, const Frame& frame1, const Frame& goal, const RotationAxis& ax, double h,
+                   double* tau) {
   const double angle = ax.angle;
   if (!(angle > tuning::kSameOrientation_rad)) {
     *tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * h;
@@ -133,9 +133,9 @@ bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
     const double c = d.norm();
     if (!(c > 0.0) || !std::isfinite(c)) return false;
     const Vec3 e = d / c;
-    const double rho = std::hypot(e.x(), e.y());
+    const double rho = std::sqrt(e.x() * e.x() + e.y() * e.y());  // a unit vector's: no overflow to guard
     const double half = std::atan2(rho, e.z());
-    const double k = sinc(half);
+    const double k = half > 0.0 ? rho / half : 1.0;  // sinc(theta / 2), as sin(theta / 2) = rho for a unit chord
     if (!(k > 1e-15)) return false;
     const double scale = rho > 0.0 ? 2.0 * half / rho : 0.0;
     x->segment<3>(3 * i) << scale * e.x(), scale * e.y(), c / k;
@@ -153,19 +153,18 @@ bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
 // near-singular, which exact_member() tells (an FK each, so the searches run
 // it only for the members they keep).
 bool member_through(const Problem& p, const Frame& frame1, const Frame& goal, double h2, TipTwo tip2, Vec9* x) {
+  const RotationAxis ax = rotation_axis(frame1.R, goal.R);  // of tip 2's circle (Eq. (35))
   double tau;
   const double window = tip2 == TipTwo::kArc ? 1.0 : tip2 == TipTwo::kArcAndCircle ? 0.5 : 0.0;  // share of h2
   if (h2 < window) {
     tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * h2 / window;
-  } else if (!tau_on_circle(p, frame1, goal, (h2 - window) / (1.0 - window), &tau)) {
+  } else if (!tau_on_circle(p, frame1, goal, ax, (h2 - window) / (1.0 - window), &tau)) {
     return false;
   }
-  // three_segment_from_sphere_point() without its FK: R_1 by Eq. (31), tip 2
-  // on the circle (Eq. (42)), each segment from its two tips.
-  const NeighbouringOrientation n1 = neighbouring_orientation(Mat3::Identity(), Vec3::Zero(), frame1.p);
-  if (n1.status != GeometryStatus::kOk) return false;
+  // three_segment_from_sphere_point() without its FK: tip 2 on the circle
+  // (Eq. (42)), each segment from its two tips.
   GeometryStatus st;
-  const Vec3 p_tip2 = two_segment_middle_tip(Frame{n1.R, frame1.p}, goal, tau, &st);
+  const Vec3 p_tip2 = two_segment_middle_tip(frame1, goal, ax, tau, &st);
   if (st == GeometryStatus::kCoincidentEnds || st == GeometryStatus::kCircle) return false;
   const Vec3 tips[kNumSegments] = {frame1.p, p_tip2, goal.p};
   return bending_from_tips(tips, x) && x->allFinite();
