@@ -670,6 +670,49 @@ TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
 }
 
 
+// The same degenerate far targets on an all-inextensible robot, where the
+// roots are found by Newton in the family's chart (tip 1 on the tip sphere,
+// or on the plane of a coplanar target: the planar and half-turn targets)
+// and the SQP where that fails: every one is solved exactly (the generator
+// is a root within the limits), and no answer costs more than the
+// generator's root.
+TEST(SolverGlobal, DegenerateFarTargetsOfAnInextensibleRobotAreSolvedExactly) {
+  auto g = rng(93);
+  RobotModel m = default_model();
+  for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
+  const Solver solver(m);
+  const int n = std::max(30, cases() / 40);
+  int solved = 0, no_costlier = 0, total = 0;
+  auto check = [&](const Configuration& gen, const Configuration& prev, const char* kind) {
+    const TargetPose t = target_of(gen);
+    const SolveResult r = solver.solve(t, prev);
+    ++total;
+    if (r.status != SolveStatus::kOk) {
+      std::cout << "[pcc] inextensible " << kind << " far target not solved: " << r.reason << "\n";
+      return;
+    }
+    ++solved;
+    EXPECT_TRUE(reaches(r.configuration, t)) << kind;
+    EXPECT_TRUE(within_limits(m, r.configuration)) << kind;
+    no_costlier += r.cost <= solver.cost(gen, prev) * (1 + 1e-9) + 1e-12;
+  };
+  for (int i = 0; i < n; ++i) {
+    Configuration planar = random_configuration(g, m, 0.8);
+    for (int k = 0; k < 3; ++k) planar[k].phi = uniform(g, 0, 1) < 0.5 ? 0.0 : M_PI;
+    check(planar, random_configuration(g, m, 0.8), "planar");
+    Configuration half = planar;
+    const double a = uniform(g, 0.2, 0.8), b = uniform(g, 0.1, 1.0 - a);
+    half[0].theta = a * M_PI, half[1].theta = b * M_PI, half[2].theta = (1.0 - a - b) * M_PI;
+    for (auto& s : half) s.phi = 0.0;
+    check(half, random_configuration(g, m, 0.8), "half-turn");
+    check(random_configuration(g, m, 0.9), random_configuration(g, m, 0.9), "general");
+  }
+  std::cout << "[pcc] inextensible degenerate far targets: solved " << solved << " / " << total
+            << ", no costlier than the generator " << no_costlier << "\n";
+  EXPECT_EQ(solved, total);
+  EXPECT_GE(no_costlier, total * 95 / 100);
+}
+
 // Targets whose only in-limit solutions are corner slivers (two or three
 // segments at or near theta_max; issue #22's false refusals): FK of a
 // configuration within every limit, from a random or straight previous one.

@@ -75,7 +75,7 @@ struct SolveResult {
   double position_error = 0.0;     // |p_FK - p_target| [m]
   double orientation_error = 0.0;  // angle of R_FK^T R_target [rad]
   double cost = 0.0;               // J against the previous configuration
-  int iterations = 0;              // SQP iterations over all phases
+  int iterations = 0;              // iterations over all phases: SQP, and Newton in the family's chart (inextensible)
   int seeds_tried = 0;             // SQP runs (warm start, polishes, roots)
   std::int64_t solve_ns = 0;       // wall time of this solve [ns], CLOCK_MONOTONIC
   LimitRef binding{};              // kOk: a limit the answer sits on (the first), else kNone

@@ -13,9 +13,12 @@
 //
 // All-inextensible robots. With three lengths fixed the solutions are isolated
 // points. The family members whose lengths come closest to the fixed ones
-// seed Newton (the SQP with every length held, a square 6 x 6 system); the
-// distinct roots found are the solutions.
+// seed Newton on the three lengths in the family's own chart (tip 1 on its
+// tip sphere, tau; chart_newton), and where that fails the SQP with every
+// length held (a square 6 x 6 system); the distinct roots found are the
+// solutions.
 #include <pcc/one_segment.hpp>
+#include <pcc/segment.hpp>
 #include <pcc/three_segment.hpp>
 #include <pcc/two_segment.hpp>
 
@@ -143,6 +146,21 @@ bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
     base = tips[i];
   }
   return true;
+}
+
+// The member with tip 1 at p_tip1 (a point of the tip sphere, or of the
+// plane of a coplanar target) and tip 2 at tau on its circle:
+// three_segment_from_sphere_point() without its FK. R_1 by Eq. (31), tip 2 on
+// the circle (Eq. (42)), each segment from its two tips. False where the
+// construction is singular.
+bool member_from_tips(const Frame& goal, const Vec3& p_tip1, double tau, Vec9* x) {
+  const NeighbouringOrientation n1 = neighbouring_orientation(Mat3::Identity(), Vec3::Zero(), p_tip1);
+  if (n1.status != GeometryStatus::kOk) return false;
+  GeometryStatus st;
+  const Vec3 p_tip2 = two_segment_middle_tip(Frame{n1.R, p_tip1}, goal, tau, &st);
+  if (st == GeometryStatus::kCoincidentEnds || st == GeometryStatus::kCircle) return false;
+  const Vec3 tips[kNumSegments] = {p_tip1, p_tip2, goal.p};
+  return bending_from_tips(tips, x) && x->allFinite();
 }
 
 // The member through frame 1 (tip 1 and R_1) whose tip 2 is sample h2 in
@@ -380,6 +398,7 @@ struct Enumeration {
   int max_iterations_total;
   Seeds seeds_for;
   Problem relaxed, walker, sampler;
+  FamilyChart chart;  // the target's tip surface, for chart_newton()
   // An SQP run's cap within what is left of the iteration budget.
   int cap(int wanted, const int* iterations) const { return std::min(wanted, max_iterations_total - *iterations); }
 };
@@ -447,13 +466,155 @@ void add_root(const Problem& p, const Frame& goal, const Vec9& x, Roots* roots) 
   ++roots->count;
 }
 
+// ---- Newton in the family's chart (all-inextensible robots). Every member
+// of the family is exact (Sec. V), so on it only the three lengths are left
+// to meet (Eq. (10)): F(u) = (L_i(u) - L_i) / L_nominal_i, a 3 x 3 system in
+// u = (tip 1 moved in the tangent plane of its surface, the tip sphere of
+// Eq. (48) or the plane of a coplanar target, and projected back; tau of
+// tip 2 on its circle, Eq. (42)). A member costs a fraction of one
+// 9-coordinate SQP iteration (an FK, its Jacobian and a QP), and Newton in
+// these three coordinates needs no walk along the family first.
+struct ChartPoint {
+  Vec3 u = Vec3::Zero();  // chart coordinates: tip 1's tangent move per nominal length (2), tau's change
+  Vec9 x = Vec9::Zero();
+  Vec3 F = Vec3::Zero();  // the lengths' miss, per nominal length
+};
+
+// The chart of one run, fixed around the seed's tip 1 (p0) and tau (tau0):
+// tip 1 = p0 + scale (u_0 t1 + u_1 t2) projected onto its surface (from the
+// sphere's centre: the hemisphere around p0), tau = tau0 + u_2.
+struct ChartFrame {
+  Vec3 p0 = Vec3::Zero(), t1 = Vec3::UnitX(), t2 = Vec3::UnitY();
+  double tau0 = 0.0, scale_m = 1.0;
+};
+
+bool chart_point(const Enumeration& e, const ChartFrame& f, const Vec3& u, ChartPoint* c) {
+  Vec3 p_tip1 = f.p0 + f.scale_m * (u(0) * f.t1 + u(1) * f.t2);
+  if (e.chart.kind != FamilyChart::Kind::kPlane)
+    p_tip1 = e.chart.center + e.chart.radius * (p_tip1 - e.chart.center).normalized();
+  c->u = u;
+  if (!member_from_tips(e.goal, p_tip1, f.tau0 + u(2), &c->x)) return false;
+  for (int i = 0; i < kNumSegments; ++i)
+    c->F(i) = (c->x(3 * i + 2) - e.p.seg[i].length_min) / e.p.seg[i].length_nominal;
+  return c->F.allFinite();
+}
+
+// two_segment_middle_tip() inverted: the tau that puts tip 2 at p_tip2 on
+// the circle of frame 1 and the goal. There e_1 = Rot(s, -tau angle / 2)
+// Delta^ and tip 2 = tip 1 + c_1 e_1, c_1 of either sign: the angle from
+// Delta^ to tip 2 is taken mod pi (tau + 2 pi / angle is the same point).
+double tau_of_tip2(const Frame& frame1, const Frame& goal, const Vec3& p_tip2) {
+  const Vec3 delta = goal.p - frame1.p, m = p_tip2 - frame1.p;
+  const double len = delta.norm();
+  const Vec3 d = delta / len;
+  const RotationAxis ax = rotation_axis(frame1.R, goal.R);
+  if (!(ax.angle > tuning::kSameOrientation_rad)) return 1.0 - m.dot(d) / len;  // the line: c_1 = (1 - tau) |Delta|
+  double psi = std::atan2(ax.s.dot(d.cross(m)), d.dot(m));
+  if (psi > 0.5 * M_PI) psi -= M_PI;
+  if (psi <= -0.5 * M_PI) psi += M_PI;
+  return -2.0 * psi / ax.angle;
+}
+
+// The chart around member x: its tips 1 and 2 (Eq. (8)), tau from tip 2,
+// the tangents of tip 1's surface there.
+bool chart_around(const Enumeration& e, const Vec9& x, ChartFrame* f) {
+  const Frame f1 = segment_transform(BendingCoords{x.segment<2>(0), x(2)});
+  const Frame f2 = segment_transform(BendingCoords{x.segment<2>(3), x(5)});
+  const bool plane = e.chart.kind == FamilyChart::Kind::kPlane;
+  const Vec3 n = plane ? e.chart.axis : Vec3((f1.p - e.chart.center).normalized());
+  f->p0 = plane ? f1.p : Vec3(e.chart.center + e.chart.radius * n);
+  f->t1 = n.unitOrthogonal();
+  f->t2 = n.cross(f->t1);
+  f->scale_m = e.p.seg[0].length_nominal;
+  const NeighbouringOrientation n1 = neighbouring_orientation(Mat3::Identity(), Vec3::Zero(), f->p0);
+  if (n1.status != GeometryStatus::kOk) return false;
+  f->tau0 = tau_of_tip2(Frame{n1.R, f->p0}, e.goal, f1.p + f1.R * f2.p);
+  return std::isfinite(f->tau0);
+}
+
+// The Jacobian of F at c by forward differences of kChartDifference.
+bool chart_jacobian(const Enumeration& e, const ChartFrame& f, const ChartPoint& c, Mat3* J) {
+  ChartPoint t;
+  for (int d = 0; d < 3; ++d) {
+    if (!chart_point(e, f, c.u + tuning::kChartDifference * Vec3::Unit(d), &t)) return false;
+    J->col(d) = (t.F - c.F) / tuning::kChartDifference;
+  }
+  return true;
+}
+
+// Trial step du from c (capped at kChartStep chart units): taken, with
+// Broyden's update of J (J du = the change of F), when it lowers |F|.
+bool chart_try(const Enumeration& e, const ChartFrame& f, Vec3 du, ChartPoint* c, Mat3* J) {
+  const double len = du.norm();
+  if (!(len > 0.0) || !std::isfinite(len)) return false;
+  if (len > tuning::kChartStep) du *= tuning::kChartStep / len;
+  ChartPoint t;
+  if (!chart_point(e, f, c->u + du, &t) || !(t.F.norm() < c->F.norm())) return false;
+  *J += (t.F - c->F - *J * du) * du.transpose() / du.squaredNorm();
+  *c = t;
+  return true;
+}
+
+// One quasi-Newton step from c with Jacobian J: the Newton step, halved
+// until |F| falls. False when J is singular or no trial lowers |F| (a seed
+// at a fold of the lengths or past the chart's reach).
+bool chart_step(const Enumeration& e, const ChartFrame& f, ChartPoint* c, Mat3* J) {
+  const Eigen::FullPivLU<Mat3> lu(*J);
+  if (!lu.isInvertible()) return false;
+  Vec3 du = lu.solve(-c->F);
+  for (int k = 0; k < tuning::kChartHalvings; ++k, du *= 0.5)
+    if (chart_try(e, f, du, c, J)) return true;
+  return false;
+}
+
+// The root at chart point c (converged): its lengths put on the fixed ones,
+// FK-checked.
+bool chart_root(const Enumeration& e, const ChartPoint& c, Vec9* root) {
+  *root = c.x;
+  for (int i = 0; i < kNumSegments; ++i) (*root)(3 * i + 2) = e.p.seg[i].length_min;
+  Evaluation ev;
+  evaluate(*root, e.goal, &ev, false);
+  return exact_within(ev.position_error, ev.orientation_error);
+}
+
+// Newton from member x_seed in the chart; true with an exact root. The
+// Jacobian is taken by differences at the start, updated by Broyden's rule,
+// and taken again when a step fails or makes slow progress (kChartSlow).
+// False where the target has no tip surface (its chart is (theta_1,
+// phi_1)), the chart is singular, the run does not converge within
+// kChartIterations, or the iteration budget ends: the SQP from the same
+// seed runs then.
+bool chart_newton(const Enumeration& e, const Vec9& x_seed, int* iterations, Vec9* root) {
+  if (e.chart.kind == FamilyChart::Kind::kThetaPhi) return false;
+  ChartFrame f;
+  ChartPoint c;
+  Mat3 J;
+  if (!chart_around(e, x_seed, &f) || !chart_point(e, f, Vec3::Zero(), &c) || !chart_jacobian(e, f, c, &J))
+    return false;
+  bool fresh = true;  // J was just taken by differences
+  for (int it = 0; it < tuning::kChartIterations; ++it) {
+    if (c.F.cwiseAbs().maxCoeff() <= tuning::kChartLengthTolerance) return chart_root(e, c, root);
+    if (e.cap(1, iterations) <= 0 || past_deadline(e.deadline_ns)) return false;
+    ++*iterations;
+    const double before = c.F.norm();
+    const bool stepped = chart_step(e, f, &c, &J);
+    if (!stepped && fresh) return false;
+    fresh = !stepped || c.F.norm() > tuning::kChartSlow * before;  // Broyden's J has drifted: take it again
+    if (fresh && !chart_jacobian(e, f, c, &J)) return false;
+  }
+  return false;
+}
+
 // Newton with the lengths fixed from x0, its root added to roots. A family
-// member's lengths miss the fixed ones: it is first walked along the exact
-// family (lengths free, within a wide box) towards its point nearest the
-// fixed lengths, a far larger basin than clamping the lengths at once. The
-// walk need not arrive, only come near enough for Newton
-// (tuning::kWalkIterations). False when the deadline or the iteration cap
-// stopped it.
+// member runs chart_newton() first (87 % of the seeds of bench_solver's far
+// jumps converge there, at a fraction of the cost). Otherwise, or for the
+// previous configuration (not a member), the SQP: a member's lengths miss
+// the fixed ones, so it is first walked along the exact family (lengths
+// free, within a wide box) towards its point nearest the fixed lengths, a
+// far larger basin than clamping the lengths at once. The walk need not
+// arrive, only come near enough for Newton (tuning::kWalkIterations); it
+// finds roots in about 8 % of the seeds chart_newton() gave up on. False
+// when the deadline or the iteration cap stopped it.
 bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* iterations, Roots* roots) {
   if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
   // A run that comes within kSameRoot of a root found before stops: more
@@ -463,6 +624,12 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
   ++roots->tried;
   Vec9 x0 = x_seed;
   if (is_member) {
+    Vec9 x_root;
+    if (chart_newton(e, x_seed, iterations, &x_root)) {
+      add_root(e.p, e.goal, x_root, roots);
+      return true;
+    }
+    if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
     Vec9 x_fixed = x0;
     for (int i = 0; i < kNumSegments; ++i) x_fixed(3 * i + 2) = e.p.seg[i].length_min;
     const Attempt walk = sqp_solve(e.walker, x_fixed, x0, e.goal, Pull::kFromStart,
@@ -484,7 +651,7 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                             int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
                             int* iterations, Seeds seeds_for, const Vec9* x_start) noexcept {
-  Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, seeds_for, {}, {}, {}};
+  Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, seeds_for, {}, {}, {}, make_chart(p, goal)};
   derive_problems(&e);
   // Seeds: the members whose lengths are nearest the fixed ones. Isolated
   // roots lie anywhere on the tip circles: tip 2 is sampled on the whole

@@ -107,6 +107,23 @@ constexpr int kInextensibleSeeds = 6;           // roots tried per solve (all-in
 // (docs/benchmarks.md: 30 made the walks half of all iterations).
 constexpr int kWalkIterations = 10;
 constexpr int kInextensibleSeedsAll = 160;
+// Newton in the family's chart (chart_newton, inextensible robots). A run
+// has converged when every length is within kChartLengthTolerance of its
+// fixed one (per nominal length: 1e-11 m on a 0.1 m segment, and the FK
+// check decides); it fails after kChartIterations (the SQP from the same
+// seed runs then: 20 left 33 of 3 636 runs there, 30 gained nothing). Its
+// Jacobian is taken by differences of kChartDifference and again after a
+// step that leaves |F| above kChartSlow of what it was. A Newton step is
+// capped at kChartStep chart units (nominal lengths of tip 1's move, and
+// tau; 0.25 and 0.5 cost 9 % and 5 % more instructions, and beyond 2 it no
+// longer binds) and halved kChartHalvings times at most
+// (docs/benchmarks.md, tenth session).
+constexpr double kChartLengthTolerance = 1e-10;
+constexpr int kChartIterations = 20;
+constexpr double kChartDifference = 1e-7;
+constexpr double kChartSlow = 0.5;
+constexpr double kChartStep = 2.0;
+constexpr int kChartHalvings = 8;
 // A search run whose iterate comes this close (trust-region units, max-norm)
 // to the answer a run before it converged to stops: it is in that answer's
 // basin and would only reach it again, with the full tail of a linearly
