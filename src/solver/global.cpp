@@ -605,6 +605,12 @@ bool chart_newton(const Enumeration& e, const Vec9& x_seed, int* iterations, Vec
   return false;
 }
 
+bool any_within_limits(const Roots& roots) {
+  for (int k = 0; k < roots.count; ++k)
+    if (roots.within_limits[k]) return true;
+  return false;
+}
+
 // Newton with the lengths fixed from x0, its root added to roots. A family
 // member runs chart_newton() first (87 % of the seeds of bench_solver's far
 // jumps converge there, at a fraction of the cost). Otherwise, or for the
@@ -662,8 +668,14 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
     roots->seen += offer_checked(&seeds, x, seed_miss(p, x, seeds_for), goal);
   });
   // The previous configuration first (the nearest root), unless a later
-  // pass ran it already or the caller knows that root (roots given).
-  if (first == 0 && roots->count == 0 && !newton_from(e, x_start ? *x_start : x_prev, false, iterations, roots)) {
+  // pass ran it already or the caller knows that root (roots given). From a
+  // failed warm start's end it runs last, and only when the seeds found no
+  // root within the limits: it found one in a third of such jumps, and in
+  // 1 200 of them no answer came from it (docs/benchmarks.md, tenth
+  // session), but it is the way to the roots beyond the limits nearest
+  // previous, which the pinned walk then takes onto them.
+  const bool from_previous = first == 0 && roots->count == 0;
+  if (from_previous && !x_start && !newton_from(e, x_prev, false, iterations, roots)) {
     roots->complete = false;
     return;
   }
@@ -673,6 +685,8 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
       return;
     }
   }
+  if (from_previous && x_start && !any_within_limits(*roots) && !newton_from(e, *x_start, false, iterations, roots))
+    roots->complete = false;
 }
 
 }  // namespace pcc::detail
