@@ -1003,5 +1003,24 @@ TEST(SolverGlobal, InextensibleRootsTheSeedsMissAreFound) {
     expect_in_limit_target_solved(solver, cases[k].first, cases[k].second, k);
 }
 
+// An inextensible robot of three half-turn segments
+// (bench/robots/half_turns.yaml): segments 2 and 3 on theta_max in nearly
+// one plane, from straight (seed 10 of the false-refusal study, target
+// 18438).
+// No seed's Newton run reaches the root and the corner searches need a
+// segment on theta_max; the members nearest the limits moved within the
+// family (refine_in_family, also run for inextensible robots when nothing
+// else was found) reach it.
+TEST(SolverGlobal, InextensibleNearHalfTurnsClosingALoopAreFound) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
+  SolverOptions o = c.solver;
+  o.max_total_iterations = 1 << 20;
+  const Solver solver(c.robot, o, c.actuators);
+  const Configuration generator = {{{1.5878661032404668, -2.0524737870758702, 0.1},
+                                    {3.1415899999999999, 0.41371116116557793, 0.1},
+                                    {3.1415899999999999, 0.37262370215830432, 0.1}}};
+  expect_in_limit_target_solved(solver, generator, c.robot.initial, 0);
+}
+
 }  // namespace
 }  // namespace pcc::test

@@ -544,6 +544,7 @@ void inextensible_stage(Search& s) {
   }
   s.walk_two_on_theta_max();
   s.try_all_on_theta_max();
+  s.refine_in_family();  // two near-half-turns closing a loop (bench/robots/half_turns.yaml)
   if (!s.best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &s.blocking);
   if (s.out_of_time()) s.complete = false;
 }
