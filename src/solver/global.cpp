@@ -398,7 +398,6 @@ struct Enumeration {
   int max_iterations_total;
   Seeds seeds_for;
   Problem relaxed, walker, sampler;
-  bool walk_first;  // a member's SQP run starts with the walk (later passes, solve_all)
   FamilyChart chart;  // the target's tip surface, for chart_newton()
   // An SQP run's cap within what is left of the iteration budget.
   int cap(int wanted, const int* iterations) const { return std::min(wanted, max_iterations_total - *iterations); }
@@ -578,15 +577,14 @@ bool chart_root(const Enumeration& e, const ChartPoint& c, Vec9* root) {
   return exact_within(ev.position_error, ev.orientation_error);
 }
 
-// Newton from member x_seed in the chart; true with an exact root in
-// *root. The Jacobian is taken by differences at the start, updated by
-// Broyden's rule, and taken again when a step fails or makes slow progress
-// (kChartSlow). False where the target has no tip surface (its chart is
-// (theta_1, phi_1)), the chart is singular, the run does not converge
-// within kChartIterations, or the iteration budget ends: *root is then the
-// member nearest the fixed lengths it reached (x_seed if none).
+// Newton from member x_seed in the chart; true with an exact root. The
+// Jacobian is taken by differences at the start, updated by Broyden's rule,
+// and taken again when a step fails or makes slow progress (kChartSlow).
+// False where the target has no tip surface (its chart is (theta_1,
+// phi_1)), the chart is singular, the run does not converge within
+// kChartIterations, or the iteration budget ends: the SQP from the same
+// seed runs then.
 bool chart_newton(const Enumeration& e, const Vec9& x_seed, int* iterations, Vec9* root) {
-  *root = x_seed;
   if (e.chart.kind == FamilyChart::Kind::kThetaPhi) return false;
   ChartFrame f;
   ChartPoint c;
@@ -595,7 +593,6 @@ bool chart_newton(const Enumeration& e, const Vec9& x_seed, int* iterations, Vec
     return false;
   bool fresh = true;  // J was just taken by differences
   for (int it = 0; it < tuning::kChartIterations; ++it) {
-    *root = c.x;  // |F| falls with every step taken
     if (c.F.cwiseAbs().maxCoeff() <= tuning::kChartLengthTolerance) return chart_root(e, c, root);
     if (e.cap(1, iterations) <= 0 || past_deadline(e.deadline_ns)) return false;
     ++*iterations;
@@ -616,17 +613,14 @@ bool any_within_limits(const Roots& roots) {
 
 // Newton with the lengths fixed from x0, its root added to roots. A family
 // member runs chart_newton() first (87 % of the seeds of bench_solver's far
-// jumps converge there). Where it fails, and for the previous configuration
-// (not a member), the SQP's Newton runs. In a first pass a member's starts
-// where chart_newton() stopped, nearer the fixed lengths than the seed. In
-// a later pass (none of the first's roots was within the limits) and for
-// solve_all it is walked there by the SQP first (lengths free within a wide
-// box, towards the fixed ones; tuning::kWalkIterations): 16 % more
-// instructions on bench_solver's far jumps for no root found there, but a
-// larger basin, and on an inextensible robot of three 0.1 m half-turn
-// segments one in-limit root of 40 000 targets was reached only that way
-// (docs/benchmarks.md, tenth session). False when the deadline or the
-// iteration cap stopped it.
+// jumps converge there, at a fraction of the cost). Otherwise, or for the
+// previous configuration (not a member), the SQP: a member's lengths miss
+// the fixed ones, so it is first walked along the exact family (lengths
+// free, within a wide box) towards its point nearest the fixed lengths, a
+// far larger basin than clamping the lengths at once. The walk need not
+// arrive, only come near enough for Newton (tuning::kWalkIterations); it
+// finds roots in about 8 % of the seeds chart_newton() gave up on. False
+// when the deadline or the iteration cap stopped it.
 bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* iterations, Roots* roots) {
   if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
   // A run that comes within kSameRoot of a root found before stops: more
@@ -636,14 +630,12 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
   ++roots->tried;
   Vec9 x0 = x_seed;
   if (is_member) {
-    if (chart_newton(e, x_seed, iterations, &x0)) {
-      add_root(e.p, e.goal, x0, roots);
+    Vec9 x_root;
+    if (chart_newton(e, x_seed, iterations, &x_root)) {
+      add_root(e.p, e.goal, x_root, roots);
       return true;
     }
     if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
-  }
-  if (is_member && e.walk_first) {
-    x0 = x_seed;
     Vec9 x_fixed = x0;
     for (int i = 0; i < kNumSegments; ++i) x_fixed(3 * i + 2) = e.p.seg[i].length_min;
     const Attempt walk = sqp_solve(e.walker, x_fixed, x0, e.goal, Pull::kFromStart,
@@ -665,8 +657,7 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                             int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
                             int* iterations, Seeds seeds_for, const Vec9* x_start) noexcept {
-  Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, seeds_for, {}, {}, {}, first > 0 || seeds_for == Seeds::kEveryRoot,
-                make_chart(p, goal)};
+  Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, seeds_for, {}, {}, {}, make_chart(p, goal)};
   derive_problems(&e);
   // Seeds: the members whose lengths are nearest the fixed ones. Isolated
   // roots lie anywhere on the tip circles: tip 2 is sampled on the whole
