@@ -619,8 +619,10 @@ bool any_within_limits(const Roots& roots) {
 // free, within a wide box) towards its point nearest the fixed lengths, a
 // far larger basin than clamping the lengths at once. The walk need not
 // arrive, only come near enough for Newton (tuning::kWalkIterations); it
-// finds roots in about 8 % of the seeds chart_newton() gave up on. False
-// when the deadline or the iteration cap stopped it.
+// finds roots in about 8 % of the seeds chart_newton() gave up on (Newton
+// from where chart_newton() stopped, without the walk, lost 2 of
+// bench_solver's 200 least-change answers). False when the deadline or the
+// iteration cap stopped it.
 bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* iterations, Roots* roots) {
   if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
   // A run that comes within kSameRoot of a root found before stops: more
