@@ -617,11 +617,53 @@ TEST(SolverGlobal, ASearchCutBeforeAnyPolishAnswersWithAnExactMember) {
 }
 
 
-// The global stage on the degenerate targets that are the norm: planar
-// configurations (every bend in one plane: the family's degenerate-plane
-// chart, Eq. (56)), tip half-turns (the tip frame turned by pi from the
-// base), and the straight home pose, each reached from a far previous
-// configuration. Exact, within limits, no costlier than the generator.
+// Far targets of the degenerate kinds that are the norm, each from a far
+// previous configuration, passed to check(generator, previous, kind):
+// planar configurations (every bend in one plane: the family's degenerate-
+// plane chart, Eq. (56)), tip half-turns (a planar C-shape whose bends add
+// up to pi: the tip frame turned by pi from the base), and the straight
+// home pose (or, with straight false, a general configuration).
+template <typename Check>
+void for_degenerate_far_targets(std::mt19937_64& g, const RobotModel& m, int n, bool straight, Check check) {
+  for (int i = 0; i < n; ++i) {
+    Configuration planar = random_configuration(g, m, 0.8);
+    for (int k = 0; k < 3; ++k) planar[k].phi = uniform(g, 0, 1) < 0.5 ? 0.0 : M_PI;
+    check(planar, random_configuration(g, m, 0.8), "planar");
+    Configuration half = planar;
+    const double a = uniform(g, 0.2, 0.8), b = uniform(g, 0.1, 1.0 - a);
+    half[0].theta = a * M_PI, half[1].theta = b * M_PI, half[2].theta = (1.0 - a - b) * M_PI;
+    for (auto& seg : half) seg.phi = 0.0;
+    check(half, random_configuration(g, m, 0.8), "half-turn");
+    if (straight)
+      check(straight_configuration(m), random_configuration(g, m, 0.8), "straight");
+    else
+      check(random_configuration(g, m, 0.9), random_configuration(g, m, 0.9), "general");
+  }
+}
+
+struct FarCounts {
+  int solved = 0, no_costlier = 0, total = 0;
+};
+
+// The target of gen solved from prev: exact and within the limits when
+// solved (counted), and whether it is no costlier than the generator.
+void count_far_answer(const Solver& solver, const Configuration& gen, const Configuration& prev, const char* kind,
+                      FarCounts* c) {
+  const TargetPose t = target_of(gen);
+  const SolveResult r = solver.solve(t, prev);
+  ++c->total;
+  if (r.status != SolveStatus::kOk) {
+    std::cout << "[pcc] " << kind << " far target not solved: " << r.reason << "\n";
+    return;
+  }
+  ++c->solved;
+  EXPECT_TRUE(reaches(r.configuration, t)) << kind;
+  EXPECT_TRUE(within_limits(solver.model(), r.configuration)) << kind;
+  c->no_costlier += r.cost <= solver.cost(gen, prev) * (1 + 1e-9) + 1e-12;
+}
+
+// The global stage on the degenerate targets: exact, within limits, no
+// costlier than the generator; with the bundled configs' posture pull too.
 TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
   auto g = rng(92);
   const RobotModel m = default_model();
@@ -629,88 +671,39 @@ TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
   SolverOptions pulled;
   pulled.posture.weight = 0.02;  // the bundled configs': answers pulled toward straight are exact too
   const Solver posture(m, pulled);
-  const int n = std::max(30, cases() / 40);
-  int solved = 0, no_costlier = 0, total = 0, posture_solved = 0;
-  auto check = [&](const Configuration& gen, const Configuration& prev, const char* kind) {
-    const TargetPose t = target_of(gen);
-    const SolveResult rp = posture.solve(t, prev);
-    if (rp.status == SolveStatus::kOk) {
-      ++posture_solved;
-      EXPECT_TRUE(reaches(rp.configuration, t)) << kind << " (posture)";
-      EXPECT_TRUE(within_limits(m, rp.configuration)) << kind << " (posture)";
-    }
-    const SolveResult r = solver.solve(t, prev);
-    ++total;
-    if (r.status != SolveStatus::kOk) {
-      std::cout << "[pcc] " << kind << " far target not solved: " << r.reason << "\n";
-      return;
-    }
-    ++solved;
-    EXPECT_TRUE(reaches(r.configuration, t)) << kind;
-    EXPECT_TRUE(within_limits(m, r.configuration)) << kind;
-    no_costlier += r.cost <= solver.cost(gen, prev) * (1 + 1e-9) + 1e-12;
-  };
-  for (int i = 0; i < n; ++i) {
-    Configuration planar = random_configuration(g, m, 0.8);
-    for (int k = 0; k < 3; ++k) planar[k].phi = uniform(g, 0, 1) < 0.5 ? 0.0 : M_PI;
-    check(planar, random_configuration(g, m, 0.8), "planar");
-    // A half-turn: a planar C-shape whose bends add up to pi.
-    Configuration half = planar;
-    const double a = uniform(g, 0.2, 0.8), b = uniform(g, 0.1, 1.0 - a);
-    half[0].theta = a * M_PI, half[1].theta = b * M_PI, half[2].theta = (1.0 - a - b) * M_PI;
-    for (auto& s : half) s.phi = 0.0;
-    check(half, random_configuration(g, m, 0.8), "half-turn");
-    check(straight_configuration(m), random_configuration(g, m, 0.8), "straight");
-  }
-  std::cout << "[pcc] degenerate far targets: solved " << solved << " / " << total << ", no costlier than the generator "
-            << no_costlier << "; with the posture solved " << posture_solved << "\n";
-  EXPECT_GE(solved, total * 99 / 100);
-  EXPECT_GE(posture_solved, total * 99 / 100);
-  EXPECT_GE(no_costlier, total * 95 / 100);
+  FarCounts plain, pull;
+  for_degenerate_far_targets(g, m, std::max(30, cases() / 40), true,
+                             [&](const Configuration& gen, const Configuration& prev, const char* kind) {
+                               count_far_answer(posture, gen, prev, kind, &pull);
+                               count_far_answer(solver, gen, prev, kind, &plain);
+                             });
+  std::cout << "[pcc] degenerate far targets: solved " << plain.solved << " / " << plain.total
+            << ", no costlier than the generator " << plain.no_costlier << "; with the posture solved " << pull.solved
+            << "\n";
+  EXPECT_GE(plain.solved, plain.total * 99 / 100);
+  EXPECT_GE(pull.solved, pull.total * 99 / 100);
+  EXPECT_GE(plain.no_costlier, plain.total * 95 / 100);
 }
 
-
-// The same degenerate far targets on an all-inextensible robot, where the
-// roots are found by Newton in the family's chart (tip 1 on the tip sphere,
-// or on the plane of a coplanar target: the planar and half-turn targets)
-// and the SQP where that fails: every one is solved exactly (the generator
-// is a root within the limits), and no answer costs more than the
-// generator's root.
+// The same on an all-inextensible robot, where the roots are found by Newton
+// in the family's chart (tip 1 on the tip sphere, or on the plane of a
+// coplanar target: the planar and half-turn targets) and the SQP where that
+// fails: every one is solved (the generator is a root within the limits),
+// and nearly none costs more than the generator's root.
 TEST(SolverGlobal, DegenerateFarTargetsOfAnInextensibleRobotAreSolvedExactly) {
   auto g = rng(93);
   RobotModel m = default_model();
-  for (auto& s : m.segments) s.length_min = s.length_max = s.length_nominal;
+  for (auto& seg : m.segments) seg.length_min = seg.length_max = seg.length_nominal;
   const Solver solver(m);
-  const int n = std::max(30, cases() / 40);
-  int solved = 0, no_costlier = 0, total = 0;
-  auto check = [&](const Configuration& gen, const Configuration& prev, const char* kind) {
-    const TargetPose t = target_of(gen);
-    const SolveResult r = solver.solve(t, prev);
-    ++total;
-    if (r.status != SolveStatus::kOk) {
-      std::cout << "[pcc] inextensible " << kind << " far target not solved: " << r.reason << "\n";
-      return;
-    }
-    ++solved;
-    EXPECT_TRUE(reaches(r.configuration, t)) << kind;
-    EXPECT_TRUE(within_limits(m, r.configuration)) << kind;
-    no_costlier += r.cost <= solver.cost(gen, prev) * (1 + 1e-9) + 1e-12;
-  };
-  for (int i = 0; i < n; ++i) {
-    Configuration planar = random_configuration(g, m, 0.8);
-    for (int k = 0; k < 3; ++k) planar[k].phi = uniform(g, 0, 1) < 0.5 ? 0.0 : M_PI;
-    check(planar, random_configuration(g, m, 0.8), "planar");
-    Configuration half = planar;
-    const double a = uniform(g, 0.2, 0.8), b = uniform(g, 0.1, 1.0 - a);
-    half[0].theta = a * M_PI, half[1].theta = b * M_PI, half[2].theta = (1.0 - a - b) * M_PI;
-    for (auto& s : half) s.phi = 0.0;
-    check(half, random_configuration(g, m, 0.8), "half-turn");
-    check(random_configuration(g, m, 0.9), random_configuration(g, m, 0.9), "general");
-  }
-  std::cout << "[pcc] inextensible degenerate far targets: solved " << solved << " / " << total
-            << ", no costlier than the generator " << no_costlier << "\n";
-  EXPECT_EQ(solved, total);
-  EXPECT_GE(no_costlier, total * 95 / 100);
+  FarCounts c;
+  for_degenerate_far_targets(g, m, std::max(30, cases() / 40), false,
+                             [&](const Configuration& gen, const Configuration& prev, const char* kind) {
+                               count_far_answer(solver, gen, prev, kind, &c);
+                             });
+  std::cout << "[pcc] inextensible degenerate far targets: solved " << c.solved << " / " << c.total
+            << ", no costlier than the generator " << c.no_costlier << "\n";
+  EXPECT_EQ(c.solved, c.total);
+  EXPECT_GE(c.no_costlier, c.total * 95 / 100);
 }
 
 // Targets whose only in-limit solutions are corner slivers (two or three
