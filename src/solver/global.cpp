@@ -148,19 +148,25 @@ bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
   return true;
 }
 
+// three_segment_from_sphere_point() without its FK: tip 2 at tau on the
+// circle of frame 1 and the goal (Eq. (42); ax = rotation_axis(frame1.R,
+// goal.R)), each segment from its two tips. False where the construction is
+// singular.
+bool member_from_frame1(const Frame& frame1, const Frame& goal, const RotationAxis& ax, double tau, Vec9* x) {
+  GeometryStatus st;
+  const Vec3 p_tip2 = two_segment_middle_tip(frame1, goal, ax, tau, &st);
+  if (st == GeometryStatus::kCoincidentEnds || st == GeometryStatus::kCircle) return false;
+  const Vec3 tips[kNumSegments] = {frame1.p, p_tip2, goal.p};
+  return bending_from_tips(tips, x) && x->allFinite();
+}
+
 // The member with tip 1 at p_tip1 (a point of the tip sphere, or of the
-// plane of a coplanar target) and tip 2 at tau on its circle:
-// three_segment_from_sphere_point() without its FK. R_1 by Eq. (31), tip 2 on
-// the circle (Eq. (42)), each segment from its two tips. False where the
-// construction is singular.
+// plane of a coplanar target), R_1 by Eq. (31), and tip 2 at tau.
 bool member_from_tips(const Frame& goal, const Vec3& p_tip1, double tau, Vec9* x) {
   const NeighbouringOrientation n1 = neighbouring_orientation(Mat3::Identity(), Vec3::Zero(), p_tip1);
   if (n1.status != GeometryStatus::kOk) return false;
-  GeometryStatus st;
-  const Vec3 p_tip2 = two_segment_middle_tip(Frame{n1.R, p_tip1}, goal, tau, &st);
-  if (st == GeometryStatus::kCoincidentEnds || st == GeometryStatus::kCircle) return false;
-  const Vec3 tips[kNumSegments] = {p_tip1, p_tip2, goal.p};
-  return bending_from_tips(tips, x) && x->allFinite();
+  const Frame frame1{n1.R, p_tip1};
+  return member_from_frame1(frame1, goal, rotation_axis(frame1.R, goal.R), tau, x);
 }
 
 // The member through frame 1 (tip 1 and R_1) whose tip 2 is sample h2 in
@@ -179,13 +185,7 @@ bool member_through(const Problem& p, const Frame& frame1, const Frame& goal, do
   } else if (!tau_on_circle(p, frame1, goal, ax, (h2 - window) / (1.0 - window), &tau)) {
     return false;
   }
-  // three_segment_from_sphere_point() without its FK: tip 2 on the circle
-  // (Eq. (42)), each segment from its two tips.
-  GeometryStatus st;
-  const Vec3 p_tip2 = two_segment_middle_tip(frame1, goal, ax, tau, &st);
-  if (st == GeometryStatus::kCoincidentEnds || st == GeometryStatus::kCircle) return false;
-  const Vec3 tips[kNumSegments] = {frame1.p, p_tip2, goal.p};
-  return bending_from_tips(tips, x) && x->allFinite();
+  return member_from_frame1(frame1, goal, ax, tau, x);
 }
 
 // A member is usable (a seed, a candidate) when its FK reaches the goal to
@@ -605,12 +605,6 @@ bool chart_newton(const Enumeration& e, const Vec9& x_seed, int* iterations, Vec
   return false;
 }
 
-bool any_within_limits(const Roots& roots) {
-  for (int k = 0; k < roots.count; ++k)
-    if (roots.within_limits[k]) return true;
-  return false;
-}
-
 // Newton with the lengths fixed from x0, its root added to roots. A family
 // member runs chart_newton() first (87 % of the seeds of bench_solver's far
 // jumps converge there, at a fraction of the cost). Otherwise, or for the
@@ -687,7 +681,7 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
       return;
     }
   }
-  if (from_previous && x_start && !any_within_limits(*roots) && !newton_from(e, *x_start, false, iterations, roots))
+  if (from_previous && x_start && !roots->any_within_limits() && !newton_from(e, *x_start, false, iterations, roots))
     roots->complete = false;
 }
 

@@ -39,6 +39,11 @@ struct Roots {
   int seen = 0;   // exact family members evaluated
   int tried = 0;  // seeds run (the previous configuration and the members)
   bool complete = true;
+  bool any_within_limits() const {
+    for (int k = 0; k < count; ++k)
+      if (within_limits[k]) return true;
+    return false;
+  }
 };
 /// Samples members [first, first + n_samples); roots are added to those
 /// already in `roots` (first > 0: a later pass; or, at first = 0, the root

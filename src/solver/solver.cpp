@@ -506,9 +506,7 @@ void inextensible_stage(Search& s) {
     roots.count = 1;
   }
   for (int pass = 0; pass < 3 && !s.out_of_time(); ++pass) {
-    bool in_limits = false;
-    for (int k = 0; k < roots.count; ++k) in_limits = in_limits || roots.within_limits[k];
-    if (pass >= 1 && in_limits) break;
+    if (pass >= 1 && roots.any_within_limits()) break;
     // Pass 2, with still no root within the limits: solve_all's dense set.
     const int first = pass == 0 ? 0 : pass == 1 ? n0 : tuning::kDenserPass * n0;
     const int n = pass == 0   ? n0
