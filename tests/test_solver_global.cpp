@@ -621,10 +621,10 @@ TEST(SolverGlobal, ASearchCutBeforeAnyPolishAnswersWithAnExactMember) {
 // previous configuration, passed to check(generator, previous, kind):
 // planar configurations (every bend in one plane: the family's degenerate-
 // plane chart, Eq. (56)), tip half-turns (a planar C-shape whose bends add
-// up to pi: the tip frame turned by pi from the base), and the straight
-// home pose (or, with straight false, a general configuration).
+// up to pi: the tip frame turned by pi from the base), the straight home
+// pose, and with `general` a general configuration too.
 template <typename Check>
-void for_degenerate_far_targets(std::mt19937_64& g, const RobotModel& m, int n, bool straight, Check check) {
+void for_degenerate_far_targets(std::mt19937_64& g, const RobotModel& m, int n, bool general, Check check) {
   for (int i = 0; i < n; ++i) {
     Configuration planar = random_configuration(g, m, 0.8);
     for (int k = 0; k < 3; ++k) planar[k].phi = uniform(g, 0, 1) < 0.5 ? 0.0 : M_PI;
@@ -634,10 +634,8 @@ void for_degenerate_far_targets(std::mt19937_64& g, const RobotModel& m, int n, 
     half[0].theta = a * M_PI, half[1].theta = b * M_PI, half[2].theta = (1.0 - a - b) * M_PI;
     for (auto& seg : half) seg.phi = 0.0;
     check(half, random_configuration(g, m, 0.8), "half-turn");
-    if (straight)
-      check(straight_configuration(m), random_configuration(g, m, 0.8), "straight");
-    else
-      check(random_configuration(g, m, 0.9), random_configuration(g, m, 0.9), "general");
+    check(straight_configuration(m), random_configuration(g, m, 0.8), "straight");
+    if (general) check(random_configuration(g, m, 0.9), random_configuration(g, m, 0.9), "general");
   }
 }
 
@@ -672,7 +670,7 @@ TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
   pulled.posture.weight = 0.02;  // the bundled configs': answers pulled toward straight are exact too
   const Solver posture(m, pulled);
   FarCounts plain, pull;
-  for_degenerate_far_targets(g, m, std::max(30, cases() / 40), true,
+  for_degenerate_far_targets(g, m, std::max(30, cases() / 40), false,
                              [&](const Configuration& gen, const Configuration& prev, const char* kind) {
                                count_far_answer(posture, gen, prev, kind, &pull);
                                count_far_answer(solver, gen, prev, kind, &plain);
@@ -688,22 +686,31 @@ TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
 // The same on an all-inextensible robot, where the roots are found by Newton
 // in the family's chart (tip 1 on the tip sphere, or on the plane of a
 // coplanar target: the planar and half-turn targets) and the SQP where that
-// fails: every one is solved (the generator is a root within the limits),
-// and nearly none costs more than the generator's root.
+// fails: every one is solved exactly (the generator is a root within the
+// limits), and nearly none costs more than the generator's root. The
+// straight home pose has a gate of its own: at full reach the pose is
+// singular, and 8-22 % of its answers (nine seeds of 50) are near-straight
+// roots exact to the bar but up to 1e-4 costlier than straight. With the
+// Newton run from a failed warm start's end left to the last, 45 % were
+// (docs/benchmarks.md, tenth session).
 TEST(SolverGlobal, DegenerateFarTargetsOfAnInextensibleRobotAreSolvedExactly) {
   auto g = rng(93);
   RobotModel m = default_model();
   for (auto& seg : m.segments) seg.length_min = seg.length_max = seg.length_nominal;
   const Solver solver(m);
-  FarCounts c;
-  for_degenerate_far_targets(g, m, std::max(30, cases() / 40), false,
+  FarCounts c, straight;
+  for_degenerate_far_targets(g, m, std::max(30, cases() / 40), true,
                              [&](const Configuration& gen, const Configuration& prev, const char* kind) {
-                               count_far_answer(solver, gen, prev, kind, &c);
+                               const bool home = std::string(kind) == "straight";
+                               count_far_answer(solver, gen, prev, kind, home ? &straight : &c);
                              });
   std::cout << "[pcc] inextensible degenerate far targets: solved " << c.solved << " / " << c.total
-            << ", no costlier than the generator " << c.no_costlier << "\n";
+            << ", no costlier than the generator " << c.no_costlier << "; straight: solved " << straight.solved
+            << " / " << straight.total << ", no costlier " << straight.no_costlier << "\n";
   EXPECT_EQ(c.solved, c.total);
   EXPECT_GE(c.no_costlier, c.total * 95 / 100);
+  EXPECT_EQ(straight.solved, straight.total);
+  EXPECT_GE(straight.no_costlier, straight.total * 7 / 10);
 }
 
 // Targets whose only in-limit solutions are corner slivers (two or three

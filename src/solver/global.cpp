@@ -664,14 +664,11 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
     roots->seen += offer_checked(&seeds, x, seed_miss(p, x, seeds_for), goal);
   });
   // The previous configuration first (the nearest root), unless a later
-  // pass ran it already or the caller knows that root (roots given). From a
-  // failed warm start's end it runs last, and only when the seeds found no
-  // root within the limits: it found one in a third of such jumps, and in
-  // 1 200 of them no answer came from it (docs/benchmarks.md, tenth
-  // session), but it is the way to the roots beyond the limits nearest
-  // previous, which the pinned walk then takes onto them.
-  const bool from_previous = first == 0 && roots->count == 0;
-  if (from_previous && !x_start && !newton_from(e, x_prev, false, iterations, roots)) {
+  // pass ran it already or the caller knows that root (roots given). Always:
+  // run only when the seeds found no root within the limits, it lost the
+  // least-change answer to the straight home pose of an inextensible robot
+  // in 70 of 200 far jumps more (docs/benchmarks.md, tenth session).
+  if (first == 0 && roots->count == 0 && !newton_from(e, x_start ? *x_start : x_prev, false, iterations, roots)) {
     roots->complete = false;
     return;
   }
@@ -681,8 +678,6 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
       return;
     }
   }
-  if (from_previous && x_start && !roots->any_within_limits() && !newton_from(e, *x_start, false, iterations, roots))
-    roots->complete = false;
 }
 
 }  // namespace pcc::detail

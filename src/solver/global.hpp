@@ -49,8 +49,7 @@ struct Roots {
 /// already in `roots` (first > 0: a later pass; or, at first = 0, the root
 /// nearest previous, found by the caller: either skips the Newton run from
 /// the previous configuration). x_start: where that run starts (null:
-/// previous itself, run first; the solver passes a failed warm start's end,
-/// run after the seeds and only when none found a root within the limits).
+/// previous itself; the solver passes a failed warm start's end).
 /// iterations: added to; the runs stop (roots->complete = false) when it
 /// reaches max_iterations_total.
 /// Seeds::kAnswer ranks the seeds also by how far beyond theta_max they are
