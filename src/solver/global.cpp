@@ -577,41 +577,59 @@ bool chart_root(const Enumeration& e, const ChartPoint& c, Vec9* root) {
   return exact_within(ev.position_error, ev.orientation_error);
 }
 
-// Newton from member x_seed in the chart; true with an exact root. The
-// Jacobian is taken by differences at the start, updated by Broyden's rule,
-// and taken again when a step fails or makes slow progress (kChartSlow).
-// False where the target has no tip surface (its chart is (theta_1,
-// phi_1)), the chart is singular, the run does not converge within
-// kChartIterations, or the iteration budget ends: the SQP from the same
-// seed runs then.
-bool chart_newton(const Enumeration& e, const Vec9& x_seed, int* iterations, Vec9* root) {
-  if (e.chart.kind == FamilyChart::Kind::kThetaPhi) return false;
+// How a chart run ended: at a new exact root, near a root found before (it
+// would converge to that one), or without a root.
+enum class ChartEnd : std::uint8_t { kRoot, kKnown, kFailed };
+
+// The SQP's rule for the enumeration's runs (sqp_solve's `known`): within
+// kSameRoot trust-region units of a root found before.
+bool near_known_root(const Enumeration& e, const KnownAnswers& known, const Vec9& x) {
+  for (int k = 0; k < known.count; ++k)
+    if (trust_units(e.relaxed, x - known.x[k]) <= known.radius) return true;
+  return false;
+}
+
+// Newton from x_seed (a family member, or any configuration: its tips 1 and
+// 2 place the chart) in the chart; kRoot with an exact root. The Jacobian is
+// taken by differences at the start, updated by Broyden's rule, and taken
+// again when a step fails or makes slow progress (kChartSlow). A run that
+// comes near a known root stops (kKnown): 72 % of the converged runs of
+// bench_solver's far jumps ended at a root found before. kFailed where the
+// target has no tip surface (its chart is (theta_1, phi_1)), the chart is
+// singular, the run does not converge within kChartIterations, or the
+// iteration budget ends: the SQP from the same seed runs then.
+ChartEnd chart_newton(const Enumeration& e, const Vec9& x_seed, const KnownAnswers& known, int* iterations,
+                      Vec9* root) {
+  if (e.chart.kind == FamilyChart::Kind::kThetaPhi) return ChartEnd::kFailed;
   ChartFrame f;
   ChartPoint c;
   Mat3 J;
   if (!chart_around(e, x_seed, &f) || !chart_point(e, f, Vec3::Zero(), &c) || !chart_jacobian(e, f, c, &J))
-    return false;
+    return ChartEnd::kFailed;
   bool fresh = true;  // J was just taken by differences
   for (int it = 0; it < tuning::kChartIterations; ++it) {
-    if (c.F.cwiseAbs().maxCoeff() <= tuning::kChartLengthTolerance) return chart_root(e, c, root);
-    if (e.cap(1, iterations) <= 0 || past_deadline(e.deadline_ns)) return false;
+    if (c.F.cwiseAbs().maxCoeff() <= tuning::kChartLengthTolerance)
+      return chart_root(e, c, root) ? ChartEnd::kRoot : ChartEnd::kFailed;
+    if (it > 0 && near_known_root(e, known, c.x)) return ChartEnd::kKnown;
+    if (e.cap(1, iterations) <= 0 || past_deadline(e.deadline_ns)) return ChartEnd::kFailed;
     ++*iterations;
     const double before = c.F.norm();
     const bool stepped = chart_step(e, f, &c, &J);
-    if (!stepped && fresh) return false;
+    if (!stepped && fresh) return ChartEnd::kFailed;
     fresh = !stepped || c.F.norm() > tuning::kChartSlow * before;  // Broyden's J has drifted: take it again
-    if (fresh && !chart_jacobian(e, f, c, &J)) return false;
+    if (fresh && !chart_jacobian(e, f, c, &J)) return ChartEnd::kFailed;
   }
-  return false;
+  return ChartEnd::kFailed;
 }
 
-// Newton with the lengths fixed from x0, its root added to roots. A family
-// member runs chart_newton() first (87 % of the seeds of bench_solver's far
-// jumps converge there, at a fraction of the cost). Otherwise, or for the
-// previous configuration (not a member), the SQP: a member's lengths miss
-// the fixed ones, so it is first walked along the exact family (lengths
-// free, within a wide box) towards its point nearest the fixed lengths, a
-// far larger basin than clamping the lengths at once. The walk need not
+// Newton with the lengths fixed from x0, its root added to roots. Every
+// seed runs chart_newton() first (87 % of the member seeds of bench_solver's
+// far jumps converge there, and two thirds of the runs from the previous
+// configuration, at a fraction of the SQP's cost). Where it fails, the SQP:
+// a member's lengths miss the fixed ones, so it is first walked along the
+// exact family (lengths free, within a wide box) towards its point nearest
+// the fixed lengths, a far larger basin than clamping the lengths at once;
+// the previous configuration runs Newton at once. The walk need not
 // arrive, only come near enough for Newton (tuning::kWalkIterations); it
 // finds roots in about 8 % of the seeds chart_newton() gave up on (Newton
 // from where chart_newton() stopped, without the walk, lost 2 of
@@ -625,13 +643,18 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
   const KnownAnswers known{roots->x.data(), e.seeds_for == Seeds::kAnswer ? roots->count : 0, tuning::kSameRoot};
   ++roots->tried;
   Vec9 x0 = x_seed;
-  if (is_member) {
-    Vec9 x_root;
-    if (chart_newton(e, x_seed, iterations, &x_root)) {
+  Vec9 x_root;
+  switch (chart_newton(e, x_seed, known, iterations, &x_root)) {
+    case ChartEnd::kRoot:
       add_root(e.p, e.goal, x_root, roots);
       return true;
-    }
-    if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
+    case ChartEnd::kKnown:
+      return true;
+    case ChartEnd::kFailed:
+      break;
+  }
+  if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
+  if (is_member) {
     Vec9 x_fixed = x0;
     for (int i = 0; i < kNumSegments; ++i) x_fixed(3 * i + 2) = e.p.seg[i].length_min;
     const Attempt walk = sqp_solve(e.walker, x_fixed, x0, e.goal, Pull::kFromStart,
