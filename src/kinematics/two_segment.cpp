@@ -161,6 +161,19 @@ Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, double tau, Geometry
   return two_segment_middle_tip(a, b, rotation_axis(a.R, b.R), tau, status);
 }
 
+namespace {
+// rotation_from_vector(w) * v without forming the matrix (the global
+// search builds a member per call): v + sinc(a) w x v + sinc(a/2)^2 / 2
+// w x (w x v) with a = |w| and sinc(a) = sinc(a/2) cos(a/2).
+Vec3 rotate_by_vector(const Vec3& w, const Vec3& v) {
+  const double half = 0.5 * w.norm();
+  const double s = std::sin(half), c = std::cos(half);  // one sincos
+  const double h = std::abs(half) < 1e-3 ? sinc(half) : s / half;  // sinc()'s series below 1e-3
+  const Vec3 wv = w.cross(v);
+  return v + (h * c) * wv + (0.5 * h * h) * w.cross(wv);
+}
+}  // namespace
+
 Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, const RotationAxis& ax, double tau, GeometryStatus* status) {
   const Vec3 delta = b.p - a.p;
   const double len = delta.norm();
@@ -173,7 +186,7 @@ Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, const RotationAxis& 
     // e_1 to e_2 about e_1 x e_2 = s, so e_2 = Rot(s, angle/2) e_1, both in the
     // tip plane, and Delta = c_1 e_1 + c_2 e_2 (sine rule in that plane).
     const double half = 0.5 * ax.angle;
-    const Vec3 e1 = rotation_from_vector(-0.5 * tau * ax.omega) * (delta / len);
+    const Vec3 e1 = rotate_by_vector(-0.5 * tau * ax.omega, delta / len);
     const double c1 = len * detail::sine_ratio(1.0 - tau, half);
     m = a.p + c1 * e1;
     if (ax.status == GeometryStatus::kEqualOrientations) st = GeometryStatus::kEqualOrientations;

@@ -142,7 +142,8 @@ bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
     if (!(k > 1e-15)) return false;
     const double scale = rho > 0.0 ? 2.0 * half / rho : 0.0;
     x->segment<3>(3 * i) << scale * e.x(), scale * e.y(), c / k;
-    R = R * reflection_z_flip(e);
+    if (i + 1 == kNumSegments) break;  // the goal's frame is not needed
+    R = i == 0 ? reflection_z_flip(e) : Mat3(R * reflection_z_flip(e));
     base = tips[i];
   }
   return true;
@@ -558,10 +559,20 @@ bool chart_try(const Enumeration& e, const ChartFrame& f, Vec3 du, ChartPoint* c
 // One quasi-Newton step from c with Jacobian J: the Newton step, halved
 // until |F| falls. False when J is singular or no trial lowers |F| (a seed
 // at a fold of the lengths or past the chart's reach).
+// J x = b by the adjugate (the rows of J^-1 det J are cross products of J's
+// columns), or false when |det J| is below kChartSingular of Hadamard's
+// bound (the product of the columns' norms): a fold of the lengths.
+bool solve3(const Mat3& J, const Vec3& b, Vec3* x) {
+  const Vec3 r0 = J.col(1).cross(J.col(2)), r1 = J.col(2).cross(J.col(0)), r2 = J.col(0).cross(J.col(1));
+  const double det = J.col(0).dot(r0);
+  if (!(std::abs(det) > tuning::kChartSingular * J.col(0).norm() * J.col(1).norm() * J.col(2).norm())) return false;
+  *x = Vec3(r0.dot(b), r1.dot(b), r2.dot(b)) / det;
+  return true;
+}
+
 bool chart_step(const Enumeration& e, const ChartFrame& f, ChartPoint* c, Mat3* J) {
-  const Eigen::FullPivLU<Mat3> lu(*J);
-  if (!lu.isInvertible()) return false;
-  Vec3 du = lu.solve(-c->F);
+  Vec3 du;
+  if (!solve3(*J, -c->F, &du)) return false;
   for (int k = 0; k < tuning::kChartHalvings; ++k, du *= 0.5)
     if (chart_try(e, f, du, c, J)) return true;
   return false;

@@ -117,8 +117,11 @@ constexpr int kInextensibleSeedsAll = 160;
 // capped at kChartStep chart units (nominal lengths of tip 1's move, and
 // tau; 0.25 and 0.5 cost 9 % and 5 % more instructions, and beyond 2 it no
 // longer binds) and halved kChartHalvings times at most
-// (docs/benchmarks.md, tenth session).
+// (docs/benchmarks.md, tenth session). A Jacobian whose determinant is below
+// kChartSingular of Hadamard's bound is singular (rounding: a few ulps of
+// the columns' product).
 constexpr double kChartLengthTolerance = 1e-10;
+constexpr double kChartSingular = 1e-14;
 constexpr int kChartIterations = 20;
 constexpr double kChartDifference = 1e-7;
 constexpr double kChartSlow = 0.5;
