@@ -161,12 +161,22 @@ bool member_from_frame1(const Frame& frame1, const Frame& goal, const RotationAx
   return bending_from_tips(tips, x) && x->allFinite();
 }
 
+// Frame 1 with tip 1 at p_tip1: R_1 by Eq. (31) from the identity base
+// frame, neighbouring_orientation() without its two 3 x 3 products (the
+// same numbers). False at the base (no chord) or for a non-finite tip.
+bool frame_at_tip1(const Vec3& p_tip1, Frame* frame1) {
+  const double c = p_tip1.norm();
+  if (!(c > 0.0) || !std::isfinite(c)) return false;
+  frame1->R = reflection_z_flip(p_tip1 / c);
+  frame1->p = p_tip1;
+  return true;
+}
+
 // The member with tip 1 at p_tip1 (a point of the tip sphere, or of the
 // plane of a coplanar target), R_1 by Eq. (31), and tip 2 at tau.
 bool member_from_tips(const Frame& goal, const Vec3& p_tip1, double tau, Vec9* x) {
-  const NeighbouringOrientation n1 = neighbouring_orientation(Mat3::Identity(), Vec3::Zero(), p_tip1);
-  if (n1.status != GeometryStatus::kOk) return false;
-  const Frame frame1{n1.R, p_tip1};
+  Frame frame1;
+  if (!frame_at_tip1(p_tip1, &frame1)) return false;
   return member_from_frame1(frame1, goal, rotation_axis(frame1.R, goal.R), tau, x);
 }
 
@@ -255,11 +265,7 @@ bool member_at(const Problem& p, const FamilyChart& chart, const Frame& goal, co
       break;
     }
   }
-  if (chart.kind != FamilyChart::Kind::kThetaPhi) {
-    const NeighbouringOrientation n1 = neighbouring_orientation(Mat3::Identity(), Vec3::Zero(), frame1.p);  // Eq. (31)
-    if (n1.status != GeometryStatus::kOk) return false;
-    frame1.R = n1.R;
-  }
+  if (chart.kind != FamilyChart::Kind::kThetaPhi && !frame_at_tip1(frame1.p, &frame1)) return false;
   return member_through(p, frame1, goal, h(2), tip2, x);
 }
 
@@ -527,9 +533,9 @@ bool chart_around(const Enumeration& e, const Vec9& x, ChartFrame* f) {
   f->t1 = n.unitOrthogonal();
   f->t2 = n.cross(f->t1);
   f->scale_m = e.p.seg[0].length_nominal;
-  const NeighbouringOrientation n1 = neighbouring_orientation(Mat3::Identity(), Vec3::Zero(), f->p0);
-  if (n1.status != GeometryStatus::kOk) return false;
-  f->tau0 = tau_of_tip2(Frame{n1.R, f->p0}, e.goal, f1.p + f1.R * f2.p);
+  Frame frame1;
+  if (!frame_at_tip1(f->p0, &frame1)) return false;
+  f->tau0 = tau_of_tip2(frame1, e.goal, f1.p + f1.R * f2.p);
   return std::isfinite(f->tau0);
 }
 
