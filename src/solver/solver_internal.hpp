@@ -157,7 +157,9 @@ constexpr int kKnownMinima = 8;
 // converging to a point outside (a walk in from outside ran 47 iterations to
 // a residual of 0.35); of 3 300 traced polishes none so cut ended on the
 // solution set (docs/benchmarks.md). Without an answer it goes on: the
-// corner slivers are reached by such walks.
+// corner slivers are reached by such walks. A warm start so stalled stops
+// too (the global stage follows it): the slowest extensible far jumps ran
+// it 30 iterations to a residual of 0.29 m (eleventh session).
 constexpr double kStalledRatio = 0.95;
 constexpr int kStalledIterations = 3;
 constexpr double kStalledFloor = 1e-3;

@@ -893,16 +893,18 @@ bool near_known(const Problem& p, const KnownAnswers& known, const Vec9& x, cons
 }
 
 // When a run stops early: at a known answer (`arrived`), or stalled outside
-// the solution set while a minimum is known (kStalledRatio).
+// the solution set while a minimum is known or in a warm start
+// (kStalledRatio).
 struct EarlyStop {
   const KnownAnswers& known;
+  Run run;
   double res_last = INFINITY;
   int slow = 0;
   bool stalled(double res0, bool feasible_now) {
     const bool slower = !feasible_now && res0 > tuning::kStalledFloor && res0 > tuning::kStalledRatio * res_last;
     slow = slower ? slow + 1 : 0;
     res_last = res0;
-    return known.has_minimum() && slow >= tuning::kStalledIterations;
+    return (known.has_minimum() || run == Run::kWarmStart) && slow >= tuning::kStalledIterations;
   }
 };
 
@@ -920,7 +922,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
   evaluate(a.x, target, &a.ev, true);
   KeptIterate kept;
   Evaluation trial_buffer[2];
-  EarlyStop stop{known};
+  EarlyStop stop{known, run};
   for (int it = 0; it < max_iterations; ++it) {
     if (R.past_deadline()) break;  // the solve's time budget is spent
     a.iterations = it + 1;
