@@ -681,8 +681,12 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
     if (walk.ev.position_error <= tuning::kSeedResidual) x0 = walk.x;
     if (e.cap(1, iterations) <= 0) return false;
   }
+  // Newton after a walk may start far from its root; from previous (or a
+  // failed warm start's end) one warm start's worth: 60 there changed no
+  // answer of 1 200 far jumps and ran the slowest of bench_solver's to it.
+  const int newton_iterations = is_member ? 2 * e.p.max_iterations : e.p.max_iterations;
   const Attempt a = sqp_solve(e.relaxed, e.x_prev, x0, e.goal, Pull::kOnceFeasible,
-                              e.cap(2 * e.p.max_iterations, iterations), e.deadline_ns, Run::kSearch, known);
+                              e.cap(newton_iterations, iterations), e.deadline_ns, Run::kSearch, known);
   *iterations += a.iterations;
   if (!a.arrived && exact_within(a.ev.position_error, a.ev.orientation_error)) add_root(e.p, e.goal, a.x, roots);
   return true;
