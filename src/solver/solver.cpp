@@ -457,7 +457,8 @@ bool predict(const Search& s, const Configuration& previous, const Configuration
 // shortens the walk to the same KKT point, and when the run from it fails,
 // previous is the start as without it).
 // It is not cut by the time budget: bounded by max_iterations (30, about
-// 30-60 us here), it is the tracking path, and a budget below it (a slow
+// 30-60 us here; fewer when its residual stalls, sqp.cpp's EarlyStop), it
+// is the tracking path, and a budget below it (a slow
 // host, a sanitizer build) must not turn every step into a hold. The budget
 // bounds the global stage (docs/benchmarks.md: cutting it at half the budget
 // held every tick in the sanitizer build).
