@@ -172,14 +172,6 @@ bool frame_at_tip1(const Vec3& p_tip1, Frame* frame1) {
   return true;
 }
 
-// The member with tip 1 at p_tip1 (a point of the tip sphere, or of the
-// plane of a coplanar target), R_1 by Eq. (31), and tip 2 at tau.
-bool member_from_tips(const Frame& goal, const Vec3& p_tip1, double tau, Vec9* x) {
-  Frame frame1;
-  if (!frame_at_tip1(p_tip1, &frame1)) return false;
-  return member_from_frame1(frame1, goal, rotation_axis(frame1.R, goal.R), tau, x);
-}
-
 // The member through frame 1 (tip 1 and R_1) whose tip 2 is sample h2 in
 // [0, 1) of TipTwo's window (the arc, then the rest of the circle), or false
 // when the closed form is singular (a degenerate circle, coincident tips) or
@@ -485,6 +477,8 @@ struct ChartPoint {
   Vec3 u = Vec3::Zero();  // chart coordinates: tip 1's tangent move per nominal length (2), tau's change
   Vec9 x = Vec9::Zero();
   Vec3 F = Vec3::Zero();  // the lengths' miss, per nominal length
+  Frame frame1;           // its frame 1 and tip 2's circle axis: a move of tau alone keeps both
+  RotationAxis ax;
 };
 
 // The chart of one run, fixed around the seed's tip 1 (p0) and tau (tau0):
@@ -495,15 +489,22 @@ struct ChartFrame {
   double tau0 = 0.0, scale_m = 1.0;
 };
 
+// The member of c at tau0 + c->u(2) through c's frame 1, and its F.
+bool chart_member(const Enumeration& e, const ChartFrame& f, ChartPoint* c) {
+  if (!member_from_frame1(c->frame1, e.goal, c->ax, f.tau0 + c->u(2), &c->x)) return false;
+  for (int i = 0; i < kNumSegments; ++i)
+    c->F(i) = (c->x(3 * i + 2) - e.p.seg[i].length_min) / e.p.seg[i].length_nominal;
+  return c->F.allFinite();
+}
+
 bool chart_point(const Enumeration& e, const ChartFrame& f, const Vec3& u, ChartPoint* c) {
   Vec3 p_tip1 = f.p0 + f.scale_m * (u(0) * f.t1 + u(1) * f.t2);
   if (e.chart.kind != FamilyChart::Kind::kPlane)
     p_tip1 = e.chart.center + e.chart.radius * (p_tip1 - e.chart.center).normalized();
   c->u = u;
-  if (!member_from_tips(e.goal, p_tip1, f.tau0 + u(2), &c->x)) return false;
-  for (int i = 0; i < kNumSegments; ++i)
-    c->F(i) = (c->x(3 * i + 2) - e.p.seg[i].length_min) / e.p.seg[i].length_nominal;
-  return c->F.allFinite();
+  if (!frame_at_tip1(p_tip1, &c->frame1)) return false;
+  c->ax = rotation_axis(c->frame1.R, e.goal.R);
+  return chart_member(e, f, c);
 }
 
 // two_segment_middle_tip() inverted: the tau that puts tip 2 at p_tip2 on
@@ -540,12 +541,17 @@ bool chart_around(const Enumeration& e, const Vec9& x, ChartFrame* f) {
 }
 
 // The Jacobian of F at c by forward differences of kChartDifference.
+// (The tau column keeps c's frame 1 and circle: tip 2 alone moves.)
 bool chart_jacobian(const Enumeration& e, const ChartFrame& f, const ChartPoint& c, Mat3* J) {
   ChartPoint t;
-  for (int d = 0; d < 3; ++d) {
+  for (int d = 0; d < 2; ++d) {
     if (!chart_point(e, f, c.u + tuning::kChartDifference * Vec3::Unit(d), &t)) return false;
     J->col(d) = (t.F - c.F) / tuning::kChartDifference;
   }
+  t = c;
+  t.u = c.u + tuning::kChartDifference * Vec3::Unit(2);
+  if (!chart_member(e, f, &t)) return false;
+  J->col(2) = (t.F - c.F) / tuning::kChartDifference;
   return true;
 }
 
