@@ -125,14 +125,21 @@ bool tau_on_circle(const Problem& p, const Frame& frame1, const Frame& goal, con
 // params_from_tips() and to_bending_vector() in one pass, without the angle
 // phi: each segment's unit chord e in its base frame gives theta / 2 =
 // atan2(|e_xy|, e_z) (Eq. (11)), the bending vector theta e_xy / |e_xy|, the
-// length c / sinc(theta / 2) (Eq. (10)), and the next base frame
-// R_i = R_{i-1} H(e) F (Eq. (31)). False where a segment has no chord or
-// closes a full circle (sinc(theta / 2) = 0: its length is unbounded).
+// length c / sinc(theta / 2) (Eq. (10)). The next base frame is R_i =
+// R_{i-1} H(e) F (Eq. (31)); only R_i^T of the next chord is needed, and
+// with H and F symmetric that is F H(e_i) ... F H(e_1) applied to it: two
+// reflections of a vector, no 3 x 3 product. False where a segment has no
+// chord or closes a full circle (sinc(theta / 2) = 0: its length is
+// unbounded).
 bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
-  Mat3 R = Mat3::Identity();
+  Vec3 chords[kNumSegments];  // each segment's unit chord in its base frame
   Vec3 base = Vec3::Zero();
   for (int i = 0; i < kNumSegments; ++i) {
-    const Vec3 d = R.transpose() * (tips[i] - base);  // Eq. (8) solved for d_i^{i-1}
+    Vec3 d = tips[i] - base;  // Eq. (8) solved for d_i^{i-1}, in the base frame R_0 = I, then
+    for (int j = 0; j < i; ++j) {  // into frame j + 1
+      d -= (2.0 * chords[j].dot(d)) * chords[j];
+      d.z() = -d.z();
+    }
     const double c = d.norm();
     if (!(c > 0.0) || !std::isfinite(c)) return false;
     const Vec3 e = d / c;
@@ -142,8 +149,7 @@ bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
     if (!(k > 1e-15)) return false;
     const double scale = rho > 0.0 ? 2.0 * half / rho : 0.0;
     x->segment<3>(3 * i) << scale * e.x(), scale * e.y(), c / k;
-    if (i + 1 == kNumSegments) break;  // the goal's frame is not needed
-    R = i == 0 ? reflection_z_flip(e) : Mat3(R * reflection_z_flip(e));
+    chords[i] = e;
     base = tips[i];
   }
   return true;
