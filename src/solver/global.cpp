@@ -574,9 +574,6 @@ bool chart_try(const Enumeration& e, const ChartFrame& f, Vec3 du, ChartPoint* c
   return true;
 }
 
-// One quasi-Newton step from c with Jacobian J: the Newton step, halved
-// until |F| falls. False when J is singular or no trial lowers |F| (a seed
-// at a fold of the lengths or past the chart's reach).
 // J x = b by the adjugate (the rows of J^-1 det J are cross products of J's
 // columns), or false when |det J| is below kChartSingular of Hadamard's
 // bound (the product of the columns' norms): a fold of the lengths.
@@ -588,6 +585,9 @@ bool solve3(const Mat3& J, const Vec3& b, Vec3* x) {
   return true;
 }
 
+// One quasi-Newton step from c with Jacobian J: the Newton step, halved
+// until |F| falls. False when J is singular or no trial lowers |F| (a seed
+// at a fold of the lengths or past the chart's reach).
 bool chart_step(const Enumeration& e, const ChartFrame& f, ChartPoint* c, Mat3* J) {
   Vec3 du;
   if (!solve3(*J, -c->F, &du)) return false;
@@ -720,10 +720,11 @@ void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& g
     roots->seen += offer_checked(&seeds, x, seed_miss(p, x, seeds_for), goal);
   });
   // The previous configuration first (the nearest root), unless a later
-  // pass ran it already or the caller knows that root (roots given). Always:
-  // run only when the seeds found no root within the limits, it lost the
-  // least-change answer to the straight home pose of an inextensible robot
-  // in 70 of 200 far jumps more (docs/benchmarks.md, tenth session).
+  // pass ran it already or the caller knows that root (roots given). It
+  // runs before the seeds' runs, whatever they find: run only when they
+  // found no root within the limits, it lost the least-change answer to the
+  // straight home pose of an inextensible robot in 70 of 200 far jumps more
+  // (docs/benchmarks.md, tenth session).
   if (first == 0 && roots->count == 0 && !newton_from(e, x_start ? *x_start : x_prev, false, iterations, roots)) {
     roots->complete = false;
     return;
