@@ -153,6 +153,36 @@ TEST(TwoSegmentChordFraction, EveryTauSolvesAndStaysOnTheCircle) {
   }
 }
 
+// The rotation from a to b is also 2 pi - angle about -s. The global search
+// keeps the axis on one side across a half-turn (so tau stays continuous),
+// which hands two_segment_middle_tip() angles in (pi, 2 pi): every tau must
+// still give a middle tip on the same circle that solves.
+TEST(TwoSegmentChordFraction, TheOtherAxisOfTheRotationGivesTheSameCircle) {
+  auto g = rng(28);
+  int checked = 0;
+  for (int i = 0; i < cases(); ++i) {
+    const TwoSeg t = random_two(g);
+    const RotationAxis ax = rotation_axis(t.f[0].R, t.f[2].R);
+    if (!(ax.angle > 0.05 && ax.angle < M_PI - 0.05)) continue;
+    RotationAxis other = ax;
+    other.s = -ax.s;
+    other.angle = 2.0 * M_PI - ax.angle;
+    other.omega = other.angle * other.s;
+    const TipCircle c = tip_circle(t.f[0], t.f[2]);
+    for (int k = 0; k < 4; ++k) {
+      const double tau = uniform(g, -1.0, 2.0);
+      GeometryStatus st;
+      const Vec3 m = two_segment_middle_tip(t.f[0], t.f[2], other, tau, &st);
+      ASSERT_EQ(st, GeometryStatus::kOk);
+      ASSERT_NEAR((m - c.center).norm(), c.radius, 1e-10 * std::max(1.0, c.radius)) << "tau " << tau;
+      if ((m - t.f[2].p).norm() < 1e-6 || (m - t.f[0].p).norm() < 1e-6) continue;  // a segment vanishes
+      expect_reaches(two_segment_from_middle_tip(t.f[0], t.f[2], m), t.f[2], "other axis, tau " + std::to_string(tau));
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, cases());
+}
+
 // ---- Sec. VI-A degenerate cases: known answers ---------------------------------
 
 TEST(TwoSegmentDegenerate, CoincidentEndsCollapseTheCircle) {

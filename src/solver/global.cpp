@@ -493,6 +493,7 @@ struct ChartPoint {
 struct ChartFrame {
   Vec3 p0 = Vec3::Zero(), t1 = Vec3::UnitX(), t2 = Vec3::UnitY();
   double tau0 = 0.0, scale_m = 1.0;
+  Vec3 s_ref = Vec3::UnitZ();  // the axis of tip 2's circle at the start (see chart_point)
 };
 
 // The member of c at tau0 + c->u(2) through c's frame 1, and its F.
@@ -503,6 +504,13 @@ bool chart_member(const Enumeration& e, const ChartFrame& f, ChartPoint* c) {
   return c->F.allFinite();
 }
 
+// The chart point at u. rotation_axis() gives an angle in [0, pi], so where
+// frame 1's rotation to the goal passes a half-turn its axis s flips and tau
+// names another point of the circle: the lengths jump there, and Newton's
+// steps stalled at that wall (83 of the 199 failed runs of bench_solver's
+// 200 inextensible far jumps). The same rotation is 2 pi - angle about -s:
+// beyond a quarter turn the axis is kept on the side of the start's, so tau
+// stays continuous (two_segment_middle_tip() takes any angle below 2 pi).
 bool chart_point(const Enumeration& e, const ChartFrame& f, const Vec3& u, ChartPoint* c) {
   Vec3 p_tip1 = f.p0 + f.scale_m * (u(0) * f.t1 + u(1) * f.t2);
   if (e.chart.kind != FamilyChart::Kind::kPlane)
@@ -510,6 +518,11 @@ bool chart_point(const Enumeration& e, const ChartFrame& f, const Vec3& u, Chart
   c->u = u;
   if (!frame_at_tip1(p_tip1, &c->frame1)) return false;
   c->ax = rotation_axis(c->frame1.R, e.goal.R);
+  if (c->ax.angle > 0.5 * M_PI && c->ax.s.dot(f.s_ref) < 0.0) {
+    c->ax.s = -c->ax.s;
+    c->ax.angle = 2.0 * M_PI - c->ax.angle;
+    c->ax.omega = c->ax.angle * c->ax.s;
+  }
   return chart_member(e, f, c);
 }
 
@@ -543,6 +556,7 @@ bool chart_around(const Enumeration& e, const Vec9& x, ChartFrame* f) {
   Frame frame1;
   if (!frame_at_tip1(f->p0, &frame1)) return false;
   f->tau0 = tau_of_tip2(frame1, e.goal, f1.p + f1.R * f2.p);
+  f->s_ref = rotation_axis(frame1.R, e.goal.R).s;
   return std::isfinite(f->tau0);
 }
 
