@@ -402,6 +402,7 @@ struct Enumeration {
   std::int64_t deadline_ns;
   int max_iterations_total;
   Seeds seeds_for;
+  bool walk_failed_members;  // walk a member seed that fails in the chart (newton_from)
   Problem relaxed, walker, sampler;
   FamilyChart chart;  // the target's tip surface, for chart_newton()
   // An SQP run's cap within what is left of the iteration budget.
@@ -640,7 +641,7 @@ bool near_known_root(const Enumeration& e, const KnownAnswers& known, const Vec9
 // bench_solver's far jumps ended at a root found before. kFailed where the
 // target has no tip surface (its chart is (theta_1, phi_1)), the chart is
 // singular, the run does not converge within kChartIterations, or the
-// iteration budget ends: the SQP from the same seed runs then.
+// iteration budget ends (newton_from() decides what runs then).
 ChartEnd chart_newton(const Enumeration& e, const Vec9& x_seed, const KnownAnswers& known, int* iterations,
                       Vec9* root) {
   if (e.chart.kind == FamilyChart::Kind::kThetaPhi) return ChartEnd::kFailed;
@@ -666,18 +667,21 @@ ChartEnd chart_newton(const Enumeration& e, const Vec9& x_seed, const KnownAnswe
 }
 
 // Newton with the lengths fixed from x0, its root added to roots. Every
-// seed runs chart_newton() first (87 % of the member seeds of bench_solver's
-// far jumps converge there, and two thirds of the runs from the previous
-// configuration, at a fraction of the SQP's cost). Where it fails, the SQP:
-// a member's lengths miss the fixed ones, so it is first walked along the
-// exact family (lengths free, within a wide box) towards its point nearest
-// the fixed lengths, a far larger basin than clamping the lengths at once;
-// the previous configuration runs Newton at once. The walk need not
-// arrive, only come near enough for Newton (tuning::kWalkIterations); it
-// finds roots in about 8 % of the seeds chart_newton() gave up on (Newton
-// from where chart_newton() stopped, without the walk, lost 2 of
-// bench_solver's 200 least-change answers). False when the deadline or the
-// iteration cap stopped it.
+// seed runs chart_newton() first (91 % of the chart runs of bench_solver's
+// far jumps converge, at a fraction of the SQP's cost). Where it fails, the
+// SQP. The previous configuration runs Newton at once (its nearest root is
+// often the answer). A member seed is walked first, and only where
+// e.walk_failed_members: its lengths miss the fixed ones, so the walk goes
+// along the exact family (lengths free, within a wide box) towards its
+// point nearest the fixed lengths, a far larger basin than clamping the
+// lengths at once; it need not arrive, only come near enough for Newton
+// (tuning::kWalkIterations). A member's chart run fails at a fold of the
+// lengths (a near-singular Jacobian, |F| 0.07-0.7 per nominal length): in
+// bench_solver's 200 far jumps the walks from such seeds found 3 roots in
+// 82 runs, at 18 % of the solve's instructions, and without them no
+// answer of 3 600 held-out far jumps was costlier (docs/benchmarks.md,
+// twelfth session). False when the deadline or the iteration cap stopped
+// it.
 bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* iterations, Roots* roots) {
   if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
   // A run that comes within kSameRoot of a root found before stops: more
@@ -697,6 +701,7 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
       break;
   }
   if (past_deadline(e.deadline_ns) || e.cap(1, iterations) <= 0) return false;
+  if (is_member && !e.walk_failed_members) return true;
   if (is_member) {
     Vec9 x_fixed = x0;
     for (int i = 0; i < kNumSegments; ++i) x_fixed(3 * i + 2) = e.p.seg[i].length_min;
@@ -723,7 +728,11 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
 void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
                             int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
                             int* iterations, Seeds seeds_for, const Vec9* x_start) noexcept {
-  Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, seeds_for, {}, {}, {}, make_chart(p, goal)};
+  Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, seeds_for, true, {}, {}, {}, make_chart(p, goal)};
+  // The first pass of a solve drops a member seed that fails in the chart
+  // (newton_from); later passes (no root within the limits yet), solve_all
+  // and targets without a tip surface (no chart runs) walk it.
+  e.walk_failed_members = seeds_for == Seeds::kEveryRoot || first > 0 || e.chart.kind == FamilyChart::Kind::kThetaPhi;
   derive_problems(&e);
   // Seeds: the members whose lengths are nearest the fixed ones. Isolated
   // roots lie anywhere on the tip circles: tip 2 is sampled on the whole
