@@ -688,11 +688,11 @@ TEST(SolverGlobal, DegenerateFarTargetsAreSolvedExactly) {
 // coplanar target: the planar and half-turn targets) and the SQP where that
 // fails: every one is solved exactly (the generator is a root within the
 // limits), and nearly none costs more than the generator's root. The
-// straight home pose has a gate of its own: at full reach the pose is
-// singular, and 8-22 % of its answers (nine seeds of 50) are near-straight
-// roots exact to the bar but up to 1e-4 costlier than straight. With the
-// Newton run from a failed warm start's end left to the last, 45 % were
-// (docs/benchmarks.md, tenth session).
+// straight home pose, at full reach, is singular (a double root): Newton
+// stops at near-straight points exact to the bar but up to 1e-4 costlier
+// than straight, and without add_root's straight try 8-58 % of the answers
+// were such points (nine seeds of 50; docs/benchmarks.md, twelfth session).
+// None may be now.
 TEST(SolverGlobal, DegenerateFarTargetsOfAnInextensibleRobotAreSolvedExactly) {
   auto g = rng(93);
   RobotModel m = default_model();
@@ -710,7 +710,7 @@ TEST(SolverGlobal, DegenerateFarTargetsOfAnInextensibleRobotAreSolvedExactly) {
   EXPECT_EQ(c.solved, c.total);
   EXPECT_GE(c.no_costlier, c.total * 95 / 100);
   EXPECT_EQ(straight.solved, straight.total);
-  EXPECT_GE(straight.no_costlier, straight.total * 7 / 10);
+  EXPECT_EQ(straight.no_costlier, straight.total);
 }
 
 // Targets whose only in-limit solutions are corner slivers (two or three

@@ -452,7 +452,7 @@ double seed_miss(const Problem& p, const Vec9& x, Seeds seeds_for) {
 // limit (a segment at theta_max, the generator of many targets) comes out of
 // Newton a rounding error beyond it: projected onto the limits, it is within
 // them and still exact.
-void add_root(const Problem& p, const Frame& goal, const Vec9& x, Roots* roots) {
+void add_one_root(const Problem& p, const Frame& goal, const Vec9& x, Roots* roots) {
   for (int m = 0; m < roots->count; ++m)
     if ((roots->x[m] - x).cwiseAbs().maxCoeff() < tuning::kSameSolution) return;
   if (roots->count >= kMaxInextensibleSolutions) return;
@@ -470,6 +470,22 @@ void add_root(const Problem& p, const Frame& goal, const Vec9& x, Roots* roots) 
   roots->x[roots->count] = x_root;
   roots->within_limits[roots->count] = within;
   ++roots->count;
+}
+
+// Newton converges only linearly to a root at a singular pose (the straight
+// home pose at full reach: a double root) and stops at a point exact to the
+// bar up to 1e-4 rad from it, which may cost more than the root itself. So
+// the segments of root x bent below kStraightSnap_rad are tried straight as
+// well: still exact, that is a root of its own (the least J decides).
+void add_root(const Problem& p, const Frame& goal, const Vec9& x, Roots* roots) {
+  add_one_root(p, goal, x, roots);
+  Vec9 x_straight = x;
+  for (int i = 0; i < kNumSegments; ++i)
+    if (x.segment<2>(3 * i).norm() < tuning::kStraightSnap_rad) x_straight.segment<2>(3 * i).setZero();
+  if (x_straight == x) return;
+  Evaluation ev;
+  evaluate(x_straight, goal, &ev, false);
+  if (exact_within(ev.position_error, ev.orientation_error)) add_one_root(p, goal, x_straight, roots);
 }
 
 // ---- Newton in the family's chart (all-inextensible robots). Every member

@@ -215,6 +215,7 @@ struct Search {
   LimitRef blocking{};        // the limit that blocks, for a refusal
   bool complete = true;       // the stages were not cut by the budget (the cap: saw_everything())
   bool global_stage_due = false;  // the only phase the budget stops (the warm start is not cut by it)
+  bool warm_started = false;      // warm_track ran (far targets of an inextensible robot skip it first)
   bool out_of_iterations = false;
   int polishes = 0;  // SQP runs of the global stage so far
   // The converged minima within the limits found so far (the best among
@@ -464,6 +465,7 @@ bool predict(const Search& s, const Configuration& previous, const Configuration
 // held every tick in the sanitizer build).
 void warm_track(Search& s, const Configuration& previous, const Configuration* before_previous,
                 const Configuration* before_that) {
+  s.warm_started = true;
   Vec9 x_pred;
   double step_before = 0.0;
   bool done = false;
@@ -478,6 +480,32 @@ void warm_track(Search& s, const Configuration& previous, const Configuration* b
     if (!s.best.feasible || (a.feasible && a.cost < s.best.cost)) s.best = a;
   }
   s.blocking = s.best.blocking;
+}
+
+// The warm start after an enumeration that found nothing within the limits
+// (or was cut by the budget): the answer it may find is taken; otherwise the
+// refusal keeps what the enumeration saw (the blocking limit).
+void warm_after_all(Search& s, const Configuration& previous, const Configuration* before_previous,
+                    const Configuration* before_that) {
+  const LimitRef blocking = s.blocking;
+  warm_track(s, previous, before_previous, before_that);
+  if (!s.best.feasible) s.blocking = blocking;
+}
+
+// An all-inextensible robot's far target (previous's pose beyond
+// kFarTargetReach of the reach or kFarTarget_rad from it) goes to the
+// enumeration first: its run from previous (Newton in the family's chart,
+// then the SQP) stands for the warm start at a fraction of the cost. On
+// 3 600 held-out far jumps: 11 % fewer instructions, 4 answers costlier and
+// 6 cheaper (docs/benchmarks.md, twelfth session). The warm start still
+// runs when the enumeration finds nothing within the limits (solve()). On
+// extensible robots it leads to the least-change branch: without it 10 of
+// 3 600 answers were costlier, none cheaper.
+bool warm_start_first(const Search& s) {
+  if (!s.p.all_fixed) return true;
+  detail::Evaluation ev;
+  detail::evaluate(s.x_prev, s.goal, &ev, false);
+  return ev.position_error <= tuning::kFarTargetReach * s.p.reach_max && ev.orientation_error <= tuning::kFarTarget_rad;
 }
 
 // The global stage runs when the warm start fails, or its answer is a jump
@@ -520,7 +548,8 @@ void inextensible_stage(Search& s) {
     // nearest root (beyond a limit, where the warm start stopped): the run
     // toward that root starts there (docs/benchmarks.md).
     detail::enumerate_inextensible(p, s.x_anchor, s.goal, first, n, seeds, s.deadline, p.max_total_iterations, &roots,
-                                   &s.res.iterations, detail::Seeds::kAnswer, s.best.feasible ? nullptr : &s.best.x);
+                                   &s.res.iterations, detail::Seeds::kAnswer,
+                                   s.warm_started && !s.best.feasible ? &s.best.x : nullptr);
   }
   s.res.seeds_tried += roots.tried;
   s.res.certificate.candidates = roots.seen;
@@ -735,7 +764,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
   s.t0 = detail::now_ns();
   s.res.configuration = previous;
   if (!check_input(target, previous, s)) return s.finish(s.res.status);
-  warm_track(s, previous, before_previous, before_that);
+  if (warm_start_first(s)) warm_track(s, previous, before_previous, before_that);
   if (needs_global_stage(s)) {
     s.global_stage_due = true;
     if (s.out_of_time()) {
@@ -748,6 +777,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
         family_stage(s);
     }
   }
+  if (!s.warm_started && !s.best.feasible) warm_after_all(s, previous, before_previous, before_that);
   return s.best.feasible ? publish(s) : refuse(s);
 }
 

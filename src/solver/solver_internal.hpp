@@ -54,6 +54,11 @@ constexpr double kStationarityTolerance = 1e-6; // relative, for the KKT certifi
 // The global stage runs when the warm start fails, or when its answer costs
 // more than this (a jump, not a tracking step: a 1 kHz step costs ~1e-4).
 constexpr double kFarJumpCost = 0.02;
+// A target this far from previous's pose (of the reach, and in orientation)
+// skips the warm start of an all-inextensible robot (solver.cpp's
+// warm_start_first: its enumeration's run from previous is the same search).
+constexpr double kFarTargetReach = 0.1;
+constexpr double kFarTarget_rad = 0.3;
 // The first-order predictor is used when the step before previous cost at
 // most this (a 1 kHz step costs ~1e-5..1e-4; beyond this it was a jump, and
 // extrapolating it would overshoot).
@@ -163,6 +168,7 @@ constexpr int kKnownMinima = 8;
 constexpr double kStalledRatio = 0.95;
 constexpr int kStalledIterations = 3;
 constexpr double kStalledFloor = 1e-3;
+constexpr double kStraightSnap_rad = 1e-3;      // a root's segment bent below this is tried straight (global.cpp add_root)
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
 constexpr double kRootOnLimit = 1e-9;           // a root beyond a limit by at most this (scaled) is on it: Newton's
                                                 // rounding; projected onto the limit and checked exact again
