@@ -98,6 +98,10 @@ Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, double tau, Geometry
 /// too computes it once).
 Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, const RotationAxis& ax, double tau,
                             GeometryStatus* status = nullptr);
+/// The same from the two tips' positions alone: given ax, the orientations
+/// enter only through it.
+Vec3 two_segment_middle_tip(const Vec3& p_a, const Vec3& p_b, const RotationAxis& ax, double tau,
+                            GeometryStatus* status = nullptr);
 TwoSegmentSolution two_segment_from_chord_fraction(const Frame& a, const Frame& b, double tau);
 
 }  // namespace pcc

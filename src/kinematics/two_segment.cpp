@@ -175,10 +175,15 @@ Vec3 rotate_by_vector(const Vec3& w, const Vec3& v) {
 }  // namespace
 
 Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, const RotationAxis& ax, double tau, GeometryStatus* status) {
-  const Vec3 delta = b.p - a.p;
+  return two_segment_middle_tip(a.p, b.p, ax, tau, status);
+}
+
+Vec3 two_segment_middle_tip(const Vec3& p_a, const Vec3& p_b, const RotationAxis& ax, double tau,
+                            GeometryStatus* status) {
+  const Vec3 delta = p_b - p_a;
   const double len = delta.norm();
   GeometryStatus st = GeometryStatus::kOk;
-  Vec3 m = a.p;
+  Vec3 m = p_a;
   if (!(len > detail::kCoincidentTolerance_m)) {
     st = ax.status == GeometryStatus::kEqualOrientations ? GeometryStatus::kCircle : GeometryStatus::kCoincidentEnds;
   } else {
@@ -188,7 +193,7 @@ Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, const RotationAxis& 
     const double half = 0.5 * ax.angle;
     const Vec3 e1 = rotate_by_vector(-0.5 * tau * ax.omega, delta / len);
     const double c1 = len * detail::sine_ratio(1.0 - tau, half);
-    m = a.p + c1 * e1;
+    m = p_a + c1 * e1;
     if (ax.status == GeometryStatus::kEqualOrientations) st = GeometryStatus::kEqualOrientations;
   }
   if (status) *status = st;

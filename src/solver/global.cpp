@@ -56,11 +56,13 @@ struct FamilyChart {
   Vec3 u1 = Vec3::UnitX(), u2 = Vec3::UnitY(), axis = Vec3::UnitZ();
   double chord_max = 0.0;  // tip 1 lies within length_max of segment 1 of the base [m]
   double cos_half_theta_max = -1.0;  // kDirections: a chord direction e has theta_1 <= theta_max iff e_z >= this
+  Eigen::Quaterniond q_goal = Eigen::Quaterniond::Identity();  // the goal's orientation (circle_axis)
 };
 
 FamilyChart make_chart(const Problem& p, const Frame& goal) {
   FamilyChart c;
   c.chord_max = p.seg[0].length_max;
+  c.q_goal = Eigen::Quaterniond(goal.R).normalized();
   const TipSphere sphere = tip_sphere(Frame{}, goal);
   auto basis = [&](const Vec3& n) {
     c.axis = n;
@@ -96,14 +98,14 @@ FamilyChart make_chart(const Problem& p, const Frame& goal) {
 // within length_max. Near-equal orientations (the circle becomes the line
 // through both ends, Sec. VI-A) keep the chord-scaled window. False when no
 // point of the circle is within reach.
-bool tau_on_circle(const Problem& p, const Frame& frame1, const Frame& goal, const RotationAxis& ax, double h,
+bool tau_on_circle(const Problem& p, const Vec3& p_tip1, const Frame& goal, const RotationAxis& ax, double h,
                    double* tau) {
   const double angle = ax.angle;
   if (!(angle > tuning::kSameOrientation_rad)) {
     *tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * h;
     return true;
   }
-  const double two_r = (goal.p - frame1.p).norm() / std::sin(0.5 * angle);
+  const double two_r = (goal.p - p_tip1).norm() / std::sin(0.5 * angle);
   auto half_width = [&](double chord_max) { return chord_max >= two_r ? 0.5 * M_PI : std::asin(chord_max / two_r); };
   const double a3 = half_width(p.seg[2].length_max), a2 = half_width(p.seg[1].length_max);
   // |sin beta| <= ..: beta in [-a3, a3] (beta taken in [-pi/2, pi/2]);
@@ -156,45 +158,60 @@ bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
 }
 
 // three_segment_from_sphere_point() without its FK: tip 2 at tau on the
-// circle of frame 1 and the goal (Eq. (42); ax = rotation_axis(frame1.R,
-// goal.R)), each segment from its two tips. False where the construction is
-// singular.
-bool member_from_frame1(const Frame& frame1, const Frame& goal, const RotationAxis& ax, double tau, Vec9* x) {
+// circle of frame 1 (tip 1 at p_tip1) and the goal (Eq. (42); ax from
+// circle_axis()), each segment from its two tips. False where the
+// construction is singular.
+bool member_from_tip1(const Vec3& p_tip1, const Frame& goal, const RotationAxis& ax, double tau, Vec9* x) {
   GeometryStatus st;
-  const Vec3 p_tip2 = two_segment_middle_tip(frame1, goal, ax, tau, &st);
+  const Vec3 p_tip2 = two_segment_middle_tip(p_tip1, goal.p, ax, tau, &st);
   if (st == GeometryStatus::kCoincidentEnds || st == GeometryStatus::kCircle) return false;
-  const Vec3 tips[kNumSegments] = {frame1.p, p_tip2, goal.p};
+  const Vec3 tips[kNumSegments] = {p_tip1, p_tip2, goal.p};
   return bending_from_tips(tips, x) && x->allFinite();
 }
 
-// Frame 1 with tip 1 at p_tip1: R_1 by Eq. (31) from the identity base
-// frame, neighbouring_orientation() without its two 3 x 3 products (the
-// same numbers). False at the base (no chord) or for a non-finite tip.
-bool frame_at_tip1(const Vec3& p_tip1, Frame* frame1) {
+// The axis of tip 2's circle (Eq. (35)), rotation_axis(R_1, goal.R), for
+// tip 1 at p_tip1 and the base frame the identity. R_1 = H(e) F (Eq. (31),
+// e = p_tip1 / |p_tip1|) is the product of two reflections: the rotation of
+// quaternion (e_z, -e_y, e_x, 0). So R_goal R_1^T is q_goal q_1^*, one
+// quaternion product in place of R_1, two 3 x 3 products and Shepperd's
+// extraction (the same axis to rounding). False at the base (no chord) or
+// for a non-finite tip.
+bool circle_axis(const Vec3& p_tip1, const Eigen::Quaterniond& q_goal, RotationAxis* ax) {
   const double c = p_tip1.norm();
   if (!(c > 0.0) || !std::isfinite(c)) return false;
-  frame1->R = reflection_z_flip(p_tip1 / c);
-  frame1->p = p_tip1;
+  const Vec3 e = p_tip1 / c;
+  Eigen::Quaterniond q = q_goal * Eigen::Quaterniond(e.z(), e.y(), -e.x(), 0.0);  // q_1^*
+  if (q.w() < 0.0) q.coeffs() = -q.coeffs();
+  const double n = q.vec().norm();
+  *ax = RotationAxis{};
+  if (n > 0.0) {
+    ax->angle = 2.0 * std::atan2(n, q.w());
+    ax->s = q.vec() / n;
+    ax->omega = ax->angle * ax->s;
+  }
+  if (!(ax->angle > tuning::kEqualOrientations_rad)) ax->status = GeometryStatus::kEqualOrientations;
   return true;
 }
 
-// The member through frame 1 (tip 1 and R_1) whose tip 2 is sample h2 in
+// The member through tip 1 (at p_tip1) whose tip 2 is sample h2 in
 // [0, 1) of TipTwo's window (the arc, then the rest of the circle), or false
 // when the closed form is singular (a degenerate circle, coincident tips) or
 // tip 2 has no point of its circle within reach. It is the closed form
 // without its FK check: exact by construction unless the construction was
 // near-singular, which exact_member() tells (an FK each, so the searches run
 // it only for the members they keep).
-bool member_through(const Problem& p, const Frame& frame1, const Frame& goal, double h2, TipTwo tip2, Vec9* x) {
-  const RotationAxis ax = rotation_axis(frame1.R, goal.R);  // of tip 2's circle (Eq. (35))
+bool member_through(const Problem& p, const Vec3& p_tip1, const Frame& goal, const Eigen::Quaterniond& q_goal,
+                    double h2, TipTwo tip2, Vec9* x) {
+  RotationAxis ax;
+  if (!circle_axis(p_tip1, q_goal, &ax)) return false;
   double tau;
   const double window = tip2 == TipTwo::kArc ? 1.0 : tip2 == TipTwo::kArcAndCircle ? 0.5 : 0.0;  // share of h2
   if (h2 < window) {
     tau = tuning::kTauLow + (tuning::kTauHigh - tuning::kTauLow) * h2 / window;
-  } else if (!tau_on_circle(p, frame1, goal, ax, (h2 - window) / (1.0 - window), &tau)) {
+  } else if (!tau_on_circle(p, p_tip1, goal, ax, (h2 - window) / (1.0 - window), &tau)) {
     return false;
   }
-  return member_from_frame1(frame1, goal, ax, tau, x);
+  return member_from_tip1(p_tip1, goal, ax, tau, x);
 }
 
 // A member is usable (a seed, a candidate) when its FK reaches the goal to
@@ -220,13 +237,16 @@ bool offer_checked(Best<N>* list, const Vec9& x, double score, const Frame& goal
 // false when its closed form is singular or tip 2 has no point of its
 // circle within reach.
 bool member_at(const Problem& p, const FamilyChart& chart, const Frame& goal, const Vec3& h, TipTwo tip2, Vec9* x) {
-  Frame frame1;  // tip 1 and R_1 (the base frame is the identity)
+  Vec3 p_tip1;  // (the base frame is the identity)
   switch (chart.kind) {
-    case FamilyChart::Kind::kThetaPhi:  // Eqs. (43)-(46) directly
+    case FamilyChart::Kind::kThetaPhi: {  // Eqs. (43)-(46) directly
+      Frame frame1;
       if (three_segment_first_frame(Frame{}, goal, h(0) * p.seg[0].theta_max, -M_PI + 2.0 * M_PI * h(1), &frame1) !=
           GeometryStatus::kOk)
         return false;
+      p_tip1 = frame1.p;
       break;
+    }
     case FamilyChart::Kind::kDirections: {
       // The chord of segment 1 leaves the base at theta_1 / 2 from z (Eq. (11));
       // it meets the sphere again at c = 2 o . e (Eqs. (44), (46)).
@@ -246,25 +266,24 @@ bool member_at(const Problem& p, const FamilyChart& chart, const Frame& goal, co
         c = 2.0 * chart.center.dot(e);
         if (!(c > 0.0)) return false;
       }
-      frame1.p = c * e;
+      p_tip1 = c * e;
       break;
     }
     case FamilyChart::Kind::kCap: {
       // A disc of the tangent plane at the base, projected onto the sphere.
       const double rho = chart.chord_max * std::sqrt(h(0)), a = 2.0 * M_PI * h(1);
       const Vec3 q = rho * (std::cos(a) * chart.u1 + std::sin(a) * chart.u2);
-      frame1.p = chart.center + chart.radius * (q - chart.center).normalized();
+      p_tip1 = chart.center + chart.radius * (q - chart.center).normalized();
       break;
     }
     case FamilyChart::Kind::kPlane: {
       // Coplanar targets (Eq. (56)): tip 1 anywhere in the degenerate plane.
       const double rho = chart.chord_max * std::sqrt(h(0)), a = 2.0 * M_PI * h(1);
-      frame1.p = rho * (std::cos(a) * chart.u1 + std::sin(a) * chart.u2);
+      p_tip1 = rho * (std::cos(a) * chart.u1 + std::sin(a) * chart.u2);
       break;
     }
   }
-  if (chart.kind != FamilyChart::Kind::kThetaPhi && !frame_at_tip1(frame1.p, &frame1)) return false;
-  return member_through(p, frame1, goal, h(2), tip2, x);
+  return member_through(p, p_tip1, goal, chart.q_goal, h(2), tip2, x);
 }
 
 bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal, int s, TipTwo tip2, Vec9* x) {
@@ -372,6 +391,7 @@ void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, 
 
 void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
                      Best<tuning::kPinnedSeeds>* nearest) noexcept {
+  const Eigen::Quaterniond q_goal = Eigen::Quaterniond(goal.R).normalized();
   for (int s = 0; s < n_samples; ++s) {
     if (s % tuning::kMembersPerDeadlineCheck == tuning::kMembersPerDeadlineCheck - 1 && past_deadline(deadline_ns))
       return;
@@ -381,7 +401,7 @@ void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::in
         GeometryStatus::kOk)
       continue;
     Vec9 x;
-    if (!member_through(p, frame1, goal, h(1), TipTwo::kArcAndCircle, &x)) continue;
+    if (!member_through(p, frame1.p, goal, q_goal, h(1), TipTwo::kArcAndCircle, &x)) continue;
     offer_checked(nearest, x, violation(p, x), goal);
   }
 }
@@ -500,7 +520,7 @@ struct ChartPoint {
   Vec3 u = Vec3::Zero();  // chart coordinates: tip 1's tangent move per nominal length (2), tau's change
   Vec9 x = Vec9::Zero();
   Vec3 F = Vec3::Zero();  // the lengths' miss, per nominal length
-  Frame frame1;           // its frame 1 and tip 2's circle axis: a move of tau alone keeps both
+  Vec3 p_tip1 = Vec3::Zero();  // its tip 1 and tip 2's circle axis: a move of tau alone keeps both
   RotationAxis ax;
 };
 
@@ -513,9 +533,9 @@ struct ChartFrame {
   Vec3 s_ref = Vec3::UnitZ();  // the axis of tip 2's circle at the start (see chart_point)
 };
 
-// The member of c at tau0 + c->u(2) through c's frame 1, and its F.
+// The member of c at tau0 + c->u(2) through c's tip 1, and its F.
 bool chart_member(const Enumeration& e, const ChartFrame& f, ChartPoint* c) {
-  if (!member_from_frame1(c->frame1, e.goal, c->ax, f.tau0 + c->u(2), &c->x)) return false;
+  if (!member_from_tip1(c->p_tip1, e.goal, c->ax, f.tau0 + c->u(2), &c->x)) return false;
   for (int i = 0; i < kNumSegments; ++i)
     c->F(i) = (c->x(3 * i + 2) - e.p.seg[i].length_min) / e.p.seg[i].length_nominal;
   return c->F.allFinite();
@@ -533,8 +553,8 @@ bool chart_point(const Enumeration& e, const ChartFrame& f, const Vec3& u, Chart
   if (e.chart.kind != FamilyChart::Kind::kPlane)
     p_tip1 = e.chart.center + e.chart.radius * (p_tip1 - e.chart.center).normalized();
   c->u = u;
-  if (!frame_at_tip1(p_tip1, &c->frame1)) return false;
-  c->ax = rotation_axis(c->frame1.R, e.goal.R);
+  c->p_tip1 = p_tip1;
+  if (!circle_axis(p_tip1, e.chart.q_goal, &c->ax)) return false;
   if (c->ax.angle > 0.5 * M_PI && c->ax.s.dot(f.s_ref) < 0.0) {
     c->ax.s = -c->ax.s;
     c->ax.angle = 2.0 * M_PI - c->ax.angle;
@@ -544,14 +564,14 @@ bool chart_point(const Enumeration& e, const ChartFrame& f, const Vec3& u, Chart
 }
 
 // two_segment_middle_tip() inverted: the tau that puts tip 2 at p_tip2 on
-// the circle of frame 1 and the goal. There e_1 = Rot(s, -tau angle / 2)
-// Delta^ and tip 2 = tip 1 + c_1 e_1, c_1 of either sign: the angle from
-// Delta^ to tip 2 is taken mod pi (tau + 2 pi / angle is the same point).
-double tau_of_tip2(const Frame& frame1, const Frame& goal, const Vec3& p_tip2) {
-  const Vec3 delta = goal.p - frame1.p, m = p_tip2 - frame1.p;
+// the circle of tip 1 (axis ax) and the goal. There e_1 = Rot(s, -tau
+// angle / 2) Delta^ and tip 2 = tip 1 + c_1 e_1, c_1 of either sign: the
+// angle from Delta^ to tip 2 is taken mod pi (tau + 2 pi / angle is the same
+// point).
+double tau_of_tip2(const Vec3& p_tip1, const RotationAxis& ax, const Frame& goal, const Vec3& p_tip2) {
+  const Vec3 delta = goal.p - p_tip1, m = p_tip2 - p_tip1;
   const double len = delta.norm();
   const Vec3 d = delta / len;
-  const RotationAxis ax = rotation_axis(frame1.R, goal.R);
   if (!(ax.angle > tuning::kSameOrientation_rad)) return 1.0 - m.dot(d) / len;  // the line: c_1 = (1 - tau) |Delta|
   double psi = std::atan2(ax.s.dot(d.cross(m)), d.dot(m));
   if (psi > 0.5 * M_PI) psi -= M_PI;
@@ -570,15 +590,15 @@ bool chart_around(const Enumeration& e, const Vec9& x, ChartFrame* f) {
   f->t1 = n.unitOrthogonal();
   f->t2 = n.cross(f->t1);
   f->scale_m = e.p.seg[0].length_nominal;
-  Frame frame1;
-  if (!frame_at_tip1(f->p0, &frame1)) return false;
-  f->tau0 = tau_of_tip2(frame1, e.goal, f1.p + f1.R * f2.p);
-  f->s_ref = rotation_axis(frame1.R, e.goal.R).s;
+  RotationAxis ax;
+  if (!circle_axis(f->p0, e.chart.q_goal, &ax)) return false;
+  f->tau0 = tau_of_tip2(f->p0, ax, e.goal, f1.p + f1.R * f2.p);
+  f->s_ref = ax.s;
   return std::isfinite(f->tau0);
 }
 
 // The Jacobian of F at c by forward differences of kChartDifference.
-// (The tau column keeps c's frame 1 and circle: tip 2 alone moves.)
+// (The tau column keeps c's tip 1 and circle axis: tip 2 alone moves.)
 bool chart_jacobian(const Enumeration& e, const ChartFrame& f, const ChartPoint& c, Mat3* J) {
   ChartPoint t;
   for (int d = 0; d < 2; ++d) {
