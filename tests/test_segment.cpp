@@ -1,4 +1,6 @@
 // Forward kinematics (Eqs. (1)-(12)) and parameters from tips (Sec. II).
+#include <pcc/fast_atan2.hpp>
+
 #include "test_support.hpp"
 
 namespace pcc::test {
@@ -19,6 +21,35 @@ TEST(Sinc, SeriesMatchesDirectAndIsExactAtZero) {
   EXPECT_EQ(sinc(0.0), 1.0);
   for (double x : {1e-12, 1e-8, 1e-5, 9.99e-4, 1.001e-3, 0.1, 1.0, 3.0}) EXPECT_NEAR(sinc(x), std::sin(x) / x, 2.3e-16) << x;
   EXPECT_NEAR(sinc(M_PI), 0.0, 1e-16);
+}
+
+// The solver's atan2 (global.cpp: the family members' half-angles) against
+// std::atan2: within 3 ulp over every octant and 60 binary orders of
+// magnitude, and std::atan2's own answer for zeros, infinities and NaN.
+TEST(FastAtan2, WithinThreeUlpOfStdAtan2) {
+  auto g = rng(12);
+  double worst_ulps = 0.0;
+  for (int i = 0; i < 200 * cases(); ++i) {
+    double y = std::ldexp(uniform(g, -1.0, 1.0), static_cast<int>(uniform(g, -30.0, 30.0)));
+    double x = std::ldexp(uniform(g, -1.0, 1.0), static_cast<int>(uniform(g, -30.0, 30.0)));
+    if (i % 3 == 1) y = std::sqrt(std::max(0.0, 1.0 - x * x));  // the half-angles' unit chords (rho, e_z)
+    const double expected = std::atan2(y, x), got = detail::fast_atan2(y, x);
+    const double ulp = std::nextafter(std::abs(expected), INFINITY) - std::abs(expected);
+    worst_ulps = std::max(worst_ulps, std::abs(got - expected) / ulp);
+    ASSERT_LE(std::abs(got - expected), 3.0 * ulp) << "atan2(" << y << ", " << x << ")";
+  }
+  std::cout << "[pcc] fast_atan2: worst " << worst_ulps << " ulp\n";
+  const double special[] = {0.0, -0.0, 1.0, -1.0, INFINITY, -INFINITY, NAN};
+  for (double y : special)
+    for (double x : special) {
+      const double expected = std::atan2(y, x), got = detail::fast_atan2(y, x);
+      if (std::isnan(expected)) {
+        EXPECT_TRUE(std::isnan(got)) << y << ", " << x;
+      } else {
+        EXPECT_EQ(got, expected) << y << ", " << x;
+        EXPECT_EQ(std::signbit(got), std::signbit(expected)) << y << ", " << x;
+      }
+    }
 }
 
 TEST(WrapToPi, RangeIsHalfOpenAtMinusPi) {

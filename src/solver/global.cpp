@@ -17,6 +17,7 @@
 // tip sphere, tau; chart_newton), and where that fails the SQP with every
 // length held (a square 6 x 6 system); the distinct roots found are the
 // solutions.
+#include <pcc/fast_atan2.hpp>
 #include <pcc/one_segment.hpp>
 #include <pcc/segment.hpp>
 #include <pcc/three_segment.hpp>
@@ -146,7 +147,7 @@ bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
     if (!(c > 0.0) || !std::isfinite(c)) return false;
     const Vec3 e = d / c;
     const double rho = std::sqrt(e.x() * e.x() + e.y() * e.y());  // a unit vector's: no overflow to guard
-    const double half = std::atan2(rho, e.z());
+    const double half = fast_atan2(rho, e.z());
     const double k = half > 0.0 ? rho / half : 1.0;  // sinc(theta / 2), as sin(theta / 2) = rho for a unit chord
     if (!(k > 1e-15)) return false;
     const double scale = rho > 0.0 ? 2.0 * half / rho : 0.0;
@@ -185,7 +186,7 @@ bool circle_axis(const Vec3& p_tip1, const Eigen::Quaterniond& q_goal, RotationA
   const double n = q.vec().norm();
   *ax = RotationAxis{};
   if (n > 0.0) {
-    ax->angle = 2.0 * std::atan2(n, q.w());
+    ax->angle = 2.0 * fast_atan2(n, q.w());
     ax->s = q.vec() / n;
     ax->omega = ax->angle * ax->s;
   }
