@@ -1,5 +1,5 @@
 // Forward kinematics (Eqs. (1)-(12)) and parameters from tips (Sec. II).
-#include <pcc/fast_atan2.hpp>
+#include <pcc/fast_math.hpp>
 
 #include "test_support.hpp"
 
@@ -50,6 +50,31 @@ TEST(FastAtan2, WithinThreeUlpOfStdAtan2) {
         EXPECT_EQ(std::signbit(got), std::signbit(expected)) << y << ", " << x;
       }
     }
+}
+
+// The forward kinematics' sin and cos (fast_sincos) against std::sin and
+// std::cos: within one ulp over |x| <= 100 and beside every multiple of
+// pi / 2 (the zeros, where the reduction's rounding is what is left), and
+// the library's answers beyond 1e5 and for infinities and NaN.
+TEST(FastSincos, WithinOneUlpOfStdSinAndCos) {
+  auto g = rng(13);
+  auto ulp = [](double v) { return std::nextafter(std::abs(v), INFINITY) - std::abs(v); };
+  for (int i = 0; i < 200 * cases(); ++i) {
+    double x = uniform(g, -100.0, 100.0);
+    if (i % 3 == 1) x = std::ldexp(uniform(g, -1.0, 1.0), -static_cast<int>(uniform(g, 0.0, 60.0)));
+    if (i % 3 == 2)
+      x = std::nearbyint(x) * M_PI_2 + std::ldexp(uniform(g, -1.0, 1.0), -static_cast<int>(uniform(g, 0.0, 50.0)));
+    double s, c;
+    detail::fast_sincos(x, &s, &c);
+    ASSERT_LE(std::abs(s - std::sin(x)), ulp(std::sin(x)) + 1e-30) << "sin(" << x << ")";
+    ASSERT_LE(std::abs(c - std::cos(x)), ulp(std::cos(x)) + 1e-30) << "cos(" << x << ")";
+  }
+  for (double x : {2e5, -3e7, double(INFINITY), -double(INFINITY), double(NAN)}) {
+    double s, c;
+    detail::fast_sincos(x, &s, &c);
+    EXPECT_TRUE(std::isnan(x) || std::isinf(x) ? std::isnan(s) && std::isnan(c) : s == std::sin(x) && c == std::cos(x))
+        << x;
+  }
 }
 
 TEST(WrapToPi, RangeIsHalfOpenAtMinusPi) {

@@ -1,3 +1,4 @@
+#include <pcc/fast_math.hpp>
 #include <pcc/jacobian.hpp>
 
 #include <cmath>
@@ -26,8 +27,8 @@ void segment_jet(double bx, double by, double L, bool with_derivatives, SegmentJ
     k = 0.5 * (1.0 - xh2 / 6.0 * (1.0 - xh2 / 20.0 * (1.0 - xh2 / 42.0)));
     m = 0.125 * (-1.0 / 3.0 + xh2 * (1.0 / 30.0 - xh2 * (1.0 / 840.0 - xh2 / 45360.0)));
   } else {
-    const double s = std::sin(xh);
-    c = std::cos(xh);
+    double s;
+    detail::fast_sincos(xh, &s, &c);
     k = s / theta;
     m = (xh * c - s) / (8.0 * xh2 * xh);
   }

@@ -1,3 +1,4 @@
+#include <pcc/fast_math.hpp>
 #include <pcc/segment.hpp>
 
 #include <cmath>
@@ -29,7 +30,9 @@ double sinc(double x) {
   const double x2 = x * x;
   // Below 1e-3 the next term, x^6/5040, is under 2e-22: the series is exact in double.
   if (std::abs(x) < 1e-3) return 1.0 - x2 / 6.0 * (1.0 - x2 / 20.0);
-  return std::sin(x) / x;
+  double s, c;
+  detail::fast_sincos(x, &s, &c);
+  return s / x;
 }
 
 BendingCoords to_bending(const SegmentParams& q) {

@@ -1,3 +1,4 @@
+#include <pcc/fast_math.hpp>
 #include <pcc/one_segment.hpp>
 #include <pcc/segment.hpp>
 #include <pcc/two_segment.hpp>
@@ -167,7 +168,8 @@ namespace {
 // w x (w x v) with a = |w| and sinc(a) = sinc(a/2) cos(a/2).
 Vec3 rotate_by_vector(const Vec3& w, const Vec3& v) {
   const double half = 0.5 * w.norm();
-  const double s = std::sin(half), c = std::cos(half);  // one sincos
+  double s, c;
+  detail::fast_sincos(half, &s, &c);
   const double h = std::abs(half) < 1e-3 ? sinc(half) : s / half;  // sinc()'s series below 1e-3
   const Vec3 wv = w.cross(v);
   return v + (h * c) * wv + (0.5 * h * h) * w.cross(wv);

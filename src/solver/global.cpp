@@ -17,7 +17,7 @@
 // tip sphere, tau; chart_newton), and where that fails the SQP with every
 // length held (a square 6 x 6 system); the distinct roots found are the
 // solutions.
-#include <pcc/fast_atan2.hpp>
+#include <pcc/fast_math.hpp>
 #include <pcc/one_segment.hpp>
 #include <pcc/segment.hpp>
 #include <pcc/three_segment.hpp>
