@@ -61,7 +61,7 @@ Vec3 rotation_vector(const Mat3& R) {
   if (q.w() < 0.0) q.coeffs() = -q.coeffs();
   const double n = q.vec().norm();
   if (n == 0.0) return Vec3::Zero();
-  const double angle = 2.0 * std::atan2(n, q.w());
+  const double angle = 2.0 * detail::fast_atan2(n, q.w());
   return (angle / n) * q.vec();
 }
 
