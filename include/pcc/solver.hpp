@@ -7,7 +7,9 @@
 // the result carries its own timing and a certificate of what it proved.
 //
 // Phases (src/solver/solver.cpp, one function each): check_input (validate,
-// reach) -> warm_track (active-set SQP from the previous configuration) ->
+// reach) -> warm_track (active-set SQP from the previous configuration; for
+// an all-inextensible robot's far target only after its enumeration, when
+// that found nothing within the limits) ->
 // family_stage (the exact solution family of the paper's Sec. V, Eqs.
 // (43)-(46), sampled and polished) or, when every length is fixed,
 // inextensible_stage (all isolated solutions), each ending, when nothing
