@@ -1,5 +1,6 @@
-// atan2 and sincos within three ulp of the C library's at a third to a half
-// of its cost. glibc's are the IBM correctly rounded ones: atan2 is about 150
+// atan2 and sincos within three ulp of the C library's, in about 60 % of
+// its time (a loop of calls here; a third to a half of its instructions).
+// glibc's are the IBM correctly rounded ones: atan2 is about 150
 // instructions a call, and three calls per member of the paper's solution
 // family (each segment's half-angle) made it a fifth of an inextensible far
 // jump; sin and cos are the forward kinematics' (one pair per segment) and
@@ -42,9 +43,8 @@ inline double fast_atan2(double y, double x) noexcept {
 
 // sin(x) and cos(x): x reduced by the nearest multiple k of pi / 2 (pi / 2
 // split in two 33-bit parts, so k p1 and k p2 are exact for |k| < 2^20, and
-// the rest),
-// then the Taylor series on |r| <= pi / 4 to r^17 and r^16 (the next terms
-// are below 1e-18 of the result).
+// the rest), then the Taylor series on |r| <= pi / 4 to r^17 and r^16 (the
+// next terms are below 1e-18 of the result).
 inline void fast_sincos(double x, double* sin_x, double* cos_x) noexcept {
   if (!(std::abs(x) <= 1e5)) {
     *sin_x = std::sin(x);

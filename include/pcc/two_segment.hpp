@@ -19,7 +19,10 @@ struct RotationAxis {
   double angle = 0.0;
   Vec3 omega = Vec3::Zero();
 };
-RotationAxis rotation_axis(const Mat3& R_a, const Mat3& R_b, double angle_tolerance = 1e-12);
+inline constexpr double kEqualOrientationTolerance_rad = 1e-12;  // rotation_axis()'s default
+RotationAxis rotation_axis(const Mat3& R_a, const Mat3& R_b, double angle_tolerance = kEqualOrientationTolerance_rad);
+/// The axis of the rotation vector omega_B (in B) of R_b R_a^T, as above.
+RotationAxis rotation_axis_from_vector(const Vec3& omega_B, double angle_tolerance = kEqualOrientationTolerance_rad);
 
 /// The literal Eq. (35): the vector of the skew matrix R_a^T R_b - R_b^T R_a,
 /// mapped to B. Its norm is 2 sin(angle): use rotation_axis() for computation.

@@ -86,6 +86,8 @@ Mat3 rotation_from_vector(const Vec3& w_rad);
 
 /// Rotation vector of R (angle in [0, pi] times unit axis); robust at 0 and pi.
 Vec3 rotation_vector(const Mat3& R);
+/// The same for the rotation of unit quaternion q.
+Vec3 rotation_vector(const Eigen::Quaterniond& q);
 
 /// Angle [rad] of the rotation R_a^T R_b: the orientation distance of two frames.
 double orientation_distance(const Mat3& R_a, const Mat3& R_b);

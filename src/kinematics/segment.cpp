@@ -57,7 +57,11 @@ Mat3 rotation_from_vector(const Vec3& w) {
 }
 
 Vec3 rotation_vector(const Mat3& R) {
-  Eigen::Quaterniond q(R);  // Shepperd's method: accurate near 0 and near pi
+  return rotation_vector(Eigen::Quaterniond(R));  // Shepperd's method: accurate near 0 and near pi
+}
+
+Vec3 rotation_vector(const Eigen::Quaterniond& q_any) {
+  Eigen::Quaterniond q = q_any;
   if (q.w() < 0.0) q.coeffs() = -q.coeffs();
   const double n = q.vec().norm();
   if (n == 0.0) return Vec3::Zero();

@@ -34,8 +34,13 @@ void frame_residuals(const Frame& fk, const Frame& target, double* position_m, d
 }  // namespace detail
 
 RotationAxis rotation_axis(const Mat3& R_a, const Mat3& R_b, double angle_tolerance) {
+  return rotation_axis_from_vector(R_a * rotation_vector(R_a.transpose() * R_b),  // axis of R_a^T R_b, in B
+                                   angle_tolerance);
+}
+
+RotationAxis rotation_axis_from_vector(const Vec3& omega_B, double angle_tolerance) {
   RotationAxis out;
-  out.omega = R_a * rotation_vector(R_a.transpose() * R_b);  // axis of R_a^T R_b, expressed in B
+  out.omega = omega_B;
   out.angle = out.omega.norm();
   if (out.angle > 0.0) out.s = out.omega / out.angle;
   if (!(out.angle > angle_tolerance)) out.status = GeometryStatus::kEqualOrientations;

@@ -181,16 +181,7 @@ bool circle_axis(const Vec3& p_tip1, const Eigen::Quaterniond& q_goal, RotationA
   const double c = p_tip1.norm();
   if (!(c > 0.0) || !std::isfinite(c)) return false;
   const Vec3 e = p_tip1 / c;
-  Eigen::Quaterniond q = q_goal * Eigen::Quaterniond(e.z(), e.y(), -e.x(), 0.0);  // q_1^*
-  if (q.w() < 0.0) q.coeffs() = -q.coeffs();
-  const double n = q.vec().norm();
-  *ax = RotationAxis{};
-  if (n > 0.0) {
-    ax->angle = 2.0 * fast_atan2(n, q.w());
-    ax->s = q.vec() / n;
-    ax->omega = ax->angle * ax->s;
-  }
-  if (!(ax->angle > tuning::kEqualOrientations_rad)) ax->status = GeometryStatus::kEqualOrientations;
+  *ax = rotation_axis_from_vector(rotation_vector(q_goal * Eigen::Quaterniond(e.z(), e.y(), -e.x(), 0.0)));  // q_1^*
   return true;
 }
 

@@ -168,7 +168,6 @@ constexpr int kKnownMinima = 8;
 constexpr double kStalledRatio = 0.95;
 constexpr int kStalledIterations = 3;
 constexpr double kStalledFloor = 1e-3;
-constexpr double kEqualOrientations_rad = 1e-12;  // rotation_axis()'s: below it tip 2's circle is a line (Sec. VI-A)
 constexpr double kStraightSnap_rad = 1e-3;      // a root's segment bent below this is tried straight (global.cpp add_root)
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
 constexpr double kRootOnLimit = 1e-9;           // a root beyond a limit by at most this (scaled) is on it: Newton's
