@@ -51,7 +51,9 @@ inline void fast_sincos(double x, double* sin_x, double* cos_x) noexcept {
     *cos_x = std::cos(x);
     return;
   }
-  const double k = std::nearbyint(x * 0.6366197723675814);  // 2 / pi
+  // Round to nearest (even) by the 1.5 * 2^52 shift, exact for |x 2 / pi| <
+  // 2^51: std::nearbyint without its libm call.
+  const double k = (x * 0.6366197723675814 + 6755399441055744.0) - 6755399441055744.0;  // 2 / pi
   const double r = ((x - k * 1.5707963267341256) - k * 6.077100506303966e-11) - k * 2.0222662487959506e-21;
   const double r2 = r * r;
   const double s =

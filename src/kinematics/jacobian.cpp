@@ -85,13 +85,19 @@ Frame forward_kinematics_bending(const BendingVector9& x, Jacobian69* J) {
   if (J) {
     // A change of segment i moves tip i by R_W[i] dd and turns everything
     // distal to it about tip i by omega.
+    // Segment 1's base frame is the identity and a length turns nothing:
+    // those products are skipped, not computed as zeros.
     const Vec3& p_end = p_W[n];
     for (int i = 0; i < n; ++i) {
-      for (int k = 0; k < 3; ++k) {
-        const Vec3 omega = R_W[i] * jet[i].w[k];
-        J->block<3, 1>(0, 3 * i + k) = R_W[i] * jet[i].dd[k] + omega.cross(p_end - p_W[i + 1]);
+      const Vec3 lever = p_end - p_W[i + 1];
+      for (int k = 0; k < 2; ++k) {
+        const Vec3 omega = i == 0 ? jet[0].w[k] : Vec3(R_W[i] * jet[i].w[k]);
+        const Vec3 move = i == 0 ? jet[0].dd[k] : Vec3(R_W[i] * jet[i].dd[k]);
+        J->block<3, 1>(0, 3 * i + k) = move + omega.cross(lever);
         J->block<3, 1>(3, 3 * i + k) = omega;
       }
+      J->block<3, 1>(0, 3 * i + 2) = i == 0 ? jet[0].dd[2] : Vec3(R_W[i] * jet[i].dd[2]);
+      J->block<3, 1>(3, 3 * i + 2).setZero();
     }
   }
   return Frame{R_W[n], p_W[n]};

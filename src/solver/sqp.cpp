@@ -247,11 +247,33 @@ void ldlt_solve2(const double (&L)[N][N], const double (&inv_d)[N], double (&z)[
   }
 }
 
+// The same for one right-hand side.
+template <int N>
+void ldlt_solve1(const double (&L)[N][N], const double (&inv_d)[N], double (&z)[N]) {
+  PCC_UNROLL
+  for (int i = 0; i < N; ++i) {
+    double a = z[i];
+    PCC_UNROLL
+    for (int k = 0; k < i; ++k) a -= L[i][k] * z[k];
+    z[i] = a;
+  }
+  PCC_UNROLL
+  for (int i = 0; i < N; ++i) z[i] *= inv_d[i];
+  PCC_UNROLL
+  for (int i = N - 1; i >= 0; --i) {
+    double a = z[i];
+    PCC_UNROLL
+    for (int k = i + 1; k < N; ++k) a -= L[k][i] * z[k];
+    z[i] = a;
+  }
+}
+
 // Ct = C^T (9 x N): each constraint row is a contiguous column, so every
-// product below is a contiguous dot or axpy of 9.
+// product below is a contiguous dot or axpy of 9. y is null for the
+// feasibility step alone (d_opt, C^T lambda left zero).
 template <int N>
 QpStep solve_qp_n(const Eigen::Matrix<double, 9, N>& Ct, const Eigen::Matrix<double, N, 1>& e, const Vec9& D,
-                  const Vec9& y, double damping_rel, bool pull) {
+                  const Vec9* y, double damping_rel, bool pull) {
   QpStep s;
   const Eigen::Matrix<double, 9, N> CDt = D.asDiagonal() * Ct;  // (C D)^T
   // M = C D C^T, lower triangle only (the factorisation reads no more).
@@ -268,15 +290,25 @@ QpStep solve_qp_n(const Eigen::Matrix<double, 9, N>& Ct, const Eigen::Matrix<dou
       !ldlt<N>(M, std::max(damping_rel, tuning::kRegularisationFallback) * tr, L, inv_d))
     return s;
   double z_feas[N], z_opt[N];
+  if (!y) {
+    PCC_UNROLL
+    for (int i = 0; i < N; ++i) z_feas[i] = e(i);
+    ldlt_solve1<N>(L, inv_d, z_feas);
+    const Eigen::Map<const Eigen::Matrix<double, N, 1>> lambda_feas(z_feas);
+    s.d_feas.noalias() = CDt * lambda_feas;
+    s.lambda.template head<N>() = lambda_feas;
+    s.ok = true;
+    return s;
+  }
   PCC_UNROLL
-  for (int i = 0; i < N; ++i) z_feas[i] = e(i), z_opt[i] = Ct.col(i).dot(y);
+  for (int i = 0; i < N; ++i) z_feas[i] = e(i), z_opt[i] = Ct.col(i).dot(*y);
   ldlt_solve2<N>(L, inv_d, z_feas, z_opt);
   const Eigen::Map<const Eigen::Matrix<double, N, 1>> lambda_feas(z_feas), lambda_opt(z_opt);
   const Eigen::Matrix<double, N, 1> lambda = pull ? Eigen::Matrix<double, N, 1>(lambda_feas + lambda_opt)
                                                   : Eigen::Matrix<double, N, 1>(lambda_feas);
   s.d_feas.noalias() = CDt * lambda_feas;
   s.d_opt.noalias() = CDt * lambda_opt;
-  s.d_opt -= y;
+  s.d_opt -= *y;
   s.CtLambda.noalias() = Ct * lambda;
   s.lambda.template head<N>() = lambda;
   s.ok = true;
@@ -292,9 +324,10 @@ Vec9 free_metric(const Problem& p, const ActiveSet& as) {
 }
 
 // Builds C, e for the active set and dispatches on the row count (the
-// metric is W^-1 on the free coordinates).
+// metric is W^-1 on the free coordinates). y null: the feasibility step
+// alone (restoration, damped steps), without the pull's half.
 QpStep solve_qp(const Problem& p, const Mat69& A_scaled, const Vec6& r_scaled, const ActiveSet& as, const Vec9& x,
-                const Vec9& y, double damping_rel, bool pull) {
+                const Vec9* y, double damping_rel, bool pull) {
   const Vec9 D = free_metric(p, as);
   // Held lengths move to their bound within this step: d_k = delta_k, and
   // the free part of the step sees the rest, e - C delta.
@@ -605,7 +638,8 @@ Step active_set_step(const Problem& p, const Mat69& A, const Vec6& r, const Vec9
   bool released[kNumSegments + tuning::kMaxRows] = {false};  // per-iteration anti-cycling
   for (int pass = 0; pass < tuning::kActiveSetPasses; ++pass) {
     relinearise_rows(p, x, as);
-    st.qp = solve_qp(p, A, r, *as, x, free_pull(*as, x, x_prev), 0.0, with_pull);
+    const Vec9 y = free_pull(*as, x, x_prev);
+    st.qp = solve_qp(p, A, r, *as, x, &y, 0.0, with_pull);
     if (!st.qp.ok) return st;
     int index = 0;
     const Release release = worst_multiplier(p, *as, st.qp, x_prev, with_pull, released, &index);
@@ -732,7 +766,7 @@ double restore(const RunContext& R, const ActiveSet& as, double res, Vec9* x_try
     for (int i = 0; i < kNumSegments; ++i)
       if (at_bound(as_fix.length_side[i])) as_fix.length_bound[i] = (*x_try)(3 * i + 2);
     relinearise_rows(R.p, *x_try, &as_fix);
-    const QpStep fix = solve_qp(R.p, At, rt, as_fix, *x_try, Vec9::Zero(), 0.0, false);
+    const QpStep fix = solve_qp(R.p, At, rt, as_fix, *x_try, nullptr, 0.0, false);
     if (!fix.ok) break;
     *x_try += fix.d_feas;
     clamp_to_box(R.p, x_try);
@@ -769,8 +803,11 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
   Trial best{a.x, nullptr, res0, false, false};
   int free_buffer = 0;  // the buffer the next trial is evaluated into (the other may hold the best)
   Evaluation* trial = &buffer[free_buffer];
+  // A step the ratio test cut to nothing leaves every pull trial at the
+  // start, which cannot cut the residual: straight to the damped steps.
+  const bool no_step = !feasible_now && res0 > R.floor && st.qp.d_feas.isZero(0.0) && st.qp.d_opt.isZero(0.0);
   double alpha = 1.0;
-  for (int ls = 0; with_pull && ls < tuning::kPullTrials; ++ls, alpha *= 0.5) {
+  for (int ls = 0; with_pull && !no_step && ls < tuning::kPullTrials; ++ls, alpha *= 0.5) {
     // A trial with restoration costs up to kRestoreSteps evaluations and
     // QPs: the budget is checked between trials, not only per iteration.
     if (ls > 0 && R.past_deadline()) break;
@@ -792,14 +829,14 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
   double damping = tuning::kRegularisationFallback;
   for (int ls = 0; ls < tuning::kDampedTrials; ++ls, damping *= 100.0) {
     if (ls > 0 && R.past_deadline()) break;
-    const QpStep damped = ls == 0 && !with_pull ? st.qp : solve_qp(p, A, r, as, a.x, Vec9::Zero(), damping, false);
+    const QpStep damped = ls == 0 && !with_pull ? st.qp : solve_qp(p, A, r, as, a.x, nullptr, damping, false);
     if (!damped.ok) continue;
     Vec9 d = damped.d_feas;
     const double tr = trust_units(p, d);
     if (tr > 1.0) d /= tr;
     Vec9 x_try = a.x + d;
     clamp_to_box(p, &x_try);
-    evaluate(x_try, R.target, trial, false);
+    evaluate(x_try, R.target, trial, ls == 0 && !with_pull);  // the plain Newton step is usually taken
     const double res = scaled_residual(p, *trial);
     if (res < best.res) {  // kept: the next trial goes to the other buffer
       best.x = x_try, best.ev = trial, best.res = res;
@@ -978,7 +1015,8 @@ void certify(const Problem& p, const Vec9& x, const Vec9& x_prev, const Frame& t
   Vec6 r;
   scaled_rows(p, ev, &A, &r);
   const ActiveSet as = active_set_at(p, x);
-  const QpStep qp = solve_qp(p, A, r, as, x, free_pull(as, x, x_prev), 0.0, true);
+  const Vec9 y = free_pull(as, x, x_prev);
+  const QpStep qp = solve_qp(p, A, r, as, x, &y, 0.0, true);
   fill_certificate(p, as, qp, x, x_prev, c, binding);
   const bool exact = exact_within(ev.position_error, ev.orientation_error);
   c->kkt = qp.ok && exact && violation(p, x) <= tuning::kWithinLimits && is_kkt_point(c->stationarity, c->worst_multiplier);
