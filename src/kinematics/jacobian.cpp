@@ -16,8 +16,14 @@ struct SegmentJet {
   Vec3 dd[3];
 };
 
-void segment_jet(double bx, double by, double L, bool with_derivatives, SegmentJet* out) {
-  const double theta = std::sqrt(bx * bx + by * by);
+// sin and cos of theta / 2, taken for all segments before their jets: three
+// independent polynomial chains side by side, which the CPU overlaps.
+struct HalfAngle {
+  double theta, sin_half, cos_half;
+};
+
+void segment_jet(double bx, double by, double L, const HalfAngle& h, bool with_derivatives, SegmentJet* out) {
+  const double theta = h.theta;
   const double xh = 0.5 * theta;
   const double xh2 = xh * xh;
   double k, m, c;
@@ -27,8 +33,8 @@ void segment_jet(double bx, double by, double L, bool with_derivatives, SegmentJ
     k = 0.5 * (1.0 - xh2 / 6.0 * (1.0 - xh2 / 20.0 * (1.0 - xh2 / 42.0)));
     m = 0.125 * (-1.0 / 3.0 + xh2 * (1.0 / 30.0 - xh2 * (1.0 / 840.0 - xh2 / 45360.0)));
   } else {
-    double s;
-    detail::fast_sincos(xh, &s, &c);
+    const double s = h.sin_half;
+    c = h.cos_half;
     k = s / theta;
     m = (xh * c - s) / (8.0 * xh2 * xh);
   }
@@ -72,8 +78,13 @@ Frame forward_kinematics_bending(const BendingVector9& x, Jacobian69* J) {
   Vec3 p_W[n + 1];
   R_W[0].setIdentity();
   p_W[0].setZero();
+  HalfAngle half[n];
   for (int i = 0; i < n; ++i) {
-    segment_jet(x(3 * i), x(3 * i + 1), x(3 * i + 2), J != nullptr, &jet[i]);
+    half[i].theta = std::sqrt(x(3 * i) * x(3 * i) + x(3 * i + 1) * x(3 * i + 1));
+    detail::fast_sincos(0.5 * half[i].theta, &half[i].sin_half, &half[i].cos_half);
+  }
+  for (int i = 0; i < n; ++i) {
+    segment_jet(x(3 * i), x(3 * i + 1), x(3 * i + 2), half[i], J != nullptr, &jet[i]);
     if (i == 0) {  // the base frame is the identity: no products
       p_W[1] = jet[0].d;
       R_W[1] = jet[0].R;
