@@ -136,6 +136,7 @@ bool tau_on_circle(const Problem& p, const Vec3& p_tip1, const Frame& goal, cons
 // unbounded).
 bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
   Vec3 chords[kNumSegments];  // each segment's unit chord in its base frame
+  double chord_m[kNumSegments];
   Vec3 base = Vec3::Zero();
   for (int i = 0; i < kNumSegments; ++i) {
     Vec3 d = tips[i] - base;  // Eq. (8) solved for d_i^{i-1}, in the base frame R_0 = I, then
@@ -145,15 +146,20 @@ bool bending_from_tips(const Vec3 (&tips)[kNumSegments], Vec9* x) {
     }
     const double c = d.norm();
     if (!(c > 0.0) || !std::isfinite(c)) return false;
-    const Vec3 e = d / c;
+    chords[i] = d / c;
+    chord_m[i] = c;
+    base = tips[i];
+  }
+  // The half-angles after the chain (which needs only the chords): three
+  // independent atan2s side by side, which the CPU overlaps.
+  for (int i = 0; i < kNumSegments; ++i) {
+    const Vec3& e = chords[i];
     const double rho = std::sqrt(e.x() * e.x() + e.y() * e.y());  // a unit vector's: no overflow to guard
     const double half = fast_atan2(rho, e.z());
     const double k = half > 0.0 ? rho / half : 1.0;  // sinc(theta / 2), as sin(theta / 2) = rho for a unit chord
     if (!(k > 1e-15)) return false;
     const double scale = rho > 0.0 ? 2.0 * half / rho : 0.0;
-    x->segment<3>(3 * i) << scale * e.x(), scale * e.y(), c / k;
-    chords[i] = e;
-    base = tips[i];
+    x->segment<3>(3 * i) << scale * e.x(), scale * e.y(), chord_m[i] / k;
   }
   return true;
 }
