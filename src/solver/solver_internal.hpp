@@ -98,7 +98,8 @@ constexpr int kPolishInfeasibleMore = 6;
 // A candidate of the global stage (after its first) whose J is above this
 // times the best answer's, plus kPolishCostFloor, is not polished: on 200 far
 // jumps none of the 514 such polishes (without the floor) lowered J, and they
-// were about 40 % of the polish iterations (docs/benchmarks.md) ...
+// were about 40 % of the polish iterations; 1.5 made 7 of 2 400 held-out
+// answers costlier (docs/benchmarks.md) ...
 constexpr double kPolishCostRatio = 2.0;
 // ... and below the family samples' resolution a member's J says little about
 // where its polish ends: 64 members of the 3-D set are about a quarter of each
