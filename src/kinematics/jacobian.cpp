@@ -12,7 +12,7 @@ namespace {
 struct SegmentJet {
   Mat3 R;
   Vec3 d;
-  Vec3 w[3];
+  Vec3 w[2];  // bending only: a length turns nothing
   Vec3 dd[3];
 };
 
@@ -48,7 +48,6 @@ void segment_jet(double bx, double by, double L, const HalfAngle& h, bool with_d
   // the skew matrix of w = 2 e x de.
   out->w[0] = 2.0 * e.cross(de_x);
   out->w[1] = 2.0 * e.cross(de_y);
-  out->w[2].setZero();
   out->dd[0] = L * (2.0 * m * bx * e + 2.0 * k * de_x);
   out->dd[1] = L * (2.0 * m * by * e + 2.0 * k * de_y);
   out->dd[2] = 2.0 * k * e;
