@@ -99,14 +99,14 @@ Frame forward_kinematics_bending(const BendingVector9& x, Jacobian69* J) {
     // those products are skipped, not computed as zeros.
     const Vec3& p_end = p_W[n];
     for (int i = 0; i < n; ++i) {
+      auto in_base = [&](const Vec3& v) { return i == 0 ? v : Vec3(R_W[i] * v); };  // segment i's base frame to B
       const Vec3 lever = p_end - p_W[i + 1];
       for (int k = 0; k < 2; ++k) {
-        const Vec3 omega = i == 0 ? jet[0].w[k] : Vec3(R_W[i] * jet[i].w[k]);
-        const Vec3 move = i == 0 ? jet[0].dd[k] : Vec3(R_W[i] * jet[i].dd[k]);
-        J->block<3, 1>(0, 3 * i + k) = move + omega.cross(lever);
+        const Vec3 omega = in_base(jet[i].w[k]);
+        J->block<3, 1>(0, 3 * i + k) = in_base(jet[i].dd[k]) + omega.cross(lever);
         J->block<3, 1>(3, 3 * i + k) = omega;
       }
-      J->block<3, 1>(0, 3 * i + 2) = i == 0 ? jet[0].dd[2] : Vec3(R_W[i] * jet[i].dd[2]);
+      J->block<3, 1>(0, 3 * i + 2) = in_base(jet[i].dd[2]);
       J->block<3, 1>(3, 3 * i + 2).setZero();
     }
   }

@@ -225,31 +225,10 @@ bool ldlt(const double (&M)[N][N], double reg, double (&L)[N][N], double (&inv_d
   return true;
 }
 
-// Solves (L D L^T) z = b in place for two right-hand sides at once (their
-// dependency chains interleave).
+// Solves (L D L^T) z = b in place (two right-hand sides are two calls side
+// by side: their dependency chains overlap).
 template <int N>
-void ldlt_solve2(const double (&L)[N][N], const double (&inv_d)[N], double (&z)[N], double (&w)[N]) {
-  PCC_UNROLL
-  for (int i = 0; i < N; ++i) {
-    double a = z[i], b = w[i];
-    PCC_UNROLL
-    for (int k = 0; k < i; ++k) a -= L[i][k] * z[k], b -= L[i][k] * w[k];
-    z[i] = a, w[i] = b;
-  }
-  PCC_UNROLL
-  for (int i = 0; i < N; ++i) z[i] *= inv_d[i], w[i] *= inv_d[i];
-  PCC_UNROLL
-  for (int i = N - 1; i >= 0; --i) {
-    double a = z[i], b = w[i];
-    PCC_UNROLL
-    for (int k = i + 1; k < N; ++k) a -= L[k][i] * z[k], b -= L[k][i] * w[k];
-    z[i] = a, w[i] = b;
-  }
-}
-
-// The same for one right-hand side.
-template <int N>
-void ldlt_solve1(const double (&L)[N][N], const double (&inv_d)[N], double (&z)[N]) {
+void ldlt_solve(const double (&L)[N][N], const double (&inv_d)[N], double (&z)[N]) {
   PCC_UNROLL
   for (int i = 0; i < N; ++i) {
     double a = z[i];
@@ -290,28 +269,24 @@ QpStep solve_qp_n(const Eigen::Matrix<double, 9, N>& Ct, const Eigen::Matrix<dou
       !ldlt<N>(M, std::max(damping_rel, tuning::kRegularisationFallback) * tr, L, inv_d))
     return s;
   double z_feas[N], z_opt[N];
-  if (!y) {
-    PCC_UNROLL
-    for (int i = 0; i < N; ++i) z_feas[i] = e(i);
-    ldlt_solve1<N>(L, inv_d, z_feas);
-    const Eigen::Map<const Eigen::Matrix<double, N, 1>> lambda_feas(z_feas);
-    s.d_feas.noalias() = CDt * lambda_feas;
-    s.lambda.template head<N>() = lambda_feas;
-    s.ok = true;
-    return s;
-  }
   PCC_UNROLL
-  for (int i = 0; i < N; ++i) z_feas[i] = e(i), z_opt[i] = Ct.col(i).dot(*y);
-  ldlt_solve2<N>(L, inv_d, z_feas, z_opt);
-  const Eigen::Map<const Eigen::Matrix<double, N, 1>> lambda_feas(z_feas), lambda_opt(z_opt);
-  const Eigen::Matrix<double, N, 1> lambda = pull ? Eigen::Matrix<double, N, 1>(lambda_feas + lambda_opt)
-                                                  : Eigen::Matrix<double, N, 1>(lambda_feas);
+  for (int i = 0; i < N; ++i) z_feas[i] = e(i);
+  ldlt_solve<N>(L, inv_d, z_feas);
+  if (y) {
+    PCC_UNROLL
+    for (int i = 0; i < N; ++i) z_opt[i] = Ct.col(i).dot(*y);
+    ldlt_solve<N>(L, inv_d, z_opt);
+  }
+  const Eigen::Map<const Eigen::Matrix<double, N, 1>> lambda_feas(z_feas);
   s.d_feas.noalias() = CDt * lambda_feas;
+  s.lambda.template head<N>() = lambda_feas;
+  s.ok = true;
+  if (!y) return s;  // the feasibility step alone
+  const Eigen::Map<const Eigen::Matrix<double, N, 1>> lambda_opt(z_opt);
+  if (pull) s.lambda.template head<N>() += lambda_opt;
   s.d_opt.noalias() = CDt * lambda_opt;
   s.d_opt -= *y;
-  s.CtLambda.noalias() = Ct * lambda;
-  s.lambda.template head<N>() = lambda;
-  s.ok = true;
+  s.CtLambda.noalias() = Ct * s.lambda.template head<N>();
   return s;
 }
 
