@@ -3,8 +3,10 @@
 One lcm-logger log of 60 far targets 20 ms apart (each the FK of a random
 configuration within the default robot's limits) is played twice with LCM's
 own lcm-logplayer into a fresh pcc-ikd on config/default.yaml without motion
-caps. Its budget is cut to a tenth of the period (100 us), so the tick's own
-search is cut short on nearly every far target: with
+caps. Its budget is cut to a fiftieth of the period (20 us, below the
+fastest far jumps of bench_solver: at 100 us a faster solver left as few as
+26 of 60 cut), so the tick's own search is cut short on nearly every far
+target: with
 daemon.search_beyond_budget (the default) those go on off the tick thread
 without a budget, and every published answer is the unbudgeted one. Every
 answered configuration must be equal bit for bit in both runs."""
@@ -85,10 +87,10 @@ def test_a_replayed_log_gets_the_same_answers_bit_for_bit(settings, tmp_path):
     config = no_motion_config(tmp_path)
     text = config.read_text()
     assert "solve_budget_fraction: 0.5" in text
-    config.write_text(text.replace("solve_budget_fraction: 0.5", "solve_budget_fraction: 0.1"))
+    config.write_text(text.replace("solve_budget_fraction: 0.5", "solve_budget_fraction: 0.02"))
     runs = [replay(log, config, lcm_url(7741 + k), tmp_path / f"d{k}.log") for k in range(2)]
     searched = [len({m.target_seq for m in r if m.status == configuration_t.SEARCHING}) for r in runs]
-    # Not a trivial pass: the 100 us budget cut most far targets' search.
+    # Not a trivial pass: the 20 us budget cut most far targets' search.
     assert min(searched) >= N_TARGETS // 2, f"searched off the tick: {searched} of {N_TARGETS}"
     a, b = (answers(r) for r in runs)
     # A target is skipped only when a newer one arrived first (latest wins):
