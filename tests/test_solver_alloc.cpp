@@ -88,7 +88,9 @@ TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
   budgeted.time_budget_ns = 20000;  // 20 us: cut inside the global stage
   const Solver anytime(m, budgeted);
   SolverOptions inextensible_budget;
-  inextensible_budget.time_budget_ns = 200000;  // 200 us: cut inside the enumeration (a root may be taken unpolished)
+  // 40 us: cut inside the enumeration (a root may be taken unpolished); the
+  // fastest inextensible far jumps take about 50 us (200 us cut few since).
+  inextensible_budget.time_budget_ns = 40000;
   const Solver inextensible_anytime(stiff_lengths, inextensible_budget);
   SolverOptions two_iterations;
   two_iterations.max_iterations = two_iterations.max_total_iterations = 2;
