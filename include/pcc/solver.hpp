@@ -28,6 +28,7 @@ namespace pcc {
 
 namespace detail {
 struct Problem;
+struct RootProblems;
 }
 
 /// A desired tip pose in the base frame.
@@ -148,6 +149,7 @@ class Solver {
   SolverOptions options_;
   ActuatorModel actuators_;
   std::shared_ptr<const detail::Problem> problem_;  // derived once at construction, immutable
+  std::shared_ptr<const detail::RootProblems> root_problems_;  // all-inextensible robots' enumeration; else null
 };
 
 }  // namespace pcc

@@ -406,7 +406,8 @@ void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::in
 
 namespace {
 
-// What the enumeration runs on, derived from p once per call. Root finding
+// What the enumeration runs on (its problems derived from p once, by the
+// Solver's constructor: derive_root_problems()). Root finding
 // ignores theta_max (relaxed: a root beyond it is a solution outside the
 // limits, and Newton may pass there on its way to one inside); the walker
 // has free lengths (0.3x to 3x nominal), a metric that weighs lengths far
@@ -421,21 +422,24 @@ struct Enumeration {
   int max_iterations_total;
   Seeds seeds_for;
   bool walk_failed_members;  // walk a member seed that fails in the chart (newton_from)
-  Problem relaxed, walker, sampler;
+  const Problem &relaxed, &walker, &sampler;
   FamilyChart chart;  // the target's tip surface, for chart_newton()
   // An SQP run's cap within what is left of the iteration budget.
   int cap(int wanted, const int* iterations) const { return std::min(wanted, max_iterations_total - *iterations); }
 };
 
-void derive_problems(Enumeration* e) {
-  e->relaxed = e->p;
-  set_trust_region(&e->relaxed, tuning::kRootStepBending_rad, tuning::kRootStepLengthRel);
-  e->relaxed.restore_from = tuning::kRestoreFromShort;
-  for (auto& l : e->relaxed.seg) l.theta_max = tuning::kRelaxedThetaMax;
-  e->relaxed.limits.n_rows = 0;  // no actuator limits
-  build_segment_limits(&e->relaxed);
-  Problem& walker = e->walker;
-  walker = e->relaxed;
+}  // namespace
+
+RootProblems derive_root_problems(const Problem& p) {
+  RootProblems r;
+  r.relaxed = p;
+  set_trust_region(&r.relaxed, tuning::kRootStepBending_rad, tuning::kRootStepLengthRel);
+  r.relaxed.restore_from = tuning::kRestoreFromShort;
+  for (auto& l : r.relaxed.seg) l.theta_max = tuning::kRelaxedThetaMax;
+  r.relaxed.limits.n_rows = 0;  // no actuator limits
+  build_segment_limits(&r.relaxed);
+  Problem& walker = r.walker;
+  walker = r.relaxed;
   for (int i = 0; i < kNumSegments; ++i) {
     SegmentLimits& l = walker.seg[i];
     l.length_min = tuning::kWalkLengthMin * l.length_nominal;
@@ -447,11 +451,14 @@ void derive_problems(Enumeration* e) {
   walker.all_fixed = false;
   walker.w_inv = walker.w.cwiseInverse();
   build_segment_limits(&walker);
-  e->sampler = e->relaxed;
-  e->sampler.seg[1].length_max = walker.seg[1].length_max;
-  e->sampler.seg[2].length_max = walker.seg[2].length_max;
-  build_segment_limits(&e->sampler);
+  r.sampler = r.relaxed;
+  r.sampler.seg[1].length_max = walker.seg[1].length_max;
+  r.sampler.seg[2].length_max = walker.seg[2].length_max;
+  build_segment_limits(&r.sampler);
+  return r;
 }
+
+namespace {
 
 // How far member x's lengths are from the fixed ones (scaled); for an
 // answer also how far it is beyond the real theta_max: the sample set spans
@@ -759,15 +766,15 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
 
 }  // namespace
 
-void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
-                            int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
-                            int* iterations, Seeds seeds_for, const Vec9* x_start) noexcept {
-  Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, seeds_for, true, {}, {}, {}, make_chart(p, goal)};
+void enumerate_inextensible(const Problem& p, const RootProblems& rp, const Vec9& x_prev, const Frame& goal,
+                            int first, int n_samples, int n_seeds, std::int64_t deadline_ns, int max_iterations_total,
+                            Roots* roots, int* iterations, Seeds seeds_for, const Vec9* x_start) noexcept {
+  Enumeration e{p,    x_prev,     goal,       deadline_ns, max_iterations_total, seeds_for, true,
+                rp.relaxed, rp.walker, rp.sampler, make_chart(p, goal)};
   // The first pass of a solve drops a member seed that fails in the chart
   // (newton_from); later passes (no root within the limits yet), solve_all
   // and targets without a tip surface (no chart runs) walk it.
   e.walk_failed_members = seeds_for == Seeds::kEveryRoot || first > 0 || e.chart.kind == FamilyChart::Kind::kThetaPhi;
-  derive_problems(&e);
   // Seeds: the members whose lengths are nearest the fixed ones. Isolated
   // roots lie anywhere on the tip circles: tip 2 is sampled on the whole
   // circle (the arc window alone missed 5 % of reachable far targets).

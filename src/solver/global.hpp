@@ -56,9 +56,18 @@ struct Roots {
 /// (solve: the few seeds should find roots that can answer); kEveryRoot by
 /// their lengths alone (solve_all: roots beyond the limits count too).
 enum class Seeds : std::uint8_t { kAnswer, kEveryRoot };
-void enumerate_inextensible(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
-                            int n_seeds, std::int64_t deadline_ns, int max_iterations_total, Roots* roots,
-                            int* iterations, Seeds seeds_for = Seeds::kAnswer, const Vec9* x_start = nullptr) noexcept;
+/// The problems the enumeration's runs solve, derived from the solver's once
+/// (the Solver's constructor; three of them are 17 KB, which each solve
+/// used to zero and copy): root finding with theta_max relaxed, the walker
+/// with free lengths, the sampler (global.cpp).
+struct RootProblems {
+  Problem relaxed, walker, sampler;
+};
+RootProblems derive_root_problems(const Problem& p);
+void enumerate_inextensible(const Problem& p, const RootProblems& rp, const Vec9& x_prev, const Frame& goal,
+                            int first, int n_samples, int n_seeds, std::int64_t deadline_ns, int max_iterations_total,
+                            Roots* roots, int* iterations, Seeds seeds_for = Seeds::kAnswer,
+                            const Vec9* x_start = nullptr) noexcept;
 
 /// The pinned walk: from x0 projected onto the segment limits, every limit
 /// it is then on held (a segment on theta_max turns along it, a length on a

@@ -70,7 +70,10 @@ Solver::Solver(const RobotModel& model, const SolverOptions& options, const Actu
     : model_(model),
       options_(options),
       actuators_(actuators),
-      problem_(std::make_shared<const detail::Problem>(detail::make_problem(model, options, actuators))) {}
+      problem_(std::make_shared<const detail::Problem>(detail::make_problem(model, options, actuators))),
+      root_problems_(problem_->all_fixed
+                         ? std::make_shared<const detail::RootProblems>(detail::derive_root_problems(*problem_))
+                         : nullptr) {}
 
 double Solver::cost(const Configuration& q, const Configuration& q_prev) const noexcept {
   double J = 0.0;
@@ -196,9 +199,11 @@ namespace {
 // The state of one solve, shared by its phases (below, in the order
 // Solver::solve runs them). Everything is on the stack: no allocation.
 struct Search {
-  Search(const detail::Problem& problem, const RobotModel& m, const SolverOptions& o, const ActuatorModel& a)
-      : p(problem), model(m), options(o), actuators(a) {}
+  Search(const detail::Problem& problem, const detail::RootProblems* root_problems, const RobotModel& m,
+         const SolverOptions& o, const ActuatorModel& a)
+      : p(problem), root_problems(root_problems), model(m), options(o), actuators(a) {}
   const detail::Problem& p;
+  const detail::RootProblems* root_problems;  // all-inextensible robots' (else null)
   const RobotModel& model;
   const SolverOptions& options;
   const ActuatorModel& actuators;
@@ -547,8 +552,8 @@ void inextensible_stage(Search& s) {
     // A failed warm start's end is part of the way from previous to its
     // nearest root (beyond a limit, where the warm start stopped): the run
     // toward that root starts there (docs/benchmarks.md).
-    detail::enumerate_inextensible(p, s.x_anchor, s.goal, first, n, seeds, s.deadline, p.max_total_iterations, &roots,
-                                   &s.res.iterations, detail::Seeds::kAnswer,
+    detail::enumerate_inextensible(p, *s.root_problems, s.x_anchor, s.goal, first, n, seeds, s.deadline,
+                                   p.max_total_iterations, &roots, &s.res.iterations, detail::Seeds::kAnswer,
                                    s.warm_started && !s.best.feasible ? &s.best.x : nullptr);
   }
   s.res.seeds_tried += roots.tried;
@@ -760,7 +765,7 @@ SolveResult Solver::solve(const TargetPose& target, const Configuration& previou
 // The phases of solver.hpp in order; each is a function above.
 SolveResult Solver::solve(const TargetPose& target, const Configuration& previous,
                           const Configuration* before_previous, const Configuration* before_that) const noexcept {
-  Search s(*problem_, model_, options_, actuators_);
+  Search s(*problem_, root_problems_.get(), model_, options_, actuators_);
   s.t0 = detail::now_ns();
   s.res.configuration = previous;
   if (!check_input(target, previous, s)) return s.finish(s.res.status);
@@ -801,8 +806,9 @@ AllSolutions Solver::solve_all(const TargetPose& target, const Configuration& pr
   const Vec9 x_anchor = objective_anchor(p, x_prev);  // `best` includes the posture's pull
   detail::Roots roots;
   int iterations = 0;
-  detail::enumerate_inextensible(p, x_prev, goal, 0, tuning::kFamilySamplesAll, tuning::kInextensibleSeedsAll, 0,
-                                 std::numeric_limits<int>::max(), &roots, &iterations, detail::Seeds::kEveryRoot);
+  detail::enumerate_inextensible(p, *root_problems_, x_prev, goal, 0, tuning::kFamilySamplesAll,
+                                 tuning::kInextensibleSeedsAll, 0, std::numeric_limits<int>::max(), &roots, &iterations,
+                                 detail::Seeds::kEveryRoot);
   double best = INFINITY;
   for (int k = 0; k < roots.count; ++k) {
     // Roots are found with theta_max relaxed: those within the limits are
