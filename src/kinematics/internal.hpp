@@ -16,9 +16,6 @@ bool solve3(const Mat3& M, const Vec3& rhs, Vec3* x, double min_conditioning = 1
 // Row-scaled conditioning measure |det M| / prod |rows| in [0, 1].
 double row_conditioning(const Mat3& M);
 
-// sin(k x) / sin(x) = k sinc(k x) / sinc(x), smooth at x = 0; requires sinc(x) != 0.
-double sine_ratio(double k, double x);
-
 // Position and orientation residuals of an FK end frame against a target.
 void frame_residuals(const Frame& fk, const Frame& target, double* position_m, double* orientation_rad);
 

@@ -27,12 +27,9 @@ double wrap_to_pi(double a) {
 }
 
 double sinc(double x) {
-  const double x2 = x * x;
-  // Below 1e-3 the next term, x^6/5040, is under 2e-22: the series is exact in double.
-  if (std::abs(x) < 1e-3) return 1.0 - x2 / 6.0 * (1.0 - x2 / 20.0);
-  double s, c;
-  detail::fast_sincos(x, &s, &c);
-  return s / x;
+  double s = 0.0, c;
+  if (!(std::abs(x) < 1e-3)) detail::fast_sincos(x, &s, &c);  // the series below (detail::sinc_from_sin)
+  return detail::sinc_from_sin(x, s);
 }
 
 BendingCoords to_bending(const SegmentParams& q) {
@@ -107,8 +104,7 @@ Frame transform_from_chord(const Vec3& e, double c) {
 Frame segment_transform(const SegmentParams& q) {
   const double half = 0.5 * q.theta;
   const double s = std::sin(half), ch = std::cos(half);
-  // sinc(half), with its series below 1e-3 (see sinc()).
-  const double k = std::abs(half) < 1e-3 ? sinc(half) : s / half;
+  const double k = detail::sinc_from_sin(half, s);  // sinc(half)
   return transform_from_chord(Vec3(s * std::cos(q.phi), s * std::sin(q.phi), ch), q.length * k);
 }
 

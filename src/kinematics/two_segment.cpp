@@ -24,8 +24,6 @@ bool solve3(const Mat3& M, const Vec3& rhs, Vec3* x, double min_conditioning, do
   return x->allFinite();
 }
 
-double sine_ratio(double k, double x) { return k * sinc(k * x) / sinc(x); }
-
 void frame_residuals(const Frame& fk, const Frame& target, double* position_m, double* orientation_rad) {
   *position_m = (fk.p - target.p).norm();
   *orientation_rad = orientation_distance(fk.R, target.R);
@@ -170,12 +168,9 @@ Vec3 two_segment_middle_tip(const Frame& a, const Frame& b, double tau, Geometry
 namespace {
 // rotation_from_vector(w) * v without forming the matrix (the global
 // search builds a member per call): v + sinc(a) w x v + sinc(a/2)^2 / 2
-// w x (w x v) with a = |w| and sinc(a) = sinc(a/2) cos(a/2).
-Vec3 rotate_by_vector(const Vec3& w, const Vec3& v) {
-  const double half = 0.5 * w.norm();
-  double s, c;
-  detail::fast_sincos(half, &s, &c);
-  const double h = std::abs(half) < 1e-3 ? sinc(half) : s / half;  // sinc()'s series below 1e-3
+// w x (w x v) with a = |w| and sinc(a) = sinc(a/2) cos(a/2), given
+// h = sinc(a/2) and c = cos(a/2).
+Vec3 rotate_by_vector(const Vec3& w, const Vec3& v, double h, double c) {
   const Vec3 wv = w.cross(v);
   return v + (h * c) * wv + (0.5 * h * h) * w.cross(wv);
 }
@@ -197,9 +192,21 @@ Vec3 two_segment_middle_tip(const Vec3& p_a, const Vec3& p_b, const RotationAxis
     // Eq. (51): R_b R_a^T = H(e_2) H(e_1) is a rotation by twice the angle from
     // e_1 to e_2 about e_1 x e_2 = s, so e_2 = Rot(s, angle/2) e_1, both in the
     // tip plane, and Delta = c_1 e_1 + c_2 e_2 (sine rule in that plane).
+    // c_1 = |Delta| sin(k x) / sin(x) with k = 1 - tau, x = angle / 2, as
+    // k sinc(k x) / sinc(x) (smooth at x = 0). Its two sines and e_1's
+    // rotation w (its half-angle's sin and cos) are taken side by side:
+    // three independent polynomial chains the CPU overlaps (this runs for
+    // every family member).
     const double half = 0.5 * ax.angle;
-    const Vec3 e1 = rotate_by_vector(-0.5 * tau * ax.omega, delta / len);
-    const double c1 = len * detail::sine_ratio(1.0 - tau, half);
+    const double k = 1.0 - tau;
+    const Vec3 w = -0.5 * tau * ax.omega;
+    const double w_half = 0.5 * w.norm();
+    double s_w, c_w, s_k, c_k, s_h, c_h;
+    detail::fast_sincos(w_half, &s_w, &c_w);
+    detail::fast_sincos(k * half, &s_k, &c_k);
+    detail::fast_sincos(half, &s_h, &c_h);
+    const Vec3 e1 = rotate_by_vector(w, delta / len, detail::sinc_from_sin(w_half, s_w), c_w);
+    const double c1 = len * (k * detail::sinc_from_sin(k * half, s_k) / detail::sinc_from_sin(half, s_h));
     m = p_a + c1 * e1;
     if (ax.status == GeometryStatus::kEqualOrientations) st = GeometryStatus::kEqualOrientations;
   }
