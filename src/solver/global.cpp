@@ -249,7 +249,10 @@ bool member_at(const Problem& p, const FamilyChart& chart, const Frame& goal, co
       // The chord of segment 1 leaves the base at theta_1 / 2 from z (Eq. (11));
       // it meets the sphere again at c = 2 o . e (Eqs. (44), (46)).
       const double half = 0.5 * h(0) * p.seg[0].theta_max, phi = -M_PI + 2.0 * M_PI * h(1);
-      Vec3 e(std::sin(half) * std::cos(phi), std::sin(half) * std::sin(phi), std::cos(half));
+      double s_half, c_half, s_phi, c_phi;
+      fast_sincos(half, &s_half, &c_half);
+      fast_sincos(phi, &s_phi, &c_phi);
+      Vec3 e(s_half * c_phi, s_half * s_phi, c_half);
       double c = 2.0 * chart.center.dot(e);
       if (!(c > 0.0)) {
         // Only directions towards the centre o meet the sphere again. Where
@@ -258,8 +261,9 @@ bool member_at(const Problem& p, const FamilyChart& chart, const Frame& goal, co
         // sample is taken again, area-uniform on the hemisphere around o, and
         // kept when it is within the cone.
         const double cos_a = 1.0 - h(0), sin_a = std::sqrt(std::max(0.0, 1.0 - cos_a * cos_a));
-        const double beta = 2.0 * M_PI * h(1);
-        e = sin_a * (std::cos(beta) * chart.u1 + std::sin(beta) * chart.u2) + cos_a * chart.axis;
+        double s_beta, c_beta;
+        fast_sincos(2.0 * M_PI * h(1), &s_beta, &c_beta);
+        e = sin_a * (c_beta * chart.u1 + s_beta * chart.u2) + cos_a * chart.axis;
         if (!(e.z() >= chart.cos_half_theta_max)) return false;
         c = 2.0 * chart.center.dot(e);
         if (!(c > 0.0)) return false;
@@ -269,15 +273,19 @@ bool member_at(const Problem& p, const FamilyChart& chart, const Frame& goal, co
     }
     case FamilyChart::Kind::kCap: {
       // A disc of the tangent plane at the base, projected onto the sphere.
-      const double rho = chart.chord_max * std::sqrt(h(0)), a = 2.0 * M_PI * h(1);
-      const Vec3 q = rho * (std::cos(a) * chart.u1 + std::sin(a) * chart.u2);
+      const double rho = chart.chord_max * std::sqrt(h(0));
+      double s_a, c_a;
+      fast_sincos(2.0 * M_PI * h(1), &s_a, &c_a);
+      const Vec3 q = rho * (c_a * chart.u1 + s_a * chart.u2);
       p_tip1 = chart.center + chart.radius * (q - chart.center).normalized();
       break;
     }
     case FamilyChart::Kind::kPlane: {
       // Coplanar targets (Eq. (56)): tip 1 anywhere in the degenerate plane.
-      const double rho = chart.chord_max * std::sqrt(h(0)), a = 2.0 * M_PI * h(1);
-      p_tip1 = rho * (std::cos(a) * chart.u1 + std::sin(a) * chart.u2);
+      const double rho = chart.chord_max * std::sqrt(h(0));
+      double s_a, c_a;
+      fast_sincos(2.0 * M_PI * h(1), &s_a, &c_a);
+      p_tip1 = rho * (c_a * chart.u1 + s_a * chart.u2);
       break;
     }
   }
