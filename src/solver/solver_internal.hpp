@@ -37,6 +37,20 @@ constexpr int kActiveSetPasses = 8;             // add/release rounds per iterat
 constexpr int kMaxRows = 9;                     // 6 pose rows + at most 3 active general limits
 constexpr int kPullTrials = 6;                  // alpha = 1, 1/2, ... 1/32 on the pull
 constexpr int kDampedTrials = 3;                // then feasibility-only steps, damping x100 each
+// The secant step: W ignores the constraints' curvature, so near a minimum
+// of a far jump (large multipliers) the pull can converge linearly, each
+// step rho times the last (0.84: a polish crept for its 60 iterations), or
+// overshoot (rho < -1: it oscillates outward). A pull step from a feasible
+// point along the last one (same active set, |W-metric cosine| above
+// kSecantCosine) with |rho| at least kSecantRhoMin (faster runs need
+// nothing) and rho within [kSecantRhoLow, kSecantRhoHigh] (beyond, the
+// factor is a noise estimate) is also tried scaled by 1 / (1 - rho), the
+// Newton step along that direction, and taken when that lowers J below the
+// plain step's.
+constexpr double kSecantCosine = 0.999;
+constexpr double kSecantRhoMin = 0.5;
+constexpr double kSecantRhoLow = -20.0;   // factor >= 1/21
+constexpr double kSecantRhoHigh = 0.98;   // factor <= 50
 constexpr double kRestoreFrom = 1e-1;           // the full step of a pull this close (scaled residual) is restored,
 constexpr double kRestoreFromShort = 1e-2;      // a shorter trial this close: a run that is not converging (an
                                                 // unreachable target's warm start) restores at most once more per

@@ -601,6 +601,7 @@ struct Step {
   QpStep qp;
   Vec9 delta = Vec9::Zero();  // d_feas, plus d_opt with the pull
   bool released_any = false;
+  double secant_factor = 1.0;  // != 1: the full pull step is also tried scaled by it (globalise, tuning::kSecant*)
 };
 
 // ---- sqp_step: the QP of the current active set, releasing limits whose
@@ -760,6 +761,7 @@ struct Trial {
   double res = INFINITY;    // its scaled residual
   bool moved = false;       // a trial met the bar (or restored with lower J)
   bool taken_full = false;  // the full step (alpha = 1) was taken
+  bool full_pull = false;   // the full pull (alpha = 1) was taken, restored or not
 };
 
 // ---- globalise: the full step (alpha = 1) on ordinary tracking steps.
@@ -770,6 +772,25 @@ struct Trial {
 // Levenberg-Marquardt style (near the straight pose, where A loses rank).
 // Trials after the first skip the Jacobian; the caller computes it once for
 // the trial kept. ----
+// The full pull step from a feasible point scaled by st.secant_factor,
+// restored onto the solution set: taken instead of `plain` (the full step's
+// accepted trial) when it is feasible there and lower in the merit J +
+// mu res, mu twice J's multipliers of the pose rows (2 lambda: J has no 1/2):
+// both are within the feasibility bar, where J alone rewards the trial that
+// strays further off the solution set.
+Trial secant_if_better(const RunContext& R, const ActiveSet& as, const Step& st, const Vec9& x, const Trial& plain,
+                       Evaluation* trial) {
+  Vec9 x_try = x + st.secant_factor * (st.qp.d_feas + st.qp.d_opt);
+  clamp_to_box(R.p, &x_try);
+  evaluate(x_try, R.target, trial, false);
+  double res = scaled_residual(R.p, *trial);
+  if (res > R.feasible_bar && res <= R.p.restore_from) res = restore(R, as, res, &x_try, trial);
+  const double mu = 4.0 * st.qp.lambda.head<6>().norm();
+  const double merit = cost_x(R.p, x_try, R.x_prev) + mu * res, merit_plain = cost_x(R.p, plain.x, R.x_prev) + mu * plain.res;
+  if (res <= R.feasible_bar && merit < merit_plain) return Trial{x_try, trial, res, true, false, false};
+  return plain;
+}
+
 Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const Mat69& A, const Vec6& r, const Attempt& a,
                 double res0, bool feasible_now, bool with_pull, Evaluation (&buffer)[2]) {
   const Problem& p = R.p;
@@ -794,12 +815,15 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
     clamp_to_box(p, &x_try);
     evaluate(x_try, R.target, trial, ls == 0);
     double res = scaled_residual(p, *trial);
-    if (res <= std::max(accept, R.floor)) return Trial{x_try, trial, res, true, ls == 0};
-    if (feasible_now && res <= (ls == 0 ? p.restore_from : tuning::kRestoreFromShort)) {
+    bool taken = res <= std::max(accept, R.floor);
+    const bool full = taken && ls == 0;
+    if (!taken && feasible_now && res <= (ls == 0 ? p.restore_from : tuning::kRestoreFromShort)) {
       res = restore(R, as, res, &x_try, trial);
-      if (res <= R.feasible_bar && cost_x(p, x_try, R.x_prev) < J0 * (1.0 - tuning::kFeasibleDescent))
-        return Trial{x_try, trial, res, true, false};
+      taken = res <= R.feasible_bar && cost_x(p, x_try, R.x_prev) < J0 * (1.0 - tuning::kFeasibleDescent);
     }
+    if (!taken) continue;
+    const Trial plain{x_try, trial, res, true, full, ls == 0};
+    return ls == 0 && st.secant_factor != 1.0 ? secant_if_better(R, as, st, a.x, plain, &buffer[free_buffer ^ 1]) : plain;
   }
   double damping = tuning::kRegularisationFallback;
   for (int ls = 0; ls < tuning::kDampedTrials; ++ls, damping *= 100.0) {
@@ -904,6 +928,37 @@ bool near_known(const Problem& p, const KnownAnswers& known, const Vec9& x, cons
   return false;
 }
 
+// The last full pull step taken from a feasible point, and its active set
+// (Step::secant_factor).
+struct LastPull {
+  Vec9 d = Vec9::Zero();
+  ActiveSet as;
+  bool valid = false;
+  void record(bool full_pull, const Vec9& step, const ActiveSet& b) {
+    valid = full_pull;
+    if (valid) d = step, as = b;
+  }
+  bool same_set(const ActiveSet& b) const {
+    bool same = as.n_rows == b.n_rows;
+    for (int i = 0; i < kNumSegments; ++i) same = same && as.length_side[i] == b.length_side[i];
+    for (int k = 0; same && k < as.n_rows; ++k) same = same_limit(as.rows[k].ref, b.rows[k].ref);
+    return same;
+  }
+  // 1 / (1 - rho) when step d continues this one at the ratio rho
+  // (tuning::kSecant*), else 1.
+  double secant_factor(const Problem& p, const ActiveSet& b, const Vec9& d) const {
+    if (!valid || !same_set(b)) return 1.0;
+    const Vec9 Wd = p.w.cwiseProduct(this->d);
+    const double along = d.dot(Wd), last2 = this->d.dot(Wd), now2 = d.dot(p.w.cwiseProduct(d));
+    if (!(last2 > 0.0 && now2 > 0.0)) return 1.0;
+    const double rho = along / last2;
+    const bool aligned = std::abs(along) >= tuning::kSecantCosine * std::sqrt(last2 * now2);
+    if (!aligned || std::abs(rho) < tuning::kSecantRhoMin || rho < tuning::kSecantRhoLow || rho > tuning::kSecantRhoHigh)
+      return 1.0;
+    return 1.0 / (1.0 - rho);
+  }
+};
+
 // When a run stops early: at a known answer (`arrived`), or stalled outside
 // the solution set while a minimum is known or in a warm start
 // (kStalledRatio).
@@ -935,6 +990,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
   KeptIterate kept;
   Evaluation trial_buffer[2];
   EarlyStop stop{known, run};
+  LastPull last;
   for (int it = 0; it < max_iterations; ++it) {
     if (R.past_deadline()) break;  // the solve's time budget is spent
     a.iterations = it + 1;
@@ -955,8 +1011,9 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     Mat69 A;
     Vec6 r;
     scaled_rows(p, a.ev, &A, &r);
-    const Step st = active_set_step(p, A, r, a.x, x_prev, with_pull, &as, &a.blocking);
+    Step st = active_set_step(p, A, r, a.x, x_prev, with_pull, &as, &a.blocking);
     if (!st.qp.ok) break;
+    if (with_pull && feasible_now) st.secant_factor = last.secant_factor(p, as, st.qp.d_feas + st.qp.d_opt);
     const double step_size = trust_units(p, st.delta);
 #ifdef PCC_SOLVER_TRACE
     std::fprintf(stderr, "it %d res %.3e step %.3e rows %d held %d rel %d pull %d J %.6g\n", it, res0, step_size,
@@ -967,11 +1024,11 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       break;
     const Trial t = globalise(R, as, st, A, r, a, res0, feasible_now, with_pull, trial_buffer);
     if (!t.moved && !(t.res < res0)) break;  // stalled: no trial helps (a cap, not convergence)
+    last.record(with_pull && feasible_now && t.full_pull, t.x - a.x, as);
     const double taken = trust_units(p, t.x - a.x);
     if (t.ev) {  // else the start stays (a damped trial met a floor above the start's residual)
       if (!t.ev->has_jacobian) evaluate(t.x, target, t.ev, true);
-      a.x = t.x;
-      a.ev = *t.ev;
+      a.x = t.x, a.ev = *t.ev;
     }
     if (converged_after_step(R, as, st, t, taken, res0, with_pull, &a)) {
       a.iterations = it + 1;
