@@ -822,8 +822,9 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
       taken = res <= R.feasible_bar && cost_x(p, x_try, R.x_prev) < J0 * (1.0 - tuning::kFeasibleDescent);
     }
     if (!taken) continue;
-    const Trial plain{x_try, trial, res, true, full, ls == 0};
-    return ls == 0 && st.secant_factor != 1.0 ? secant_if_better(R, as, st, a.x, plain, &buffer[free_buffer ^ 1]) : plain;
+    if (ls == 0 && st.secant_factor != 1.0)
+      return secant_if_better(R, as, st, a.x, Trial{x_try, trial, res, true, full, true}, &buffer[free_buffer ^ 1]);
+    return Trial{x_try, trial, res, true, full, ls == 0};
   }
   double damping = tuning::kRegularisationFallback;
   for (int ls = 0; ls < tuning::kDampedTrials; ++ls, damping *= 100.0) {
@@ -928,20 +929,26 @@ bool near_known(const Problem& p, const KnownAnswers& known, const Vec9& x, cons
   return false;
 }
 
-// The last full pull step taken from a feasible point, and its active set
-// (Step::secant_factor).
+// The last full pull step taken from a feasible point, and which limits
+// its active set held (Step::secant_factor).
 struct LastPull {
   Vec9 d = Vec9::Zero();
-  ActiveSet as;
+  Held side[kNumSegments] = {Held::kFree, Held::kFree, Held::kFree};
+  int n_rows = 0;
+  LimitRef rows[tuning::kMaxRows - 6];
   bool valid = false;
-  void record(bool full_pull, const Vec9& step, const ActiveSet& b) {
+  void record(bool full_pull, const Vec9& step, const ActiveSet& as) {
     valid = full_pull;
-    if (valid) d = step, as = b;
+    if (!valid) return;
+    d = step;
+    for (int i = 0; i < kNumSegments; ++i) side[i] = as.length_side[i];
+    n_rows = as.n_rows;
+    for (int k = 0; k < as.n_rows; ++k) rows[k] = as.rows[k].ref;
   }
-  bool same_set(const ActiveSet& b) const {
-    bool same = as.n_rows == b.n_rows;
-    for (int i = 0; i < kNumSegments; ++i) same = same && as.length_side[i] == b.length_side[i];
-    for (int k = 0; same && k < as.n_rows; ++k) same = same_limit(as.rows[k].ref, b.rows[k].ref);
+  bool same_set(const ActiveSet& as) const {
+    bool same = n_rows == as.n_rows;
+    for (int i = 0; i < kNumSegments; ++i) same = same && side[i] == as.length_side[i];
+    for (int k = 0; same && k < n_rows; ++k) same = same_limit(rows[k], as.rows[k].ref);
     return same;
   }
   // 1 / (1 - rho) when step d continues this one at the ratio rho
