@@ -51,6 +51,8 @@ constexpr double kSecantCosine = 0.999;
 constexpr double kSecantRhoMin = 0.5;
 constexpr double kSecantRhoLow = -20.0;   // factor >= 1/21
 constexpr double kSecantRhoHigh = 0.98;   // factor <= 50
+constexpr double kSecantMeritWeight = 4.0;  // mu = this x |lambda| of the pose rows: twice J's multipliers
+                                            // (J has no 1/2, so they are 2 lambda), an exact penalty
 constexpr double kRestoreFrom = 1e-1;           // the full step of a pull this close (scaled residual) is restored,
 constexpr double kRestoreFromShort = 1e-2;      // a shorter trial this close: a run that is not converging (an
                                                 // unreachable target's warm start) restores at most once more per

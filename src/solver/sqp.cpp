@@ -776,9 +776,9 @@ struct Trial {
 // restored onto the solution set: taken instead of `plain` (the full step's
 // accepted trial) when it is feasible there, within every limit (the
 // active-set step's ratio test saw only the plain step), and lower in the
-// merit J + mu res, mu twice J's multipliers of the pose rows (2 lambda: J
-// has no 1/2): both are within the feasibility bar, where J alone rewards
-// the trial that strays further off the solution set.
+// merit J + mu res (tuning::kSecantMeritWeight): both are within the
+// feasibility bar, where J alone rewards the trial that strays further off
+// the solution set.
 Trial secant_if_better(const RunContext& R, const ActiveSet& as, const Step& st, const Vec9& x, const Trial& plain,
                        Evaluation* trial) {
   Vec9 x_try = x + st.secant_factor * (st.qp.d_feas + st.qp.d_opt);
@@ -786,8 +786,9 @@ Trial secant_if_better(const RunContext& R, const ActiveSet& as, const Step& st,
   evaluate(x_try, R.target, trial, false);
   double res = scaled_residual(R.p, *trial);
   if (res > R.feasible_bar && res <= R.p.restore_from) res = restore(R, as, res, &x_try, trial);
-  const double mu = 4.0 * st.qp.lambda.head<6>().norm();
-  const double merit = cost_x(R.p, x_try, R.x_prev) + mu * res, merit_plain = cost_x(R.p, plain.x, R.x_prev) + mu * plain.res;
+  const double mu = tuning::kSecantMeritWeight * st.qp.lambda.head<6>().norm();
+  const double merit = cost_x(R.p, x_try, R.x_prev) + mu * res;
+  const double merit_plain = cost_x(R.p, plain.x, R.x_prev) + mu * plain.res;
   if (res <= R.feasible_bar && merit < merit_plain && violation(R.p, x_try) <= tuning::kWithinLimits)
     return Trial{x_try, trial, res, true, false, false};
   return plain;
