@@ -764,14 +764,6 @@ struct Trial {
   bool full_pull = false;   // the full pull (alpha = 1) was taken, restored or not
 };
 
-// ---- globalise: the full step (alpha = 1) on ordinary tracking steps.
-// Otherwise the pull is halved until a trial meets the residual bar or, from
-// a feasible point, restores to the solution set with lower J (a feasible
-// descent, which converges where the plain Gauss-Newton projection
-// overshoots); if no pull helps, the pure feasibility step is damped
-// Levenberg-Marquardt style (near the straight pose, where A loses rank).
-// Trials after the first skip the Jacobian; the caller computes it once for
-// the trial kept. ----
 // The full pull step from a feasible point scaled by st.secant_factor,
 // restored onto the solution set: taken instead of `plain` (the full step's
 // accepted trial) when it is feasible there, within every limit (the
@@ -794,6 +786,16 @@ Trial secant_if_better(const RunContext& R, const ActiveSet& as, const Step& st,
   return plain;
 }
 
+// ---- globalise: the full step (alpha = 1) on ordinary tracking steps.
+// Otherwise the pull is halved until a trial meets the residual bar or, from
+// a feasible point, restores to the solution set with lower J (a feasible
+// descent, which converges where the plain Gauss-Newton projection
+// overshoots; a full pull that continues the last one linearly is also
+// tried at its secant length, secant_if_better); if no pull helps, the pure
+// feasibility step is damped
+// Levenberg-Marquardt style (near the straight pose, where A loses rank).
+// Trials after the first skip the Jacobian; the caller computes it once for
+// the trial kept. ----
 Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const Mat69& A, const Vec6& r, const Attempt& a,
                 double res0, bool feasible_now, bool with_pull, Evaluation (&buffer)[2]) {
   const Problem& p = R.p;
@@ -954,12 +956,12 @@ struct LastPull {
     for (int k = 0; same && k < n_rows; ++k) same = same_limit(rows[k], as.rows[k].ref);
     return same;
   }
-  // 1 / (1 - rho) when step d continues this one at the ratio rho
+  // 1 / (1 - rho) when `step` continues d at the ratio rho
   // (tuning::kSecant*), else 1.
-  double secant_factor(const Problem& p, const ActiveSet& b, const Vec9& d) const {
+  double secant_factor(const Problem& p, const ActiveSet& b, const Vec9& step) const {
     if (!valid || !same_set(b)) return 1.0;
-    const Vec9 Wd = p.w.cwiseProduct(this->d);
-    const double along = d.dot(Wd), last2 = this->d.dot(Wd), now2 = d.dot(p.w.cwiseProduct(d));
+    const Vec9 Wd = p.w.cwiseProduct(d);
+    const double along = step.dot(Wd), last2 = d.dot(Wd), now2 = step.dot(p.w.cwiseProduct(step));
     if (!(last2 > 0.0 && now2 > 0.0)) return 1.0;
     const double rho = along / last2;
     const bool aligned = std::abs(along) >= tuning::kSecantCosine * std::sqrt(last2 * now2);
