@@ -777,7 +777,7 @@ bool newton_from(const Enumeration& e, const Vec9& x_seed, bool is_member, int* 
 void enumerate_inextensible(const Problem& p, const RootProblems& rp, const Vec9& x_prev, const Frame& goal,
                             int first, int n_samples, int n_seeds, std::int64_t deadline_ns, int max_iterations_total,
                             Roots* roots, int* iterations, Seeds seeds_for, const Vec9* x_start) noexcept {
-  Enumeration e{p,    x_prev,     goal,       deadline_ns, max_iterations_total, seeds_for, true,
+  Enumeration e{p, x_prev, goal, deadline_ns, max_iterations_total, seeds_for, true,
                 rp.relaxed, rp.walker, rp.sampler, make_chart(p, goal)};
   // The first pass of a solve drops a member seed that fails in the chart
   // (newton_from); later passes (no root within the limits yet), solve_all

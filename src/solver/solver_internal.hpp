@@ -45,8 +45,8 @@ constexpr int kDampedTrials = 3;                // then feasibility-only steps, 
 // kSecantCosine) with |rho| at least kSecantRhoMin (faster runs need
 // nothing) and rho within [kSecantRhoLow, kSecantRhoHigh] (beyond, the
 // factor is a noise estimate) is also tried scaled by 1 / (1 - rho), the
-// Newton step along that direction, and taken when that lowers J below the
-// plain step's.
+// Newton step along that direction, and taken when it stays within every
+// limit and lowers the merit J + mu res below the plain step's.
 constexpr double kSecantCosine = 0.999;
 constexpr double kSecantRhoMin = 0.5;
 constexpr double kSecantRhoLow = -20.0;   // factor >= 1/21

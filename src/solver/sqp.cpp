@@ -777,7 +777,7 @@ Trial secant_if_better(const RunContext& R, const ActiveSet& as, const Step& st,
   clamp_to_box(R.p, &x_try);
   evaluate(x_try, R.target, trial, false);
   double res = scaled_residual(R.p, *trial);
-  if (res > R.feasible_bar && res <= R.p.restore_from) res = restore(R, as, res, &x_try, trial);
+  if (res <= R.p.restore_from) res = restore(R, as, res, &x_try, trial);  // no step when already feasible
   const double mu = tuning::kSecantMeritWeight * st.qp.lambda.head<6>().norm();
   const double merit = cost_x(R.p, x_try, R.x_prev) + mu * res;
   const double merit_plain = cost_x(R.p, plain.x, R.x_prev) + mu * plain.res;
@@ -792,8 +792,8 @@ Trial secant_if_better(const RunContext& R, const ActiveSet& as, const Step& st,
 // descent, which converges where the plain Gauss-Newton projection
 // overshoots; a full pull that continues the last one linearly is also
 // tried at its secant length, secant_if_better); if no pull helps, the pure
-// feasibility step is damped
-// Levenberg-Marquardt style (near the straight pose, where A loses rank).
+// feasibility step is damped Levenberg-Marquardt style (near the straight
+// pose, where A loses rank).
 // Trials after the first skip the Jacobian; the caller computes it once for
 // the trial kept. ----
 Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const Mat69& A, const Vec6& r, const Attempt& a,
