@@ -247,13 +247,25 @@ def test_alternating_far_targets_at_1_khz_keep_every_cap_and_end_on_the_last(tmp
     assert err_p <= 1e-9 and err_R <= 1e-9, (err_p, err_R)
 
 
-def stream(d, seq0, n, utime_offset_us=0, rate_hz=1000.0, pose=None):
-    """n targets at rate_hz along a small circle; returns the last seq and pose."""
+def stream(d, seq0, n, utime_offset_us=0, rate_hz=1000.0, pose=None, paced=0):
+    """n targets at rate_hz along a small circle; returns the last seq and pose.
+    The first `paced` are each sent once the daemon has answered the one before
+    (a configuration with its seq) or counted it out of order (a late copy,
+    never acted on): on a busy host a sender that catches up sends several
+    within one tick, and only the newest of them is answered (latest wins)."""
     t0 = time.monotonic()
     for k in range(n):
         a = 2 * math.pi * (seq0 + k) / 2000.0
         p, q = pose or pose_of([(0.3 + 0.1 * math.cos(a), 0.5 * math.sin(a), 0.12), (0.2, 1.0, 0.12), (0.1, 0.0, 0.09)])
+        with d.lock:
+            since = len(d.configs)
+            late_before = d.statuses[-1].targets_out_of_order
         d.send(p, q, seq0 + k, int(time.time() * 1e6) + utime_offset_us)
+        if k < paced:
+            d.wait_for(lambda: any(c.target_seq == seq0 + k for c in d.configs[since:])
+                       or d.statuses[-1].targets_out_of_order > late_before, 10.0,
+                       f"target {seq0 + k} neither answered nor counted out of order")
+            t0 = time.monotonic() - (k + 1) / rate_hz  # the rest of the stream at rate_hz from here
         time.sleep(max(0.0, t0 + (k + 1) / rate_hz - time.monotonic()))
     return seq0 + n - 1, (p, q)
 
@@ -286,12 +298,14 @@ def test_late_copies_restarts_and_clock_steps(tmp_path, daemons):
         assert not any(c.target_seq == old_seq for c in d.configs[n:]), "the late copy was acted on"
     d.wait_for(lambda: d.statuses[-1].targets_out_of_order == before + 1, 2.0, "the late copy was not counted")
 
-    # "Within a few targets": the first answered is at most `allowed` in (a
-    # target may also be superseded by the next within one tick: latest wins).
+    # "Within a few targets": the first answered is at most `allowed` in. The
+    # first `allowed` are paced by the daemon's answers, so that none is
+    # superseded by the next within one tick (latest wins) however busy the
+    # host: what is judged is the daemon's order and clock rules, not timing.
     def followed_within(seq0, n, offset_us, what, allowed):
         with d.lock:
             since = len(d.configs)
-        stream(d, seq0, n, offset_us)
+        stream(d, seq0, n, offset_us, paced=allowed)
         time.sleep(0.05)
         with d.lock:
             seqs = {c.target_seq for c in d.configs[since:] if c.status != configuration_t.STALE_TARGET}
