@@ -584,13 +584,19 @@ TEST(SolverGlobal, ASearchCutBeforeAnyPolishAnswersWithAnExactMember) {
   const Solver solver(m, o);
   auto g = rng(72);
   const int n = std::max(40, cases() / 50);
-  // About 1 in 1 300 of these targets is not answered within 2 iterations
+  // About 1 in 4 000 of these targets is not answered within 2 iterations
   // (the last resorts' member scans answer the rest without one): the draw
   // goes on past n (up to 400 n) until one is, so that the status of a cut
-  // search is checked at every seed (seed 11 drew none in 800).
+  // search is checked at every seed, from generators with every length in
+  // the top tenth of its range, where few members are within the limits
+  // (about 1 in 22 is cut; seed 7 drew none in 16 000 of the first kind).
   int members = 0, refused = 0, drawn = 0;
   for (int i = 0; i < 400 * n && (i < n || refused == 0); ++i, ++drawn) {
-    const Configuration gen = random_configuration(g, m, 0.9);
+    Configuration gen = random_configuration(g, m, 0.9);
+    if (i >= n)
+      for (int k = 0; k < kNumSegments; ++k)
+        gen[k].length = uniform(g, m.segments[k].length_max - 0.1 * (m.segments[k].length_max - m.segments[k].length_min),
+                                m.segments[k].length_max);
     const Configuration prev = random_configuration(g, m, 0.9);
     const TargetPose t = target_of(gen);
     const SolveResult r = solver.solve(t, prev);
