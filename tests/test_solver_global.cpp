@@ -83,7 +83,10 @@ TEST(SolverGlobal, FarJumpsAreSolvedExactlyAndLeastChange) {
     // the 1e-6 bar). An answer costlier than the generator is such a miss
     // too, and counts against the same 1 %: at 15 held-out seeds of 200
     // cases, 7 in 6 000 (4 with 64 family samples, and one at seed 11 that
-    // the stalled-walk rule since found).
+    // the stalled-walk rule since found). Held out (seeds 106-130, full far
+    // jumps): 2 480 / 2 500 (99.2 %). Seeds 106, 110, 112, 113 and 127 have
+    // 2-3 misses and fail this gate, as a 99.2 % rate predicts for 1 seed
+    // in 5 (docs/benchmarks.md, fifteenth session).
     EXPECT_EQ(s.solved, s.n);
     EXPECT_GE(s.minimal, s.n * 99 / 100);
     EXPECT_LE(s.costlier, s.n / 100);
