@@ -597,9 +597,10 @@ TEST(SolverGlobal, ASearchCutBeforeAnyPolishAnswersWithAnExactMember) {
   for (int i = 0; i < 400 * n && (i < n || refused == 0); ++i, ++drawn) {
     Configuration gen = random_configuration(g, m, 0.9);
     if (i >= n)
-      for (int k = 0; k < kNumSegments; ++k)
-        gen[k].length = uniform(g, m.segments[k].length_max - 0.1 * (m.segments[k].length_max - m.segments[k].length_min),
-                                m.segments[k].length_max);
+      for (int k = 0; k < kNumSegments; ++k) {
+        const SegmentLimits& l = m.segments[k];
+        gen[k].length = uniform(g, l.length_max - 0.1 * (l.length_max - l.length_min), l.length_max);
+      }
     const Configuration prev = random_configuration(g, m, 0.9);
     const TargetPose t = target_of(gen);
     const SolveResult r = solver.solve(t, prev);

@@ -257,9 +257,10 @@ def stream(d, seq0, n, utime_offset_us=0, rate_hz=1000.0, pose=None, paced=0):
     for k in range(n):
         a = 2 * math.pi * (seq0 + k) / 2000.0
         p, q = pose or pose_of([(0.3 + 0.1 * math.cos(a), 0.5 * math.sin(a), 0.12), (0.2, 1.0, 0.12), (0.1, 0.0, 0.09)])
-        with d.lock:
-            since = len(d.configs)
-            late_before = d.statuses[-1].targets_out_of_order
+        if k < paced:
+            with d.lock:
+                since = len(d.configs)
+                late_before = d.statuses[-1].targets_out_of_order
         d.send(p, q, seq0 + k, int(time.time() * 1e6) + utime_offset_us)
         if k < paced:
             d.wait_for(lambda: any(c.target_seq == seq0 + k for c in d.configs[since:])
