@@ -314,6 +314,11 @@ TEST(Daemon, ASolveCutByItsBudgetGoesOnOffTheTickAndAnswersAsUnbudgeted) {
   Config cfg = default_config(kUrl);
   cfg.daemon.solve_budget_fraction = 0.005;  // 5 us at 1 kHz: every far jump is cut
   ASSERT_TRUE(cfg.daemon.search_beyond_budget);
+  // The unreachable target's search takes 0.3-1 s in the sanitizer build
+  // beside other work: past target_timeout_s (0.25 s) its refusal would be
+  // published as STALE_TARGET (the stream stopped). Staleness has its own
+  // tests; here no target may age out while its search runs.
+  cfg.daemon.target_timeout_s = 60.0;
   Harness h(kUrl, cfg, false);
   SolverOptions unbudgeted = cfg.solver;
   unbudgeted.time_budget_ns = 0;
