@@ -419,11 +419,15 @@ TEST_F(DaemonProcess, FloodLatestWinsAndTheRateHolds) {
   const double median = windows[windows.size() / 2];
   std::cout << "[pcc] flood: median 0.1 s window " << median << " Hz, lowest " << windows.front() << " Hz, "
             << achieved << " ticks/s over the run, missed ticks " << final.missed_ticks << "; the machine's floor "
-            << probe.median_window_hz() << " Hz\n";
+            << probe.median_window_hz() << " Hz; targets received " << final.targets_received << " of " << seq << "\n";
 #if !defined(PCC_SANITIZE)  // sanitizer builds run several times slower: no timing claims there
   EXPECT_GT(median, probe.gate_hz());
-#endif
+  // The receive thread kept up with the flood (no lock of the tick's held it
+  // up). A throughput claim too: in the sanitizer builds of two test
+  // commands at once the instrumented decoding fell behind, and the kernel
+  // dropped a fifth of the flood (31 543 and 32 333 of 40 000 received).
   EXPECT_GE(statuses.back().targets_received, 0.9 * 40000);
+#endif
   kill(pid, SIGINT);
   EXPECT_EQ(wait_exit(pid, std::chrono::milliseconds(1000)), 0) << slurp(log);
 }
