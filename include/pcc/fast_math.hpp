@@ -81,11 +81,15 @@ inline void fast_sincos(double x, double* sin_x, double* cos_x) noexcept {
   }
 }
 
+// Below this |x| sinc is its series: the next term, x^6 / 5040, is under
+// 2e-22 (exact in double), and sin(x) is not needed.
+constexpr double kSincSeriesBelow = 1e-3;
+
 // sinc(x) = sin(x) / x from s = sin(x) (fast_sincos), for callers that
 // take sin and cos together: sinc()'s value bit for bit, with its series
-// below 1e-3 (the next term, x^6 / 5040, is under 2e-22: exact in double).
+// below kSincSeriesBelow (where s is not read).
 inline double sinc_from_sin(double x, double s) noexcept {
-  if (std::abs(x) < 1e-3) {
+  if (std::abs(x) < kSincSeriesBelow) {
     const double x2 = x * x;
     return 1.0 - x2 / 6.0 * (1.0 - x2 / 20.0);
   }

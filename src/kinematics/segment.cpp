@@ -28,7 +28,7 @@ double wrap_to_pi(double a) {
 
 double sinc(double x) {
   double s = 0.0, c;
-  if (!(std::abs(x) < 1e-3)) detail::fast_sincos(x, &s, &c);  // the series below (detail::sinc_from_sin)
+  if (!(std::abs(x) < detail::kSincSeriesBelow)) detail::fast_sincos(x, &s, &c);  // else sinc_from_sin's series
   return detail::sinc_from_sin(x, s);
 }
 
