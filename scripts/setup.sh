@@ -12,11 +12,13 @@ if [ "${1:-}" = --packages-only ]; then PACKAGES_ONLY=1; shift; fi  # what is in
 PRESET="${1:-release}"
 TARGETS=("${@:2}")
 
-# dpkg-dev: cpack's dpkg-shlibdeps; systemd: systemd-analyze for the unit checks;
-# default-jdk-headless: the Java types jar for lcm-spy and its decode test.
+# dpkg-dev and file: cpack's dpkg-shlibdeps, and the file utility CPackDeb
+# runs to find the ELF files (a bare Debian has neither); systemd:
+# systemd-analyze for the unit checks; default-jdk-headless: the Java types
+# jar for lcm-spy and its decode test.
 APT_PACKAGES=(build-essential cmake ninja-build pkg-config python3-venv
               libeigen3-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev nlohmann-json3-dev
-              dpkg-dev systemd default-jdk-headless iproute2)
+              dpkg-dev file systemd default-jdk-headless iproute2)
 # python3-dev: the headers that the pcc_ik module (python/) builds against.
 # libclang-rt-14-dev: LLVM's FuzzedDataProvider.h, for the fuzz corpus replay
 # tests of the release and sanitizer builds. The fuzz preset builds with clang

@@ -9,6 +9,11 @@ ikd="$1" config="$2"
 ns="pccik-test-$$"
 ip netns add "$ns" 2>/dev/null || { echo "cannot create a network namespace (not root?): skipped"; exit 77; }
 trap 'ip netns del "$ns"' EXIT
+# ip netns exec needs a mount namespace over a root that is a mount point (a
+# chroot's is not): where it cannot enter, the test cannot run here.
+if ! why=$(ip netns exec "$ns" true 2>&1); then
+  echo "cannot enter a network namespace here ($why): skipped"; exit 77
+fi
 # A veth pair with both ends inside the namespace and TEST-NET-2
 # (documentation) addresses: nothing leaves the namespace.
 ip -n "$ns" link set lo up
