@@ -47,6 +47,7 @@ make_bare() {
   # without them PyPI is refused. Where the host has none, nothing is copied.
   if compgen -G "/usr/local/share/ca-certificates/*.crt" >/dev/null; then
     echo "[from-zero] trusting the host's extra CA certificates (the network's proxy)"
+    mkdir -p "$r/usr/local/share/ca-certificates"
     cp /usr/local/share/ca-certificates/*.crt "$r/usr/local/share/ca-certificates/"
     if [ -f /etc/pip.conf ]; then cp /etc/pip.conf "$r/etc/pip.conf"; fi
     chroot "$r" /bin/sh -c 'apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq ca-certificates >/dev/null && update-ca-certificates >/dev/null'
