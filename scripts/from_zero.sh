@@ -5,15 +5,19 @@
 # a clean environment. A maintainer's check, not part of the test command (the
 # test command from nothing takes about 30 minutes on 2 cores): it proves that
 # scripts/main.sh and scripts/test.sh each install everything they need, and
-# that the main job runs again on what the first run left.
-# Usage: scripts/from_zero.sh [--test] [DIR]
+# that the main job runs again on what the first run left; and that the .deb
+# installs with apt on a bare system and runs there.
+# Usage: scripts/from_zero.sh [--test | --deb FILE] [DIR]
 #   DIR: where the bare systems go (default /var/tmp/pcc-ik-bare, made anew)
-#   --test: also scripts/test.sh, in a second bare system
+#   --test: also scripts/test.sh, in a second bare system, then `apt install`
+#           of the .deb that it built, in a third
+#   --deb FILE: only the last: FILE installed with apt in a bare system
 # Needs root, and network access to deb.debian.org and PyPI; installs debootstrap.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-RUN_TESTS=0
+RUN_TESTS=0 DEB=""
 if [ "${1:-}" = --test ]; then RUN_TESTS=1; shift; fi
+if [ "${1:-}" = --deb ]; then DEB="$(realpath "$2")"; shift 2; fi
 DIR="${1:-/var/tmp/pcc-ik-bare}"
 [ "$(id -u)" -eq 0 ] || { echo "from_zero.sh: needs root (debootstrap, chroot)" >&2; exit 2; }
 command -v debootstrap >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y -qq debootstrap >/dev/null
@@ -71,11 +75,39 @@ run() {
   fi
 }
 
+# deb_check FILE: FILE installed with apt (its Depends from Debian) in a bare
+# system without the clone, then what a user runs first: the CLI, the
+# configuration check, and the daemon for a second on the conffile.
+deb_check() {
+  make_bare deb
+  rm -rf "$DIR/deb/root/src"
+  cp "$1" "$DIR/deb/root/"
+  run_in() { chroot "$DIR/deb" /usr/bin/env -i HOME=/root PATH=/usr/sbin:/usr/bin:/sbin:/bin LANG=C.UTF-8 /bin/bash -c "$1"; }
+  local t0=$SECONDS deb="/root/$(basename "$1")"
+  echo "[from-zero] deb: apt-get install $deb"
+  local fk='{"segments": [{"theta": 0.3, "phi": 0.1, "length": 0.12}, {"theta": 0.2, "phi": -1.0, "length": 0.12}, {"theta": 0.1, "phi": 2.0, "length": 0.09}]}'
+  if run_in "apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $deb >/dev/null &&
+      pcc-ik --version && echo '$fk' | pcc-ik fk | grep -q '\"position\"' &&
+      pcc-ikd --config /etc/pcc-ik/pcc-ik.yaml --check-config >/dev/null &&
+      timeout --preserve-status -s TERM 1 pcc-ikd --config /etc/pcc-ik/pcc-ik.yaml --lcm-url memq:// 2>&1 | grep 'stopped after'"; then
+    echo "[from-zero] deb: installed with apt, pcc-ik fk, pcc-ikd --check-config and a run on the conffile: passed in $((SECONDS - t0)) s"
+  else
+    echo "[from-zero] deb: FAILED after $((SECONDS - t0)) s"
+    status=1
+  fi
+}
+
+if [ -n "$DEB" ]; then
+  deb_check "$DEB"
+  exit $status
+fi
 make_bare main
 run main "bash scripts/main.sh"
 run main "bash scripts/main.sh"  # again, on what the first run installed and built
 if ((RUN_TESTS)); then
   make_bare test
   run test "bash scripts/test.sh"
+  built=("$DIR"/test/root/src/pcc-ik/build/package/*.deb)
+  if [ -f "${built[0]}" ]; then deb_check "${built[0]}"; else echo "[from-zero] deb: test.sh built no .deb"; status=1; fi
 fi
 exit $status
