@@ -57,6 +57,12 @@ constexpr double kRestoreFrom = 1e-1;           // the full step of a pull this 
 constexpr double kRestoreFromShort = 1e-2;      // a shorter trial this close: a run that is not converging (an
                                                 // unreachable target's warm start) restores at most once more per
                                                 // iteration than with 1e-2 alone (the tick's worst case)
+// A pull trial from the solution set that is too far off it to restore is
+// followed by one at this share of the alpha where the trial's residual,
+// growing as alpha^2, would meet kRestoreFromShort (when nearer than half):
+// a far jump's walk along the set took three failed trials and 1/8 steps
+// (docs/benchmarks.md, sixteenth session).
+constexpr double kCurvatureTrial = 0.9;
 constexpr int kRestoreSteps = 4;                // ... by at most this many Newton steps
 constexpr double kRegularisation = 1e-14;       // relative to trace: keeps the straight pose's rank-5 A solvable
 constexpr double kRegularisationFallback = 1e-8;

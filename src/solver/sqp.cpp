@@ -787,28 +787,29 @@ Trial secant_if_better(const RunContext& R, const ActiveSet& as, const Step& st,
 }
 
 // ---- globalise: the full step (alpha = 1) on ordinary tracking steps.
-// Otherwise the pull is halved until a trial meets the residual bar or, from
-// a feasible point, restores to the solution set with lower J (a feasible
-// descent, which converges where the plain Gauss-Newton projection
+// Otherwise the pull is shortened until a trial meets the residual bar or,
+// from a feasible point, restores to the solution set with lower J (a
+// feasible descent, which converges where the plain Gauss-Newton projection
 // overshoots; a full pull that continues the last one linearly is also
 // tried at its secant length, secant_if_better); if no pull helps, the pure
 // feasibility step is damped Levenberg-Marquardt style (near the straight
 // pose, where A loses rank).
 // Trials after the first skip the Jacobian; the caller computes it once for
 // the trial kept. ----
-Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const Mat69& A, const Vec6& r, const Attempt& a,
-                double res0, bool feasible_now, bool with_pull, Evaluation (&buffer)[2]) {
+
+// The pull's trials: alpha = 1, then half the last alpha or, from the
+// solution set, less where the residual's growth predicts the restoration
+// bar (kCurvatureTrial). A trial taken (moved), or the start.
+Trial pull_trials(const RunContext& R, const ActiveSet& as, const Step& st, const Attempt& a, double res0,
+                  bool feasible_now, double accept, Evaluation (&buffer)[2]) {
   const Problem& p = R.p;
-  const double accept = feasible_now ? R.feasible_bar : tuning::kResidualDecrease * res0;
   const double J0 = cost_x(p, a.x, R.x_prev);
-  Trial best{a.x, nullptr, res0, false, false};
-  int free_buffer = 0;  // the buffer the next trial is evaluated into (the other may hold the best)
-  Evaluation* trial = &buffer[free_buffer];
+  Evaluation* trial = &buffer[0];
   // A step the ratio test cut to nothing leaves every pull trial at the
   // start, which cannot cut the residual: straight to the damped steps.
   const bool no_step = !feasible_now && res0 > R.floor && st.qp.d_feas.isZero(0.0) && st.qp.d_opt.isZero(0.0);
-  double alpha = 1.0;
-  for (int ls = 0; with_pull && !no_step && ls < tuning::kPullTrials; ++ls, alpha *= 0.5) {
+  double alpha = 1.0, next_alpha = 0.5, res_last = INFINITY;
+  for (int ls = 0; !no_step && ls < tuning::kPullTrials; ++ls, alpha = next_alpha) {
     // A trial with restoration costs up to kRestoreSteps evaluations and
     // QPs: the budget is checked between trials, not only per iteration.
     if (ls > 0 && R.past_deadline()) break;
@@ -820,7 +821,14 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
     clamp_to_box(p, &x_try);
     evaluate(x_try, R.target, trial, ls == 0);
     double res = scaled_residual(p, *trial);
+    next_alpha = 0.5 * alpha;
+    if (feasible_now && res > 0.0)  // the pull is tangent there: the residual grows as alpha^2
+      next_alpha = std::min(next_alpha, alpha * tuning::kCurvatureTrial * std::sqrt(tuning::kRestoreFromShort / res));
     bool taken = res <= std::max(accept, R.floor);
+    // From outside, two trials that fail predict (linearly in alpha) the
+    // residual at alpha = 0: above the bar, no shorter pull meets it.
+    if (!feasible_now && !taken && ls > 0 && 2.0 * res - res_last > std::max(accept, R.floor)) break;
+    res_last = res;
     const bool full = taken && ls == 0;
     if (!taken && feasible_now && res <= (ls == 0 ? p.restore_from : tuning::kRestoreFromShort)) {
       res = restore(R, as, res, &x_try, trial);
@@ -828,9 +836,23 @@ Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const 
     }
     if (!taken) continue;
     if (ls == 0 && st.secant_factor != 1.0)
-      return secant_if_better(R, as, st, a.x, Trial{x_try, trial, res, true, full, true}, &buffer[free_buffer ^ 1]);
+      return secant_if_better(R, as, st, a.x, Trial{x_try, trial, res, true, full, true}, &buffer[1]);
     return Trial{x_try, trial, res, true, full, ls == 0};
   }
+  return Trial{a.x, nullptr, res0, false, false};
+}
+
+Trial globalise(const RunContext& R, const ActiveSet& as, const Step& st, const Mat69& A, const Vec6& r, const Attempt& a,
+                double res0, bool feasible_now, bool with_pull, Evaluation (&buffer)[2]) {
+  const Problem& p = R.p;
+  const double accept = feasible_now ? R.feasible_bar : tuning::kResidualDecrease * res0;
+  if (with_pull) {
+    const Trial t = pull_trials(R, as, st, a, res0, feasible_now, accept, buffer);
+    if (t.moved) return t;
+  }
+  Trial best{a.x, nullptr, res0, false, false};
+  int free_buffer = 0;  // the buffer the next trial is evaluated into (the other may hold the best)
+  Evaluation* trial = &buffer[free_buffer];
   double damping = tuning::kRegularisationFallback;
   for (int ls = 0; ls < tuning::kDampedTrials; ++ls, damping *= 100.0) {
     if (ls > 0 && R.past_deadline()) break;
