@@ -26,7 +26,8 @@ MOUNTED=()
 cleanup() { for r in "${MOUNTED[@]}"; do umount -R "$r" 2>/dev/null || true; done; }
 trap cleanup EXIT
 
-# make_bare NAME: a fresh minbase Debian 12 in DIR/NAME with the clone in /root/src/pcc-ik.
+# make_bare NAME [noclone]: a fresh minbase Debian 12 in DIR/NAME with the
+# clone in /root/src/pcc-ik (none with noclone).
 make_bare() {
   local r="$DIR/$1"
   if [ -e "$r" ]; then
@@ -56,6 +57,7 @@ make_bare() {
     if [ -f /etc/pip.conf ]; then cp /etc/pip.conf "$r/etc/pip.conf"; fi
     chroot "$r" /bin/sh -c 'apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq ca-certificates >/dev/null && update-ca-certificates >/dev/null'
   fi
+  [ "${2:-}" = noclone ] && return
   mkdir -p "$r/root/src"
   git clone -q "$ROOT" "$r/root/src/pcc-ik"
   echo "[from-zero] clone of $(git -C "$ROOT" rev-parse --short HEAD) in $r/root/src/pcc-ik (nothing beside it)"
@@ -79,8 +81,7 @@ run() {
 # system without the clone, then what a user runs first: the CLI, the
 # configuration check, and the daemon for a second on the conffile.
 deb_check() {
-  make_bare deb
-  rm -rf "$DIR/deb/root/src"
+  make_bare deb noclone
   cp "$1" "$DIR/deb/root/"
   run_in() { chroot "$DIR/deb" /usr/bin/env -i HOME=/root PATH=/usr/sbin:/usr/bin:/sbin:/bin LANG=C.UTF-8 /bin/bash -c "$1"; }
   local t0=$SECONDS deb="/root/$(basename "$1")"
