@@ -35,7 +35,7 @@ constexpr double kConvergedStep = 1e-7;         // a feasible iterate whose next
                                                 // units) is taken as the KKT point: the step is O(distance)
 constexpr int kActiveSetPasses = 8;             // add/release rounds per iteration
 constexpr int kMaxRows = 9;                     // 6 pose rows + at most 3 active general limits
-constexpr int kPullTrials = 6;                  // alpha = 1, 1/2, ... 1/32 on the pull
+constexpr int kPullTrials = 6;                  // alpha = 1, then at most half the last, on the pull
 constexpr int kDampedTrials = 3;                // then feasibility-only steps, damping x100 each
 // The secant step: W ignores the constraints' curvature, so near a minimum
 // of a far jump (large multipliers) the pull can converge linearly, each
