@@ -2,8 +2,8 @@
 # The README's set-up from zero: each README command in a bare Debian 12 of
 # its own (debootstrap's minbase: no compiler, no Python, no CMake), with a
 # clone of this repository's HEAD and nothing beside the clone, run as root in
-# a clean environment. A maintainer's check, not part of the test command (the
-# test command from nothing takes about 30 minutes on 2 cores): it proves that
+# a clean environment. A maintainer's check, not part of the test command (all
+# of it, with --test, takes about 26 minutes on 2 cores): it proves that
 # scripts/main.sh and scripts/test.sh each install everything they need, and
 # that the main job runs again on what the first run left; and that the .deb
 # installs with apt on a bare system and runs there.
@@ -15,9 +15,16 @@
 # Needs root, and network access to deb.debian.org and PyPI; installs debootstrap.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+usage() { echo "from_zero.sh: $1 (usage: scripts/from_zero.sh [--test | --deb FILE] [DIR])" >&2; exit 2; }
 RUN_TESTS=0 DEB=""
 if [ "${1:-}" = --test ]; then RUN_TESTS=1; shift; fi
-if [ "${1:-}" = --deb ]; then DEB="$(realpath "$2")"; shift 2; fi
+if [ "${1:-}" = --deb ]; then
+  [ $# -ge 2 ] && [ -f "$2" ] || usage "--deb needs a .deb file"
+  DEB="$(realpath "$2")"
+  shift 2
+fi
+case "${1:-}" in -*) usage "unknown option '$1'" ;; esac
+[ $# -le 1 ] || usage "one DIR at most"
 DIR="${1:-/var/tmp/pcc-ik-bare}"
 [ "$(id -u)" -eq 0 ] || { echo "from_zero.sh: needs root (debootstrap, chroot)" >&2; exit 2; }
 command -v debootstrap >/dev/null || DEBIAN_FRONTEND=noninteractive apt-get install -y -qq debootstrap >/dev/null
@@ -63,13 +70,18 @@ make_bare() {
   echo "[from-zero] clone of $(git -C "$ROOT" rev-parse --short HEAD) in $r/root/src/pcc-ik (nothing beside it)"
 }
 
+# in_bare NAME COMMAND: COMMAND as root in bare system NAME, in an empty environment.
+in_bare() {
+  chroot "$DIR/$1" /usr/bin/env -i HOME=/root PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
+    LANG=C.UTF-8 TERM=dumb /bin/bash -c "$2"
+}
+
 status=0
-# run NAME COMMAND: COMMAND in the clone of bare system NAME, clean environment.
+# run NAME COMMAND: COMMAND in the clone of bare system NAME.
 run() {
   local t0=$SECONDS
   echo "[from-zero] $1: $2"
-  if chroot "$DIR/$1" /usr/bin/env -i HOME=/root PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
-    LANG=C.UTF-8 TERM=dumb /bin/bash -c "cd /root/src/pcc-ik && $2"; then
+  if in_bare "$1" "cd /root/src/pcc-ik && $2"; then
     echo "[from-zero] $1: $2: passed in $((SECONDS - t0)) s"
   else
     echo "[from-zero] $1: $2: FAILED after $((SECONDS - t0)) s"
@@ -83,11 +95,10 @@ run() {
 deb_check() {
   make_bare deb noclone
   cp "$1" "$DIR/deb/root/"
-  run_in() { chroot "$DIR/deb" /usr/bin/env -i HOME=/root PATH=/usr/sbin:/usr/bin:/sbin:/bin LANG=C.UTF-8 /bin/bash -c "$1"; }
   local t0=$SECONDS deb="/root/$(basename "$1")"
   echo "[from-zero] deb: apt-get install $deb"
   local fk='{"segments": [{"theta": 0.3, "phi": 0.1, "length": 0.12}, {"theta": 0.2, "phi": -1.0, "length": 0.12}, {"theta": 0.1, "phi": 2.0, "length": 0.09}]}'
-  if run_in "apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $deb >/dev/null &&
+  if in_bare deb "apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $deb >/dev/null &&
       pcc-ik --version && echo '$fk' | pcc-ik fk | grep -q '\"position\"' &&
       pcc-ikd --config /etc/pcc-ik/pcc-ik.yaml --check-config >/dev/null &&
       timeout --preserve-status -s TERM 1 pcc-ikd --config /etc/pcc-ik/pcc-ik.yaml --lcm-url memq:// 2>&1 | grep 'stopped after'"; then
