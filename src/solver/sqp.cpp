@@ -804,6 +804,7 @@ Trial pull_trials(const RunContext& R, const ActiveSet& as, const Step& st, cons
                   bool feasible_now, double accept, Evaluation (&buffer)[2]) {
   const Problem& p = R.p;
   const double J0 = cost_x(p, a.x, R.x_prev);
+  const double bar = std::max(accept, R.floor);
   Evaluation* trial = &buffer[0];
   // A step the ratio test cut to nothing leaves every pull trial at the
   // start, which cannot cut the residual: straight to the damped steps.
@@ -824,10 +825,10 @@ Trial pull_trials(const RunContext& R, const ActiveSet& as, const Step& st, cons
     next_alpha = 0.5 * alpha;
     if (feasible_now && res > 0.0)  // the pull is tangent there: the residual grows as alpha^2
       next_alpha = std::min(next_alpha, alpha * tuning::kCurvatureTrial * std::sqrt(tuning::kRestoreFromShort / res));
-    bool taken = res <= std::max(accept, R.floor);
+    bool taken = res <= bar;
     // From outside, two trials that fail predict (linearly in alpha) the
     // residual at alpha = 0: above the bar, no shorter pull meets it.
-    if (!feasible_now && !taken && ls > 0 && 2.0 * res - res_last > std::max(accept, R.floor)) break;
+    if (!feasible_now && !taken && ls > 0 && 2.0 * res - res_last > bar) break;
     res_last = res;
     const bool full = taken && ls == 0;
     if (!taken && feasible_now && res <= (ls == 0 ? p.restore_from : tuning::kRestoreFromShort)) {
