@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -301,12 +302,14 @@ void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<J
   int exact = 0, kkt = 0, minimal = 0, n = 0, least_change = 0;
   double ratio = 0.0;
   // Each job is solved kRepeats times: ns keeps the first run's time,
-  // max_of_min is the largest over jobs of the fastest repeat. The host's
-  // stalls (interrupts, a VM's neighbours) hit one repeat, not all, so a
-  // max_ns above the budget with max_of_min_ns within it is the host, not the
-  // solver; both are reported.
+  // max_of_min is the largest over jobs of the fastest repeat. The repeats
+  // are whole passes over the jobs, not back to back: a host stall (an
+  // interrupt, a VM's neighbours; a burst of a millisecond or more) then
+  // hits one repeat of a job, not all three, so a max_ns above the budget
+  // with max_of_min_ns within it is the host, not the solver; both are
+  // reported.
   constexpr int kRepeats = 3;
-  double max_of_min = 0.0;
+  std::vector<std::int64_t> fastest(jobs.size(), std::numeric_limits<std::int64_t>::max());
   for (auto _ : state) {
     for (std::size_t i = 0; i < jobs.size(); ++i) {
       const Job& j = jobs[i];
@@ -314,20 +317,21 @@ void run_jobs(benchmark::State& state, const Solver& solver, const std::vector<J
       least_change += r.status == SolveStatus::kOk && r.cost <= reference[i] * (1 + 1e-4) + 1e-12;
       benchmark::DoNotOptimize(r);
       ns.push_back(static_cast<double>(r.solve_ns));
-      std::int64_t fastest = r.solve_ns;
-      for (int k = 1; k < kRepeats; ++k) {
-        const SolveResult again = solver.solve(j.target, j.previous);
-        benchmark::DoNotOptimize(again);
-        fastest = std::min(fastest, again.solve_ns);
-      }
-      max_of_min = std::max(max_of_min, static_cast<double>(fastest));
+      fastest[i] = std::min(fastest[i], r.solve_ns);
       ++n;
       exact += r.status == SolveStatus::kOk;
       kkt += r.certificate.kkt;
       minimal += r.certificate.minimal;
       if (r.status == SolveStatus::kOk) ratio += r.cost / std::max(1e-12, solver.cost(j.generator, j.previous));
     }
+    for (int k = 1; k < kRepeats; ++k)
+      for (std::size_t i = 0; i < jobs.size(); ++i) {
+        const SolveResult again = solver.solve(jobs[i].target, jobs[i].previous);
+        benchmark::DoNotOptimize(again);
+        fastest[i] = std::min(fastest[i], again.solve_ns);
+      }
   }
+  const double max_of_min = static_cast<double>(*std::max_element(fastest.begin(), fastest.end()));
   timing_counters(state, ns);
   state.counters["max_of_min3_ns"] = max_of_min;
   state.counters["exact_share"] = double(exact) / n;
