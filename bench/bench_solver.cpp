@@ -97,23 +97,33 @@ const Stream& stream() {
   return s;
 }
 
-// The strongest generic baseline a user would write: Levenberg-Marquardt on
-// the nine parameters, warm-started, with the same analytic Jacobian and
-// adaptive damping (lambda shrinks x0.3 on an accepted step, grows x10 on a
-// rejected one, Nielsen style), until 1e-9 m / 1e-9 rad or 200 iterations.
-// It works in bending coordinates (the favourable choice: (theta, phi) are
-// singular at the straight pose) and keeps to the limits: a variable on its
-// bound that the step pushes outward is frozen for that step, then the
-// result is clamped (plain clamping stalled on 43 % of the stream at about
-// 4e-9 m, once the minimum-norm steps had drifted a length onto its bound).
-// It finds *an* exact configuration, not the least-change one.
+// Generic baselines a user would write, warm-started from the previous
+// answer, with the same analytic Jacobian, in bending coordinates (the
+// favourable choice: (theta, phi) are singular at the straight pose), until
+// 1e-9 m / 1e-9 rad or 200 iterations. Both keep to the limits the same way:
+// a variable on its bound that the step pushes outward is frozen for that
+// step (its Jacobian column dropped, or theta_max's radial direction
+// projected out) and the step solved again, then the result is clamped.
+// (Plain clamping stalled on 43 % of the stream at about 4e-9 m, once the
+// minimum-norm steps had drifted a length onto its bound: a clamped step is
+// no descent.) Each finds *an* exact configuration, not the least-change one.
+//  - Damped least squares (Wampler; Nakamura and Hanafusa): the step
+//    J^T (J J^T + lambda^2 I)^-1 e with a fixed damping lambda = 0.01, taken
+//    every iteration. The textbook form and this benchmark's first baseline
+//    (issue #22's "DLS baseline").
+//  - Levenberg-Marquardt: the same step with adaptive damping (lambda
+//    shrinks x0.3 on an accepted step, grows x10 on a rejected one, Nielsen
+//    style, scaled by the diagonal of J J^T), a step taken only when it
+//    lowers |e|: the strongest generic baseline, quadratic near a root.
 struct BaselineResult {
   Configuration q;
   bool exact;
   int iterations;
 };
 
-BaselineResult lm_solve(const TargetPose& t, const Configuration& prev, const RobotModel& m) {
+enum class Damping : std::uint8_t { kFixed, kAdaptive };
+
+BaselineResult baseline_solve(const TargetPose& t, const Configuration& prev, const RobotModel& m, Damping damping) {
   BendingVector9 x = to_bending_vector(prev);
   const Mat3 R_goal = t.q_BT.toRotationMatrix();
   Jacobian69 J;
@@ -131,8 +141,9 @@ BaselineResult lm_solve(const TargetPose& t, const Configuration& prev, const Ro
       if (th > l.theta_max) xs->segment<2>(3 * i) *= l.theta_max / th;
     }
   };
+  constexpr double kDlsDamping = 1e-2;  // lambda of the fixed-damping DLS
   Eigen::Matrix<double, 6, 1> e = error(x, &J);
-  double lambda = 1e-6;
+  double lambda = 1e-6;  // Levenberg-Marquardt's, relative to diag(J J^T)
   int it = 0;
   bool exact = false;
   for (; it < 200; ++it) {
@@ -140,15 +151,14 @@ BaselineResult lm_solve(const TargetPose& t, const Configuration& prev, const Ro
       exact = true;
       break;
     }
-    // A variable on its bound whose step points out of the box is frozen
-    // (its column dropped, or theta_max's radial direction projected out)
-    // and the step solved again: a clamped step is no descent, and plain
-    // clamping stalls there (the damping only grows).
     Jacobian69 Jf = J;
     BendingVector9 x_try;
     for (int round = 0; round < 4; ++round) {
       Eigen::Matrix<double, 6, 6> A = Jf * Jf.transpose();
-      A.diagonal().array() += lambda * (1.0 + A.diagonal().array());
+      if (damping == Damping::kFixed)
+        A.diagonal().array() += kDlsDamping * kDlsDamping;
+      else
+        A.diagonal().array() += lambda * (1.0 + A.diagonal().array());
       const BendingVector9 dx = Jf.transpose() * A.ldlt().solve(e);
       x_try = x + dx;
       bool frozen = false;
@@ -170,7 +180,7 @@ BaselineResult lm_solve(const TargetPose& t, const Configuration& prev, const Ro
     clamp(&x_try);
     Jacobian69 J_try;
     const Eigen::Matrix<double, 6, 1> e_try = error(x_try, &J_try);
-    if (e_try.squaredNorm() < e.squaredNorm()) {
+    if (damping == Damping::kFixed || e_try.squaredNorm() < e.squaredNorm()) {
       x = x_try, e = e_try, J = J_try;
       lambda = std::max(1e-12, lambda * 0.3);
     } else {
@@ -241,10 +251,18 @@ void BM_MinimalChangeSolvePredicted(benchmark::State& state) {
 }
 BENCHMARK(BM_MinimalChangeSolvePredicted)->Unit(benchmark::kMillisecond);
 
+void BM_DampedLeastSquaresBaseline(benchmark::State& state) {
+  const RobotModel m = default_model();
+  run_stream(state, [&](const TargetPose& t, const Configuration& prev, const Configuration&, const Configuration&) {
+    return baseline_solve(t, prev, m, Damping::kFixed);
+  });
+}
+BENCHMARK(BM_DampedLeastSquaresBaseline)->Unit(benchmark::kMillisecond);
+
 void BM_LevenbergMarquardtBaseline(benchmark::State& state) {
   const RobotModel m = default_model();
   run_stream(state, [&](const TargetPose& t, const Configuration& prev, const Configuration&, const Configuration&) {
-    return lm_solve(t, prev, m);
+    return baseline_solve(t, prev, m, Damping::kAdaptive);
   });
 }
 BENCHMARK(BM_LevenbergMarquardtBaseline)->Unit(benchmark::kMillisecond);
