@@ -12,7 +12,6 @@
 // remaining unknowns, solved in the least-squares sense by Levenberg-Marquardt.
 // At an isolated corner the system is overdetermined but consistent, and
 // Gauss-Newton converges to it quadratically.
-#include <Eigen/Cholesky>
 #include <Eigen/QR>
 
 #include <algorithm>
@@ -21,6 +20,7 @@
 #include <pcc/segment.hpp>
 
 #include "global.hpp"
+#include "ldlt.hpp"
 
 namespace pcc::detail {
 
@@ -101,6 +101,22 @@ Vec9 moved(const Vec9& x, const Pins& pins, const Eigen::Matrix<double, 9, 1>& d
   return y;
 }
 
+// The damped step -(N + mu diag(N))^-1 g of the first n unknowns:
+// Marquardt's scaling, and identity on the unused ones so the fixed-size
+// system stays regular (and positive definite: N is A^T A). False when the
+// factorisation finds it is not (rounding).
+bool marquardt_step(const double (&N)[9][9], const Eigen::Matrix<double, 9, 1>& g, int n, double mu,
+                    Eigen::Matrix<double, 9, 1>* d) {
+  double M[9][9], L[9][9], inv_d[9], z[9];
+  std::copy(&N[0][0], &N[0][0] + 81, &M[0][0]);
+  for (int k = 0; k < 9; ++k) M[k][k] = k < n ? N[k][k] * (1.0 + mu) + tuning::kRegularisation : 1.0;
+  if (!ldlt<9>(M, 0.0, L, inv_d)) return false;
+  for (int k = 0; k < 9; ++k) z[k] = -g(k);
+  ldlt_solve<9>(L, inv_d, z);
+  *d = Eigen::Map<const Eigen::Matrix<double, 9, 1>>(z);
+  return true;
+}
+
 double scaled_error(const Problem& p, const Evaluation& ev) {
   return ev.r.head<3>().norm() * p.row_scale + ev.r.tail<3>().norm();
 }
@@ -124,19 +140,23 @@ Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, cons
     if (exact_within(ev.position_error, ev.orientation_error, p.tol_position, p.tol_orientation)) break;
     const int n = tangent_map(p, x, pins, &T, &trust);
     if (n == 0) break;
-    Eigen::Matrix<double, 6, 9> A = ev.A * T;  // unused columns are zero
+    // Coefficient-wise products: at 6 x 9 x 9 Eigen would take its general
+    // blocked product, several times slower at this size.
+    Eigen::Matrix<double, 6, 9> A = ev.A.lazyProduct(T);  // unused columns are zero
     Vec6 r = ev.r;
     A.topRows<3>() *= p.row_scale;
     r.head<3>() *= p.row_scale;
-    Eigen::Matrix<double, 9, 9> N = A.transpose() * A;
+    double N[9][9] = {};  // A^T A, lower triangle (the factorisation reads no more)
+    for (int j = 0; j < 9; ++j)
+      for (int i = j; i < 9; ++i) N[i][j] = A.col(i).dot(A.col(j));
     const Eigen::Matrix<double, 9, 1> g = A.transpose() * r;
     bool accepted = false;
     while (!accepted && mu <= tuning::kPinnedDampingMax) {
-      // Marquardt's scaling (mu times the diagonal), and identity on the
-      // unused columns so the fixed-size system stays regular.
-      Eigen::Matrix<double, 9, 9> M = N;
-      for (int k = 0; k < 9; ++k) M(k, k) = k < n ? N(k, k) * (1.0 + mu) + tuning::kRegularisation : 1.0;
-      Eigen::Matrix<double, 9, 1> d = -M.ldlt().solve(g);
+      Eigen::Matrix<double, 9, 1> d;
+      if (!marquardt_step(N, g, n, mu, &d)) {
+        mu *= 10.0;
+        continue;
+      }
       const double size = d.cwiseQuotient(trust).head(n).cwiseAbs().maxCoeff();  // the SQP's trust region
       if (size > 1.0) d /= size;
       Vec9 y = moved(x, pins, d);

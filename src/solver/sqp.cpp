@@ -31,6 +31,7 @@
 #endif
 #include <type_traits>
 
+#include "ldlt.hpp"
 #include "solver_internal.hpp"
 
 namespace pcc::detail {
@@ -171,17 +172,6 @@ struct ActiveSet {
   }
 };
 
-// The QP's loops run over compile-time sizes (6..9): fully unrolled, their
-// small arrays stay in registers (rolled, GCC keeps them in memory and the
-// factorisation stalls on store-to-load forwarding; about 35 % slower).
-#if defined(__clang__)
-#define PCC_UNROLL _Pragma("unroll")
-#elif defined(__GNUC__)
-#define PCC_UNROLL _Pragma("GCC unroll 9")
-#else
-#define PCC_UNROLL
-#endif
-
 // The equality-constrained QP of one active set: the two step parts and the
 // multipliers of the rows (lambda_e + pull * lambda_y), in C's row order.
 struct QpStep {
@@ -191,61 +181,6 @@ struct QpStep {
   Vec9 CtLambda = Vec9::Zero();  // C^T lambda (for held-length multipliers)
   bool ok = false;
 };
-
-// LDL^T factor (L unit lower, with the inverse of D) of the N x N symmetric
-// positive definite M + reg I, from M's lower triangle; unrolled for the
-// fixed N (Eigen's LLT goes through dynamic blocks and costs several times
-// more at these sizes), and without Cholesky's square roots: one division
-// per column on the dependency chain. False when M + reg I is not positive
-// definite.
-template <int N>
-bool ldlt(const double (&M)[N][N], double reg, double (&L)[N][N], double (&inv_d)[N]) {
-  double D[N];
-  PCC_UNROLL
-  for (int j = 0; j < N; ++j) {
-    double v[N];  // L(j, k) d_k
-    double d = M[j][j] + reg;
-    PCC_UNROLL
-    for (int k = 0; k < j; ++k) {
-      v[k] = L[j][k] * D[k];
-      d -= L[j][k] * v[k];
-    }
-    if (!(d > 0.0)) return false;
-    const double inv = 1.0 / d;
-    D[j] = d;
-    inv_d[j] = inv;
-    PCC_UNROLL
-    for (int i = j + 1; i < N; ++i) {
-      double m = M[i][j];
-      PCC_UNROLL
-      for (int k = 0; k < j; ++k) m -= L[i][k] * v[k];
-      L[i][j] = m * inv;
-    }
-  }
-  return true;
-}
-
-// Solves (L D L^T) z = b in place (two right-hand sides are two calls side
-// by side: their dependency chains overlap).
-template <int N>
-void ldlt_solve(const double (&L)[N][N], const double (&inv_d)[N], double (&z)[N]) {
-  PCC_UNROLL
-  for (int i = 0; i < N; ++i) {
-    double a = z[i];
-    PCC_UNROLL
-    for (int k = 0; k < i; ++k) a -= L[i][k] * z[k];
-    z[i] = a;
-  }
-  PCC_UNROLL
-  for (int i = 0; i < N; ++i) z[i] *= inv_d[i];
-  PCC_UNROLL
-  for (int i = N - 1; i >= 0; --i) {
-    double a = z[i];
-    PCC_UNROLL
-    for (int k = i + 1; k < N; ++k) a -= L[k][i] * z[k];
-    z[i] = a;
-  }
-}
 
 // Ct = C^T (9 x N): each constraint row is a contiguous column, so every
 // product below is a contiguous dot or axpy of 9. y is null for the
@@ -994,19 +929,25 @@ struct LastPull {
   }
 };
 
-// When a run stops early: at a known answer (`arrived`), or stalled outside
-// the solution set while a minimum is known or in a warm start
-// (kStalledRatio).
+// When a run stops early: at a known answer (`arrived`), or off the
+// solution set while a minimum is known (or in a warm start) with its
+// residual stalled (kStalledRatio), or, a minimum known, falling too slowly
+// to reach kOutrunBar in the iterations it has left.
 struct EarlyStop {
   const KnownAnswers& known;
   Run run;
   double res_last = INFINITY;
   int slow = 0;
-  bool stalled(double res0, bool feasible_now) {
+  int outside = 0;  // iterations in a row off the solution set
+  bool stalled(double res0, bool feasible_now, int iterations_left) {
     const bool slower = !feasible_now && res0 > tuning::kStalledFloor && res0 > tuning::kStalledRatio * res_last;
     slow = slower ? slow + 1 : 0;
+    const double rate = res0 / res_last;
+    outside = feasible_now ? 0 : outside + 1;
     res_last = res0;
-    return (known.has_minimum() || run == Run::kWarmStart) && slow >= tuning::kStalledIterations;
+    if ((known.has_minimum() || run == Run::kWarmStart) && slow >= tuning::kStalledIterations) return true;
+    return known.has_minimum() && outside > tuning::kOutrunAfter && rate < 1.0 &&
+           res0 * std::pow(rate, iterations_left) > tuning::kOutrunBar;
   }
 };
 
@@ -1035,7 +976,7 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
       a.arrived = true;
       break;
     }
-    if (stop.stalled(res0, feasible_now)) break;
+    if (stop.stalled(res0, feasible_now, max_iterations - it)) break;
     kept.offer(p, a.x, a.ev, x_prev);
     const bool exact_now = exact_at(a.ev, p.tol_position, p.tol_orientation);
     if (exact_now && it == 0 && a.x == x_prev) {
