@@ -197,7 +197,7 @@ constexpr double kStalledFloor = 1e-3;
 // after kOutrunRates rates, stops: walks in from outside crawling at a
 // corner (zero-length QP steps, damped steps at 0.8-0.98 a step) ran to
 // their cap. The slowest extensible far jump of bench_solver lost 20 % of
-// its instructions, and no answer of 6 100 far jumps changed
+// its instructions, and no answer of 2 400 far jumps changed
 // (docs/benchmarks.md, seventeenth session).
 constexpr double kOutrunBar = 1e-1;
 constexpr int kOutrunAfter = 2;
