@@ -53,6 +53,15 @@ constexpr double kSecantRhoLow = -20.0;   // factor >= 1/21
 constexpr double kSecantRhoHigh = 0.98;   // factor <= 50
 constexpr double kSecantMeritWeight = 4.0;  // mu = this x |lambda| of the pose rows: twice J's multipliers
                                             // (J has no 1/2, so they are 2 lambda), an exact penalty
+// A pull step on the solution set along the last one (W-metric cosine
+// above kHeadingCosine, ratio rho in (0, kSecantRhoHigh]) predicts where
+// the run ends: its steps summed, 1 / (1 - rho) times this one. A run whose
+// end so predicted is within kDescendingInto of a known minimum with J no
+// lower stops there (`arrived`): polishes crept into the best answer's
+// basin for their whole cap (docs/benchmarks.md, seventeenth session).
+// 0.999 (the secant step's) saved 144 k instructions of the slowest such
+// far jump, 0.99 186 k.
+constexpr double kHeadingCosine = 0.99;
 constexpr double kRestoreFrom = 1e-1;           // the full step of a pull this close (scaled residual) is restored,
 constexpr double kRestoreFromShort = 1e-2;      // a shorter trial this close: a run that is not converging (an
                                                 // unreachable target's warm start) restores at most once more per

@@ -927,7 +927,56 @@ struct LastPull {
       return 1.0;
     return 1.0 / (1.0 - rho);
   }
+  // 1 / (1 - rho) when `step` continues d (same set, W-metric cosine above
+  // kHeadingCosine) at a ratio rho in (0, kSecantRhoHigh]: the run's steps
+  // then sum to that many times `step`. Else 0.
+  double heading_factor(const Problem& p, const ActiveSet& b, const Vec9& step) const {
+    if (!valid || !same_set(b)) return 0.0;
+    const Vec9 Wd = p.w.cwiseProduct(d);
+    const double along = step.dot(Wd), last2 = d.dot(Wd), now2 = step.dot(p.w.cwiseProduct(step));
+    if (!(last2 > 0.0 && now2 > 0.0)) return 0.0;
+    const double rho = along / last2;
+    const bool aligned = along >= tuning::kHeadingCosine * std::sqrt(last2 * now2);
+    return aligned && rho > 0.0 && rho <= tuning::kSecantRhoHigh ? 1.0 / (1.0 - rho) : 0.0;
+  }
 };
+
+// A run on the solution set converging linearly (LastPull::heading_factor)
+// whose steps, summed, end within kDescendingInto of a known minimum with J
+// no higher than here: it would arrive there (docs/benchmarks.md,
+// seventeenth session).
+bool heads_into_known(const Problem& p, const KnownAnswers& known, const LastPull& last, const ActiveSet& as,
+                      const Vec9& x, const Vec9& step, const Vec9& x_prev) {
+  if (!known.has_minimum()) return false;
+  const double f = last.heading_factor(p, as, step);
+  if (!(f > 0.0)) return false;
+  const Vec9 x_end = x + f * step;
+  const double J = cost_x(p, x, x_prev);
+  for (int k = 0; k < known.count; ++k)
+    if (J >= known.cost[k] && trust_units(p, x_end - known.x[k]) <= tuning::kDescendingInto) return true;
+  return false;
+}
+
+// A pull step from the solution set: true when the run heads into a known
+// minimum (it has arrived); else st's secant factor for its full step.
+bool pull_on_the_set(const Problem& p, const KnownAnswers& known, const LastPull& last, const ActiveSet& as,
+                     const Vec9& x, const Vec9& x_prev, Step* st) {
+  const Vec9 full = st->qp.d_feas + st->qp.d_opt;
+  if (heads_into_known(p, known, last, as, x, full, x_prev)) return true;
+  st->secant_factor = last.secant_factor(p, as, full);
+  return false;
+}
+
+// One line per SQP iteration on stderr in a -DPCC_SOLVER_TRACE build.
+void trace_iteration([[maybe_unused]] const Problem& p, [[maybe_unused]] int it, [[maybe_unused]] double res0,
+                     [[maybe_unused]] double step_size, [[maybe_unused]] const ActiveSet& as,
+                     [[maybe_unused]] const Step& st, [[maybe_unused]] bool with_pull,
+                     [[maybe_unused]] const Vec9& x, [[maybe_unused]] const Vec9& x_prev) {
+#ifdef PCC_SOLVER_TRACE
+  std::fprintf(stderr, "it %d res %.3e step %.3e rows %d held %d rel %d pull %d J %.6g\n", it, res0, step_size,
+               as.n_rows, as.held(), st.released_any, with_pull, cost_x(p, x, x_prev));
+#endif
+}
 
 // When a run stops early: at a known answer (`arrived`), or off the
 // solution set while a minimum is known (or in a warm start) with its
@@ -989,12 +1038,10 @@ Attempt sqp_solve(const Problem& p, const Vec9& x_prev, const Vec9& x0, const Fr
     scaled_rows(p, a.ev, &A, &r);
     Step st = active_set_step(p, A, r, a.x, x_prev, with_pull, &as, &a.blocking);
     if (!st.qp.ok) break;
-    if (with_pull && feasible_now) st.secant_factor = last.secant_factor(p, as, st.qp.d_feas + st.qp.d_opt);
+    a.arrived = with_pull && feasible_now && pull_on_the_set(p, known, last, as, a.x, x_prev, &st);
+    if (a.arrived) break;
     const double step_size = trust_units(p, st.delta);
-#ifdef PCC_SOLVER_TRACE
-    std::fprintf(stderr, "it %d res %.3e step %.3e rows %d held %d rel %d pull %d J %.6g\n", it, res0, step_size,
-                 as.n_rows, as.held(), st.released_any, with_pull, cost_x(p, a.x, x_prev));
-#endif
+    trace_iteration(p, it, res0, step_size, as, st, with_pull, a.x, x_prev);
     if (with_pull && !st.released_any && step_size < tuning::kConvergedStep &&
         converged_at_step(R, as, st, res0, exact_now, &a))
       break;
