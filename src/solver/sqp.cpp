@@ -914,29 +914,37 @@ struct LastPull {
     for (int k = 0; same && k < n_rows; ++k) same = same_limit(rows[k], as.rows[k].ref);
     return same;
   }
+  // How `step` continues d in the W metric: along = <step, d>_W, their
+  // norms' product, rho = along / |d|^2. False for another active set or
+  // a zero step.
+  bool continues(const Problem& p, const ActiveSet& b, const Vec9& step, double* along, double* norms,
+                 double* rho) const {
+    if (!valid || !same_set(b)) return false;
+    const Vec9 Wd = p.w.cwiseProduct(d);
+    const double last2 = d.dot(Wd), now2 = step.dot(p.w.cwiseProduct(step));
+    if (!(last2 > 0.0 && now2 > 0.0)) return false;
+    *along = step.dot(Wd);
+    *norms = std::sqrt(last2 * now2);
+    *rho = *along / last2;
+    return true;
+  }
   // 1 / (1 - rho) when `step` continues d at the ratio rho
   // (tuning::kSecant*), else 1.
   double secant_factor(const Problem& p, const ActiveSet& b, const Vec9& step) const {
-    if (!valid || !same_set(b)) return 1.0;
-    const Vec9 Wd = p.w.cwiseProduct(d);
-    const double along = step.dot(Wd), last2 = d.dot(Wd), now2 = step.dot(p.w.cwiseProduct(step));
-    if (!(last2 > 0.0 && now2 > 0.0)) return 1.0;
-    const double rho = along / last2;
-    const bool aligned = std::abs(along) >= tuning::kSecantCosine * std::sqrt(last2 * now2);
+    double along, norms, rho;
+    if (!continues(p, b, step, &along, &norms, &rho)) return 1.0;
+    const bool aligned = std::abs(along) >= tuning::kSecantCosine * norms;
     if (!aligned || std::abs(rho) < tuning::kSecantRhoMin || rho < tuning::kSecantRhoLow || rho > tuning::kSecantRhoHigh)
       return 1.0;
     return 1.0 / (1.0 - rho);
   }
-  // 1 / (1 - rho) when `step` continues d (same set, W-metric cosine above
+  // 1 / (1 - rho) when `step` continues d (W-metric cosine above
   // kHeadingCosine) at a ratio rho in (0, kSecantRhoHigh]: the run's steps
   // then sum to that many times `step`. Else 0.
   double heading_factor(const Problem& p, const ActiveSet& b, const Vec9& step) const {
-    if (!valid || !same_set(b)) return 0.0;
-    const Vec9 Wd = p.w.cwiseProduct(d);
-    const double along = step.dot(Wd), last2 = d.dot(Wd), now2 = step.dot(p.w.cwiseProduct(step));
-    if (!(last2 > 0.0 && now2 > 0.0)) return 0.0;
-    const double rho = along / last2;
-    const bool aligned = along >= tuning::kHeadingCosine * std::sqrt(last2 * now2);
+    double along, norms, rho;
+    if (!continues(p, b, step, &along, &norms, &rho)) return 0.0;
+    const bool aligned = along >= tuning::kHeadingCosine * norms;
     return aligned && rho > 0.0 && rho <= tuning::kSecantRhoHigh ? 1.0 / (1.0 - rho) : 0.0;
   }
 };
