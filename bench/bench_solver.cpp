@@ -180,7 +180,9 @@ BaselineResult baseline_solve(const TargetPose& t, const Configuration& prev, co
     clamp(&x_try);
     Jacobian69 J_try;
     const Eigen::Matrix<double, 6, 1> e_try = error(x_try, &J_try);
-    if (damping == Damping::kFixed || e_try.squaredNorm() < e.squaredNorm()) {
+    if (damping == Damping::kFixed) {  // every step taken
+      x = x_try, e = e_try, J = J_try;
+    } else if (e_try.squaredNorm() < e.squaredNorm()) {
       x = x_try, e = e_try, J = J_try;
       lambda = std::max(1e-12, lambda * 0.3);
     } else {

@@ -201,14 +201,14 @@ constexpr double kStalledRatio = 0.95;
 constexpr int kStalledIterations = 3;
 constexpr double kStalledFloor = 1e-3;
 // A run off the solution set, a converged answer known, whose residual
-// would still be above kOutrunBar (kRestoreFrom: where the restoration
-// takes over) after its remaining iterations at its last rate, judged
-// after kOutrunRates rates, stops: walks in from outside crawling at a
-// corner (zero-length QP steps, damped steps at 0.8-0.98 a step) ran to
-// their cap. The slowest extensible far jump of bench_solver lost 20 % of
-// its instructions, and no answer of 2 400 far jumps changed
-// (docs/benchmarks.md, seventeenth session).
-constexpr double kOutrunBar = 1e-1;
+// would still be above kOutrunBar (where the full step's restoration takes
+// over) after its remaining iterations at its last rate, judged once it has
+// been off the set for more than kOutrunAfter iterations, stops: walks in
+// from outside crawling at a corner (zero-length QP steps, damped steps at
+// 0.8-0.98 a step) ran to their cap. The slowest extensible far jump of
+// bench_solver lost 20 % of its instructions, and no answer of 2 400 far
+// jumps changed (docs/benchmarks.md, seventeenth session).
+constexpr double kOutrunBar = kRestoreFrom;
 constexpr int kOutrunAfter = 2;
 constexpr double kStraightSnap_rad = 1e-3;      // a root's segment bent below this is tried straight (global.cpp add_root)
 constexpr double kSameSolution = 1e-6;          // two roots closer than this (max-norm of x) are one
