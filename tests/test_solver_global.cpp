@@ -1032,5 +1032,26 @@ TEST(SolverGlobal, InextensibleNearHalfTurnsClosingALoopAreFound) {
   expect_in_limit_target_solved(solver, generator, c.robot.initial, 0);
 }
 
+// The same robot with segments 2 and 3 exactly on theta_max (seed 80 of the
+// study, target 17365, from a far previous configuration): a corner of two
+// on theta_max. The corner scan reads a curve point's lengths off the
+// position; with every length fixed it cannot, so every point was within
+// the limits by their violation alone and the walks started from arbitrary
+// ones. Its points are ranked by their position miss too (curve_score in
+// corner.cpp).
+TEST(SolverGlobal, InextensibleLoopOnTwoThetaMaxIsFoundByItsPositionMiss) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
+  SolverOptions o = c.solver;
+  o.max_total_iterations = 1 << 20;
+  const Solver solver(c.robot, o, c.actuators);
+  const Configuration generator = {{{2.4486821620002068, -0.44362827999935739, 0.1},
+                                    {3.1415899999999999, 1.5049534465080727, 0.1},
+                                    {3.1415899999999999, 1.4926500042108701, 0.1}}};
+  const Configuration previous = {{{2.8816255680469967, 0.017448571191334583, 0.1},
+                                   {1.4230377954642563, -0.59641566239875043, 0.1},
+                                   {1.9494121047882769, -2.4526467900858719, 0.1}}};
+  expect_in_limit_target_solved(solver, generator, previous, 0);
+}
+
 }  // namespace
 }  // namespace pcc::test

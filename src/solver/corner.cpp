@@ -372,6 +372,20 @@ int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& go
 // position. Points of the curves nearest the limits seed the pinned walk.
 namespace {
 
+// How near a curve point is to a solution within the limits: its
+// violation, plus, where the robot fixes a length (lengths_for() then fits
+// the position in the least-squares sense), its position miss in the pose
+// rows' scale (1 / reach). With every length fixed the violation is zero
+// all along the curves and ranks nothing: two half-turns on theta_max
+// closing a loop were refused (bench/robots/half_turns.yaml).
+double curve_score(const Problem& p, const Frame& goal, const Vec9& x) {
+  const double v = violation(p, x);
+  if (!(p.fixed_length[0] || p.fixed_length[1] || p.fixed_length[2])) return v;
+  Evaluation ev;
+  evaluate(x, goal, &ev, false);
+  return v + ev.position_error * p.row_scale;
+}
+
 // The two segments on theta_max when segment f is free (a < b).
 struct OnThetaMax {
   int a, b;
@@ -433,7 +447,7 @@ void scan_row(const Problem& p, const Frame& goal, int f, double phi_b, Best<tun
     prev = now;
     if (!crossing) continue;
     const Vec9 x = on_two_theta_max(p, goal, f, bisect_to_curve(p, goal.R, f, phi_a - h, phi_a, phi_b, lo_value), phi_b);
-    if (x.allFinite()) nearest->offer(x, violation(p, x));
+    if (x.allFinite()) nearest->offer(x, curve_score(p, goal, x));
   }
 }
 
@@ -462,20 +476,20 @@ int free_segment(const Problem& p, const Vec9& x) {
 }
 
 // The seed's curve searched between its grid rows (phi_b within half a row
-// of the seed's) for its point of least violation, by golden section: where
-// every length is on a bound the only solution within the limits is one
-// point of the curve, which no row passes through.
+// of the seed's) for its point of least curve_score(), by golden section:
+// where every length is on a bound (or fixed) the only solution within the
+// limits is one point of the curve, which no row passes through.
 Vec9 least_violation_on_curve(const Problem& p, const Frame& goal, const Vec9& seed, std::int64_t deadline_ns) {
   constexpr double h = kGridStep, kGolden = 0.6180339887498949;
   const int f = free_segment(p, seed);
   const auto [a, b] = on_theta_max(f);
   const double phi_a0 = std::atan2(seed(3 * a + 1), seed(3 * a)), phi_b0 = std::atan2(seed(3 * b + 1), seed(3 * b));
   Vec9 best = seed;
-  double v_best = violation(p, seed);
+  double v_best = curve_score(p, goal, seed);
   auto value = [&](double phi_b) -> double {
     Vec9 x;
     if (!curve_point(p, goal, f, phi_a0, phi_b, &x)) return INFINITY;
-    const double v = violation(p, x);
+    const double v = curve_score(p, goal, x);
     if (v < v_best) best = x, v_best = v;
     return v;
   };
@@ -516,7 +530,7 @@ void corner_two_on_theta_max(const Problem& p, const Frame& goal, Best<tuning::k
     const bool refine = nearest->score[k] > 0.0 && nearest->score[k] < tuning::kCurveSearchBelow &&
                         !(refined.count > 0 && refined.score[0] == 0.0);
     const Vec9 x = refine ? least_violation_on_curve(p, goal, nearest->x[k], deadline_ns) : nearest->x[k];
-    refined.offer(x, violation(p, x));
+    refined.offer(x, curve_score(p, goal, x));
   }
   *nearest = refined;
 }

@@ -109,8 +109,9 @@ int corner_all_theta_max(const Problem& p, const Vec9& x_anchor, const Frame& go
 /// Two segments on theta_max, the third free: points of the orientation's
 /// solution curves in the two directions (scanned on kCornerGrid rows and
 /// bisected), their lengths from the position, the ones nearest the limits
-/// kept in `nearest`: seeds for the pinned walk (corner.cpp). For corners of
-/// two half-turns and the lengths on their bounds.
+/// (and, where a length is fixed, the position) kept in `nearest`: seeds for
+/// the pinned walk (corner.cpp). For corners of two half-turns and the
+/// lengths on their bounds.
 void corner_two_on_theta_max(const Problem& p, const Frame& goal, Best<tuning::kPinnedSeeds>* nearest,
                              std::int64_t deadline_ns) noexcept;
 
