@@ -778,6 +778,44 @@ TEST(SolverGlobal, CornerSliversWithinTheLimitsAreFound) {
   }
 }
 
+// Corners of three limits, isolated points of the in-limit set: segment 2
+// on theta_max with lengths 1 and 2 on length_min (config/default.yaml,
+// seed 66 of the false-refusal study, target 16111, from its previous and
+// from straight), and segments 1 and 2 on theta_max with segment 2's length
+// fixed (bench/robots/long_reach.yaml, seed 32, target 7018, from
+// straight). The compass search within the family stops short of them and
+// the pinned walks from there do not arrive; Newton in the family's chart
+// on the three limits as equalities (corner_newton in global.cpp) lands on
+// them. Without the iteration cap, as the study runs.
+TEST(SolverGlobal, CornersOfThreeLimitsAreFoundByNewtonInTheChart) {
+  struct Case {
+    const char* config;
+    Configuration gen, prev;
+  };
+  const Configuration gen_default{{{2.9413835182185881, 0.60354892319428322, 0.08},
+                                   {3.1415899999999999, -0.64627097004511924, 0.08},
+                                   {2.9392480713728539, -0.46593598003502601, 0.11980794696347596}}};
+  const Case cases[] = {
+      {"/config/default.yaml", gen_default,
+       {{{3.1415899999999999, -2.4447471964226759, 0.16},
+         {0.93804621507820074, -2.7057927194383686, 0.098298055220104763},
+         {0.25510672408551355, -2.7376684336579822, 0.09171996976120772}}}},
+      {"/config/default.yaml", gen_default, {{{0, 0, 0.12}, {0, 0, 0.12}, {0, 0, 0.09}}}},
+      {"/bench/robots/long_reach.yaml",
+       {{{2.0, 0.31595011195587119, 0.27772109165338354},
+         {1.6000000000000001, 0.91883723398460493, 0.25},
+         {1.5074940045017184, 0.096872080046626508, 0.17868083519377453}}},
+       {{{0, 0, 0.26}, {0, 0, 0.25}, {0, 0, 0.16}}}},
+  };
+  for (std::size_t k = 0; k < std::size(cases); ++k) {
+    const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + cases[k].config);
+    SolverOptions o = c.solver;
+    o.max_total_iterations = 1 << 20;
+    const Solver solver(c.robot, o, c.actuators);
+    expect_in_limit_target_solved(solver, cases[k].gen, cases[k].prev, k);
+  }
+}
+
 // A far jump whose least-change answer (J 9.68, the generator's 15.62) is
 // reached only from members outside the limits whose walks in stalled at
 // their first iteration: clamped with every length on length_min, the active

@@ -432,6 +432,9 @@ struct Enumeration {
   bool walk_failed_members;  // walk a member seed that fails in the chart (newton_from)
   const Problem &relaxed, &walker, &sampler;
   FamilyChart chart;  // the target's tip surface, for chart_newton()
+  // chart_newton()'s equations: null, the three fixed lengths; else these
+  // three limits (indices into Problem::limits) met as equalities.
+  const std::array<int, kNumSegments>* corner = nullptr;
   // An SQP run's cap within what is left of the iteration budget.
   int cap(int wanted, const int* iterations) const { return std::min(wanted, max_iterations_total - *iterations); }
 };
@@ -550,7 +553,8 @@ struct ChartFrame {
 bool chart_member(const Enumeration& e, const ChartFrame& f, ChartPoint* c) {
   if (!member_from_tip1(c->p_tip1, e.goal, c->ax, f.tau0 + c->u(2), &c->x)) return false;
   for (int i = 0; i < kNumSegments; ++i)
-    c->F(i) = (c->x(3 * i + 2) - e.p.seg[i].length_min) / e.p.seg[i].length_nominal;
+    c->F(i) = e.corner ? e.p.limits.visit((*e.corner)[i], [&](const auto& l) { return l.scaled(c->x); })
+                       : (c->x(3 * i + 2) - e.p.seg[i].length_min) / e.p.seg[i].length_nominal;
   return c->F.allFinite();
 }
 
@@ -664,6 +668,7 @@ bool chart_step(const Enumeration& e, const ChartFrame& f, ChartPoint* c, Mat3* 
 // FK-checked.
 bool chart_root(const Enumeration& e, const ChartPoint& c, Vec9* root) {
   *root = c.x;
+  if (e.corner) return root->allFinite();  // a seed of the pinned walk, which puts it on its limits
   for (int i = 0; i < kNumSegments; ++i) (*root)(3 * i + 2) = e.p.seg[i].length_min;
   Evaluation ev;
   evaluate(*root, e.goal, &ev, false);
@@ -807,6 +812,50 @@ void enumerate_inextensible(const Problem& p, const RootProblems& rp, const Vec9
       return;
     }
   }
+}
+
+namespace {
+
+// The three equations of a corner seed x: the robot's fixed lengths (their
+// length_min), then the other limits by their excess at x, largest first
+// (the ones it violates most, then the ones it is nearest).
+std::array<int, kNumSegments> corner_equations(const Problem& p, const Vec9& x) {
+  std::array<int, kNumSegments> eq{};
+  int n = 0;
+  for (int i = 0; i < kNumSegments; ++i)
+    if (p.fixed_length[i]) eq[n++] = 3 * i;
+  while (n < kNumSegments) {
+    int pick = -1;
+    double top = -INFINITY;
+    p.limits.for_each([&](const auto& l, int k) {
+      const bool fixed_max = k < LimitList::kRowsFrom && k % 3 == 1 && p.fixed_length[k / 3];  // its length_min's twin
+      if (fixed_max || std::find(eq.begin(), eq.begin() + n, k) != eq.begin() + n) return;
+      const double g = l.scaled(x);
+      if (g > top) top = g, pick = k;
+    });
+    if (pick < 0) break;
+    eq[n++] = pick;
+  }
+  return eq;
+}
+
+}  // namespace
+
+void corner_newton(const Problem& p, const Frame& goal, std::int64_t deadline_ns, Best<tuning::kPinnedSeeds>* seeds) noexcept {
+  Best<tuning::kPinnedSeeds> moved;
+  for (int k = 0; k < seeds->count; ++k) {
+    Vec9 x = seeds->x[k];
+    if (seeds->score[k] > 0.0 && !past_deadline(deadline_ns)) {
+      const std::array<int, kNumSegments> eq = corner_equations(p, x);
+      Enumeration e{p, x, goal, deadline_ns, tuning::kChartIterations, Seeds::kAnswer, false, p, p, p, make_chart(p, goal)};
+      e.corner = &eq;
+      int iterations = 0;
+      Vec9 end;
+      if (chart_newton(e, x, KnownAnswers{}, &iterations, &end) == ChartEnd::kRoot) x = end;
+    }
+    moved.offer(x, violation(p, x));
+  }
+  *seeds = moved;
 }
 
 }  // namespace pcc::detail

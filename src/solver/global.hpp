@@ -97,6 +97,17 @@ void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::in
 void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
                             Best<tuning::kPinnedSeeds>* found, Best<tuning::kPinnedSeeds>* nearest) noexcept;
 
+/// Each seed outside the limits moved onto its corner: Newton in the
+/// family's chart (as for the inextensible roots) on three of its limits met
+/// as equalities (the robot's fixed lengths, then the limits it violates
+/// most, then those it is nearest), kept where it converges, rescored by
+/// its violation. For in-limit points of the family that are corners of
+/// three limits (a segment on theta_max and two lengths on their bounds),
+/// where the compass search stops short and the pinned walk from there
+/// does not arrive.
+void corner_newton(const Problem& p, const Frame& goal, std::int64_t deadline_ns,
+                   Best<tuning::kPinnedSeeds>* seeds) noexcept;
+
 /// Every segment on theta_max: the exact configurations of that corner that
 /// are within every limit (lowest J from x_anchor kept in `out`), by a scan
 /// of the two orientation equations in (phi_1, phi_3), Newton on them, and

@@ -371,6 +371,7 @@ struct Search {
     if (best.feasible || out_of_time()) return;
     Best<tuning::kPinnedSeeds> found, nearest;
     detail::refine_nearest_members(p, goal, tuning::kRefineSamples, deadline, &found, &nearest);
+    detail::corner_newton(p, goal, deadline, &nearest);
     take_or_walk(found, nearest);
   }
   // x taken as it is when the FK shows it exact and it is within the limits.
