@@ -9,8 +9,11 @@
 // inputs of the first --print refusals (5; %.17g: the same doubles) and
 // exits 0: a measurement. With --fail-on-refusal it exits 1 on any refusal:
 // the property test, for the configs where it holds (ctest false_refusals_*).
+// --shipped-cap keeps the config's solver.max_total_iterations (800 unless
+// set): what `pcc-ik solve` answers, where a search cut by the cap ends
+// search_stopped (honest, but not an answer).
 //
-//   study_false_refusals [--count N] [--seed S] [--print N] [--fail-on-refusal] config.yaml...
+//   study_false_refusals [--count N] [--seed S] [--print N] [--fail-on-refusal] [--shipped-cap] config.yaml...
 #include <pcc/config.hpp>
 #include <pcc/kinematics.hpp>
 #include <pcc/solver.hpp>
@@ -63,17 +66,18 @@ int main(int argc, char** argv) {
   long print = 5;  // refusals whose inputs are printed
   unsigned long long seed = 20261217;
   std::vector<std::string> configs;
-  bool gate = false;
+  bool gate = false, shipped_cap = false;
   long refused_total = 0;
   for (int k = 1; k < argc; ++k) {
     if (!std::strcmp(argv[k], "--fail-on-refusal")) gate = true;
+    else if (!std::strcmp(argv[k], "--shipped-cap")) shipped_cap = true;
     else if (!std::strcmp(argv[k], "--count") && k + 1 < argc) count = std::atol(argv[++k]);
     else if (!std::strcmp(argv[k], "--seed") && k + 1 < argc) seed = std::strtoull(argv[++k], nullptr, 10);
     else if (!std::strcmp(argv[k], "--print") && k + 1 < argc) print = std::atol(argv[++k]);
     else configs.push_back(argv[k]);
   }
   if (configs.empty() || count <= 0) {
-    std::fprintf(stderr, "usage: study_false_refusals [--count N] [--seed S] [--print N] [--fail-on-refusal] config.yaml...\n");
+    std::fprintf(stderr, "usage: study_false_refusals [--count N] [--seed S] [--print N] [--fail-on-refusal] [--shipped-cap] config.yaml...\n");
     return 2;
   }
   for (const std::string& path : configs) {
@@ -85,8 +89,8 @@ int main(int argc, char** argv) {
       return 2;
     }
     SolverOptions o = c.solver;
-    o.time_budget_ns = 0;  // without a budget: neither time nor the iteration cap stops the search
-    o.max_total_iterations = 1 << 20;
+    o.time_budget_ns = 0;  // without a budget: neither time nor (unless --shipped-cap) the iteration cap stops the search
+    if (!shipped_cap) o.max_total_iterations = 1 << 20;
     const Solver solver(c.robot, o, c.actuators);
     std::mt19937_64 g(seed);
     long tried = 0, refused = 0, skipped = 0;
@@ -111,8 +115,8 @@ int main(int argc, char** argv) {
         print_configuration("previous", prev);
       }
     }
-    std::printf("%s: %ld false refusals of %ld targets (%ld generators beyond an actuator limit skipped), seed %llu\n",
-                path.c_str(), refused, tried, skipped, seed);
+    std::printf("%s: %ld false refusals of %ld targets (%ld generators beyond an actuator limit skipped), seed %llu%s\n",
+                path.c_str(), refused, tried, skipped, seed, shipped_cap ? ", the shipped iteration cap" : "");
     refused_total += refused;
   }
   return gate && refused_total > 0 ? 1 : 0;

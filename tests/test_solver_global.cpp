@@ -1089,6 +1089,14 @@ TEST(SolverGlobal, InextensibleLoopOnTwoThetaMaxIsFoundByItsPositionMiss) {
                                    {1.4230377954642563, -0.59641566239875043, 0.1},
                                    {1.9494121047882769, -2.4526467900858719, 0.1}}};
   expect_in_limit_target_solved(solver, generator, previous, 0);
+  // Also within the shipped iteration cap: with nothing within the limits
+  // after the first two passes, the fallbacks run before the dense pass,
+  // which took the whole cap (2 158 iterations) and found nothing here. The
+  // dense pass is cut after the answer, so it is not certified minimal.
+  const Solver capped(c.robot, c.solver, c.actuators);
+  ASSERT_EQ(c.solver.max_total_iterations, 800);
+  const SolveResult r = expect_in_limit_target_solved(capped, generator, previous, 1);
+  EXPECT_FALSE(r.certificate.minimal);
 }
 
 }  // namespace

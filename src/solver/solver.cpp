@@ -520,17 +520,76 @@ bool needs_global_stage(const Search& s) {
   return !s.best.feasible || !s.best.converged || s.step_cost(s.best) > tuning::kFarJumpCost;
 }
 
-// ---- enumerate_inextensible (every length fixed): the isolated roots, a
-// first pass of kRootSampleFactor x family_samples members, a second,
-// denser one (the sample set continued to kDenserPass times that, twice the
-// seeds) when the first finds none within the
-// limits; each root within them polished under the real problem (actuator
-// limits included; a root is isolated, so this only confirms it), or past
-// the budget taken as it is (exact and within every limit, checked by the
-// enumeration; certify() gives its certificate).
+// Pass `pass` of the enumeration: 0 the first (kRootSampleFactor x
+// family_samples members), 1 the set continued to kDenserPass times that
+// with twice the seeds, 2 solve_all's dense set.
+void root_pass(Search& s, int pass, detail::Roots* roots) {
+  const detail::Problem& p = s.p;
+  const int n0 = tuning::kRootSampleFactor * p.family_samples;
+  const int first = pass == 0 ? 0 : pass == 1 ? n0 : tuning::kDenserPass * n0;
+  const int n = pass == 0 ? n0 : pass == 1 ? (tuning::kDenserPass - 1) * n0 : tuning::kFamilySamplesAll;
+  const int seeds = pass == 0   ? tuning::kInextensibleSeeds
+                    : pass == 1 ? 2 * tuning::kInextensibleSeeds
+                                : tuning::kInextensibleSeedsAll;
+  // A failed warm start's end is part of the way from previous to its
+  // nearest root (beyond a limit, where the warm start stopped): the run
+  // toward that root starts there (docs/benchmarks.md).
+  detail::enumerate_inextensible(p, *s.root_problems, s.x_anchor, s.goal, first, n, seeds, s.deadline,
+                                 p.max_total_iterations, roots, &s.res.iterations, detail::Seeds::kAnswer,
+                                 s.warm_started && !s.best.feasible ? &s.best.x : nullptr);
+}
+
+// Roots [from, count) beyond the limits walked onto them (a root on a
+// corner of them is missed by Newton's runs, which solve for all six
+// bending coordinates with theta_max open), while nothing is found.
+void walk_roots_beyond(Search& s, const detail::Roots& roots, int from) {
+  for (int k = from, walks = 0; !s.best.feasible && k < roots.count && walks < tuning::kPinnedSeeds; ++k) {
+    if (roots.within_limits[k] || s.out_of_time() || s.out_of_iterations) continue;
+    s.walk_pinned(roots.x[k]);
+    ++walks;
+  }
+}
+
+// The corner searches, while nothing is found.
+void corner_searches(Search& s) {
+  s.walk_two_on_theta_max();
+  s.try_all_on_theta_max();
+  s.refine_in_family();  // two near-half-turns closing a loop (bench/robots/half_turns.yaml)
+}
+
+// What root_passes() did: the fallbacks ran on the roots [0, walked).
+struct RootPasses {
+  bool fallbacks = false;
+  int walked = 0;
+};
+
+// The passes of root_pass() while none finds a root within the limits.
+// Before the dense pass, which can take the whole iteration cap, the
+// fallbacks (on half_turns.yaml a loop of two half-turns on theta_max took
+// 2 158 iterations in the passes, 370 in the fallbacks); the dense pass
+// then runs even after they found an answer, for a root of less J.
+RootPasses root_passes(Search& s, detail::Roots* roots) {
+  root_pass(s, 0, roots);
+  if (roots->any_within_limits() || s.out_of_time()) return {};
+  root_pass(s, 1, roots);
+  if (roots->any_within_limits() || s.out_of_time()) return {};
+  const RootPasses done{true, roots->count};
+  walk_roots_beyond(s, *roots, 0);
+  corner_searches(s);
+  if (!s.out_of_time() && !s.out_of_iterations)
+    root_pass(s, 2, roots);
+  else
+    roots->complete = false;  // the dense pass did not run: nothing is proved
+  return done;
+}
+
+// ---- enumerate_inextensible (every length fixed): the isolated roots
+// (root_passes), each root within the limits polished under the real
+// problem (actuator limits included; a root is isolated, so this only
+// confirms it), or past the budget taken as it is (exact and within every
+// limit, checked by the enumeration; certify() gives its certificate).
 void inextensible_stage(Search& s) {
   const detail::Problem& p = s.p;
-  const int n0 = tuning::kRootSampleFactor * p.family_samples;  // the first pass's members
   detail::Roots roots;
   // A converged warm start is the root nearest previous: the enumeration's
   // run from previous found the same root in 73 of 77 such far jumps, at a
@@ -540,23 +599,7 @@ void inextensible_stage(Search& s) {
     roots.within_limits[0] = true;
     roots.count = 1;
   }
-  for (int pass = 0; pass < 3 && !s.out_of_time(); ++pass) {
-    if (pass >= 1 && roots.any_within_limits()) break;
-    // Pass 2, with still no root within the limits: solve_all's dense set.
-    const int first = pass == 0 ? 0 : pass == 1 ? n0 : tuning::kDenserPass * n0;
-    const int n = pass == 0   ? n0
-                  : pass == 1 ? (tuning::kDenserPass - 1) * n0
-                              : tuning::kFamilySamplesAll;
-    const int seeds = pass == 0   ? tuning::kInextensibleSeeds
-                      : pass == 1 ? 2 * tuning::kInextensibleSeeds
-                                  : tuning::kInextensibleSeedsAll;
-    // A failed warm start's end is part of the way from previous to its
-    // nearest root (beyond a limit, where the warm start stopped): the run
-    // toward that root starts there (docs/benchmarks.md).
-    detail::enumerate_inextensible(p, *s.root_problems, s.x_anchor, s.goal, first, n, seeds, s.deadline,
-                                   p.max_total_iterations, &roots, &s.res.iterations, detail::Seeds::kAnswer,
-                                   s.warm_started && !s.best.feasible ? &s.best.x : nullptr);
-  }
+  const RootPasses passes = root_passes(s, &roots);
   s.res.seeds_tried += roots.tried;
   s.res.certificate.candidates = roots.seen;
   s.res.certificate.solutions = roots.count;
@@ -568,17 +611,10 @@ void inextensible_stage(Search& s) {
     else
       s.take_unpolished(roots.x[k], detail::cost_x(p, roots.x[k], s.x_anchor));
   }
-  // No root within the limits: the roots beyond them walked onto the limits
-  // (a root on a corner of them is missed by Newton's runs, which solve for
-  // all six bending coordinates with theta_max open).
-  for (int k = 0, walks = 0; !s.best.feasible && k < roots.count && walks < tuning::kPinnedSeeds; ++k) {
-    if (roots.within_limits[k] || s.out_of_time() || s.out_of_iterations) continue;
-    s.walk_pinned(roots.x[k]);
-    ++walks;
+  if (!s.best.feasible) {
+    walk_roots_beyond(s, roots, passes.walked);
+    if (!passes.fallbacks) corner_searches(s);
   }
-  s.walk_two_on_theta_max();
-  s.try_all_on_theta_max();
-  s.refine_in_family();  // two near-half-turns closing a loop (bench/robots/half_turns.yaml)
   if (!s.best.feasible && roots.count > 0) detail::violation(p, roots.x[0], &s.blocking);
   if (s.out_of_time()) s.complete = false;
 }
