@@ -816,6 +816,29 @@ TEST(SolverGlobal, CornersOfThreeLimitsAreFoundByNewtonInTheChart) {
   }
 }
 
+// Segments 2 and 3 near half-turns that nearly close a loop behind a bent
+// segment 1, segment 3 on theta_max, from straight, on config/chamber.yaml
+// (seeds 44 and 74 of the false-refusal study, targets 12526 and 16458):
+// no family sample, compass search or corner comes near, and the SQP from
+// straight ends elsewhere. Seeds with segment 1 from the goal's z axis and
+// distance and the pair on theta_max in one plane (Search::try_loops) do.
+TEST(SolverGlobal, NearLoopsOfTwoHalfTurnsAreFoundFromLoopSeeds) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/chamber.yaml");
+  SolverOptions o = c.solver;
+  o.max_total_iterations = 1 << 20;
+  const Solver solver(c.robot, o, c.actuators);
+  const Configuration generators[] = {
+      {{{1.4835334328292917, -0.48713551815930334, 0.15967588897773638},
+        {2.9869981361001083, 1.5860192217088649, 0.13118414236521175},
+        {3.1415899999999999, 1.2026930809697101, 0.10891694175514544}}},
+      {{{0.5592665404182523, -1.224303634332448, 0.15721219413765308},
+        {2.7340539430166002, -1.6914939055208495, 0.12814882586705542},
+        {3.1415899999999999, -1.4884259762331509, 0.08804337073451704}}},
+  };
+  for (std::size_t k = 0; k < std::size(generators); ++k)
+    expect_in_limit_target_solved(solver, generators[k], c.robot.initial, k);
+}
+
 // A far jump whose least-change answer (J 9.68, the generator's 15.62) is
 // reached only from members outside the limits whose walks in stalled at
 // their first iteration: clamped with every length on length_min, the active

@@ -374,6 +374,44 @@ struct Search {
     detail::corner_newton(p, goal, deadline, &nearest);
     take_or_walk(found, nearest);
   }
+  // Still nothing: two adjacent segments near half-turns closing a loop
+  // (the pair's rotation and displacement near the identity), the third
+  // segment alone reaching the goal's pose. Seeds: that segment's bend
+  // from the goal's z axis, its length from the goal's distance as its
+  // chord (Eq. (10)), the pair
+  // on theta_max in one plane at kLoopSamples azimuths, each run for
+  // kLoopIterations; an answer is then polished along the limits. The
+  // family's samples miss these: tip 1 (or tip 2) lies near the goal (or
+  // the base), where its tip circle degenerates.
+  void try_loops() {
+    for (int pair = 0; pair < kNumSegments - 1 && !best.feasible && may_go_on(); ++pair) {
+      const int a = pair, b = pair + 1, f = pair == 0 ? 2 : 0;
+      if (!(p.seg[a].theta_max > tuning::kLoopThetaMax && p.seg[b].theta_max > tuning::kLoopThetaMax)) continue;
+      const double theta_f = std::acos(std::clamp(goal.R(2, 2), -1.0, 1.0)), phi_f = std::atan2(goal.R(1, 2), goal.R(0, 2));
+      const double sinc = theta_f > 0.0 ? std::sin(0.5 * theta_f) / (0.5 * theta_f) : 1.0;
+      const double L_f = std::clamp(goal.p.norm() / sinc, p.seg[f].length_min, p.seg[f].length_max);
+      const double theta_pair = std::min(p.seg[a].theta_max, p.seg[b].theta_max);
+      const double L_pair = std::clamp(std::min(p.seg[a].length_nominal, p.seg[b].length_nominal),
+                                       std::max(p.seg[a].length_min, p.seg[b].length_min),
+                                       std::min(p.seg[a].length_max, p.seg[b].length_max));
+      for (int k = 0; k < tuning::kLoopSamples && !best.feasible && may_go_on(); ++k) {
+        const double alpha = -M_PI + 2.0 * M_PI * k / tuning::kLoopSamples;
+        Vec9 x0;
+        x0.segment<3>(3 * f) << theta_f * std::cos(phi_f), theta_f * std::sin(phi_f), L_f;
+        for (int i : {a, b}) x0.segment<3>(3 * i) << theta_pair * std::cos(alpha), theta_pair * std::sin(alpha), L_pair;
+        const int n = cap(tuning::kLoopIterations);
+        if (n <= 0) {
+          out_of_iterations = true;
+          return;
+        }
+        const Attempt at = detail::sqp_solve(p, x_anchor, x0, goal, Pull::kOnceFeasible, n, deadline, detail::Run::kSearch, detail::KnownAnswers{});
+        res.iterations += at.iterations;
+        ++res.seeds_tried;
+        keep_better(at, &best);
+      }
+    }
+    if (best.feasible && !out_of_time()) polish(best.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
+  }
   // x taken as it is when the FK shows it exact and it is within the limits.
   void take_if_exact(const Vec9& x) {
     detail::Evaluation ev;
@@ -555,6 +593,7 @@ void corner_searches(Search& s) {
   s.walk_two_on_theta_max();
   s.try_all_on_theta_max();
   s.refine_in_family();  // two near-half-turns closing a loop (bench/robots/half_turns.yaml)
+  s.try_loops();
 }
 
 // What root_passes() did: the fallbacks ran on the roots [0, walked).
@@ -719,6 +758,7 @@ void family_stage(Search& s) {
   s.walk_two_on_theta_max();
   s.try_all_on_theta_max();
   s.refine_in_family();
+  s.try_loops();
 }
 
 // ---- no exact answer within the limits: which status, and why ----

@@ -237,6 +237,16 @@ constexpr double kOutsideTieBreak = 1e-6;       // J's weight against the violat
 constexpr double kPinnedDamping = 1e-3;         // Marquardt's mu at the start (times diag(A^T A)) ...
 constexpr double kPinnedDampingMin = 1e-16;     // ... cut 10x per accepted step to here (Gauss-Newton's rate) ...
 constexpr double kPinnedDampingMax = 1e6;       // ... raised 10x per rejected one to here: then it has stalled
+// The loop seeds (Search::try_loops): a pair of adjacent segments is tried
+// when both may bend beyond kLoopThetaMax (0.9 pi: a loop turns 2 pi), at
+// kLoopSamples azimuths (the SQP's basin around a near-loop answer of
+// chamber.yaml was about 0.4 rad wide in it, and one of 16 seeds 0.39 rad
+// apart reached it), each run kLoopIterations (that one converged in 12;
+// the 32 runs took 109 iterations on an unreachable target of the default
+// robot, within the shipped cap after the other fallbacks' 532).
+constexpr double kLoopThetaMax = 2.8;  // [rad]
+constexpr int kLoopSamples = 16;
+constexpr int kLoopIterations = 12;
 constexpr int kPinnedIterations = 40;           // per walk: quadratic from nearby, it needs < 10 there
 constexpr int kCornerWalkIterations = 200;      // from a two-on-theta_max seed: near three half-turns it crawls
                                                 // along two weak rows (40: 1 of 4 000 such corners missed)
