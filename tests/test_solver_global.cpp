@@ -744,6 +744,14 @@ SolveResult expect_in_limit_target_solved(const Solver& solver, const Configurat
   return r;
 }
 
+// A config's solver without the iteration cap, as the false-refusal study
+// runs it ("without a budget").
+Solver uncapped_solver(const Config& c) {
+  SolverOptions o = c.solver;
+  o.max_total_iterations = 1 << 20;
+  return Solver(c.robot, o, c.actuators);
+}
+
 TEST(SolverGlobal, CornerSliversWithinTheLimitsAreFound) {
   const RobotModel m = default_model();
   const Solver solver(m);
@@ -809,9 +817,7 @@ TEST(SolverGlobal, CornersOfThreeLimitsAreFoundByNewtonInTheChart) {
   };
   for (std::size_t k = 0; k < std::size(cases); ++k) {
     const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + cases[k].config);
-    SolverOptions o = c.solver;
-    o.max_total_iterations = 1 << 20;
-    const Solver solver(c.robot, o, c.actuators);
+    const Solver solver = uncapped_solver(c);
     expect_in_limit_target_solved(solver, cases[k].gen, cases[k].prev, k);
   }
 }
@@ -824,9 +830,7 @@ TEST(SolverGlobal, CornersOfThreeLimitsAreFoundByNewtonInTheChart) {
 // distance and the pair on theta_max in one plane (Search::try_loops) do.
 TEST(SolverGlobal, NearLoopsOfTwoHalfTurnsAreFoundFromLoopSeeds) {
   const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/chamber.yaml");
-  SolverOptions o = c.solver;
-  o.max_total_iterations = 1 << 20;
-  const Solver solver(c.robot, o, c.actuators);
+  const Solver solver = uncapped_solver(c);
   const Configuration generators[] = {
       {{{1.4835334328292917, -0.48713551815930334, 0.15967588897773638},
         {2.9869981361001083, 1.5860192217088649, 0.13118414236521175},
@@ -981,13 +985,8 @@ TEST(SolverGlobal, ThreeSegmentsOnThetaMaxNearAHalfTurnAreFound) {
 // without both, 7 with the slice alone). Without the iteration cap, as in
 // the study.
 TEST(SolverGlobal, TwoSegmentsOnThetaMaxWithTheLengthsOnTheirBoundsAreFound) {
-  auto solver_for = [](const Config& c) {
-    SolverOptions o = c.solver;
-    o.max_total_iterations = 1 << 20;
-    return Solver(c.robot, o, c.actuators);
-  };
   const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
-  const Solver solver = solver_for(c);
+  const Solver solver = uncapped_solver(c);
   const std::vector<Configuration> corners = {
       {{{3.1415899999999999, 2.1167670291641354, 0.08}, {2.7851546804162712, -2.2162130248006275, 0.08},
         {3.1415899999999999, 2.9517874061731089, 0.06}}},
@@ -1002,7 +1001,7 @@ TEST(SolverGlobal, TwoSegmentsOnThetaMaxWithTheLengthsOnTheirBoundsAreFound) {
   };
   for (std::size_t k = 0; k < corners.size(); ++k) expect_in_limit_target_solved(solver, corners[k], c.robot.initial, k);
   const Config chamber = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/chamber.yaml");
-  expect_in_limit_target_solved(solver_for(chamber),
+  expect_in_limit_target_solved(uncapped_solver(chamber),
                                 {{{1.344997264114574, -1.6139859189918189, 0.16},
                                   {3.1415899999999999, 2.6555424904286591, 0.13480805334579954},
                                   {3.1415899999999999, 2.7821263585438718, 0.089521337535847942}}},
@@ -1050,9 +1049,7 @@ TEST(SolverGlobal, AnIsolatedCornerNearThreeHalfTurnsIsFoundWithinTheDefaultCap)
 // study (seed 20261217), without the iteration cap, as there.
 TEST(SolverGlobal, InextensibleRootsTheSeedsMissAreFound) {
   const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/short_curl.yaml");
-  SolverOptions o = c.solver;
-  o.max_total_iterations = 1 << 20;
-  const Solver solver(c.robot, o, c.actuators);
+  const Solver solver = uncapped_solver(c);
   const std::vector<std::pair<Configuration, Configuration>> cases = {
       {{{{1.0, 2.3762523147796681, 0.05}, {1.3269893320733599, 1.7690124795808178, 0.04},
          {3.14159, 0.15612581247079538, 0.03}}},
@@ -1084,9 +1081,7 @@ TEST(SolverGlobal, InextensibleRootsTheSeedsMissAreFound) {
 // else was found) reach it.
 TEST(SolverGlobal, InextensibleNearHalfTurnsClosingALoopAreFound) {
   const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
-  SolverOptions o = c.solver;
-  o.max_total_iterations = 1 << 20;
-  const Solver solver(c.robot, o, c.actuators);
+  const Solver solver = uncapped_solver(c);
   const Configuration generator = {{{1.5878661032404668, -2.0524737870758702, 0.1},
                                     {3.1415899999999999, 0.41371116116557793, 0.1},
                                     {3.1415899999999999, 0.37262370215830432, 0.1}}};
@@ -1102,9 +1097,7 @@ TEST(SolverGlobal, InextensibleNearHalfTurnsClosingALoopAreFound) {
 // corner.cpp).
 TEST(SolverGlobal, InextensibleLoopOnTwoThetaMaxIsFoundByItsPositionMiss) {
   const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
-  SolverOptions o = c.solver;
-  o.max_total_iterations = 1 << 20;
-  const Solver solver(c.robot, o, c.actuators);
+  const Solver solver = uncapped_solver(c);
   const Configuration generator = {{{2.4486821620002068, -0.44362827999935739, 0.1},
                                     {3.1415899999999999, 1.5049534465080727, 0.1},
                                     {3.1415899999999999, 1.4926500042108701, 0.1}}};
