@@ -729,7 +729,8 @@ TEST(SolverGlobal, DegenerateFarTargetsOfAnInextensibleRobotAreSolvedExactly) {
 // The family samples miss the sliver; the walk-in clamped onto the limits
 // it crosses (Run::kFromLimits) finds it. Seeded cases of a 3 000-target
 // study on config/default.yaml in which 10 were refused; these 6 are solved
-// now (the other 4 still are not: issue #22 item 1 stays open).
+// by that change (the other 4 were left to later ones; today's gate is
+// the false-refusal study, ctest false_refusals_*).
 // The generator is within the limits, and the solve from prev answers it
 // exactly within them (the checks of the false-refusal tests below).
 SolveResult expect_in_limit_target_solved(const Solver& solver, const Configuration& gen, const Configuration& prev,
