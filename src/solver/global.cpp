@@ -842,12 +842,13 @@ std::array<int, kNumSegments> corner_equations(const Problem& p, const Vec9& x) 
 }  // namespace
 
 void corner_newton(const Problem& p, const Frame& goal, std::int64_t deadline_ns, Best<tuning::kPinnedSeeds>* seeds) noexcept {
+  const FamilyChart chart = make_chart(p, goal);
   Best<tuning::kPinnedSeeds> moved;
   for (int k = 0; k < seeds->count; ++k) {
     Vec9 x = seeds->x[k];
     if (seeds->score[k] > 0.0 && !past_deadline(deadline_ns)) {
       const std::array<int, kNumSegments> eq = corner_equations(p, x);
-      Enumeration e{p, x, goal, deadline_ns, tuning::kChartIterations, Seeds::kAnswer, false, p, p, p, make_chart(p, goal)};
+      Enumeration e{p, x, goal, deadline_ns, tuning::kChartIterations, Seeds::kAnswer, false, p, p, p, chart};
       e.corner = &eq;
       int iterations = 0;
       Vec9 end;

@@ -284,18 +284,8 @@ struct Search {
     remember_minimum(best);  // before the test: it measures from every known minimum
     if (!worth_polishing(x0)) return;
     ++polishes;
-    const int n = cap(runs * p.max_iterations);
-    if (n <= 0) {
-      out_of_iterations = true;
-      return;
-    }
-    const detail::KnownAnswers known{minima_x, minima, tuning::kSameAnswer, minima_cost};
-    const Attempt a = detail::sqp_solve(p, x_anchor, x0, goal, pull, n, deadline, run, known);
-    res.iterations += a.iterations;
-    ++res.seeds_tried;
-    if (a.arrived) return;
-    keep_better(a, &best);
-    remember_minimum(a);
+    Attempt a;
+    if (!run_sqp(x0, pull, runs * p.max_iterations, run, &a) || a.arrived) return;
     // A walk in from outside that stalled at once (clamped onto more limits
     // than the active set can hold: every length on a bound and a theta_max)
     // from a start cheaper than the best answer: the pinned walk, which holds
@@ -303,6 +293,24 @@ struct Search {
     if (pull == Pull::kOnceFeasible && !a.feasible && a.iterations <= 1 && best.feasible &&
         detail::cost_x(p, x0, x_anchor) < best.cost && !out_of_time())
       walk_pinned(x0);
+  }
+  // One SQP run from x0 of at most `wanted` iterations (within the cap),
+  // kept when better unless it arrived at a known minimum; false when the
+  // cap left none.
+  bool run_sqp(const Vec9& x0, Pull pull, int wanted, detail::Run run, Attempt* a) {
+    const int n = cap(wanted);
+    if (n <= 0) {
+      out_of_iterations = true;
+      return false;
+    }
+    const detail::KnownAnswers known{minima_x, minima, tuning::kSameAnswer, minima_cost};
+    *a = detail::sqp_solve(p, x_anchor, x0, goal, pull, n, deadline, run, known);
+    res.iterations += a->iterations;
+    ++res.seeds_tried;
+    if (a->arrived) return true;
+    keep_better(*a, &best);
+    remember_minimum(*a);
+    return true;
   }
   // The last resort where nothing within the limits was found: a pinned walk
   // from x0 (global.hpp), and from its answer, when it finds one, an SQP run
@@ -384,30 +392,24 @@ struct Search {
   // family's samples miss these: tip 1 (or tip 2) lies near the goal (or
   // the base), where its tip circle degenerates.
   void try_loops() {
+    // The lone segment's bend and its chord: the goal's, whichever it is.
+    const double theta_f = std::acos(std::clamp(goal.R(2, 2), -1.0, 1.0)), phi_f = std::atan2(goal.R(1, 2), goal.R(0, 2));
+    const double sinc = theta_f > 0.0 ? std::sin(0.5 * theta_f) / (0.5 * theta_f) : 1.0;
     for (int pair = 0; pair < kNumSegments - 1 && !best.feasible && may_go_on(); ++pair) {
       const int a = pair, b = pair + 1, f = pair == 0 ? 2 : 0;
       if (!(p.seg[a].theta_max > tuning::kLoopThetaMax && p.seg[b].theta_max > tuning::kLoopThetaMax)) continue;
-      const double theta_f = std::acos(std::clamp(goal.R(2, 2), -1.0, 1.0)), phi_f = std::atan2(goal.R(1, 2), goal.R(0, 2));
-      const double sinc = theta_f > 0.0 ? std::sin(0.5 * theta_f) / (0.5 * theta_f) : 1.0;
       const double L_f = std::clamp(goal.p.norm() / sinc, p.seg[f].length_min, p.seg[f].length_max);
       const double theta_pair = std::min(p.seg[a].theta_max, p.seg[b].theta_max);
       const double L_pair = std::clamp(std::min(p.seg[a].length_nominal, p.seg[b].length_nominal),
                                        std::max(p.seg[a].length_min, p.seg[b].length_min),
                                        std::min(p.seg[a].length_max, p.seg[b].length_max));
+      Vec9 x0;
+      x0.segment<3>(3 * f) << theta_f * std::cos(phi_f), theta_f * std::sin(phi_f), L_f;
       for (int k = 0; k < tuning::kLoopSamples && !best.feasible && may_go_on(); ++k) {
         const double alpha = -M_PI + 2.0 * M_PI * k / tuning::kLoopSamples;
-        Vec9 x0;
-        x0.segment<3>(3 * f) << theta_f * std::cos(phi_f), theta_f * std::sin(phi_f), L_f;
         for (int i : {a, b}) x0.segment<3>(3 * i) << theta_pair * std::cos(alpha), theta_pair * std::sin(alpha), L_pair;
-        const int n = cap(tuning::kLoopIterations);
-        if (n <= 0) {
-          out_of_iterations = true;
-          return;
-        }
-        const Attempt at = detail::sqp_solve(p, x_anchor, x0, goal, Pull::kOnceFeasible, n, deadline, detail::Run::kSearch, detail::KnownAnswers{});
-        res.iterations += at.iterations;
-        ++res.seeds_tried;
-        keep_better(at, &best);
+        Attempt run;
+        if (!run_sqp(x0, Pull::kOnceFeasible, tuning::kLoopIterations, detail::Run::kSearch, &run)) return;
       }
     }
     if (best.feasible && !out_of_time()) polish(best.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
