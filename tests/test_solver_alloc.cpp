@@ -122,6 +122,23 @@ TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
   sliver[1] = {3.0832983245066305, 2.283555128226455, 0.11047385260657518};
   sliver[2] = {3.14159, -2.43562127123974, 0.07490829510843526};
   jobs.push_back({&solver_of(m), target_of(sliver), straight_configuration(m)});
+  // The last fallbacks: an unreachable target of the default robot (theta_max
+  // near pi, so the loop seeds run too), and on bench/robots/half_turns.yaml
+  // two half-turns on theta_max closing a loop, answered within the shipped
+  // cap by the fallbacks that run before the dense pass
+  // (SolverGlobal.InextensibleLoopOnTwoThetaMaxIsFoundByItsPositionMiss).
+  TargetPose unreachable;
+  unreachable.p_BT = Vec3(0.40, 0.0, 0.05);
+  unreachable.q_BT = Eigen::Quaterniond(0.0, 0.0, 1.0, 0.0);
+  const Config half_turns = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
+  const Solver loops(half_turns.robot, half_turns.solver, half_turns.actuators);
+  const Configuration loop = {{{2.4486821620002068, -0.44362827999935739, 0.1},
+                               {3.1415899999999999, 1.5049534465080727, 0.1},
+                               {3.1415899999999999, 1.4926500042108701, 0.1}}};
+  const Configuration loop_previous = {{{2.8816255680469967, 0.017448571191334583, 0.1},
+                                        {1.4230377954642563, -0.59641566239875043, 0.1},
+                                        {1.9494121047882769, -2.4526467900858719, 0.1}}};
+  const TargetPose loop_target = target_of(loop);
   int ok = 0, seen_global = 0;
   const long before = allocations();
   for (const Job& j : jobs) {
@@ -130,8 +147,12 @@ TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
     seen_global += r.certificate.global_stage;
   }
   const AllSolutions all = inextensible.solve_all(jobs[0].target, jobs[0].previous);
+  const SolveResult refused = solver_of(m).solve(unreachable, straight_configuration(m));
+  const SolveResult looped = loops.solve(loop_target, loop_previous);
   const long after = allocations();
-  EXPECT_EQ(after - before, 0) << "heap allocations during " << jobs.size() << " solves and one solve_all";
+  EXPECT_EQ(after - before, 0) << "heap allocations during " << jobs.size() + 2 << " solves and one solve_all";
+  EXPECT_EQ(refused.status, SolveStatus::kNoSolutionInLimits) << refused.reason;
+  EXPECT_EQ(looped.status, SolveStatus::kOk) << looped.reason;
   EXPECT_GT(ok, 0);
   EXPECT_GT(seen_global, static_cast<int>(jobs.size()) / 2) << "the global stage was meant to run";
   EXPECT_GT(all.count, 0);
