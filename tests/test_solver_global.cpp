@@ -1116,5 +1116,36 @@ TEST(SolverGlobal, InextensibleLoopOnTwoThetaMaxIsFoundByItsPositionMiss) {
   EXPECT_FALSE(r.certificate.minimal);
 }
 
+// Near-loops of the same robot with one segment of the pair exactly on
+// theta_max and the other within 0.12 rad of it (seeds 37, 53 and 88 of the
+// study, targets 651, 9426 and 9846). The loop seeds' SQP runs stop at the
+// limit, about 1e-4 m short of the root; the run that ended nearest is
+// walked pinned (Search::try_loops). The first is found within the shipped
+// cap too.
+TEST(SolverGlobal, NearLoopsWithASegmentOnThetaMaxAreWalkedPinnedFromTheNearestLoopSeed) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
+  const Solver solver = uncapped_solver(c);
+  const Configuration straight = c.robot.initial;
+  struct Case {
+    Configuration generator, previous;
+  };
+  const Case cases[] = {
+      {{{{0.0, -0.80939831744464952, 0.1}, {3.0192664222717385, -2.5425391066116392, 0.1},
+         {3.1415899999999999, -2.5854382989109963, 0.1}}},
+       {{{0.27919637116727658, 1.1188273439770846, 0.1}, {2.5653303059804737, -3.1106047570788062, 0.1},
+         {0.0, -1.8217443231196477, 0.1}}}},
+      {{{{0.0, 1.160532869326766, 0.1}, {3.0390646582236522, -1.3692805869676321, 0.1},
+         {3.1415899999999999, -1.3789991811581814, 0.1}}},
+       straight},
+      {{{{1.9433630293326016, 2.1882306724175615, 0.1}, {3.1415899999999999, -2.2182867480691892, 0.1},
+         {3.141113388864432, -2.2297364991599564, 0.1}}},
+       straight},
+  };
+  for (std::size_t k = 0; k < std::size(cases); ++k)
+    expect_in_limit_target_solved(solver, cases[k].generator, cases[k].previous, k);
+  const Solver capped(c.robot, c.solver, c.actuators);
+  expect_in_limit_target_solved(capped, cases[0].generator, cases[0].previous, std::size(cases));
+}
+
 }  // namespace
 }  // namespace pcc::test

@@ -390,11 +390,16 @@ struct Search {
   // on theta_max in one plane at kLoopSamples azimuths, each run for
   // kLoopIterations; an answer is then polished along the limits. The
   // family's samples miss these: tip 1 (or tip 2) lies near the goal (or
-  // the base), where its tip circle degenerates.
+  // the base), where its tip circle degenerates. With none arrived, the run
+  // that ended nearest the solution set is walked pinned: a root with a
+  // segment exactly on theta_max, where the SQP's steps from the limit stop
+  // short (on half_turns.yaml such runs ended 1e-4 m off it).
   void try_loops() {
     // The lone segment's bend and its chord: the goal's, whichever it is.
     const double theta_f = std::acos(std::clamp(goal.R(2, 2), -1.0, 1.0)), phi_f = std::atan2(goal.R(1, 2), goal.R(0, 2));
     const double sinc = theta_f > 0.0 ? std::sin(0.5 * theta_f) / (0.5 * theta_f) : 1.0;
+    Vec9 nearest_x;  // the run that ended nearest the solution set, and its scaled residual
+    double nearest_res = INFINITY;
     for (int pair = 0; pair < kNumSegments - 1 && !best.feasible && may_go_on(); ++pair) {
       const int a = pair, b = pair + 1, f = pair == 0 ? 2 : 0;
       if (!(p.seg[a].theta_max > tuning::kLoopThetaMax && p.seg[b].theta_max > tuning::kLoopThetaMax)) continue;
@@ -410,7 +415,13 @@ struct Search {
         for (int i : {a, b}) x0.segment<3>(3 * i) << theta_pair * std::cos(alpha), theta_pair * std::sin(alpha), L_pair;
         Attempt run;
         if (!run_sqp(x0, Pull::kOnceFeasible, tuning::kLoopIterations, detail::Run::kSearch, &run)) return;
+        const double res = run.ev.position_error * p.row_scale + run.ev.orientation_error;
+        if (!run.feasible && !run.arrived && res < nearest_res) nearest_x = run.x, nearest_res = res;
       }
+    }
+    if (!best.feasible && nearest_res < INFINITY && may_go_on()) {
+      walk_pinned(nearest_x);  // which polishes what it finds
+      return;
     }
     if (best.feasible && !out_of_time()) polish(best.x, Pull::kFromStart, 1, detail::Run::kFromLimits);
   }
