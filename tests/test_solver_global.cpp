@@ -1147,5 +1147,27 @@ TEST(SolverGlobal, NearLoopsWithASegmentOnThetaMaxAreWalkedPinnedFromTheNearestL
   expect_in_limit_target_solved(capped, cases[0].generator, cases[0].previous, std::size(cases));
 }
 
+// Half-turn, straight, half-turn on the same robot, from straight (seed 3 of
+// the study at the shipped cap, targets 886 and 4584): a corner of two
+// segments on theta_max that walk_two_on_theta_max reaches in 7 iterations,
+// but the first two root passes took all 800 and the solve ended
+// search_stopped. They leave kFallbackShare of the cap to the fallbacks.
+TEST(SolverGlobal, TheRootPassesLeaveTheFallbacksAShareOfTheIterationCap) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
+  const Solver capped(c.robot, c.solver, c.actuators);
+  ASSERT_EQ(c.solver.max_total_iterations, 800);
+  const Configuration generators[] = {
+      {{{3.1415899999999999, 0.39769835855020963, 0.1}, {0.0, 1.0541203004030626, 0.1},
+        {3.1415899999999999, 0.87611309950963978, 0.1}}},
+      {{{3.1415899999999999, -0.55168988969575539, 0.1}, {0.0, -1.6002840197161214, 0.1},
+        {3.1415899999999999, -0.910886056244951, 0.1}}},
+  };
+  for (std::size_t k = 0; k < std::size(generators); ++k) {
+    const SolveResult r = expect_in_limit_target_solved(capped, generators[k], c.robot.initial, k);
+    EXPECT_LE(r.iterations, c.solver.max_total_iterations) << k;
+    EXPECT_FALSE(r.certificate.minimal) << k << ": the dense pass did not run";
+  }
+}
+
 }  // namespace
 }  // namespace pcc::test

@@ -573,9 +573,11 @@ bool needs_global_stage(const Search& s) {
 
 // Pass `pass` of the enumeration: 0 the first (kRootSampleFactor x
 // family_samples members), 1 the set continued to kDenserPass times that
-// with twice the seeds, 2 solve_all's dense set.
+// with twice the seeds, 2 solve_all's dense set. Passes 0 and 1 leave
+// kFallbackShare of the iteration cap to the fallbacks after them.
 void root_pass(Search& s, int pass, detail::Roots* roots) {
   const detail::Problem& p = s.p;
+  const int reserve = pass < 2 ? static_cast<int>(tuning::kFallbackShare * p.max_total_iterations) : 0;
   const int n0 = tuning::kRootSampleFactor * p.family_samples;
   const int first = pass == 0 ? 0 : pass == 1 ? n0 : tuning::kDenserPass * n0;
   const int n = pass == 0 ? n0 : pass == 1 ? (tuning::kDenserPass - 1) * n0 : tuning::kFamilySamplesAll;
@@ -586,7 +588,7 @@ void root_pass(Search& s, int pass, detail::Roots* roots) {
   // nearest root (beyond a limit, where the warm start stopped): the run
   // toward that root starts there (docs/benchmarks.md).
   detail::enumerate_inextensible(p, *s.root_problems, s.x_anchor, s.goal, first, n, seeds, s.deadline,
-                                 p.max_total_iterations, roots, &s.res.iterations, detail::Seeds::kAnswer,
+                                 p.max_total_iterations - reserve, roots, &s.res.iterations, detail::Seeds::kAnswer,
                                  s.warm_started && !s.best.feasible ? &s.best.x : nullptr);
 }
 

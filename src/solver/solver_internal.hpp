@@ -144,6 +144,12 @@ constexpr int kInextensibleSeeds = 6;           // roots tried per solve (all-in
 // (docs/benchmarks.md: 30 made the walks half of all iterations).
 constexpr int kWalkIterations = 10;
 constexpr int kInextensibleSeedsAll = 160;
+// The share of max_total_iterations that the first two root passes leave to
+// the fallbacks after them (root_passes): on half_turns.yaml at the shipped
+// cap, passes that took all 800 left none for corners the fallbacks find in
+// 7-150 (1/8: 597 -> 161 search_stopped of 2 M, 3 found before now stopped;
+// 1/4: 120 and 6; docs/benchmarks.md).
+constexpr double kFallbackShare = 0.125;
 // Newton in the family's chart (chart_newton, inextensible robots). A run
 // has converged when every length is within kChartLengthTolerance of its
 // fixed one (per nominal length: 1e-11 m on a 0.1 m segment, and the FK
