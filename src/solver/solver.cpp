@@ -398,7 +398,7 @@ struct Search {
     // The lone segment's bend and its chord: the goal's, whichever it is.
     const double theta_f = std::acos(std::clamp(goal.R(2, 2), -1.0, 1.0)), phi_f = std::atan2(goal.R(1, 2), goal.R(0, 2));
     const double sinc = theta_f > 0.0 ? std::sin(0.5 * theta_f) / (0.5 * theta_f) : 1.0;
-    Vec9 nearest_x;  // the run that ended nearest the solution set, and its scaled residual
+    Vec9 nearest_x = Vec9::Zero();  // the run that ended nearest the solution set, and its scaled residual
     double nearest_res = INFINITY;
     for (int pair = 0; pair < kNumSegments - 1 && !best.feasible && may_go_on(); ++pair) {
       const int a = pair, b = pair + 1, f = pair == 0 ? 2 : 0;
