@@ -117,10 +117,6 @@ bool marquardt_step(const double (&N)[9][9], const Eigen::Matrix<double, 9, 1>& 
   return true;
 }
 
-double scaled_error(const Problem& p, const Evaluation& ev) {
-  return ev.r.head<3>().norm() * p.row_scale + ev.r.tail<3>().norm();
-}
-
 }  // namespace
 
 Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, const Frame& goal, int max_iterations,
@@ -132,7 +128,7 @@ Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, cons
   project_and_pin(p, &x, &pins);
   Evaluation ev;
   evaluate(x, goal, &ev, true);
-  double err = scaled_error(p, ev);
+  double err = scaled_residual(p, ev);
   double mu = tuning::kPinnedDamping;
   Eigen::Matrix<double, 9, 9> T;
   Eigen::Matrix<double, 9, 1> trust;
@@ -164,7 +160,7 @@ Attempt pinned_walk(const Problem& p, const Vec9& x_anchor, const Vec9& x0, cons
       project_and_pin(p, &y, &pins_y);
       Evaluation ev_y;
       evaluate(y, goal, &ev_y, true);
-      const double err_y = scaled_error(p, ev_y);
+      const double err_y = scaled_residual(p, ev_y);
       if (err_y < err) {
         x = y, ev = ev_y, err = err_y, pins = pins_y;
         mu = std::max(mu * 0.1, tuning::kPinnedDampingMin);

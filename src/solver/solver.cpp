@@ -386,14 +386,14 @@ struct Search {
   // (the pair's rotation and displacement near the identity), the third
   // segment alone reaching the goal's pose. Seeds: that segment's bend
   // from the goal's z axis, its length from the goal's distance as its
-  // chord (Eq. (10)), the pair
-  // on theta_max in one plane at kLoopSamples azimuths, each run for
-  // kLoopIterations; an answer is then polished along the limits. The
-  // family's samples miss these: tip 1 (or tip 2) lies near the goal (or
-  // the base), where its tip circle degenerates. With none arrived, the run
-  // that ended nearest the solution set is walked pinned: a root with a
-  // segment exactly on theta_max, where the SQP's steps from the limit stop
-  // short (on half_turns.yaml such runs ended 1e-4 m off it).
+  // chord (Eq. (10)), the pair on theta_max in one plane at kLoopSamples
+  // azimuths, each run for kLoopIterations; an answer is then polished
+  // along the limits. The family's samples miss these: tip 1 (or tip 2)
+  // lies near the goal (or the base), where its tip circle degenerates.
+  // When no seed finds an answer, the run that ended nearest the solution
+  // set is walked pinned: a root with a segment exactly on theta_max, where
+  // the SQP's steps from the limit stop short (on half_turns.yaml such runs
+  // ended 1e-4 m off it).
   void try_loops() {
     // The lone segment's bend and its chord: the goal's, whichever it is.
     const double theta_f = std::acos(std::clamp(goal.R(2, 2), -1.0, 1.0)), phi_f = std::atan2(goal.R(1, 2), goal.R(0, 2));
@@ -415,7 +415,7 @@ struct Search {
         for (int i : {a, b}) x0.segment<3>(3 * i) << theta_pair * std::cos(alpha), theta_pair * std::sin(alpha), L_pair;
         Attempt run;
         if (!run_sqp(x0, Pull::kOnceFeasible, tuning::kLoopIterations, detail::Run::kSearch, &run)) return;
-        const double res = run.ev.position_error * p.row_scale + run.ev.orientation_error;
+        const double res = detail::scaled_residual(p, run.ev);
         if (!run.feasible && !run.arrived && res < nearest_res) nearest_x = run.x, nearest_res = res;
       }
     }

@@ -336,6 +336,11 @@ struct Evaluation {
 };
 void evaluate(const Vec9& x, const Frame& target, Evaluation* ev, bool with_jacobian);
 Vec3 rotation_error(const Mat3& R, const Mat3& R_target);
+/// The pose residual with the position rows scaled by 1 / reach, as the SQP
+/// and the pinned walk measure it.
+inline double scaled_residual(const Problem& p, const Evaluation& ev) {
+  return ev.r.head<3>().norm() * p.row_scale + ev.r.tail<3>().norm();
+}
 
 /// How an SQP run treats the pull towards x' while the pose is not yet met.
 enum class Pull : std::uint8_t {

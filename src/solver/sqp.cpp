@@ -291,10 +291,6 @@ QpStep solve_qp(const Problem& p, const Mat69& A_scaled, const Vec6& r_scaled, c
   }
 }
 
-double scaled_residual(const Problem& p, const Evaluation& ev) {
-  return ev.r.head<3>().norm() * p.row_scale + ev.r.tail<3>().norm();
-}
-
 // The linearisation at ev with the position rows scaled by 1 / reach, so that
 // C W^-1 C^T is balanced.
 void scaled_rows(const Problem& p, const Evaluation& ev, Mat69* A, Vec6* r) {
