@@ -63,6 +63,22 @@ inline TargetPose target_of(const Configuration& q) {
   return t;
 }
 
+/// A target as the FK of `generator`, solved from `previous`.
+struct GeneratedCase {
+  Configuration generator, previous;
+};
+
+/// bench/robots/half_turns.yaml, seed 80 of the false-refusal study (target
+/// 17365): segments 2 and 3 exactly on theta_max closing a loop, from a far
+/// previous configuration; answered by the fallbacks within the shipped cap.
+inline const GeneratedCase kHalfTurnsLoopOnThetaMax = {
+    {{{2.4486821620002068, -0.44362827999935739, 0.1},
+      {3.1415899999999999, 1.5049534465080727, 0.1},
+      {3.1415899999999999, 1.4926500042108701, 0.1}}},
+    {{{2.8816255680469967, 0.017448571191334583, 0.1},
+      {1.4230377954642563, -0.59641566239875043, 0.1},
+      {1.9494121047882769, -2.4526467900858719, 0.1}}}};
+
 /// Independent acceptance check of an answer: FK of the published parameters.
 inline ::testing::AssertionResult reaches(const Configuration& q, const TargetPose& t, double tol = 1e-9) {
   const auto f = forward_kinematics(q);

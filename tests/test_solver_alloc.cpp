@@ -132,13 +132,7 @@ TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
   unreachable.q_BT = Eigen::Quaterniond(0.0, 0.0, 1.0, 0.0);
   const Config half_turns = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
   const Solver loops(half_turns.robot, half_turns.solver, half_turns.actuators);
-  const Configuration loop = {{{2.4486821620002068, -0.44362827999935739, 0.1},
-                               {3.1415899999999999, 1.5049534465080727, 0.1},
-                               {3.1415899999999999, 1.4926500042108701, 0.1}}};
-  const Configuration loop_previous = {{{2.8816255680469967, 0.017448571191334583, 0.1},
-                                        {1.4230377954642563, -0.59641566239875043, 0.1},
-                                        {1.9494121047882769, -2.4526467900858719, 0.1}}};
-  const TargetPose loop_target = target_of(loop);
+  const TargetPose loop_target = target_of(kHalfTurnsLoopOnThetaMax.generator);
   int ok = 0, seen_global = 0;
   const long before = allocations();
   for (const Job& j : jobs) {
@@ -148,7 +142,7 @@ TEST(SolverAllocation, NoHeapAllocationInTheOtherPhases) {
   }
   const AllSolutions all = inextensible.solve_all(jobs[0].target, jobs[0].previous);
   const SolveResult refused = solver_of(m).solve(unreachable, straight_configuration(m));
-  const SolveResult looped = loops.solve(loop_target, loop_previous);
+  const SolveResult looped = loops.solve(loop_target, kHalfTurnsLoopOnThetaMax.previous);
   const long after = allocations();
   EXPECT_EQ(after - before, 0) << "heap allocations during " << jobs.size() + 2 << " solves and one solve_all";
   EXPECT_EQ(refused.status, SolveStatus::kNoSolutionInLimits) << refused.reason;

@@ -1099,12 +1099,7 @@ TEST(SolverGlobal, InextensibleNearHalfTurnsClosingALoopAreFound) {
 TEST(SolverGlobal, InextensibleLoopOnTwoThetaMaxIsFoundByItsPositionMiss) {
   const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
   const Solver solver = uncapped_solver(c);
-  const Configuration generator = {{{2.4486821620002068, -0.44362827999935739, 0.1},
-                                    {3.1415899999999999, 1.5049534465080727, 0.1},
-                                    {3.1415899999999999, 1.4926500042108701, 0.1}}};
-  const Configuration previous = {{{2.8816255680469967, 0.017448571191334583, 0.1},
-                                   {1.4230377954642563, -0.59641566239875043, 0.1},
-                                   {1.9494121047882769, -2.4526467900858719, 0.1}}};
+  const auto& [generator, previous] = kHalfTurnsLoopOnThetaMax;
   expect_in_limit_target_solved(solver, generator, previous, 0);
   // Also within the shipped iteration cap: with nothing within the limits
   // after the first two passes, the fallbacks run before the dense pass,
@@ -1126,10 +1121,7 @@ TEST(SolverGlobal, NearLoopsWithASegmentOnThetaMaxAreWalkedPinnedFromTheNearestL
   const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
   const Solver solver = uncapped_solver(c);
   const Configuration straight = c.robot.initial;
-  struct Case {
-    Configuration generator, previous;
-  };
-  const Case cases[] = {
+  const GeneratedCase cases[] = {
       {{{{0.0, -0.80939831744464952, 0.1}, {3.0192664222717385, -2.5425391066116392, 0.1},
          {3.1415899999999999, -2.5854382989109963, 0.1}}},
        {{{0.27919637116727658, 1.1188273439770846, 0.1}, {2.5653303059804737, -3.1106047570788062, 0.1},
