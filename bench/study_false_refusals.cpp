@@ -9,7 +9,7 @@
 // inputs of the first --print refusals (5; %.17g: the same doubles) and
 // exits 0: a measurement. With --fail-on-refusal it exits 1 on any refusal:
 // the property test, for the configs where it holds (ctest false_refusals_*).
-// --shipped-cap keeps the config's solver.max_total_iterations (800 unless
+// --shipped-cap keeps the config's solver.max_total_iterations (4000 unless
 // set): what `pcc-ik solve` answers, where a search cut by the cap ends
 // search_stopped (honest, but not an answer).
 //

@@ -58,6 +58,9 @@ solver:
   EXPECT_EQ(d.robot.initial[2].length, 0.07);
   EXPECT_EQ(d.solver.weights.bending, 2.0);
   EXPECT_EQ(d.solver.weights.length, 1.0);
+  EXPECT_EQ(d.solver.max_total_iterations, SolverOptions{}.max_total_iterations);
+  // The cap that search_stopped names is a key (docs/configuration.md).
+  EXPECT_EQ(parse_config(kValid + "solver:\n  max_total_iterations: 5000\n").solver.max_total_iterations, 5000);
   // Inextensible segments are allowed.
   EXPECT_NO_THROW(parse_config(replace(kValid, "length_max: 0.16, length_nominal: 0.12", "length_max: 0.08, length_nominal: 0.08")));
 }
@@ -134,6 +137,8 @@ TEST(Config, MistakesNameTheKeyAndTheValue) {
       {kValid + "daemon: {lcm_url: 'udpm://239.255.76.67:7667?mode=w'}\n", {"daemon.lcm_url", "'mode=w'", "not accepted"}},
       {kValid + "solver:\n  weights: {bend: 1}\n", {"solver.weights.bend", "not a known key"}},
       {kValid + "solver:\n  max_iterations: 2.5\n", {"solver.max_iterations", "integer"}},
+      {kValid + "solver:\n  max_total_iterations: 0\n", {"solver.max_total_iterations", "outside [1, 1000000]"}},
+      {kValid + "solver:\n  max_total_iterations: 1e9\n", {"solver.max_total_iterations", "integer"}},
       {kValid + "solver:\n  budget_us: -5\n", {"solver.budget_us", "outside"}},
       {kValid + "solver:\n  budget_ms: 1\n", {"solver.budget_ms", "not a known key"}},
       // Issue #22: solver.posture.

@@ -745,13 +745,19 @@ SolveResult expect_in_limit_target_solved(const Solver& solver, const Configurat
   return r;
 }
 
-// A config's solver without the iteration cap, as the false-refusal study
-// runs it ("without a budget").
-Solver uncapped_solver(const Config& c) {
+// A config's solver with its iteration cap set; uncapped_solver() lifts it,
+// as the false-refusal study runs ("without a budget").
+Solver capped_solver(const Config& c, int max_total_iterations) {
   SolverOptions o = c.solver;
-  o.max_total_iterations = 1 << 20;
+  o.max_total_iterations = max_total_iterations;
   return Solver(c.robot, o, c.actuators);
 }
+
+Solver uncapped_solver(const Config& c) { return capped_solver(c, 1 << 20); }
+
+// The shipped cap before it was raised to SolverOptions' 4000: the cap
+// under which the fallbacks' share of it was found to matter.
+constexpr int kOldDefaultCap = 800;
 
 TEST(SolverGlobal, CornerSliversWithinTheLimitsAreFound) {
   const RobotModel m = default_model();
@@ -1101,22 +1107,21 @@ TEST(SolverGlobal, InextensibleLoopOnTwoThetaMaxIsFoundByItsPositionMiss) {
   const Solver solver = uncapped_solver(c);
   const auto& [generator, previous] = kHalfTurnsLoopOnThetaMax;
   expect_in_limit_target_solved(solver, generator, previous, 0);
-  // Also within the shipped iteration cap: with nothing within the limits
-  // after the first two passes, the fallbacks run before the dense pass,
-  // which took the whole cap (2 158 iterations) and found nothing here. The
-  // dense pass is cut after the answer, so it is not certified minimal.
-  const Solver capped(c.robot, c.solver, c.actuators);
-  ASSERT_EQ(c.solver.max_total_iterations, 800);
-  const SolveResult r = expect_in_limit_target_solved(capped, generator, previous, 1);
+  // Also within a cap of 800: with nothing within the limits after the
+  // first two passes, the fallbacks run before the dense pass, which took
+  // the whole cap (2 158 iterations) and found nothing here. The dense pass
+  // is cut after the answer, so it is not certified minimal.
+  const SolveResult r = expect_in_limit_target_solved(capped_solver(c, kOldDefaultCap), generator, previous, 1);
   EXPECT_FALSE(r.certificate.minimal);
+  expect_in_limit_target_solved(Solver(c.robot, c.solver, c.actuators), generator, previous, 2);  // as shipped
 }
 
 // Near-loops of the same robot with one segment of the pair exactly on
 // theta_max and the other within 0.12 rad of it (seeds 37, 53 and 88 of the
 // study, targets 651, 9426 and 9846). The loop seeds' SQP runs stop at the
 // limit, about 1e-4 m short of the root; the run that ended nearest is
-// walked pinned (Search::try_loops). The first is found within the shipped
-// cap too.
+// walked pinned (Search::try_loops). The first is found within a cap of
+// 800 too.
 TEST(SolverGlobal, NearLoopsWithASegmentOnThetaMaxAreWalkedPinnedFromTheNearestLoopSeed) {
   const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
   const Solver solver = uncapped_solver(c);
@@ -1135,19 +1140,18 @@ TEST(SolverGlobal, NearLoopsWithASegmentOnThetaMaxAreWalkedPinnedFromTheNearestL
   };
   for (std::size_t k = 0; k < std::size(cases); ++k)
     expect_in_limit_target_solved(solver, cases[k].generator, cases[k].previous, k);
-  const Solver capped(c.robot, c.solver, c.actuators);
-  expect_in_limit_target_solved(capped, cases[0].generator, cases[0].previous, std::size(cases));
+  expect_in_limit_target_solved(capped_solver(c, kOldDefaultCap), cases[0].generator, cases[0].previous,
+                                std::size(cases));
 }
 
 // Half-turn, straight, half-turn on the same robot, from straight (seed 3 of
-// the study at the shipped cap, targets 886 and 4584): a corner of two
+// the study at a cap of 800, targets 886 and 4584): a corner of two
 // segments on theta_max that walk_two_on_theta_max reaches in 7 iterations,
 // but the first two root passes took all 800 and the solve ended
 // search_stopped. They leave kFallbackShare of the cap to the fallbacks.
 TEST(SolverGlobal, TheRootPassesLeaveTheFallbacksAShareOfTheIterationCap) {
   const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/bench/robots/half_turns.yaml");
-  const Solver capped(c.robot, c.solver, c.actuators);
-  ASSERT_EQ(c.solver.max_total_iterations, 800);
+  const Solver capped = capped_solver(c, kOldDefaultCap);
   const Configuration generators[] = {
       {{{3.1415899999999999, 0.39769835855020963, 0.1}, {0.0, 1.0541203004030626, 0.1},
         {3.1415899999999999, 0.87611309950963978, 0.1}}},
@@ -1156,9 +1160,73 @@ TEST(SolverGlobal, TheRootPassesLeaveTheFallbacksAShareOfTheIterationCap) {
   };
   for (std::size_t k = 0; k < std::size(generators); ++k) {
     const SolveResult r = expect_in_limit_target_solved(capped, generators[k], c.robot.initial, k);
-    EXPECT_LE(r.iterations, c.solver.max_total_iterations) << k;
+    EXPECT_LE(r.iterations, kOldDefaultCap) << k;
     EXPECT_FALSE(r.certificate.minimal) << k << ": the dense pass did not run";
   }
+}
+
+// Mixed robots (the default robot with one or two segments made
+// inextensible, posture off) and corner targets of the false-refusal study
+// at the shipped cap (targets with segments on theta_max and lengths on
+// their bounds, seeds 1-4): a cap of 800 stopped 88 of 400 000, where the
+// sparse passes found nothing within the limits and the walks in from
+// outside took the cap before the dense pass or its walks could answer
+// (search_stopped, honestly). They need 803-2 058 iterations; the shipped
+// cap of 4000 answers them all (docs/benchmarks.md, twentieth session).
+TEST(SolverGlobal, MixedRobotsAnswerCornerTargetsWithinTheShippedCap) {
+  struct MixedCase {
+    std::vector<int> fixed;  // the inextensible segments, at length_nominal
+    GeneratedCase c;
+  };
+  const Configuration straight{{{0.0, 0.0, 0.12}, {0.0, 0.0, 0.12}, {0.0, 0.0, 0.09}}};
+  const MixedCase cases[] = {
+      {{0},
+       {{{{3.1415899999999999, 2.8456585626889428, 0.12}, {3.1415899999999999, -2.0759879072930372, 0.11205933631325658},
+          {3.1333226968953993, 2.8017608211747538, 0.11408275630899239}}},
+        straight}},
+      {{0, 1},
+       {{{{3.0625915765018341, -2.2083996203144753, 0.12}, {1.0150627084706196, -0.58476952175020935, 0.12},
+          {3.1415899999999999, -2.6674468502750539, 0.060000856772732071}}},
+        straight}},
+      {{1, 2},
+       {{{{2.5405982891960512, -2.486537242348152, 0.15624648233133698}, {3.1415899999999999, -1.6871885522458472, 0.12},
+          {2.5681613742016074, -1.2471832359980946, 0.089999999999999997}}},
+        straight}},
+  };
+  for (std::size_t k = 0; k < std::size(cases); ++k) {
+    RobotModel m = default_model();
+    for (int i : cases[k].fixed) m.segments[i].length_min = m.segments[i].length_max = m.segments[i].length_nominal;
+    SolverOptions old_cap;
+    old_cap.max_total_iterations = kOldDefaultCap;
+    const SolveResult stopped = Solver(m, old_cap).solve(target_of(cases[k].c.generator), cases[k].c.previous);
+    EXPECT_EQ(stopped.status, SolveStatus::kSearchStopped) << k << ": " << stopped.reason;
+    const Solver shipped(m);
+    const SolveResult r = expect_in_limit_target_solved(shipped, cases[k].c.generator, cases[k].c.previous, k);
+    EXPECT_LE(r.iterations, SolverOptions{}.max_total_iterations) << k;
+  }
+}
+
+// A target of the bundled robot beyond its limits (the FK of segment 1 at
+// 0.19 m against length_max 0.16 m): a cap of 800 stopped its search before
+// the dense pass's walks had run (search_stopped: not a proof). Within the
+// shipped cap the search completes and proves it (no_solution_in_limits),
+// in about the same time: a refusal's time is the dense pass's 4 096
+// members and the corner searches, not the iterations
+// (docs/benchmarks.md, twentieth session).
+TEST(SolverGlobal, AnUnreachableTargetIsProvedWithinTheShippedCap) {
+  const Config c = load_config_file(std::string(PCC_SOURCE_DIR) + "/config/default.yaml");
+  const Configuration beyond{{{1.5494284302460213, -2.9416664213423576, 0.19029173902732555},
+                              {0.7463026434860871, -0.88740147613188913, 0.16394673314759653},
+                              {1.6721892415488018, -3.0753818091724572, 0.1522859191926289}}};
+  ASSERT_FALSE(within_limits(c.robot, beyond));
+  const TargetPose t = target_of(beyond);
+  const SolveResult stopped = capped_solver(c, kOldDefaultCap).solve(t, c.robot.initial);
+  EXPECT_EQ(stopped.status, SolveStatus::kSearchStopped) << stopped.reason;
+  const SolveResult r = Solver(c.robot, c.solver, c.actuators).solve(t, c.robot.initial);
+  ASSERT_EQ(r.status, SolveStatus::kNoSolutionInLimits) << r.reason;
+  EXPECT_NE(std::strstr(r.reason, "no exact solution within the limits"), nullptr) << r.reason;
+  EXPECT_LT(r.iterations, c.solver.max_total_iterations);
+  EXPECT_EQ(r.configuration[0].length, c.robot.initial[0].length);  // previous, unchanged
 }
 
 }  // namespace

@@ -43,6 +43,7 @@ struct RobotLimits {
   static constexpr double kMinThetaMax_rad = 1e-3;
   static constexpr double kMinWeight = 1e-6;        // solver.weights
   static constexpr double kMaxWeight = 1e6;
+  static constexpr int kMaxTotalIterations = 1000000;  // solver.max_total_iterations: about 10-30 s of search
 };
 
 /// solver.posture: a pull toward a preferred configuration, the standard
@@ -62,8 +63,9 @@ struct SolverOptions {
   SolverWeights weights{};
   SolverPosture posture{};
   int max_iterations = 30;              // per seed (restarts get twice this)
-  int max_total_iterations = 800;       // over all phases of one solve (solve_all excepted): bounds the work
-                                        // (the inextensible enumeration's seeds need up to ~700)
+  int max_total_iterations = 4000;      // over all phases of one solve (solve_all excepted): bounds the work;
+                                        // in-limit corner targets need up to ~2 100, proving a refusal up to
+                                        // ~3 200, ~3 400 (median) on all-inextensible robots (docs/benchmarks.md)
   double tolerance_position = 1e-12;    // [m] convergence target (the acceptance bar is 1e-9)
   double tolerance_orientation = 1e-12; // [rad]
   std::int64_t time_budget_ns = 0;      // wall time a solve may take [ns], checked every iteration; 0: no limit

@@ -389,6 +389,14 @@ Config parse_config_checked(const std::string& text, const std::string& source) 
          if (cfg.solver.max_iterations < 1 || cfg.solver.max_iterations > 1000)
            rd.fail(v, path, "= " + std::to_string(cfg.solver.max_iterations) + " is outside [1, 1000]");
        }}),
+      // The bound on one solve's work over all its phases; a search it cuts
+      // ends search_stopped (SEARCH_STOPPED), which names this key.
+      Reader::optional({"max_total_iterations", [&](const YAML::Node& v, const std::string& path) {
+         cfg.solver.max_total_iterations = rd.integer(v, path);
+         if (cfg.solver.max_total_iterations < 1 || cfg.solver.max_total_iterations > RobotLimits::kMaxTotalIterations)
+           rd.fail(v, path, "= " + std::to_string(cfg.solver.max_total_iterations) + " is outside [1, " +
+                                std::to_string(RobotLimits::kMaxTotalIterations) + "]");
+       }}),
       Reader::optional(rd.bounded("budget_us", &budget_us, 0.0, 1e7, "us", true, " (0: no budget of its own)")),
       // solver.posture: {weight, configuration}: the pull toward a preferred pose.
       Reader::optional({"posture", [&](const YAML::Node& v, const std::string& path) {

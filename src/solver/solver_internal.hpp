@@ -145,10 +145,10 @@ constexpr int kInextensibleSeeds = 6;           // roots tried per solve (all-in
 constexpr int kWalkIterations = 10;
 constexpr int kInextensibleSeedsAll = 160;
 // The share of max_total_iterations that the first two root passes leave to
-// the fallbacks after them (root_passes): on half_turns.yaml at the shipped
-// cap, passes that took all 800 left none for corners the fallbacks find in
-// 7-150 (1/8: 597 -> 161 search_stopped of 2 M, 3 found before now stopped;
-// 1/4: 120 and 6; docs/benchmarks.md).
+// the fallbacks after them (root_passes): on half_turns.yaml at a cap of 800
+// (then shipped), passes that took all of it left none for corners the
+// fallbacks find in 7-150 (1/8: 597 -> 161 search_stopped of 2 M, 3 found
+// before now stopped; 1/4: 120 and 6; docs/benchmarks.md).
 constexpr double kFallbackShare = 0.125;
 // Newton in the family's chart (chart_newton, inextensible robots). A run
 // has converged when every length is within kChartLengthTolerance of its
@@ -249,7 +249,7 @@ constexpr double kPinnedDampingMax = 1e6;       // ... raised 10x per rejected o
 // chamber.yaml was about 0.4 rad wide in it, and one of 16 seeds 0.39 rad
 // apart reached it), each run kLoopIterations (that one converged in 12;
 // the 32 runs took 109 iterations on an unreachable target of the default
-// robot, within the shipped cap after the other fallbacks' 532).
+// robot, within the cap of 800 then shipped, after the other fallbacks' 532).
 constexpr double kLoopThetaMax = 2.8;  // [rad]
 constexpr int kLoopSamples = 16;
 constexpr int kLoopIterations = 12;
@@ -307,7 +307,7 @@ struct Problem {
   bool all_fixed = false;
   double tol_position = 1e-12, tol_orientation = 1e-12;
   int max_iterations = 30;
-  int max_total_iterations = 800;  // over all phases of one solve
+  int max_total_iterations = 0;  // over all phases of one solve: SolverOptions' (make_problem)
   int family_samples = 32;
   double restore_from = tuning::kRestoreFrom;  // the full step's bar; the root finders' problems: kRestoreFromShort
   double posture_weight = 0.0;       // solver.posture.weight; 0: off
