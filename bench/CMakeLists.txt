@@ -19,4 +19,10 @@ if(PCC_BUILD_TESTS)
              COMMAND study_false_refusals --count ${_pcc_refusal_targets} --fail-on-refusal
                      ${PROJECT_SOURCE_DIR}/${_robot}.yaml)
   endforeach()
+  # And within the shipped iteration cap, what `pcc-ik solve` and the daemon
+  # run, on a mixed robot whose corner targets need the most of it (at the
+  # old cap of 800, 6 of the full run's 20 000 ended search_stopped).
+  add_test(NAME false_refusals_two_fixed_shipped_cap
+           COMMAND study_false_refusals --count ${_pcc_refusal_targets} --fail-on-refusal --shipped-cap
+                   ${PROJECT_SOURCE_DIR}/bench/robots/two_fixed.yaml)
 endif()

@@ -43,7 +43,7 @@ struct RobotLimits {
   static constexpr double kMinThetaMax_rad = 1e-3;
   static constexpr double kMinWeight = 1e-6;        // solver.weights
   static constexpr double kMaxWeight = 1e6;
-  static constexpr int kMaxTotalIterations = 1000000;  // solver.max_total_iterations: about 10-30 s of search
+  static constexpr int kMaxTotalIterations = 1000000;  // solver.max_total_iterations: about 10 s of search
 };
 
 /// solver.posture: a pull toward a preferred configuration, the standard
