@@ -292,14 +292,11 @@ bool member_at(const Problem& p, const FamilyChart& chart, const Frame& goal, co
   return member_through(p, p_tip1, goal, chart.q_goal, h(2), tip2, x);
 }
 
-bool family_member(const Problem& p, const FamilyChart& chart, const Frame& goal, int s, TipTwo tip2, Vec9* x) {
-  return member_at(p, chart, goal, halton3(s + 1), tip2, x);
-}
-
-// Calls visit(x) for each member of samples [first, first + n_samples) of
-// the sample set (unchecked: the visitor checks the ones it keeps with
-// exact_member), checking the deadline every kMembersPerDeadlineCheck.
-// Returns false when the deadline cut the set short.
+// Calls visit(x, s, h) for each member x of samples s in [first, first +
+// n_samples) of the sample set (h = halton3(s + 1), its sample coordinates; unchecked:
+// the visitor checks the ones it keeps with exact_member), checking the
+// deadline every kMembersPerDeadlineCheck. Returns false when the deadline
+// cut the set short.
 template <typename Visit>
 bool for_each_member(const Problem& p, const Frame& goal, int first, int n_samples, TipTwo tip2, std::int64_t deadline_ns,
                      Visit visit) {
@@ -308,18 +305,34 @@ bool for_each_member(const Problem& p, const Frame& goal, int first, int n_sampl
   for (int s = first; s < first + n_samples; ++s) {
     if (s % tuning::kMembersPerDeadlineCheck == tuning::kMembersPerDeadlineCheck - 1 && past_deadline(deadline_ns))
       return false;
-    if (family_member(p, chart, goal, s, tip2, &x)) visit(x);
+    const Vec3 h = halton3(s + 1);
+    if (member_at(p, chart, goal, h, tip2, &x)) visit(x, s, h);
   }
   return true;
 }
 
 }  // namespace
 
+void NearestCells::reset(int first, int last) noexcept {
+  from = first;
+  to = last;
+  std::fill(v, v + kCells, INFINITY);
+}
+
+void NearestCells::record(const Vec3& h_s, const Vec9& x_s, double v_s) noexcept {
+  const int row = std::min(tuning::kRefineCells - 1, static_cast<int>(h_s(0) * tuning::kRefineCells));
+  const int c = row * tuning::kRefineCells + std::min(tuning::kRefineCells - 1, static_cast<int>(h_s(1) * tuning::kRefineCells));
+  if (v_s < v[c]) v[c] = v_s, h[c] = h_s, x[c] = x_s;
+}
+
 void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
-                          TipTwo tip2, std::int64_t deadline_ns, FamilyCandidates* out) noexcept {
-  out->complete = for_each_member(p, goal, first, n_samples, tip2, deadline_ns, [&](const Vec9& x) {
+                          TipTwo tip2, std::int64_t deadline_ns, FamilyCandidates* out, NearestCells* cells) noexcept {
+  if (cells && tip2 == TipTwo::kArcAndCircle) cells->reset(first, std::min(first + n_samples, tuning::kRefineSamples));
+  else cells = nullptr;
+  out->complete = for_each_member(p, goal, first, n_samples, tip2, deadline_ns, [&](const Vec9& x, int s, const Vec3& h) {
     LimitRef worst;
     const double v = violation(p, x, &worst);
+    if (cells && s < cells->to) cells->record(h, x, v);
     if (v == 0.0) {
       out->seen += offer_checked(&out->in_limits, x, cost_x(p, x, x_prev), goal);
     } else {
@@ -330,6 +343,7 @@ void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goa
       if (exact && nearest) out->blocking = worst;
     }
   });
+  if (cells && !out->complete) cells->to = cells->from;  // cut by the deadline: not the whole set
 }
 
 // The violation of the member at sample coordinates h (INFINITY where there
@@ -367,31 +381,38 @@ bool refine_in_family(const Problem& p, const FamilyChart& chart, const Frame& g
 }
 
 void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
-                            Best<tuning::kPinnedSeeds>* found, Best<tuning::kPinnedSeeds>* nearest) noexcept {
+                            const NearestCells* known, Best<tuning::kPinnedSeeds>* found,
+                            Best<tuning::kPinnedSeeds>* nearest) noexcept {
   const FamilyChart chart = make_chart(p, goal);
   // The least-violation member of each (h_0, h_1) cell: the global nearest
   // ones crowd into one region, often a local minimum of the violation.
-  constexpr int kCells = tuning::kRefineCells * tuning::kRefineCells;
-  Vec3 cell_h[kCells];
-  Vec9 cell_x[kCells];
-  double cell_v[kCells];
-  std::fill(cell_v, cell_v + kCells, INFINITY);
+  // Members [from, to) come from `known` (the same members, in the same
+  // order between the scans before and after them: the same cells).
+  NearestCells cells;
+  const bool use_known = known && known->to > known->from && known->to <= n_samples;
+  const int from = use_known ? known->from : n_samples, to = use_known ? known->to : n_samples;
+  cells.reset(0, n_samples);
   Vec9 x;
-  for (int s = 0; s < n_samples; ++s) {
-    if (s % tuning::kMembersPerDeadlineCheck == tuning::kMembersPerDeadlineCheck - 1 && past_deadline(deadline_ns))
-      return;
-    const Vec3 h = halton3(s + 1);
-    const double v = violation_at(p, chart, goal, h, &x);
-    const int row = std::min(tuning::kRefineCells - 1, static_cast<int>(h(0) * tuning::kRefineCells));
-    const int c = row * tuning::kRefineCells + std::min(tuning::kRefineCells - 1, static_cast<int>(h(1) * tuning::kRefineCells));
-    if (v < cell_v[c]) cell_v[c] = v, cell_h[c] = h, cell_x[c] = x;
-  }
-  for (int c = 0; c < kCells; ++c) {
-    if (!std::isfinite(cell_v[c])) continue;
-    if (refine_in_family(p, chart, goal, cell_h[c], cell_v[c], &cell_x[c], deadline_ns))
-      found->offer(cell_x[c], 0.0);
+  auto scan = [&](int a, int b) {
+    for (int s = a; s < b; ++s) {
+      if (s % tuning::kMembersPerDeadlineCheck == tuning::kMembersPerDeadlineCheck - 1 && past_deadline(deadline_ns))
+        return false;
+      const Vec3 h = halton3(s + 1);
+      const double v = violation_at(p, chart, goal, h, &x);
+      cells.record(h, x, v);
+    }
+    return true;
+  };
+  if (!scan(0, from)) return;
+  for (int c = 0; use_known && c < NearestCells::kCells; ++c)
+    if (known->v[c] < cells.v[c]) cells.v[c] = known->v[c], cells.h[c] = known->h[c], cells.x[c] = known->x[c];
+  if (!scan(to, n_samples)) return;
+  for (int c = 0; c < NearestCells::kCells; ++c) {
+    if (!std::isfinite(cells.v[c])) continue;
+    if (refine_in_family(p, chart, goal, cells.h[c], cells.v[c], &cells.x[c], deadline_ns))
+      found->offer(cells.x[c], 0.0);
     else
-      offer_checked(nearest, cell_x[c], violation(p, cell_x[c]), goal);
+      offer_checked(nearest, cells.x[c], violation(p, cells.x[c]), goal);
   }
 }
 
@@ -793,7 +814,7 @@ void enumerate_inextensible(const Problem& p, const RootProblems& rp, const Vec9
   // circle (the arc window alone missed 5 % of reachable far targets).
   SeedSet seeds;
   seeds.cap = std::clamp(n_seeds, 1, SeedSet::kSize);
-  roots->complete = for_each_member(e.sampler, goal, first, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x) {
+  roots->complete = for_each_member(e.sampler, goal, first, n_samples, TipTwo::kCircle, deadline_ns, [&](const Vec9& x, int, const Vec3&) {
     roots->seen += offer_checked(&seeds, x, seed_miss(p, x, seeds_for), goal);
   });
   // The previous configuration first (the nearest root), unless a later

@@ -16,6 +16,24 @@ struct FamilyCandidates {
   bool complete = true;  // false: the deadline cut the sample set short
 };
 
+/// The least-violation member of each (theta_1, phi_1) cell
+/// (kRefineCells^2 of them) over members [from, to) of the sample set with
+/// tip 2 on TipTwo::kArcAndCircle, the first of equal ones kept: what
+/// refine_nearest_members() scans. The dense family pass records them as it
+/// goes, so that the scan of the same 4 096 members is not run twice (it was
+/// a third of a refusal's time).
+struct NearestCells {
+  static constexpr int kCells = tuning::kRefineCells * tuning::kRefineCells;
+  int from = 0, to = 0;  // the members recorded; none while to <= from
+  Vec3 h[kCells];
+  Vec9 x[kCells];
+  double v[kCells];
+  /// Starts recording members [first, last).
+  void reset(int first, int last) noexcept;
+  /// Member x at sample coordinates h, violation v (INFINITY: no member).
+  void record(const Vec3& h_s, const Vec9& x_s, double v_s) noexcept;
+};
+
 /// Where the family samples tip 2 on its tip circle (Eq. (42)).
 enum class TipTwo : std::uint8_t {
   kArc,            // the chord-scaled window around the arc between frame 1 and the goal
@@ -24,9 +42,11 @@ enum class TipTwo : std::uint8_t {
 };
 
 /// Samples members [first, first + n_samples) of the exact family's
-/// low-discrepancy set (see global.cpp).
+/// low-discrepancy set (see global.cpp). cells (tip2 kArcAndCircle only):
+/// also records the members below kRefineSamples for refine_nearest_members().
 void global_family_search(const Problem& p, const Vec9& x_prev, const Frame& goal, int first, int n_samples,
-                          TipTwo tip2, std::int64_t deadline_ns, FamilyCandidates* out) noexcept;
+                          TipTwo tip2, std::int64_t deadline_ns, FamilyCandidates* out,
+                          NearestCells* cells = nullptr) noexcept;
 
 using SeedSet = Best<tuning::kInextensibleSeedsAll>;
 
@@ -94,8 +114,10 @@ void theta_max_slice(const Problem& p, const Frame& goal, int n_samples, std::in
 /// nearest the limits in `nearest` (seeds for the pinned walk). For
 /// in-limit regions of the family thinner than the samples' spacing (two
 /// near-half-turns closing a loop: a band 0.04 rad wide in theta_1, phi_1).
+/// known: the cells of members a family pass already scanned (or null).
 void refine_nearest_members(const Problem& p, const Frame& goal, int n_samples, std::int64_t deadline_ns,
-                            Best<tuning::kPinnedSeeds>* found, Best<tuning::kPinnedSeeds>* nearest) noexcept;
+                            const NearestCells* known, Best<tuning::kPinnedSeeds>* found,
+                            Best<tuning::kPinnedSeeds>* nearest) noexcept;
 
 /// Each seed outside the limits moved onto its corner: Newton in the
 /// family's chart (as for the inextensible roots) on three of its limits met

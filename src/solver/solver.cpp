@@ -234,6 +234,9 @@ struct Search {
   Configuration q_checked{};
   Vec9 x_checked = Vec9::Constant(NAN);
   double position_checked = 0.0, orientation_checked = 0.0;
+  // The dense family pass's nearest member per cell, for refine_in_family
+  // (empty until that pass runs: nothing is initialised on the tracking path).
+  detail::NearestCells dense_cells;
 
   bool out_of_time() const { return detail::past_deadline(deadline); }
   // The search saw everything it was meant to: not cut by the budget, and
@@ -378,7 +381,7 @@ struct Search {
   void refine_in_family() {
     if (best.feasible || out_of_time()) return;
     Best<tuning::kPinnedSeeds> found, nearest;
-    detail::refine_nearest_members(p, goal, tuning::kRefineSamples, deadline, &found, &nearest);
+    detail::refine_nearest_members(p, goal, tuning::kRefineSamples, deadline, &dense_cells, &found, &nearest);
     detail::corner_newton(p, goal, deadline, &nearest);
     take_or_walk(found, nearest);
   }
@@ -687,9 +690,10 @@ struct FamilyLeftovers {
 // solution set (all of them: the first that arrives need not be the
 // cheapest), also when the warm start answered (its answer is only the
 // nearest branch's, and may not even be a KKT point).
-void family_pass(Search& s, int first, int n, detail::TipTwo tip2, FamilyLeftovers* left) {
+void family_pass(Search& s, int first, int n, detail::TipTwo tip2, FamilyLeftovers* left,
+                 detail::NearestCells* cells = nullptr) {
   detail::FamilyCandidates fc;
-  detail::global_family_search(s.p, s.x_anchor, s.goal, first, n, tip2, s.deadline, &fc);
+  detail::global_family_search(s.p, s.x_anchor, s.goal, first, n, tip2, s.deadline, &fc, cells);
   if (fc.in_limits.count > 0 && fc.in_limits.score[0] < left->member_J) {
     left->member_x = fc.in_limits.x[0];
     left->member_J = fc.in_limits.score[0];
@@ -766,7 +770,7 @@ void family_stage(Search& s) {
   // Still nothing: solve_all's dense set, for a small in-limit region the
   // sparser sets step over, and its nearest members walked in the same way.
   if (!s.best.feasible && s.may_go_on()) {
-    family_pass(s, first, tuning::kFamilySamplesAll, detail::TipTwo::kArcAndCircle, &left);
+    family_pass(s, first, tuning::kFamilySamplesAll, detail::TipTwo::kArcAndCircle, &left, &s.dense_cells);
     if (s.out_of_time()) s.complete = false;
     walk_in(s, left);
   }
