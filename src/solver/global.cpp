@@ -30,16 +30,41 @@
 
 namespace pcc::detail {
 
+namespace {
+
+constexpr double radical_inverse(int n, int base) {
+  double inv = 1.0 / base, f = inv, r = 0.0;
+  while (n > 0) {
+    r += f * (n % base);
+    n /= base;
+    f *= inv;
+  }
+  return r;
+}
+
+// The points every solve's samples use, computed by the compiler (the same
+// double operations, so the same bits): the loops above were 2.4 % of an
+// inextensible far jump's instructions (13 000 calls of 160 in 200 jumps).
+// Every pass's indices at the default family_samples (up to 4 353), 108 KB.
+constexpr int kHaltonTabled = 4608;
+struct HaltonTable {
+  double v[kHaltonTabled][3];
+};
+constexpr HaltonTable make_halton_table() {
+  HaltonTable t{};
+  for (int i = 0; i < kHaltonTabled; ++i) {
+    t.v[i][0] = radical_inverse(i, 2);
+    t.v[i][1] = radical_inverse(i, 3);
+    t.v[i][2] = radical_inverse(i, 5);
+  }
+  return t;
+}
+constexpr HaltonTable kHalton = make_halton_table();
+
+}  // namespace
+
 Vec3 halton3(int i) noexcept {
-  auto radical_inverse = [](int n, int base) {
-    double inv = 1.0 / base, f = inv, r = 0.0;
-    while (n > 0) {
-      r += f * (n % base);
-      n /= base;
-      f *= inv;
-    }
-    return r;
-  };
+  if (i >= 0 && i < kHaltonTabled) return Vec3(kHalton.v[i][0], kHalton.v[i][1], kHalton.v[i][2]);
   return Vec3(radical_inverse(i, 2), radical_inverse(i, 3), radical_inverse(i, 5));
 }
 
