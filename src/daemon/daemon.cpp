@@ -448,6 +448,7 @@ std::string changed_keys(const Config& a, const Config& b) {
   note("solver.weights.bending", a.solver.weights.bending, b.solver.weights.bending);
   note("solver.weights.length", a.solver.weights.length, b.solver.weights.length);
   note("solver.max_iterations", a.solver.max_iterations, b.solver.max_iterations);
+  note("solver.max_total_iterations", a.solver.max_total_iterations, b.solver.max_total_iterations);
   note("solver.budget_us", double(a.solver.time_budget_ns) * 1e-3, double(b.solver.time_budget_ns) * 1e-3);
   note("daemon.solve_budget_fraction", a.daemon.solve_budget_fraction, b.daemon.solve_budget_fraction);
   note("daemon.motion.max_bending_rate", a.daemon.motion.max_bending_rate, b.daemon.motion.max_bending_rate);

@@ -50,6 +50,7 @@ nlohmann::json effective_json(const pcc::Config& c) {
   const pcc::Configuration posture = s.posture.configuration.value_or(pcc::straight_configuration(c.robot));
   j["solver"] = {{"weights", {{"bending", s.weights.bending}, {"length", s.weights.length}}},
                  {"max_iterations", s.max_iterations},
+                 {"max_total_iterations", s.max_total_iterations},
                  {"budget_us", static_cast<double>(s.time_budget_ns) * 1e-3},
                  {"posture", {{"weight", s.posture.weight}, {"configuration", configuration_json(posture)}}}};
   const pcc::MotionLimits& m = d.motion;
