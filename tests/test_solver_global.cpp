@@ -1178,7 +1178,7 @@ TEST(SolverGlobal, MixedRobotsAnswerCornerTargetsWithinTheShippedCap) {
     std::vector<int> fixed;  // the inextensible segments, at length_nominal
     GeneratedCase c;
   };
-  const Configuration straight{{{0.0, 0.0, 0.12}, {0.0, 0.0, 0.12}, {0.0, 0.0, 0.09}}};
+  const Configuration straight = straight_configuration(default_model());  // the same with any segment fixed
   const MixedCase cases[] = {
       {{0},
        {{{{3.1415899999999999, 2.8456585626889428, 0.12}, {3.1415899999999999, -2.0759879072930372, 0.11205933631325658},

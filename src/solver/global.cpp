@@ -318,10 +318,10 @@ bool member_at(const Problem& p, const FamilyChart& chart, const Frame& goal, co
 }
 
 // Calls visit(x, s, h) for each member x of samples s in [first, first +
-// n_samples) of the sample set (h = halton3(s + 1), its sample coordinates; unchecked:
-// the visitor checks the ones it keeps with exact_member), checking the
-// deadline every kMembersPerDeadlineCheck. Returns false when the deadline
-// cut the set short.
+// n_samples) of the sample set, h = halton3(s + 1) its sample coordinates
+// (unchecked: the visitor checks the ones it keeps with exact_member),
+// checking the deadline every kMembersPerDeadlineCheck. Returns false when
+// the deadline cut the set short.
 template <typename Visit>
 bool for_each_member(const Problem& p, const Frame& goal, int first, int n_samples, TipTwo tip2, std::int64_t deadline_ns,
                      Visit visit) {
